@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.22)
+project(navenv VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(NAVENV_WERROR "Treat warnings as errors (CI)" OFF)
+option(NAVENV_BUILD_TESTS "Build the Catch2 tests" ON)
+set(NAVENV_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")
+
+find_package(box2d 2.4 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 2.1 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Project-wide warning and sanitizer flags, attached to every navenv target.
+add_library(navenv_options INTERFACE)
+add_library(navenv::options ALIAS navenv_options)
+target_compile_options(navenv_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+  -Wno-sign-conversion $<$<BOOL:${NAVENV_WERROR}>:-Werror>)
+if(NAVENV_SANITIZE)
+  target_compile_options(navenv_options INTERFACE -fsanitize=${NAVENV_SANITIZE} -fno-omit-frame-pointer)
+  target_link_options(navenv_options INTERFACE -fsanitize=${NAVENV_SANITIZE})
+endif()
+
+# Where the shared reference data lives (tests read ../shared/polamp through the importer).
+set(NAVENV_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder beside the repo")
+
+add_subdirectory(env)
+option(NAVENV_BUILD_PROTOCOL "Build protocol/ (server, client)" ON)
+option(NAVENV_BUILD_AGENT "Build agent/ (learner)" ON)
+if(NAVENV_BUILD_PROTOCOL AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/protocol/CMakeLists.txt)
+  add_subdirectory(protocol)
+endif()
+if(NAVENV_BUILD_AGENT AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/agent/CMakeLists.txt)
+  add_subdirectory(agent)
+endif()
+
+if(NAVENV_BUILD_TESTS)
+  find_package(Catch2 2.13 REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

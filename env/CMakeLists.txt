@@ -1,0 +1,20 @@
+# navenv::env - the simulation library. It never includes protocol/ or agent/.
+add_library(navenv_env
+  src/config.cpp
+  src/dataset.cpp
+  src/scenario.cpp
+  src/env.cpp
+  src/vector_env.cpp
+  src/generate.cpp
+  src/polamp_import.cpp
+  src/render.cpp
+)
+add_library(navenv::env ALIAS navenv_env)
+target_include_directories(navenv_env PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(navenv_env PUBLIC nlohmann_json::nlohmann_json PRIVATE box2d::box2d navenv::options)
+
+# Command-line tools.
+foreach(tool dataset replay render bench)
+  add_executable(navenv-${tool} apps/${tool}_main.cpp)
+  target_link_libraries(navenv-${tool} PRIVATE navenv::env CLI11::CLI11 navenv::options)
+endforeach()

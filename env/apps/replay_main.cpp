@@ -1,0 +1,129 @@
+// navenv-replay: runs one episode of a task with actions from a CSV file and prints one JSON
+// object per line per step (step 0 is the state after reset).
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "navenv/env/env.hpp"
+
+namespace {
+
+struct Action {
+  double a, omega;
+};
+
+std::string trim(std::string s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return b == std::string::npos ? "" : s.substr(b, e - b + 1);
+}
+
+std::vector<Action> read_actions(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open actions CSV");
+  std::string line;
+  if (!std::getline(in, line) || trim(line) != "a,omega")
+    throw std::runtime_error(path + ":1: expected the header 'a,omega'");
+  std::vector<Action> out;
+  for (int ln = 2; std::getline(in, line); ++ln) {
+    line = trim(line);
+    if (line.empty()) continue;
+    const auto comma = line.find(',');
+    if (comma == std::string::npos || line.find(',', comma + 1) != std::string::npos)
+      throw std::runtime_error(path + ":" + std::to_string(ln) + ": expected two values 'a,omega'");
+    Action act{};
+    try {
+      std::size_t pa = 0, pw = 0;
+      const std::string sa = trim(line.substr(0, comma)), sw = trim(line.substr(comma + 1));
+      act.a = std::stod(sa, &pa);
+      act.omega = std::stod(sw, &pw);
+      if (pa != sa.size() || pw != sw.size()) throw std::invalid_argument("trailing text");
+    } catch (const std::exception&) {
+      throw std::runtime_error(path + ":" + std::to_string(ln) + ": not a number: '" + line + "'");
+    }
+    if (!std::isfinite(act.a) || !std::isfinite(act.omega))
+      throw std::runtime_error(path + ":" + std::to_string(ln) +
+                               ": non-finite action refused (spec section 8)");
+    out.push_back(act);
+  }
+  return out;
+}
+
+nlohmann::ordered_json line_json(int step, const navenv::EnvState& st, const float* obs, int obs_dim,
+                         const navenv::StepResult& r) {
+  nlohmann::ordered_json j;
+  j["step"] = step;
+  j["x"] = st.car.x;
+  j["y"] = st.car.y;
+  j["theta"] = st.car.theta;
+  j["v"] = st.car.v;
+  j["gamma"] = st.car.gamma;
+  j["obs"] = std::vector<float>(obs, obs + obs_dim);
+  j["reward"] = r.reward;
+  j["cost"] = r.cost;
+  j["terminated"] = r.terminated;
+  j["truncated"] = r.truncated;
+  j["collision"] = r.collision;
+  j["goal_reached"] = r.goal_reached;
+  j["min_clearance"] = r.min_clearance;
+  j["over_speed"] = r.over_speed;
+  j["over_steer"] = r.over_steer;
+  return j;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Replay one episode of a navenv task with given actions; prints JSON lines."};
+  std::string dataset_path, split_str = "val", actions_path, config_path;
+  int task = 0;
+  app.add_option("--dataset", dataset_path, "dataset JSON file")->required();
+  app.add_option("--split", split_str, "train or val")->check(CLI::IsMember({"train", "val"}));
+  app.add_option("--task", task, "task index in the split")->required();
+  app.add_option("--actions", actions_path, "CSV with header 'a,omega', one action per line")
+      ->required();
+  app.add_option("--config", config_path, "env config JSON (defaults of the spec otherwise)");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    const navenv::EnvConfig cfg =
+        config_path.empty() ? navenv::EnvConfig{} : navenv::load_env_config(config_path);
+    const navenv::Split split = navenv::parse_split(split_str);
+    navenv::Scenario sc(navenv::load_dataset(dataset_path, cfg.vehicle), cfg);
+    const int n = static_cast<int>(sc.dataset().tasks(split).size());
+    if (task < 0 || task >= n)
+      throw std::runtime_error("--task " + std::to_string(task) + ": split " + split_str + " of " +
+                               dataset_path + " has " + std::to_string(n) + " tasks");
+    const std::vector<Action> actions = read_actions(actions_path);
+
+    navenv::EnvState st = navenv::make_env_state(sc);
+    std::vector<float> obs(static_cast<std::size_t>(sc.obs_dim()));
+    navenv::StepResult r0;
+    r0.min_clearance = navenv::reset_env(sc, st, split, task, obs.data());
+    std::cout << line_json(0, st, obs.data(), sc.obs_dim(), r0).dump() << '\n';
+    for (std::size_t i = 0; i < actions.size(); ++i) {
+      const navenv::StepResult r =
+          navenv::step_env(sc, st, split, actions[i].a, actions[i].omega, obs.data());
+      auto j = line_json(static_cast<int>(i) + 1, st, obs.data(), sc.obs_dim(), r);
+      if (r.terminated || r.truncated) {
+        j["outcome"] = navenv::outcome_name(r.outcome);
+        j["episode_return"] = st.episode_return;
+        j["episode_cost"] = st.episode_cost;
+        j["episode_length"] = st.elapsed;
+        j["episode_min_clearance"] = st.episode_min_clearance;
+      }
+      std::cout << j.dump() << '\n';
+      if (r.terminated || r.truncated) break;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "navenv-replay: " << e.what() << '\n';
+    return 1;
+  }
+  return 0;
+}

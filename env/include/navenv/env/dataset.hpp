@@ -1,0 +1,76 @@
+#pragma once
+/// @file dataset.hpp
+/// Navigation datasets: maps of rectangular obstacles and train/val splits of tasks.
+/// The JSON format is documented in docs/datasets.md.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "navenv/env/config.hpp"
+
+namespace navenv {
+
+/// An obstacle rectangle: centre, heading, half extents along its own x and y axes.
+struct Rect {
+  double cx = 0, cy = 0, theta = 0, half_length = 0, half_width = 0;
+};
+
+/// Optional map bounds; leaving them is a collision and the lidar sees them.
+struct Bounds {
+  double xmin = 0, ymin = 0, xmax = 0, ymax = 0;
+};
+
+struct Map {
+  std::vector<Rect> obstacles;
+  std::optional<Bounds> bounds;
+};
+
+/// Vehicle state; (x, y) is the middle of the rear axle.
+struct CarState {
+  double x = 0, y = 0, theta = 0, v = 0, gamma = 0;
+};
+
+struct Task {
+  int map = 0;
+  CarState start;
+  CarState goal;
+};
+
+enum class Split { train, val };
+/// "train" or "val".
+const char* split_name(Split s);
+/// Parses "train" / "val"; throws std::invalid_argument otherwise.
+Split parse_split(const std::string& s);
+
+struct Dataset {
+  std::string name;
+  int version = 1;                 ///< the dataset's own version (not the format's)
+  std::vector<Map> maps;
+  std::vector<Task> train;
+  std::vector<Task> val;
+  std::string provenance;          ///< free text: how it was made (generator command, seed)
+
+  const std::vector<Task>& tasks(Split s) const { return s == Split::train ? train : val; }
+};
+
+inline constexpr int kDatasetFormatVersion = 1;
+
+/// Parses and validates (spec section 8): types, finiteness, positive extents, map indices,
+/// non-empty splits, start poses clear of obstacles for `vehicle`. Throws std::runtime_error
+/// naming `source`, the split and task (or map) index and the field. Nothing is half-loaded.
+Dataset dataset_from_json(const nlohmann::json& j, const std::string& source,
+                          const VehicleConfig& vehicle = {});
+/// Reads a file and calls dataset_from_json with the path as source.
+Dataset load_dataset(const std::string& path, const VehicleConfig& vehicle = {});
+/// The canonical text of a dataset: deterministic bytes, one task per line.
+std::string dataset_to_string(const Dataset& d);
+/// Writes dataset_to_string atomically (temp file + rename): no half-written file.
+void save_dataset(const Dataset& d, const std::string& path);
+/// FNV-1a 64 of dataset_to_string, as 16 hex digits (identifies a dataset in the protocol).
+std::string dataset_hash(const Dataset& d);
+
+}  // namespace navenv

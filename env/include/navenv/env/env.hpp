@@ -1,0 +1,58 @@
+#pragma once
+/// @file env.hpp
+/// One environment instance: a small mutable EnvState (like MuJoCo's mjData) stepped against a
+/// const Scenario. step() allocates nothing and writes the observation into a caller-owned row.
+
+#include <cstdint>
+#include <vector>
+
+#include "navenv/env/dataset.hpp"
+#include "navenv/env/scenario.hpp"
+
+namespace navenv {
+
+/// How an episode ended (spec section 7); none while it runs.
+enum class Outcome : std::uint8_t { none = 0, success = 1, collision = 2, timeout = 3 };
+const char* outcome_name(Outcome o);
+
+/// Mutable state of one env. Construct with make_env_state (sizes the buffers once).
+struct EnvState {
+  CarState car;
+  double a_prev = 0, omega_prev = 0;  ///< clipped action of the previous step
+  int task = -1;                      ///< index into the split
+  int map = 0;
+  int elapsed = 0;                    ///< steps since reset
+  double episode_return = 0, episode_cost = 0, episode_min_clearance = 0;
+  std::vector<float> history;         ///< previous (K-1) frames, oldest first (frame stack)
+  std::vector<int> scratch;           ///< lidar/collision candidates, max_obstacles() long
+};
+
+EnvState make_env_state(const Scenario& sc);
+
+/// What one step produced, besides the observation.
+struct StepResult {
+  double reward = 0, cost = 0, min_clearance = 0;
+  bool collision = false, goal_reached = false, over_speed = false, over_steer = false;
+  bool terminated = false, truncated = false;
+  bool nonfinite = false;  ///< the state became non-finite (truncated, never integrated on)
+  Outcome outcome = Outcome::none;
+};
+
+/// Integrates one step of the kinematic bicycle (spec section 1) from `s` with the raw
+/// action; sets over_speed/over_steer. Pure.
+CarState integrate(const VehicleConfig& v, const CarState& s, double a_raw, double omega_raw,
+                   double* a_clipped, double* omega_clipped, bool* over_speed, bool* over_steer);
+
+/// Wraps an angle to (-pi, pi].
+double wrap_angle(double a);
+
+/// Places the car at `task` of `split`, clears the episode and writes the first observation
+/// (obs_dim floats) to `obs`. Returns min_clearance at the start pose.
+double reset_env(const Scenario& sc, EnvState& st, Split split, int task, float* obs);
+
+/// One step with a finite raw action (checked by the caller). Writes obs_dim floats to `obs`
+/// (the observation after the step) and returns the step's report. Allocates nothing.
+StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
+                    double omega_raw, float* obs);
+
+}  // namespace navenv

@@ -1,0 +1,74 @@
+#pragma once
+/// @file scenario.hpp
+/// The constant part of the environment (like MuJoCo's mjModel): the dataset, the config,
+/// one Box2D world of static obstacles per map, the car's rectangle and its lidar body
+/// distances. Built once; shared read-only by every env and thread.
+
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "navenv/env/config.hpp"
+#include "navenv/env/dataset.hpp"
+
+class b2World;
+class b2Fixture;
+
+namespace navenv {
+
+/// A pose of the car body: centre of the rectangle and heading.
+struct BodyPose {
+  double cx = 0, cy = 0, theta = 0;
+};
+
+/// Body pose of a state: the rectangle centre is centre_offset() ahead of the rear axle.
+BodyPose body_pose(const VehicleConfig& v, const CarState& s);
+
+/// Slow-path check for tools (dataset generation and validation): does the car rectangle of
+/// state `s` overlap an obstacle of `map` (or leave its bounds)? Uses the same Box2D overlap
+/// test as Scenario::collides, without building a world.
+bool car_collides(const VehicleConfig& v, const Map& map, const CarState& s);
+
+struct MapGeometry;  // Box2D world and flat obstacle table of one map (scenario.cpp)
+
+class Scenario {
+ public:
+  /// Builds the worlds. Throws std::runtime_error if a task's start pose collides under this
+  /// config's vehicle (naming the split and task), or the config is invalid.
+  Scenario(Dataset dataset, EnvConfig config);
+  ~Scenario();
+  Scenario(const Scenario&) = delete;
+  Scenario& operator=(const Scenario&) = delete;
+
+  const Dataset& dataset() const { return dataset_; }
+  const EnvConfig& config() const { return config_; }
+  int frame_dim() const { return config_.frame_dim(); }
+  int obs_dim() const { return config_.obs_dim(); }
+  /// Largest obstacle count over the maps: the size of a lidar candidate scratch buffer.
+  int max_obstacles() const { return max_obstacles_; }
+
+  /// body_k: distance from the body centre to the car's own boundary along ray k.
+  std::span<const double> body_k() const { return body_k_; }
+
+  /// Casts the lidar from the body centre of `pose` on map `map` and writes n_rays ranges.
+  /// `scratch` holds at least max_obstacles() entries (caller-owned; no allocation here).
+  /// Returns min over k of (range_k - body_k).
+  double cast_lidar(int map, const BodyPose& pose, float* ranges, int* scratch) const;
+
+  /// True when the car rectangle at `pose` overlaps an obstacle of `map` (b2TestOverlap) or
+  /// leaves the map's bounds.
+  bool collides(int map, const BodyPose& pose, int* scratch) const;
+
+  /// The Box2D world of a map (read-only; for tools and tests).
+  const b2World& world(int map) const;
+
+ private:
+  Dataset dataset_;
+  EnvConfig config_;
+  std::vector<std::unique_ptr<MapGeometry>> maps_;
+  std::vector<double> body_k_;
+  std::vector<double> ray_cos_, ray_sin_;  // ray directions in the car frame
+  int max_obstacles_ = 0;
+};
+
+}  // namespace navenv

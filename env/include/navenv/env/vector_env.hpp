@@ -1,0 +1,109 @@
+#pragma once
+/// @file vector_env.hpp
+/// N environments in one process: the unit the server serves. Steps all envs or a contiguous
+/// group [first, first + count) and writes results into caller-owned arrays (struct of arrays),
+/// so the server can point them straight at shared memory. Same-step autoreset.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "navenv/env/env.hpp"
+#include "navenv/env/rng.hpp"
+
+namespace navenv {
+
+/// How each env picks its next task.
+enum class TaskOrder : std::uint8_t {
+  random = 0,   ///< training: uniform draws from the split with the env's own RNG
+  ordered = 1,  ///< evaluation: env i runs tasks i, i+N, i+2N, ... (mod split size)
+};
+
+struct VecEnvConfig {
+  int num_envs = 1;
+  Split split = Split::train;
+  TaskOrder order = TaskOrder::random;
+  std::uint64_t seed = 0;
+};
+
+/// Caller-owned output arrays for a range of `count` envs; row i belongs to env first + i.
+/// obs and final_obs are count x obs_dim floats. final_obs row i and the episode_* entries are
+/// written only where the episode ended this step (terminated or truncated); elsewhere they
+/// keep what they held. Any pointer except obs may be null to skip that field.
+struct StepOutputs {
+  float* obs = nullptr;
+  float* final_obs = nullptr;
+  float* reward = nullptr;
+  float* cost = nullptr;
+  std::uint8_t* terminated = nullptr;
+  std::uint8_t* truncated = nullptr;
+  std::int32_t* env_id = nullptr;
+  std::int32_t* task_id = nullptr;       ///< task of the step (the finished episode's on a reset)
+  std::int32_t* elapsed_step = nullptr;  ///< steps of the episode after this step
+  float* min_clearance = nullptr;
+  std::uint8_t* collision = nullptr;
+  std::uint8_t* goal_reached = nullptr;
+  std::uint8_t* over_speed = nullptr;
+  std::uint8_t* over_steer = nullptr;
+  float* episode_return = nullptr;
+  float* episode_cost = nullptr;
+  std::int32_t* episode_length = nullptr;
+  std::uint8_t* outcome = nullptr;  ///< Outcome; none where no episode ended
+  float* episode_min_clearance = nullptr;
+  std::int32_t* next_task_id = nullptr;  ///< task the env runs now (after any autoreset)
+};
+
+/// Owns the arrays of one StepOutputs for `count` envs (tools, tests, in-process learners).
+struct StepBuffers {
+  StepBuffers(int count, int obs_dim);
+  StepOutputs view();
+  int count, obs_dim;
+  std::vector<float> obs, final_obs, reward, cost, min_clearance, episode_return, episode_cost,
+      episode_min_clearance;
+  std::vector<std::uint8_t> terminated, truncated, collision, goal_reached, over_speed,
+      over_steer, outcome;
+  std::vector<std::int32_t> env_id, task_id, elapsed_step, episode_length, next_task_id;
+};
+
+class VecEnv {
+ public:
+  /// Throws std::invalid_argument on num_envs < 1.
+  VecEnv(const Scenario& sc, VecEnvConfig cfg);
+
+  const Scenario& scenario() const { return sc_; }
+  const VecEnvConfig& config() const { return cfg_; }
+  int num_envs() const { return cfg_.num_envs; }
+  int obs_dim() const { return sc_.obs_dim(); }
+  static constexpr int action_dim = 2;
+
+  /// Starts a new episode in envs [first, first+count): tasks as TaskOrder says. Writes obs,
+  /// env_id, task_id, next_task_id, elapsed_step (0), min_clearance; flags and rewards 0.
+  void reset(int first, int count, const StepOutputs& out);
+
+  /// Steps envs [first, first+count) with `actions` (count x 2 raw physical actions).
+  /// A non-finite action anywhere in the range refuses the whole call with
+  /// std::invalid_argument naming the env id, before any state changes.
+  void step(int first, int count, const float* actions, const StepOutputs& out);
+
+  /// Overwrites env i's RNG stream and episode so that its next reset starts task `task`
+  /// (tools that replay one task). Takes effect at the next reset of env i.
+  void set_next_task(int env, int task);
+
+  const EnvState& state(int env) const { return states_[env]; }
+  /// Steps truncated because the state became non-finite (spec: counted, logged).
+  std::int64_t nonfinite_count() const { return nonfinite_; }
+
+ private:
+  int draw_task(int env);
+  void check_range(int first, int count, const char* what) const;
+
+  const Scenario& sc_;
+  VecEnvConfig cfg_;
+  std::vector<EnvState> states_;
+  std::vector<Rng> rngs_;
+  std::vector<std::int64_t> episodes_;  // episodes started per env (ordered task choice)
+  std::vector<int> forced_task_;        // -1 or the task of the next reset
+  std::int64_t nonfinite_ = 0;
+};
+
+}  // namespace navenv

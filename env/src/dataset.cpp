@@ -1,0 +1,221 @@
+#include "navenv/env/dataset.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "json_util.hpp"
+#include "navenv/env/scenario.hpp"
+
+namespace navenv {
+namespace {
+
+using detail::as_int;
+using detail::as_number;
+using detail::as_string;
+using detail::json_fail;
+using detail::require;
+using nlohmann::json;
+using ojson = nlohmann::ordered_json;
+
+constexpr const char* kFormatName = "navenv-dataset";
+
+Rect parse_rect(const json& j, const std::string& src, const std::string& p) {
+  detail::check_keys(j, {"cx", "cy", "theta", "half_length", "half_width"}, src, p);
+  Rect r;
+  r.cx = as_number(require(j, "cx", src, p), src, p + ".cx");
+  r.cy = as_number(require(j, "cy", src, p), src, p + ".cy");
+  r.theta = as_number(require(j, "theta", src, p), src, p + ".theta");
+  r.half_length = as_number(require(j, "half_length", src, p), src, p + ".half_length");
+  r.half_width = as_number(require(j, "half_width", src, p), src, p + ".half_width");
+  if (!(r.half_length > 0)) json_fail(src, p + ".half_length", "must be > 0");
+  if (!(r.half_width > 0)) json_fail(src, p + ".half_width", "must be > 0");
+  return r;
+}
+
+Bounds parse_bounds(const json& j, const std::string& src, const std::string& p) {
+  detail::check_keys(j, {"xmin", "ymin", "xmax", "ymax"}, src, p);
+  Bounds b;
+  b.xmin = as_number(require(j, "xmin", src, p), src, p + ".xmin");
+  b.ymin = as_number(require(j, "ymin", src, p), src, p + ".ymin");
+  b.xmax = as_number(require(j, "xmax", src, p), src, p + ".xmax");
+  b.ymax = as_number(require(j, "ymax", src, p), src, p + ".ymax");
+  if (!(b.xmax > b.xmin)) json_fail(src, p + ".xmax", "must be > xmin");
+  if (!(b.ymax > b.ymin)) json_fail(src, p + ".ymax", "must be > ymin");
+  return b;
+}
+
+CarState parse_state(const json& j, const std::string& src, const std::string& p) {
+  detail::check_keys(j, {"x", "y", "theta", "v", "gamma"}, src, p);
+  CarState s;
+  s.x = as_number(require(j, "x", src, p), src, p + ".x");
+  s.y = as_number(require(j, "y", src, p), src, p + ".y");
+  s.theta = as_number(require(j, "theta", src, p), src, p + ".theta");
+  s.v = as_number(require(j, "v", src, p), src, p + ".v");
+  s.gamma = as_number(require(j, "gamma", src, p), src, p + ".gamma");
+  return s;
+}
+
+std::vector<Task> parse_split(const json& splits, const char* name, const Dataset& d,
+                              const VehicleConfig& vehicle, const std::string& src) {
+  const std::string sp = std::string("splits.") + name;
+  const json& arr = require(splits, name, src, "splits");
+  if (!arr.is_array()) json_fail(src, sp, "expected an array of tasks");
+  std::vector<Task> tasks;
+  tasks.reserve(arr.size());
+  for (std::size_t i = 0; i < arr.size(); ++i) {
+    const std::string p = sp + "[" + std::to_string(i) + "]";
+    const json& t = arr[i];
+    detail::check_keys(t, {"map", "start", "goal"}, src, p);
+    Task task;
+    task.map = as_int(require(t, "map", src, p), src, p + ".map");
+    if (task.map < 0 || task.map >= static_cast<int>(d.maps.size()))
+      json_fail(src, p + ".map", "unknown map index " + std::to_string(task.map) + " (dataset has " +
+                                     std::to_string(d.maps.size()) + " maps)");
+    task.start = parse_state(require(t, "start", src, p), src, p + ".start");
+    task.goal = parse_state(require(t, "goal", src, p), src, p + ".goal");
+    const auto& s = task.start;
+    if (s.v < vehicle.v_min || s.v > vehicle.v_max)
+      json_fail(src, p + ".start.v", "speed " + std::to_string(s.v) + " outside the vehicle's range");
+    if (std::abs(s.gamma) > vehicle.gamma_max)
+      json_fail(src, p + ".start.gamma", "steering " + std::to_string(s.gamma) + " beyond gamma_max");
+    if (car_collides(vehicle, d.maps[task.map], task.start))
+      json_fail(src, p + ".start", "start pose collides with an obstacle (or leaves the bounds) of map " +
+                                       std::to_string(task.map));
+    tasks.push_back(task);
+  }
+  return tasks;
+}
+
+ojson state_json(const CarState& s) {
+  return ojson{{"x", s.x}, {"y", s.y}, {"theta", s.theta}, {"v", s.v}, {"gamma", s.gamma}};
+}
+
+}  // namespace
+
+const char* split_name(Split s) { return s == Split::train ? "train" : "val"; }
+
+Split parse_split(const std::string& s) {
+  if (s == "train") return Split::train;
+  if (s == "val") return Split::val;
+  throw std::invalid_argument("unknown split '" + s + "' (expected train or val)");
+}
+
+Dataset dataset_from_json(const json& j, const std::string& src, const VehicleConfig& vehicle) {
+  detail::check_keys(j, {"format", "format_version", "name", "version", "provenance", "maps", "splits"},
+                     src, "");
+  if (as_string(require(j, "format", src, ""), src, "format") != kFormatName)
+    json_fail(src, "format", std::string("expected \"") + kFormatName + "\"");
+  const int fv = as_int(require(j, "format_version", src, ""), src, "format_version");
+  if (fv != kDatasetFormatVersion)
+    json_fail(src, "format_version", "file has format version " + std::to_string(fv) +
+                                         ", this build reads version " +
+                                         std::to_string(kDatasetFormatVersion));
+  Dataset d;
+  d.name = as_string(require(j, "name", src, ""), src, "name");
+  if (d.name.empty()) json_fail(src, "name", "must not be empty");
+  d.version = as_int(require(j, "version", src, ""), src, "version");
+  if (auto it = j.find("provenance"); it != j.end()) d.provenance = as_string(*it, src, "provenance");
+
+  const json& maps = require(j, "maps", src, "");
+  if (!maps.is_array() || maps.empty()) json_fail(src, "maps", "expected a non-empty array of maps");
+  for (std::size_t m = 0; m < maps.size(); ++m) {
+    const std::string p = "maps[" + std::to_string(m) + "]";
+    detail::check_keys(maps[m], {"obstacles", "bounds"}, src, p);
+    Map map;
+    const json& obs = require(maps[m], "obstacles", src, p);
+    if (!obs.is_array()) json_fail(src, p + ".obstacles", "expected an array of rectangles");
+    for (std::size_t k = 0; k < obs.size(); ++k)
+      map.obstacles.push_back(parse_rect(obs[k], src, p + ".obstacles[" + std::to_string(k) + "]"));
+    if (auto it = maps[m].find("bounds"); it != maps[m].end() && !it->is_null())
+      map.bounds = parse_bounds(*it, src, p + ".bounds");
+    d.maps.push_back(std::move(map));
+  }
+  const json& splits = require(j, "splits", src, "");
+  detail::check_keys(splits, {"train", "val"}, src, "splits");
+  d.train = parse_split(splits, "train", d, vehicle, src);
+  d.val = parse_split(splits, "val", d, vehicle, src);
+  if (d.train.empty()) json_fail(src, "splits.train", "empty split: a dataset needs training tasks");
+  return d;
+}
+
+Dataset load_dataset(const std::string& path, const VehicleConfig& vehicle) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open dataset");
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::exception& e) {
+    throw std::runtime_error(path + ": invalid JSON: " + e.what());
+  }
+  return dataset_from_json(j, path, vehicle);
+}
+
+std::string dataset_to_string(const Dataset& d) {
+  std::ostringstream o;
+  o << "{\n";
+  o << "  \"format\": " << ojson(kFormatName).dump() << ",\n";
+  o << "  \"format_version\": " << kDatasetFormatVersion << ",\n";
+  o << "  \"name\": " << ojson(d.name).dump() << ",\n";
+  o << "  \"version\": " << d.version << ",\n";
+  o << "  \"provenance\": " << ojson(d.provenance).dump() << ",\n";
+  o << "  \"maps\": [\n";
+  for (std::size_t m = 0; m < d.maps.size(); ++m) {
+    ojson map;
+    map["obstacles"] = ojson::array();
+    for (const Rect& r : d.maps[m].obstacles)
+      map["obstacles"].push_back(ojson{{"cx", r.cx}, {"cy", r.cy}, {"theta", r.theta},
+                                       {"half_length", r.half_length}, {"half_width", r.half_width}});
+    if (const auto& b = d.maps[m].bounds)
+      map["bounds"] = ojson{{"xmin", b->xmin}, {"ymin", b->ymin}, {"xmax", b->xmax}, {"ymax", b->ymax}};
+    o << "    " << map.dump() << (m + 1 < d.maps.size() ? ",\n" : "\n");
+  }
+  o << "  ],\n";
+  o << "  \"splits\": {\n";
+  for (Split s : {Split::train, Split::val}) {
+    const auto& tasks = d.tasks(s);
+    o << "    \"" << split_name(s) << "\": [" << (tasks.empty() ? "" : "\n");
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      ojson t{{"map", tasks[i].map}, {"start", state_json(tasks[i].start)},
+              {"goal", state_json(tasks[i].goal)}};
+      o << "      " << t.dump() << (i + 1 < tasks.size() ? ",\n" : "\n");
+    }
+    o << (tasks.empty() ? "]" : "    ]") << (s == Split::train ? ",\n" : "\n");
+  }
+  o << "  }\n}\n";
+  return o.str();
+}
+
+void save_dataset(const Dataset& d, const std::string& path) {
+  const std::string text = dataset_to_string(d);
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(path + ": cannot write (temporary " + tmp + ")");
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.flush();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw std::runtime_error(path + ": write failed");
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": cannot rename the temporary file into place");
+  }
+}
+
+std::string dataset_hash(const Dataset& d) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : dataset_to_string(d)) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+}  // namespace navenv

@@ -1,0 +1,174 @@
+#include "navenv/env/vector_env.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+
+namespace navenv {
+
+StepBuffers::StepBuffers(int n, int dim)
+    : count(n), obs_dim(dim),
+      obs(static_cast<std::size_t>(n) * dim), final_obs(static_cast<std::size_t>(n) * dim),
+      reward(n), cost(n), min_clearance(n), episode_return(n), episode_cost(n),
+      episode_min_clearance(n), terminated(n), truncated(n), collision(n), goal_reached(n),
+      over_speed(n), over_steer(n), outcome(n), env_id(n), task_id(n), elapsed_step(n),
+      episode_length(n), next_task_id(n) {}
+
+StepOutputs StepBuffers::view() {
+  StepOutputs o;
+  o.obs = obs.data();
+  o.final_obs = final_obs.data();
+  o.reward = reward.data();
+  o.cost = cost.data();
+  o.terminated = terminated.data();
+  o.truncated = truncated.data();
+  o.env_id = env_id.data();
+  o.task_id = task_id.data();
+  o.elapsed_step = elapsed_step.data();
+  o.min_clearance = min_clearance.data();
+  o.collision = collision.data();
+  o.goal_reached = goal_reached.data();
+  o.over_speed = over_speed.data();
+  o.over_steer = over_steer.data();
+  o.episode_return = episode_return.data();
+  o.episode_cost = episode_cost.data();
+  o.episode_length = episode_length.data();
+  o.outcome = outcome.data();
+  o.episode_min_clearance = episode_min_clearance.data();
+  o.next_task_id = next_task_id.data();
+  return o;
+}
+
+namespace {
+template <class T, class V>
+inline void put(T* p, int i, V v) {
+  if (p) p[i] = static_cast<T>(v);
+}
+}  // namespace
+
+VecEnv::VecEnv(const Scenario& sc, VecEnvConfig cfg) : sc_(sc), cfg_(cfg) {
+  if (cfg_.num_envs < 1) throw std::invalid_argument("num_envs must be >= 1");
+  if (sc_.dataset().tasks(cfg_.split).empty())
+    throw std::invalid_argument("dataset '" + sc_.dataset().name + "': split " +
+                                split_name(cfg_.split) + " is empty");
+  states_.reserve(cfg_.num_envs);
+  rngs_.reserve(cfg_.num_envs);
+  for (int i = 0; i < cfg_.num_envs; ++i) {
+    states_.push_back(make_env_state(sc_));
+    rngs_.emplace_back(cfg_.seed, static_cast<std::uint64_t>(i));
+  }
+  episodes_.assign(cfg_.num_envs, 0);
+  forced_task_.assign(cfg_.num_envs, -1);
+}
+
+void VecEnv::check_range(int first, int count, const char* what) const {
+  if (first < 0 || count < 0 || first + count > cfg_.num_envs)
+    throw std::invalid_argument(std::string(what) + ": env range [" + std::to_string(first) + ", " +
+                                std::to_string(first + count) + ") outside [0, " +
+                                std::to_string(cfg_.num_envs) + ")");
+}
+
+int VecEnv::draw_task(int env) {
+  const auto n = static_cast<std::int64_t>(sc_.dataset().tasks(cfg_.split).size());
+  int task;
+  if (forced_task_[env] >= 0) {
+    task = forced_task_[env];
+    forced_task_[env] = -1;
+  } else if (cfg_.order == TaskOrder::random) {
+    task = static_cast<int>(rngs_[env].below(static_cast<std::uint64_t>(n)));
+  } else {
+    task = static_cast<int>((env + episodes_[env] * cfg_.num_envs) % n);
+  }
+  ++episodes_[env];
+  return task;
+}
+
+void VecEnv::set_next_task(int env, int task) {
+  check_range(env, 1, "set_next_task");
+  if (task < 0 || task >= static_cast<int>(sc_.dataset().tasks(cfg_.split).size()))
+    throw std::invalid_argument("task " + std::to_string(task) + " outside split " +
+                                split_name(cfg_.split));
+  forced_task_[env] = task;
+}
+
+void VecEnv::reset(int first, int count, const StepOutputs& out) {
+  check_range(first, count, "reset");
+  const int d = obs_dim();
+  for (int i = 0; i < count; ++i) {
+    const int e = first + i;
+    EnvState& st = states_[e];
+    const int task = draw_task(e);
+    const double mc = reset_env(sc_, st, cfg_.split, task, out.obs + static_cast<std::ptrdiff_t>(i) * d);
+    put(out.reward, i, 0.0f);
+    put(out.cost, i, 0.0f);
+    put(out.terminated, i, 0);
+    put(out.truncated, i, 0);
+    put(out.env_id, i, e);
+    put(out.task_id, i, task);
+    put(out.next_task_id, i, task);
+    put(out.elapsed_step, i, 0);
+    put(out.min_clearance, i, mc);
+    put(out.collision, i, 0);
+    put(out.goal_reached, i, 0);
+    put(out.over_speed, i, 0);
+    put(out.over_steer, i, 0);
+    put(out.outcome, i, 0);
+  }
+}
+
+void VecEnv::step(int first, int count, const float* actions, const StepOutputs& out) {
+  check_range(first, count, "step");
+  for (int i = 0; i < count; ++i) {
+    const float a = actions[2 * i], w = actions[2 * i + 1];
+    if (!std::isfinite(a) || !std::isfinite(w)) {
+      char msg[160];
+      std::snprintf(msg, sizeof msg, "env %d: non-finite action (%g, %g); step refused", first + i,
+                    static_cast<double>(a), static_cast<double>(w));
+      throw std::invalid_argument(msg);
+    }
+    if (states_[first + i].task < 0)
+      throw std::invalid_argument("env " + std::to_string(first + i) + ": step before reset");
+  }
+  const int d = obs_dim();
+  for (int i = 0; i < count; ++i) {
+    const int e = first + i;
+    EnvState& st = states_[e];
+    float* obs = out.obs + static_cast<std::ptrdiff_t>(i) * d;
+    const StepResult r = step_env(sc_, st, cfg_.split, actions[2 * i], actions[2 * i + 1], obs);
+    put(out.reward, i, r.reward);
+    put(out.cost, i, r.cost);
+    put(out.terminated, i, r.terminated);
+    put(out.truncated, i, r.truncated);
+    put(out.env_id, i, e);
+    put(out.task_id, i, st.task);
+    put(out.elapsed_step, i, st.elapsed);
+    put(out.min_clearance, i, r.min_clearance);
+    put(out.collision, i, r.collision);
+    put(out.goal_reached, i, r.goal_reached);
+    put(out.over_speed, i, r.over_speed);
+    put(out.over_steer, i, r.over_steer);
+    put(out.outcome, i, static_cast<std::uint8_t>(r.outcome));
+    if (!(r.terminated || r.truncated)) {
+      put(out.next_task_id, i, st.task);
+      continue;
+    }
+    if (r.nonfinite) {
+      ++nonfinite_;
+      std::fprintf(stderr, "navenv: env %d task %d: state became non-finite at step %d; truncated\n",
+                   e, st.task, st.elapsed);
+    }
+    if (out.final_obs)
+      std::memcpy(out.final_obs + static_cast<std::ptrdiff_t>(i) * d, obs, sizeof(float) * d);
+    put(out.episode_return, i, st.episode_return);
+    put(out.episode_cost, i, st.episode_cost);
+    put(out.episode_length, i, st.elapsed);
+    put(out.episode_min_clearance, i, st.episode_min_clearance);
+    // Same-step autoreset: the slot now holds the first observation of the next episode.
+    const int next = draw_task(e);
+    reset_env(sc_, st, cfg_.split, next, obs);
+    put(out.next_task_id, i, next);
+  }
+}
+
+}  // namespace navenv

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Installs the Debian packages navenv needs, only those missing; silent when all are there.
+set -euo pipefail
+pkgs=(build-essential cmake ninja-build pkg-config
+      libbox2d-dev libeigen3-dev libboost-dev nlohmann-json3-dev catch2 libcli11-dev
+      python3-numpy python3-matplotlib)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+echo "bootstrap: installing ${missing[*]}"
+sudo=""
+[ "$(id -u)" -eq 0 ] || sudo="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$sudo apt-get update -qq
+$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "bootstrap: done"

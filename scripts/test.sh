@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Every test: bootstrap, configure, build, ctest. Usage: scripts/test.sh [PRESET] [ctest args...]
+# PRESET is release (default), debug, asan-ubsan or tsan (see CMakePresets.json).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+preset=${1:-release}
+[ $# -gt 0 ] && shift
+bash scripts/bootstrap.sh
+cmake --preset "$preset" >/dev/null
+cmake --build --preset "$preset" -j "$(nproc)"
+ctest --preset "$preset" -j "$(nproc)" "$@"

@@ -1,0 +1,27 @@
+# One Catch2 main compiled once; one test executable per source file, named after it
+# (tests/env/lidar.test.cpp -> test_env_lidar), registered with ctest under its folder label.
+add_library(navenv_catch_main STATIC catch_main.cpp)
+target_link_libraries(navenv_catch_main PUBLIC Catch2::Catch2)
+target_compile_definitions(navenv_catch_main PUBLIC
+  NAVENV_SHARED_DIR="${NAVENV_SHARED_DIR}"
+  NAVENV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# navenv_add_tests(FOLDER LIBS...): every FOLDER/*.test.cpp becomes a test.
+function(navenv_add_tests folder)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.test.cpp)
+  foreach(src ${sources})
+    get_filename_component(stem ${src} NAME_WE)
+    set(target test_${folder}_${stem})
+    add_executable(${target} ${src})
+    target_link_libraries(${target} PRIVATE navenv_catch_main ${ARGN} navenv::options)
+    add_test(NAME ${folder}.${stem} COMMAND ${target})
+    set_tests_properties(${folder}.${stem} PROPERTIES LABELS ${folder} TIMEOUT 600)
+  endforeach()
+endfunction()
+
+navenv_add_tests(env navenv::env box2d::box2d)
+foreach(sub protocol agent)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt AND TARGET navenv_${sub})
+    add_subdirectory(${sub})
+  endif()
+endforeach()
