@@ -9,6 +9,9 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# Every program lands in <build>/bin, so the README and scripts name one place.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
 option(NAVENV_WERROR "Treat warnings as errors (CI)" OFF)
 option(NAVENV_BUILD_TESTS "Build the Catch2 tests" ON)
 set(NAVENV_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")

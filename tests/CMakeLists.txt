@@ -4,7 +4,8 @@ add_library(navenv_catch_main STATIC catch_main.cpp)
 target_link_libraries(navenv_catch_main PUBLIC Catch2::Catch2)
 target_compile_definitions(navenv_catch_main PUBLIC
   NAVENV_SHARED_DIR="${NAVENV_SHARED_DIR}"
-  NAVENV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  NAVENV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  NAVENV_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 
 # navenv_add_tests(FOLDER LIBS...): every FOLDER/*.test.cpp becomes a test.
 function(navenv_add_tests folder)
@@ -13,6 +14,7 @@ function(navenv_add_tests folder)
     get_filename_component(stem ${src} NAME_WE)
     set(target test_${folder}_${stem})
     add_executable(${target} ${src})
+    set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     target_link_libraries(${target} PRIVATE navenv_catch_main ${ARGN} navenv::options)
     add_test(NAME ${folder}.${stem} COMMAND ${target})
     set_tests_properties(${folder}.${stem} PROPERTIES LABELS ${folder} TIMEOUT 600)
