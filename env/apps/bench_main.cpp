@@ -23,6 +23,7 @@ struct EnvBenchOptions {
   int repeats = 5;
   std::uint64_t seed = 0;
   int cpu = -1;
+  std::int64_t steps = 0;  // fixed env steps per repeat instead of a time budget (profiling)
   bool json = false;
 };
 
@@ -62,7 +63,7 @@ int run_env_bench(const EnvBenchOptions& o) {
     std::int64_t steps = 0;
     const auto t0 = clock::now();
     double elapsed = 0;
-    while (elapsed < per_repeat) {
+    while (o.steps > 0 ? steps < o.steps : elapsed < per_repeat) {
       for (int b = 0; b < 64; ++b) {  // check the clock every 64 vector steps
         env.step(0, o.num_envs, actions.data() + row * o.num_envs * 2, out);
         for (int i = 0; i < o.num_envs; ++i) episodes += buf.outcome[i] != 0;
@@ -110,6 +111,9 @@ int main(int argc, char** argv) {
   env->add_option("--repeats", eo.repeats, "repeats (the median is reported)")->check(CLI::Range(1, 1000));
   env->add_option("--seed", eo.seed, "seed of tasks and actions");
   env->add_option("--cpu", eo.cpu, "pin to this CPU");
+  env->add_option("--steps", eo.steps,
+                  "fixed env steps per repeat instead of --seconds (for instruction counts under "
+                  "callgrind)");
   env->add_flag("--json", eo.json, "print one JSON object");
   CLI11_PARSE(app, argc, argv);
   try {

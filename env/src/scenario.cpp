@@ -14,6 +14,8 @@ struct Obstacle {
   b2PolygonShape shape;  // box in body coordinates, radius 0 (exact geometry)
   b2Transform xf;
   b2AABB aabb;           // exact, not Box2D's fattened tree box
+  double cx, cy;         // centre and corners in world coordinates, for the lidar's sector cull
+  double corner_x[4], corner_y[4];
 };
 
 struct MapGeometry {
@@ -51,8 +53,35 @@ b2AABB rect_aabb(double cx, double cy, double theta, double hl, double hw) {
 }
 
 Obstacle make_obstacle(const Rect& r) {
-  return Obstacle{make_box(r.half_length, r.half_width), make_xf(r.cx, r.cy, r.theta),
-                  rect_aabb(r.cx, r.cy, r.theta, r.half_length, r.half_width)};
+  Obstacle o{make_box(r.half_length, r.half_width), make_xf(r.cx, r.cy, r.theta),
+             rect_aabb(r.cx, r.cy, r.theta, r.half_length, r.half_width), r.cx, r.cy, {}, {}};
+  const double c = std::cos(r.theta), s = std::sin(r.theta);
+  const double lx[4] = {r.half_length, -r.half_length, -r.half_length, r.half_length};
+  const double ly[4] = {r.half_width, r.half_width, -r.half_width, -r.half_width};
+  for (int i = 0; i < 4; ++i) {
+    o.corner_x[i] = r.cx + c * lx[i] - s * ly[i];
+    o.corner_y[i] = r.cy + s * lx[i] + c * ly[i];
+  }
+  return o;
+}
+
+// atan2 within about 2e-4 rad (minimax polynomial): only for the lidar's sector cull, where a
+// whole ray of margin (2 pi / n_rays) absorbs the error. Exact angles never come from it.
+double cull_atan2(double y, double x) {
+  const double ax = std::abs(x), ay = std::abs(y);
+  const double mx = std::max(ax, ay), mn = std::min(ax, ay);
+  if (mx == 0.0) return 0.0;
+  const double a = mn / mx, s = a * a;
+  double r = ((-0.0464964749 * s + 0.15931422) * s - 0.327622764) * s * a + a;
+  if (ay > ax) r = 0.5 * kPi - r;
+  if (x < 0.0) r = kPi - r;
+  return y < 0.0 ? -r : r;
+}
+
+double wrap_pi(double a) {
+  while (a > kPi) a -= 2.0 * kPi;
+  while (a <= -kPi) a += 2.0 * kPi;
+  return a;
 }
 
 bool outside_bounds(const Bounds& b, const b2AABB& car) {
@@ -100,31 +129,6 @@ int candidates(const MapGeometry& g, const b2AABB& box, int* out) {
   g.world->QueryAABB(&q, box);
   std::sort(out, out + q.n);  // the tree's order is not ours to rely on
   return q.n;
-}
-
-// Slab test: can segment p + t d, t in [0, tmax], reach box? Cheap rejection before the
-// exact Box2D ray cast.
-inline bool segment_hits_box(float px, float py, float dx, float dy, float tmax, const b2AABB& b) {
-  float t0 = 0.0f, t1 = tmax;
-  if (dx != 0.0f) {
-    const float inv = 1.0f / dx;
-    float ta = (b.lowerBound.x - px) * inv, tb = (b.upperBound.x - px) * inv;
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-  } else if (px < b.lowerBound.x || px > b.upperBound.x) {
-    return false;
-  }
-  if (dy != 0.0f) {
-    const float inv = 1.0f / dy;
-    float ta = (b.lowerBound.y - py) * inv, tb = (b.upperBound.y - py) * inv;
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-  } else if (py < b.lowerBound.y || py > b.upperBound.y) {
-    return false;
-  }
-  return t0 <= t1;
 }
 
 }  // namespace
@@ -225,30 +229,51 @@ double Scenario::cast_lidar(int map, const BodyPose& pose, float* ranges, int* s
   const int nc = candidates(g, disc, scratch);
 
   const double c = std::cos(pose.theta), s = std::sin(pose.theta);
+  const double ray_step = 2.0 * kPi / n;
   b2RayCastInput in;
   in.p1.Set(static_cast<float>(pose.cx), static_cast<float>(pose.cy));
-  in.maxFraction = 1.0f;
-  double min_clear = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < n; ++k) {
+  auto cast = [&](int k, const b2Shape& shape, const b2Transform& xf) {
     const double dx = rmax * (c * ray_cos_[k] - s * ray_sin_[k]);
     const double dy = rmax * (s * ray_cos_[k] + c * ray_sin_[k]);
     in.p2.Set(static_cast<float>(pose.cx + dx), static_cast<float>(pose.cy + dy));
-    const float fdx = in.p2.x - in.p1.x, fdy = in.p2.y - in.p1.y;
-    float best = 1.0f;
-    for (int i = 0; i < nc; ++i) {
-      const Obstacle& o = g.obstacles[static_cast<std::size_t>(scratch[i])];
-      if (!segment_hits_box(in.p1.x, in.p1.y, fdx, fdy, best, o.aabb)) continue;
-      b2RayCastOutput out;
-      in.maxFraction = best;
-      if (o.shape.b2PolygonShape::RayCast(&out, in, o.xf, 0)) best = std::min(best, out.fraction);
+    in.maxFraction = ranges[k];
+    b2RayCastOutput out;
+    if (shape.RayCast(&out, in, xf, 0)) ranges[k] = std::min(ranges[k], out.fraction);
+  };
+  for (int k = 0; k < n; ++k) ranges[k] = 1.0f;  // fractions of range_max until the end
+
+  // Obstacle-major: each obstacle is cast only on the rays of the angular sector it spans
+  // from the origin (one ray of margin each side). The nearest hit per ray does not depend on
+  // the order, so this equals casting every ray against every obstacle.
+  for (int i = 0; i < nc; ++i) {
+    const Obstacle& o = g.obstacles[static_cast<std::size_t>(scratch[i])];
+    int k_first = 0, count = n;
+    const bool inside_box = pose.cx >= o.aabb.lowerBound.x && pose.cx <= o.aabb.upperBound.x &&
+                            pose.cy >= o.aabb.lowerBound.y && pose.cy <= o.aabb.upperBound.y;
+    if (!inside_box) {  // a convex body outside its box spans less than pi from the origin
+      const double base = cull_atan2(o.cy - pose.cy, o.cx - pose.cx);
+      double lo = 0.0, hi = 0.0;
+      for (int q = 0; q < 4; ++q) {
+        const double rel = wrap_pi(cull_atan2(o.corner_y[q] - pose.cy, o.corner_x[q] - pose.cx) - base);
+        lo = std::min(lo, rel);
+        hi = std::max(hi, rel);
+      }
+      const double a0 = wrap_pi(base - pose.theta) + lo, a1 = wrap_pi(base - pose.theta) + hi;
+      k_first = static_cast<int>(std::floor(a0 / ray_step)) - 1;
+      count = std::min(n, static_cast<int>(std::ceil(a1 / ray_step)) + 1 - k_first + 1);
     }
-    for (const b2EdgeShape& e : g.edges) {
-      b2RayCastOutput out;
-      in.maxFraction = best;
-      if (e.b2EdgeShape::RayCast(&out, in, b2Transform(b2Vec2_zero, b2Rot(0.0f)), 0))
-        best = std::min(best, out.fraction);
+    for (int j = 0; j < count; ++j) {
+      const int k = ((k_first + j) % n + n) % n;
+      cast(k, o.shape, o.xf);
     }
-    const double range = static_cast<double>(best) * rmax;
+  }
+  const b2Transform identity(b2Vec2_zero, b2Rot(0.0f));
+  for (const b2EdgeShape& e : g.edges)
+    for (int k = 0; k < n; ++k) cast(k, e, identity);
+
+  double min_clear = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < n; ++k) {
+    const double range = static_cast<double>(ranges[k]) * rmax;
     ranges[k] = static_cast<float>(range);
     min_clear = std::min(min_clear, range - body_k_[static_cast<std::size_t>(k)]);
   }
