@@ -22,6 +22,10 @@ function(navenv_add_tests folder)
 endfunction()
 
 navenv_add_tests(env navenv::env box2d::box2d)
+# Tests that run the programs need them built first.
+add_dependencies(test_env_replay navenv-replay)
+add_dependencies(test_env_dataset_main navenv-dataset)
+add_dependencies(test_env_render_main navenv-render)
 foreach(sub protocol agent)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt AND TARGET navenv_${sub})
     add_subdirectory(${sub})

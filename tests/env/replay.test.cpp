@@ -3,29 +3,15 @@
 
 #include <unistd.h>
 
-#include <array>
-#include <cstdio>
 #include <fstream>
 #include <sstream>
 
+#include "cli_util.hpp"
 #include "scenes.hpp"
 
 namespace {
 
-struct Run {
-  int status;
-  std::string out;
-};
-
-Run run(const std::string& cmd) {
-  Run r{0, {}};
-  FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
-  REQUIRE(p);
-  std::array<char, 4096> buf{};
-  while (std::size_t n = std::fread(buf.data(), 1, buf.size(), p)) r.out.append(buf.data(), n);
-  r.status = ::pclose(p);
-  return r;
-}
+using navenv::test::run;
 
 std::vector<nlohmann::json> lines(const std::string& s) {
   std::vector<nlohmann::json> v;
@@ -37,15 +23,15 @@ std::vector<nlohmann::json> lines(const std::string& s) {
 }  // namespace
 
 TEST_CASE("navenv-replay prints one JSON line per step and stops at the episode's end") {
-  const std::string dir = "/tmp/navenv-replay-test-" + std::to_string(::getpid());
-  REQUIRE(std::system(("mkdir -p " + dir).c_str()) == 0);
-  const std::string ds = dir + "/d.json", acts = dir + "/a.csv", bin = NAVENV_BIN_DIR "/navenv-replay";
+  const navenv::test::TempDir tmp("replay");
+  const std::string dir = tmp.path.string();
+  const std::string ds = dir + "/d.json", acts = dir + "/a.csv", bin = "navenv-replay";
   std::ofstream(ds) << navenv::test::kSafetyScene;
 
   SECTION("a short drive") {
     std::ofstream(acts) << "a,omega\n1.0,0\n7.5,0.0\n0,-0.3\n";
-    const Run r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
-    REQUIRE(r.status == 0);
+    const auto r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
+    REQUIRE(r.code == 0);
     const auto v = lines(r.out);
     REQUIRE(v.size() == 4);
     CHECK(v[0]["step"] == 0);
@@ -65,8 +51,8 @@ TEST_CASE("navenv-replay prints one JSON line per step and stops at the episode'
     f << "a,omega\n";
     for (int i = 0; i < 400; ++i) f << "5,0.2617994\n";
     f.close();
-    const Run r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
-    REQUIRE(r.status == 0);
+    const auto r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
+    REQUIRE(r.code == 0);
     const auto v = lines(r.out);
     REQUIRE(v.size() < 401);
     CHECK(v.back()["terminated"] == true);
@@ -75,8 +61,8 @@ TEST_CASE("navenv-replay prints one JSON line per step and stops at the episode'
   }
   SECTION("bad input: errors name the file and line, or the task") {
     std::ofstream(acts) << "a,omega\n1,0\n1,zero\n";
-    Run r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
-    CHECK(r.status != 0);
+    auto r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
+    CHECK(r.code != 0);
     CHECK_THAT(r.out, Catch::Contains("a.csv:3: not a number"));
     std::ofstream(acts) << "a,omega\nnan,0\n";
     r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
@@ -85,8 +71,7 @@ TEST_CASE("navenv-replay prints one JSON line per step and stops at the episode'
     r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
     CHECK_THAT(r.out, Catch::Contains("expected the header 'a,omega'"));
     r = run(bin + " --dataset " + ds + " --split val --task 5 --actions " + acts);
-    CHECK(r.status != 0);
+    CHECK(r.code != 0);
     CHECK_THAT(r.out, Catch::Contains("--task 5") && Catch::Contains("has 1 tasks"));
   }
-  REQUIRE(std::system(("rm -rf " + dir).c_str()) == 0);
 }

@@ -1,0 +1,147 @@
+// navenv-dataset: generate, import, validate and describe navigation datasets.
+#include <cstdint>
+#include <cstdio>
+#include <exception>
+#include <iostream>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "navenv/env/dataset.hpp"
+#include "navenv/env/generate.hpp"
+#include "navenv/env/polamp_import.hpp"
+
+namespace {
+
+void print_summary(const navenv::Dataset& d) {
+  std::size_t obstacles = 0;
+  for (const auto& m : d.maps) obstacles += m.obstacles.size();
+  std::cout << d.name << ": " << d.maps.size() << " maps, " << obstacles << " obstacles, "
+            << d.train.size() << " train and " << d.val.size() << " val tasks, hash "
+            << navenv::dataset_hash(d) << "\n";
+}
+
+int cmd_generate(const std::string& layout, std::uint64_t seed, std::optional<int> train,
+                 std::optional<int> val, bool bounds, const std::string& out) {
+  navenv::GenerateOptions opt;
+  opt.layout = navenv::parse_layout(layout);
+  opt.seed = seed;
+  // Defaults are the reference sizes of each layout.
+  const bool safety = opt.layout == navenv::Layout::safety;
+  opt.train = train.value_or(safety ? 70 : 1200);
+  opt.val = val.value_or(safety ? 35 : 240);
+  opt.bounds = bounds;
+  const navenv::Dataset d = navenv::generate_dataset(opt);
+  navenv::save_dataset(d, out);
+  std::cout << "wrote " << out << ": ";
+  print_summary(d);
+  return 0;
+}
+
+int cmd_import(const std::string& dir, const std::string& out, const std::string& name) {
+  const navenv::PolampImport imp = navenv::import_polamp(dir, name);
+  const auto& r = imp.report;
+  std::cout << "read " << r.maps << " maps, " << r.train_read << " train and " << r.val_read
+            << " val task lines from " << dir << "\n";
+  for (const auto& t : r.dropped) std::cout << "  " << navenv::describe_dropped(t) << "\n";
+  std::cout << r.dropped.size() << " task(s) dropped (start in collision)\n";
+  navenv::save_dataset(imp.dataset, out);
+  std::cout << "wrote " << out << ": ";
+  print_summary(imp.dataset);
+  return 0;
+}
+
+int cmd_validate(const std::string& file) {
+  const navenv::Dataset d = navenv::load_dataset(file);
+  std::cout << "OK " << file << ": ";
+  print_summary(d);
+  return 0;
+}
+
+int cmd_info(const std::string& file) {
+  const navenv::Dataset d = navenv::load_dataset(file);
+  std::cout << "file:           " << file << "\n"
+            << "name:           " << d.name << "\n"
+            << "version:        " << d.version << "\n"
+            << "format version: " << navenv::kDatasetFormatVersion << "\n"
+            << "hash:           " << navenv::dataset_hash(d) << "\n"
+            << "maps:           " << d.maps.size() << "\n";
+  std::vector<std::size_t> train_per_map(d.maps.size()), val_per_map(d.maps.size());
+  for (const auto& t : d.train) ++train_per_map[static_cast<std::size_t>(t.map)];
+  for (const auto& t : d.val) ++val_per_map[static_cast<std::size_t>(t.map)];
+  for (std::size_t m = 0; m < d.maps.size(); ++m) {
+    const auto& map = d.maps[m];
+    std::cout << "  map " << m << ": " << map.obstacles.size() << " obstacles, ";
+    if (map.bounds) {
+      const auto& b = *map.bounds;
+      std::cout << "bounds (" << b.xmin << ", " << b.ymin << ", " << b.xmax << ", " << b.ymax
+                << ")";
+    } else {
+      std::cout << "open plane";
+    }
+    std::cout << ", " << train_per_map[m] << " train / " << val_per_map[m] << " val tasks\n";
+  }
+  std::cout << "train tasks:    " << d.train.size() << "\n"
+            << "val tasks:      " << d.val.size() << "\n"
+            << "provenance:     " << d.provenance << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  constexpr int kMaxTasks = 10'000'000;
+  CLI::App app{"navenv-dataset: generate, import, validate and describe navenv datasets "
+               "(JSON, see docs/datasets.md)"};
+  app.require_subcommand(1);
+
+  std::string layout, out, dir, name, file;
+  std::uint64_t seed = 0;
+  std::optional<int> train, val;
+  bool bounds = false;
+
+  auto* gen = app.add_subcommand("generate", "Generate a dataset from a built-in layout");
+  gen->add_option("--layout", layout, "Layout")->required()->check(CLI::IsMember({"safety", "polamp12"}));
+  gen->add_option("--seed", seed, "RNG seed (same seed, same bytes)")->required();
+  gen->add_option("--train", train, "Training tasks (default: 70 safety, 1200 polamp12)")
+      ->check(CLI::Range(1, kMaxTasks));
+  gen->add_option("--val", val, "Validation tasks (default: 35 safety, 240 polamp12)")
+      ->check(CLI::Range(0, kMaxTasks));
+  gen->add_flag("--bounds", bounds, "polamp12: give every map the bounds (0, 0, 40, 40)");
+  gen->add_option("-o,--output", out, "Output JSON file (written atomically)")->required();
+
+  auto* imp = app.add_subcommand("import-polamp", "Import a POLAMP task folder (obstacle_map{i}.txt, "
+                                                  "train_map{i}.txt, optional val_map{i}.txt)");
+  imp->add_option("DIR", dir, "POLAMP folder")->required()->check(CLI::ExistingDirectory);
+  imp->add_option("-o,--output", out, "Output JSON file (written atomically)")->required();
+  imp->add_option("--name", name, "Dataset name (default: the folder's name)");
+
+  auto* validate = app.add_subcommand("validate", "Load and validate a dataset; prints OK with counts");
+  validate->add_option("FILE", file, "Dataset JSON")->required();
+
+  auto* info = app.add_subcommand("info", "Describe a dataset: name, version, hash, maps, splits, provenance");
+  info->add_option("FILE", file, "Dataset JSON")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+
+  try {
+    if (*gen) return cmd_generate(layout, seed, train, val, bounds, out);
+    if (*imp) return cmd_import(dir, out, name);
+    if (*validate) return cmd_validate(file);
+    if (*info) return cmd_info(file);
+  } catch (const std::exception& e) {
+    std::cerr << "navenv-dataset: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 2;
+}

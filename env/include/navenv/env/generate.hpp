@@ -1,0 +1,53 @@
+#pragma once
+/// @file generate.hpp
+/// The dataset generator: the `safety` and `polamp12` layouts of spec section 10, with tasks
+/// drawn by navenv::Rng (same options, same bytes on every platform).
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "navenv/env/config.hpp"
+#include "navenv/env/dataset.hpp"
+
+namespace navenv {
+
+/// The built-in layouts.
+enum class Layout { safety, polamp12 };
+/// "safety" or "polamp12".
+const char* layout_name(Layout l);
+/// Parses a layout name; throws std::invalid_argument naming the bad value and the choices.
+Layout parse_layout(const std::string& s);
+
+/// What to generate. Passed by value; the defaults reproduce the reference sizes of `safety`.
+struct GenerateOptions {
+  Layout layout = Layout::safety;
+  std::uint64_t seed = 0;
+  int train = 70;       ///< training tasks, spread evenly over goal types (safety) or maps
+  int val = 35;         ///< validation tasks, spread the same way
+  bool bounds = false;  ///< polamp12 only: give every map the bounds (0, 0, 40, 40)
+};
+
+/// The obstacle map of the `safety` layout: four 14 x 10 rectangles, no bounds.
+Map safety_map();
+/// The twelve 40 x 40 m maps of the `polamp12` layout, optionally with bounds (0, 0, 40, 40).
+std::vector<Map> polamp12_maps(bool bounds = false);
+
+/// Number of goal types of the `safety` layout (spec section 10 table).
+inline constexpr int kSafetyGoalTypes = 7;
+
+/// Splits `n` items over `groups` groups as evenly as possible, earlier groups taking the
+/// remainder: (70, 7) -> 10 each, (9, 7) -> 2,2,1,1,1,1,1.
+std::vector<int> spread_evenly(int n, int groups);
+
+/// The command line that generate_dataset records in Dataset::provenance for `opt`.
+std::string generate_command(const GenerateOptions& opt);
+
+/// Generates a dataset: name = layout name, provenance = generate_command(opt). Start and goal
+/// car rectangles (default VehicleConfig) are clear of obstacles by rejection sampling.
+/// Train and val tasks come from separate RNG streams of `seed`, so changing one count does not
+/// change the other split. Throws std::invalid_argument on train < 1 (a dataset needs training
+/// tasks), val < 0, or bounds with the safety layout.
+Dataset generate_dataset(GenerateOptions opt);
+
+}  // namespace navenv

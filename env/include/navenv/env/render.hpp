@@ -1,0 +1,49 @@
+#pragma once
+/// @file render.hpp
+/// Plain-SVG pictures of a task, like Fig. 1 of the paper: obstacles with their safety margin,
+/// start and goal cars, trajectories with the car drawn along them, lidar rays, legend and a
+/// metre scale bar.
+
+#include <string>
+#include <vector>
+
+#include "navenv/env/dataset.hpp"
+#include "navenv/env/scenario.hpp"
+
+namespace navenv {
+
+/// One trajectory to draw: the rear-axle states of an episode, oldest first.
+struct Trajectory {
+  std::string label;
+  std::vector<CarState> states;
+  std::string outcome;  ///< the "outcome" of the last line that has one (navenv-replay), or empty
+};
+
+/// Reads the JSON lines `navenv-replay` prints (one object per line with at least x, y and
+/// theta; v and gamma are read when present, and the episode's "outcome"). Blank lines are skipped. Throws
+/// std::runtime_error naming the file and line on unreadable JSON or a missing/non-finite field.
+Trajectory load_trajectory_jsonl(const std::string& path, const std::string& label = "");
+/// The same from text; `source` names it in errors.
+Trajectory parse_trajectory_jsonl(const std::string& text, const std::string& source,
+                                  const std::string& label = "");
+
+struct RenderOptions {
+  double pixels_per_metre = 16;  ///< drawing scale
+  int car_every = 10;            ///< draw the car rectangle every this many steps (and the last)
+  bool lidar = true;             ///< rays of the last pose (the start when there is no trajectory)
+  double margin = -1;            ///< safety margin drawn around obstacles; < 0: config r_safety
+  std::string title;             ///< drawn at the top; empty: "<dataset> - <split> task <n>"
+};
+
+/// Renders task `task` of `split` of the scenario's dataset with the given trajectories (each in
+/// its own colour) as a standalone SVG document. Lidar ranges come from Scenario::cast_lidar.
+/// Throws std::out_of_range on a bad task index and std::invalid_argument on an empty
+/// trajectory.
+std::string render_task_svg(const Scenario& sc, Split split, int task,
+                            const std::vector<Trajectory>& trajectories,
+                            const RenderOptions& opt = {});
+
+/// Writes `text` to `path` atomically (temporary file + rename); throws std::runtime_error.
+void write_file_atomic(const std::string& path, const std::string& text);
+
+}  // namespace navenv

@@ -1,0 +1,223 @@
+#include "navenv/env/generate.hpp"
+
+#include <array>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "navenv/env/rng.hpp"
+#include "navenv/env/scenario.hpp"
+
+namespace navenv {
+
+namespace {
+
+// Rejection sampling gives up after this many draws for one task (the layouts need a few).
+constexpr int kMaxAttempts = 100000;
+
+// Train and val draw from separate streams of the seed.
+constexpr std::uint64_t kTrainStream = 0;
+constexpr std::uint64_t kValStream = 1;
+
+// A goal region of the safety layout: x and y ranges and a fixed heading.
+struct GoalType {
+  double x_lo, x_hi, y_lo, y_hi, theta;
+};
+
+constexpr std::array<GoalType, kSafetyGoalTypes> kSafetyGoals{{
+    {4, 12, 0.5, 1.5, kPi},
+    {4, 12, 32.5, 33.5, kPi},
+    {24, 32, 0.5, 1.5, 0},
+    {24, 32, 32.5, 33.5, 0},
+    {17.8, 18.2, 6, 12, -kPi / 2},
+    {17.8, 18.2, 22, 28, kPi / 2},
+    {24, 32, 16.5, 17.5, 0},
+}};
+
+// (cx, cy, half_length) of each polamp12 rectangle; all have theta 0 and half_width 5.
+struct Block {
+  double cx, cy, half_length;
+};
+const std::vector<std::vector<Block>>& polamp12_blocks() {
+  static const std::vector<std::vector<Block>> blocks{
+      {{20, 5, 20}, {30, 25, 10}},
+      {{30, 5, 10}, {25, 25, 15}},
+      {{20, 5, 20}, {5, 25, 5}, {35, 25, 5}},
+      {{20, 15, 20}, {5, 35, 5}, {35, 35, 5}},
+      {{15, 15, 15}, {25, 35, 15}},
+      {{30, 15, 10}, {25, 35, 15}},
+      {{15, 5, 15}, {25, 25, 15}},
+      {{25, 15, 15}, {15, 35, 15}},
+      {{20, 15, 20}, {30, 35, 10}},
+      {{20, 15, 20}, {10, 35, 10}},
+      {{20, 5, 20}, {10, 25, 10}},
+      {{25, 5, 15}, {15, 25, 15}},
+  };
+  return blocks;
+}
+
+// Uniform heading in (-pi, pi].
+double uniform_heading(Rng& rng) { return kPi - 2.0 * kPi * rng.uniform(); }
+
+// Uniform integer in [lo, hi] as a double.
+double uniform_int(Rng& rng, int lo, int hi) {
+  return static_cast<double>(lo + static_cast<int>(rng.below(static_cast<std::uint64_t>(hi - lo + 1))));
+}
+
+bool clear(const VehicleConfig& vc, const Map& map, const CarState& s) {
+  return !car_collides(vc, map, s);
+}
+
+[[noreturn]] void give_up(const char* layout, const char* split, int index) {
+  throw std::runtime_error(std::string("generate ") + layout + ": no clear task found for " +
+                           split + " task " + std::to_string(index) + " after " +
+                           std::to_string(kMaxAttempts) + " draws");
+}
+
+std::vector<Task> safety_tasks(const Map& map, int n, Rng& rng, const char* split) {
+  const VehicleConfig vc;
+  std::vector<Task> tasks;
+  tasks.reserve(static_cast<std::size_t>(n));
+  const std::vector<int> per_type = spread_evenly(n, kSafetyGoalTypes);
+  for (int type = 0; type < kSafetyGoalTypes; ++type) {
+    const GoalType& g = kSafetyGoals[static_cast<std::size_t>(type)];
+    for (int i = 0; i < per_type[static_cast<std::size_t>(type)]; ++i) {
+      bool placed = false;
+      for (int attempt = 0; attempt < kMaxAttempts && !placed; ++attempt) {
+        Task t;
+        t.map = 0;
+        t.start = CarState{rng.uniform(4, 12), 17, 0, 0, 0};
+        t.goal.x = rng.uniform(g.x_lo, g.x_hi);
+        t.goal.y = rng.uniform(g.y_lo, g.y_hi);
+        t.goal.theta = g.theta;
+        if (clear(vc, map, t.start) && clear(vc, map, t.goal)) {
+          tasks.push_back(t);
+          placed = true;
+        }
+      }
+      if (!placed) give_up("safety", split, static_cast<int>(tasks.size()));
+    }
+  }
+  return tasks;
+}
+
+std::vector<Task> polamp12_tasks(const std::vector<Map>& maps, int n, Rng& rng,
+                                 const char* split) {
+  const VehicleConfig vc;
+  std::vector<Task> tasks;
+  tasks.reserve(static_cast<std::size_t>(n));
+  const std::vector<int> per_map = spread_evenly(n, static_cast<int>(maps.size()));
+  for (std::size_t m = 0; m < maps.size(); ++m) {
+    for (int i = 0; i < per_map[m]; ++i) {
+      bool placed = false;
+      for (int attempt = 0; attempt < kMaxAttempts && !placed; ++attempt) {
+        Task t;
+        t.map = static_cast<int>(m);
+        t.start.x = uniform_int(rng, 3, 37);
+        t.start.y = uniform_int(rng, 3, 37);
+        t.start.theta = uniform_heading(rng);
+        t.start.v = 0;
+        t.start.gamma = uniform_int(rng, -10, 10) * kPi / 180.0;
+        t.goal.x = uniform_int(rng, 3, 37);
+        t.goal.y = uniform_int(rng, 3, 37);
+        t.goal.theta = uniform_heading(rng);
+        t.goal.v = uniform_int(rng, 0, 10) / 3.6;  // km/h -> m/s
+        t.goal.gamma = 0;
+        // Squared distance of grid points is an exact integer: no rounding at 10 m and 37 m.
+        const double dx = t.goal.x - t.start.x, dy = t.goal.y - t.start.y;
+        const double d2 = dx * dx + dy * dy;
+        if (d2 >= 10 * 10 && d2 <= 37 * 37 && clear(vc, maps[m], t.start) &&
+            clear(vc, maps[m], t.goal)) {
+          tasks.push_back(t);
+          placed = true;
+        }
+      }
+      if (!placed) give_up("polamp12", split, static_cast<int>(tasks.size()));
+    }
+  }
+  return tasks;
+}
+
+}  // namespace
+
+const char* layout_name(Layout l) {
+  switch (l) {
+    case Layout::safety: return "safety";
+    case Layout::polamp12: return "polamp12";
+  }
+  return "?";
+}
+
+Layout parse_layout(const std::string& s) {
+  if (s == "safety") return Layout::safety;
+  if (s == "polamp12") return Layout::polamp12;
+  throw std::invalid_argument("unknown layout '" + s + "' (expected safety or polamp12)");
+}
+
+Map safety_map() {
+  Map m;
+  constexpr std::array<std::array<double, 2>, 4> centres{{{8, 9}, {28, 9}, {8, 25}, {28, 25}}};
+  for (const auto& c : centres) m.obstacles.push_back(Rect{c[0], c[1], 0, 7, 5});
+  return m;
+}
+
+std::vector<Map> polamp12_maps(bool bounds) {
+  std::vector<Map> maps;
+  for (const auto& blocks : polamp12_blocks()) {
+    Map m;
+    for (const Block& b : blocks) m.obstacles.push_back(Rect{b.cx, b.cy, 0, b.half_length, 5});
+    if (bounds) m.bounds = Bounds{0, 0, 40, 40};
+    maps.push_back(std::move(m));
+  }
+  return maps;
+}
+
+std::vector<int> spread_evenly(int n, int groups) {
+  if (n < 0 || groups < 1) throw std::invalid_argument("spread_evenly: bad sizes");
+  std::vector<int> out(static_cast<std::size_t>(groups), n / groups);
+  for (int g = 0; g < n % groups; ++g) ++out[static_cast<std::size_t>(g)];
+  return out;
+}
+
+std::string generate_command(const GenerateOptions& opt) {
+  std::string s = "navenv-dataset generate --layout ";
+  s += layout_name(opt.layout);
+  s += " --seed " + std::to_string(opt.seed);
+  s += " --train " + std::to_string(opt.train);
+  s += " --val " + std::to_string(opt.val);
+  if (opt.bounds) s += " --bounds";
+  return s;
+}
+
+Dataset generate_dataset(GenerateOptions opt) {
+  if (opt.train < 1)
+    throw std::invalid_argument("generate: --train must be at least 1 (got " +
+                                std::to_string(opt.train) + "); a dataset needs training tasks");
+  if (opt.val < 0)
+    throw std::invalid_argument("generate: --val must be at least 0 (got " +
+                                std::to_string(opt.val) + ")");
+  if (opt.bounds && opt.layout != Layout::polamp12)
+    throw std::invalid_argument("generate: --bounds applies to the polamp12 layout only");
+
+  Dataset d;
+  d.name = layout_name(opt.layout);
+  d.version = 1;
+  d.provenance = generate_command(opt);
+  Rng train_rng(opt.seed, kTrainStream);
+  Rng val_rng(opt.seed, kValStream);
+  switch (opt.layout) {
+    case Layout::safety:
+      d.maps = {safety_map()};
+      d.train = safety_tasks(d.maps[0], opt.train, train_rng, "train");
+      d.val = safety_tasks(d.maps[0], opt.val, val_rng, "val");
+      break;
+    case Layout::polamp12:
+      d.maps = polamp12_maps(opt.bounds);
+      d.train = polamp12_tasks(d.maps, opt.train, train_rng, "train");
+      d.val = polamp12_tasks(d.maps, opt.val, val_rng, "val");
+      break;
+  }
+  return d;
+}
+
+}  // namespace navenv

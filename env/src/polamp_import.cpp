@@ -1,0 +1,220 @@
+#include "navenv/env/polamp_import.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <string_view>
+
+#include "navenv/env/scenario.hpp"
+
+namespace navenv {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// One data line of a POLAMP file: its 1-based line number and its numbers.
+struct Row {
+  int line = 0;
+  std::vector<double> values;
+};
+
+[[noreturn]] void fail(const fs::path& file, int line, const std::string& what) {
+  std::string msg = file.string();
+  if (line > 0) msg += ": line " + std::to_string(line);
+  throw std::runtime_error(msg + ": " + what);
+}
+
+std::string_view trim(std::string_view s) {
+  const auto is_space = [](char c) { return c == ' ' || c == '\r' || c == '\n' || c == '\t'; };
+  while (!s.empty() && is_space(s.front())) s.remove_prefix(1);
+  while (!s.empty() && is_space(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+// Tab-separated fields; the trailing tab of the format gives no extra field.
+std::vector<std::string_view> split_tabs(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t pos = 0;
+  while (true) {
+    const std::size_t tab = line.find('\t', pos);
+    out.push_back(trim(line.substr(pos, tab == std::string_view::npos ? tab : tab - pos)));
+    if (tab == std::string_view::npos) break;
+    pos = tab + 1;
+  }
+  if (!out.empty() && out.back().empty()) out.pop_back();
+  return out;
+}
+
+double parse_number(std::string_view field, const fs::path& file, int line, int column) {
+  double v = 0;
+  const char* first = field.data();
+  const char* last = field.data() + field.size();
+  if (!field.empty() && *first == '+') ++first;  // from_chars refuses a leading '+'
+  const auto [ptr, ec] = std::from_chars(first, last, v);
+  if (field.empty() || ec != std::errc() || ptr != last)
+    fail(file, line, "column " + std::to_string(column) + ": '" + std::string(field) +
+                         "' is not a number");
+  if (!std::isfinite(v))
+    fail(file, line, "column " + std::to_string(column) + ": '" + std::string(field) +
+                         "' is not finite");
+  return v;
+}
+
+// Reads a POLAMP file: first line a count, then exactly that many rows of `columns` numbers.
+// Trailing blank lines are allowed; a blank line before the last row is an error.
+std::vector<Row> read_table(const fs::path& file, std::size_t columns) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) fail(file, 0, "cannot open file");
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(std::move(l));
+  if (in.bad()) fail(file, 0, "read error");
+  while (!lines.empty() && trim(lines.back()).empty()) lines.pop_back();
+  if (lines.empty()) fail(file, 1, "empty file (expected a count on the first line)");
+
+  const std::string_view count_text = trim(lines[0]);
+  long long count = -1;
+  {
+    const char* last = count_text.data() + count_text.size();
+    const auto [ptr, ec] = std::from_chars(count_text.data(), last, count);
+    if (count_text.empty() || ec != std::errc() || ptr != last || count < 0)
+      fail(file, 1, "bad count '" + std::string(count_text) +
+                        "' (expected a non-negative integer)");
+  }
+  std::vector<Row> rows;
+  rows.reserve(lines.size() - 1);
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const int line = static_cast<int>(i) + 1;
+    const std::vector<std::string_view> fields = split_tabs(lines[i]);
+    if (fields.empty()) fail(file, line, "blank line");
+    if (fields.size() != columns)
+      fail(file, line, "expected " + std::to_string(columns) + " tab-separated columns, got " +
+                           std::to_string(fields.size()));
+    Row r;
+    r.line = line;
+    for (std::size_t c = 0; c < fields.size(); ++c)
+      r.values.push_back(parse_number(fields[c], file, line, static_cast<int>(c) + 1));
+    rows.push_back(std::move(r));
+  }
+  if (static_cast<long long>(rows.size()) != count)
+    fail(file, 1, "count says " + std::to_string(count) + " rows but the file has " +
+                      std::to_string(rows.size()));
+  return rows;
+}
+
+Map read_obstacles(const fs::path& file) {
+  Map m;
+  for (const Row& r : read_table(file, 5)) {
+    // Column order of the format: cx cy theta half_width half_length.
+    const Rect rect{r.values[0], r.values[1], r.values[2], r.values[4], r.values[3]};
+    if (!(rect.half_width > 0)) fail(file, r.line, "column 4 (half_width) must be positive");
+    if (!(rect.half_length > 0)) fail(file, r.line, "column 5 (half_length) must be positive");
+    m.obstacles.push_back(rect);
+  }
+  return m;
+}
+
+// The map index of "obstacle_map{i}.txt", "train_map{i}.txt" or "val_map{i}.txt", else -1.
+long polamp_file_index(std::string_view name) {
+  constexpr std::string_view kSuffix = ".txt";
+  if (name.size() <= kSuffix.size() || name.substr(name.size() - kSuffix.size()) != kSuffix) return -1;
+  name.remove_suffix(kSuffix.size());
+  for (const std::string_view prefix : {"obstacle_map", "train_map", "val_map"}) {
+    if (name.substr(0, prefix.size()) != prefix) continue;
+    const std::string_view digits = name.substr(prefix.size());
+    if (digits.empty() || digits.size() > 9 || (digits.size() > 1 && digits[0] == '0')) return -1;
+    long index = 0;
+    const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), index);
+    return ec == std::errc() && ptr == digits.data() + digits.size() ? index : -1;
+  }
+  return -1;
+}
+
+std::string format_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+}  // namespace
+
+std::string describe_dropped(const DroppedTask& d) {
+  return d.file + ":" + std::to_string(d.line) + ": " + split_name(d.split) +
+         " task dropped, start (" + format_number(d.task.start.x) + ", " +
+         format_number(d.task.start.y) + ", " + format_number(d.task.start.theta) +
+         ") in collision";
+}
+
+PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
+                           const VehicleConfig& vehicle) {
+  const fs::path dir(dir_arg);
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) fail(dir, 0, "not a directory");
+
+  // Maps are numbered 0, 1, ...: find the highest index of any POLAMP file, then require all.
+  long highest = -1;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const long index = polamp_file_index(entry.path().filename().string());
+    highest = std::max(highest, index);
+  }
+  if (highest < 0) fail(dir, 0, "no POLAMP files (obstacle_map0.txt, train_map0.txt, ...)");
+
+  PolampImport out;
+  Dataset& d = out.dataset;
+  PolampImportReport& rep = out.report;
+  for (long i = 0; i <= highest; ++i) {
+    const fs::path obstacles = dir / ("obstacle_map" + std::to_string(i) + ".txt");
+    if (!fs::exists(obstacles))
+      fail(obstacles, 0, "missing (maps must be numbered 0.." + std::to_string(highest) +
+                             " without gaps)");
+    d.maps.push_back(read_obstacles(obstacles));
+    rep.files.push_back(obstacles.filename().string());
+  }
+  rep.maps = static_cast<int>(d.maps.size());
+
+  for (const Split split : {Split::train, Split::val}) {
+    std::vector<Task>& tasks = split == Split::train ? d.train : d.val;
+    int& read = split == Split::train ? rep.train_read : rep.val_read;
+    for (long i = 0; i <= highest; ++i) {
+      const std::string fname = std::string(split_name(split)) + "_map" + std::to_string(i) + ".txt";
+      const fs::path file = dir / fname;
+      if (!fs::exists(file)) {
+        if (split == Split::train) fail(file, 0, "missing (every map needs its training tasks)");
+        continue;  // validation files are optional
+      }
+      rep.files.push_back(fname);
+      const Map& map = d.maps[static_cast<std::size_t>(i)];
+      for (const Row& r : read_table(file, 10)) {
+        const auto& v = r.values;
+        Task t;
+        t.map = static_cast<int>(i);
+        t.start = CarState{v[0], v[1], v[2], v[3], v[4]};
+        t.goal = CarState{v[5], v[6], v[7], v[8], v[9]};
+        ++read;
+        if (car_collides(vehicle, map, t.start))
+          rep.dropped.push_back(DroppedTask{split, fname, r.line, t});
+        else
+          tasks.push_back(t);
+      }
+    }
+  }
+
+  d.name = name.empty() ? fs::absolute(dir).lexically_normal().filename().string() : name;
+  if (d.name.empty()) d.name = fs::absolute(dir).lexically_normal().parent_path().filename().string();
+  d.version = 1;
+  std::ostringstream prov;
+  prov << "navenv-dataset import-polamp " << dir_arg << " --name " << d.name << " (" << rep.maps
+       << " maps; " << rep.train_read << " train and " << rep.val_read << " val task lines read; "
+       << rep.dropped.size() << " dropped, start in collision";
+  for (const DroppedTask& t : rep.dropped) prov << "; " << t.file << ":" << t.line;
+  prov << ")";
+  d.provenance = prov.str();
+  return out;
+}
+
+}  // namespace navenv

@@ -1,0 +1,421 @@
+#include "navenv/env/render.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+namespace navenv {
+
+namespace {
+
+constexpr std::array<const char*, 6> kPalette{"#1f77b4", "#d62728", "#9467bd",
+                                              "#8c564b", "#e377c2", "#17becf"};
+constexpr const char* kStartColour = "#2ca02c";
+constexpr const char* kGoalColour = "#ff7f0e";
+constexpr const char* kObstacleFill = "#9e9e9e";
+constexpr const char* kObstacleStroke = "#424242";
+constexpr const char* kMarginColour = "#e53935";
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f", v);
+  return buf;
+}
+
+std::string xml_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&apos;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+// World (metres, y up) to SVG pixels (y down).
+struct View {
+  double xmin = 0, ymax = 0, scale = 1, left = 0, top = 0;
+  double px(double x) const { return left + (x - xmin) * scale; }
+  double py(double y) const { return top + (ymax - y) * scale; }
+  double len(double d) const { return d * scale; }
+};
+
+// Axis-aligned extent of the drawing in world coordinates.
+struct Extent {
+  double xmin = std::numeric_limits<double>::infinity(), ymin = xmin;
+  double xmax = -xmin, ymax = -xmin;
+  void add(double x, double y) {
+    xmin = std::min(xmin, x), xmax = std::max(xmax, x);
+    ymin = std::min(ymin, y), ymax = std::max(ymax, y);
+  }
+  void add_rect(double cx, double cy, double theta, double hl, double hw) {
+    const double c = std::cos(theta), s = std::sin(theta);
+    for (const double sx : {-1.0, 1.0})
+      for (const double sy : {-1.0, 1.0})
+        add(cx + sx * hl * c - sy * hw * s, cy + sx * hl * s + sy * hw * c);
+  }
+};
+
+// A rectangle centred at (cx, cy) with heading theta; `extra` goes inside the element.
+void rect(std::ostream& o, const View& v, double cx, double cy, double theta, double hl,
+          double hw, double corner, const std::string& extra) {
+  const double x = v.px(cx), y = v.py(cy);
+  o << "<rect x=\"" << num(x - v.len(hl)) << "\" y=\"" << num(y - v.len(hw)) << "\" width=\""
+    << num(v.len(2 * hl)) << "\" height=\"" << num(v.len(2 * hw)) << "\"";
+  if (corner > 0) o << " rx=\"" << num(v.len(corner)) << "\" ry=\"" << num(v.len(corner)) << "\"";
+  if (theta != 0)
+    o << " transform=\"rotate(" << num(-theta * 180.0 / kPi) << " " << num(x) << " " << num(y)
+      << ")\"";
+  o << " " << extra << "/>\n";
+}
+
+// The car body at state s, with a line from the rear axle to the front bumper for the heading.
+void car(std::ostream& o, const View& v, const VehicleConfig& vc, const CarState& s,
+         const std::string& cls, const std::string& style, const char* mark = "#212121") {
+  const BodyPose b = body_pose(vc, s);
+  o << "<g class=\"" << cls << "\">";
+  rect(o, v, b.cx, b.cy, b.theta, 0.5 * vc.length, 0.5 * vc.width, 0, style);
+  // A chevron pointing forward near the front bumper, and a dot on the rear axle (x, y).
+  const double c = std::cos(s.theta), sn = std::sin(s.theta);
+  const auto at = [&](double fwd, double left) {
+    return num(v.px(s.x + fwd * c - left * sn)) + "," + num(v.py(s.y + fwd * sn + left * c));
+  };
+  const double front = vc.length - vc.rear_overhang, arm = std::min(0.8, 0.3 * vc.length);
+  const double half = 0.3 * vc.width;
+  o << "<polyline class=\"heading\" points=\"" << at(front - 0.15 - arm, half) << " "
+    << at(front - 0.15, 0) << " " << at(front - 0.15 - arm, -half)
+    << "\" fill=\"none\" stroke=\"" << mark << "\" stroke-width=\"1\"/>";
+  o << "<circle class=\"axle\" cx=\"" << num(v.px(s.x)) << "\" cy=\"" << num(v.py(s.y))
+    << "\" r=\"1.5\" fill=\"" << mark << "\" stroke=\"none\"/></g>\n";
+}
+
+// Lidar rays from the body centre of `s`, with real ranges from the scenario.
+void lidar(std::ostream& o, const View& v, const Scenario& sc, int map, const CarState& s,
+           const char* colour, int index) {
+  const EnvConfig& cfg = sc.config();
+  std::vector<float> ranges(static_cast<std::size_t>(cfg.lidar.n_rays));
+  std::vector<int> scratch(static_cast<std::size_t>(std::max(1, sc.max_obstacles())));
+  const BodyPose b = body_pose(cfg.vehicle, s);
+  const double min_clearance = sc.cast_lidar(map, b, ranges.data(), scratch.data());
+  o << "<g id=\"lidar-" << index << "\" class=\"lidar\" data-min-clearance=\"" << num(min_clearance)
+    << "\" stroke=\"" << colour << "\" stroke-opacity=\"0.45\" stroke-width=\"1\">\n";
+  for (int k = 0; k < cfg.lidar.n_rays; ++k) {
+    const double a = b.theta + 2.0 * kPi * k / cfg.lidar.n_rays;
+    const double r = ranges[static_cast<std::size_t>(k)];
+    const double ex = b.cx + r * std::cos(a), ey = b.cy + r * std::sin(a);
+    o << "<line class=\"ray\" data-range=\"" << num(r) << "\" x1=\"" << num(v.px(b.cx))
+      << "\" y1=\"" << num(v.py(b.cy)) << "\" x2=\"" << num(v.px(ex)) << "\" y2=\""
+      << num(v.py(ey)) << "\"/>\n";
+    if (r < cfg.lidar.range_max)
+      o << "<circle class=\"hit\" cx=\"" << num(v.px(ex)) << "\" cy=\"" << num(v.py(ey))
+        << "\" r=\"2\" fill=\"" << colour << "\" stroke=\"none\"/>\n";
+  }
+  o << "</g>\n";
+}
+
+// A "nice" scale-bar length (1, 2 or 5 times a power of ten), at most a quarter of `width`.
+double nice_length(double width) {
+  const double target = std::max(width / 4.0, 1e-3);
+  const double p = std::pow(10.0, std::floor(std::log10(target)));
+  for (const double m : {5.0, 2.0, 1.0})
+    if (m * p <= target) return m * p;
+  return p;
+}
+
+double field(const nlohmann::json& j, const char* key, const std::string& where, bool required) {
+  const auto it = j.find(key);
+  if (it == j.end()) {
+    if (required) throw std::runtime_error(where + ": missing field '" + key + "'");
+    return 0;
+  }
+  if (!it->is_number()) throw std::runtime_error(where + ": field '" + key + "' is not a number");
+  const double v = it->get<double>();
+  if (!std::isfinite(v)) throw std::runtime_error(where + ": field '" + key + "' is not finite");
+  return v;
+}
+
+}  // namespace
+
+Trajectory parse_trajectory_jsonl(const std::string& text, const std::string& source,
+                                  const std::string& label) {
+  Trajectory t;
+  t.label = label;
+  std::istringstream in(text);
+  int line_no = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++line_no;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::string where = source + ": line " + std::to_string(line_no);
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(line);
+    } catch (const nlohmann::json::parse_error& e) {
+      throw std::runtime_error(where + ": invalid JSON: " + e.what());
+    }
+    if (!j.is_object()) throw std::runtime_error(where + ": expected a JSON object");
+    CarState s;
+    s.x = field(j, "x", where, true);
+    s.y = field(j, "y", where, true);
+    s.theta = field(j, "theta", where, true);
+    s.v = field(j, "v", where, false);
+    s.gamma = field(j, "gamma", where, false);
+    t.states.push_back(s);
+    if (const auto it = j.find("outcome"); it != j.end() && it->is_string())
+      t.outcome = it->get<std::string>();
+  }
+  if (t.states.empty()) throw std::runtime_error(source + ": no trajectory lines");
+  return t;
+}
+
+Trajectory load_trajectory_jsonl(const std::string& path, const std::string& label) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open trajectory");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse_trajectory_jsonl(ss.str(), path, label);
+}
+
+std::string render_task_svg(const Scenario& sc, Split split, int task,
+                            const std::vector<Trajectory>& trajectories, const RenderOptions& opt) {
+  const Dataset& d = sc.dataset();
+  const std::vector<Task>& tasks = d.tasks(split);
+  if (task < 0 || task >= static_cast<int>(tasks.size()))
+    throw std::out_of_range(std::string("task ") + std::to_string(task) + " out of range: split " +
+                            split_name(split) + " of dataset " + d.name + " has " +
+                            std::to_string(tasks.size()) + " tasks");
+  for (const Trajectory& t : trajectories)
+    if (t.states.empty()) throw std::invalid_argument("trajectory '" + t.label + "' is empty");
+  const Task& tk = tasks[static_cast<std::size_t>(task)];
+  const Map& map = d.maps[static_cast<std::size_t>(tk.map)];
+  const EnvConfig& cfg = sc.config();
+  const VehicleConfig& vc = cfg.vehicle;
+  const double margin = opt.margin < 0 ? cfg.episode.r_safety : opt.margin;
+  const double scale = opt.pixels_per_metre > 0 ? opt.pixels_per_metre : 16;
+  const int every = std::max(1, opt.car_every);
+
+  // Extent: everything drawn, plus the lidar reach of the drawn poses, plus a metre of air.
+  Extent e;
+  for (const Rect& r : map.obstacles)
+    e.add_rect(r.cx, r.cy, r.theta, r.half_length + margin, r.half_width + margin);
+  if (map.bounds) {
+    e.add(map.bounds->xmin, map.bounds->ymin);
+    e.add(map.bounds->xmax, map.bounds->ymax);
+  }
+  const auto add_car = [&](const CarState& s) {
+    const BodyPose b = body_pose(vc, s);
+    e.add_rect(b.cx, b.cy, b.theta, 0.5 * vc.length, 0.5 * vc.width);
+  };
+  add_car(tk.start);
+  add_car(tk.goal);
+  const double tol = cfg.episode.goal_tolerance;
+  e.add(tk.goal.x - tol, tk.goal.y - tol);
+  e.add(tk.goal.x + tol, tk.goal.y + tol);
+  for (const Trajectory& t : trajectories)
+    for (const CarState& s : t.states) add_car(s);
+  const double pad = 1.0;
+  e.xmin -= pad, e.ymin -= pad, e.xmax += pad, e.ymax += pad;
+
+  std::vector<std::string> labels;
+  for (std::size_t i = 0; i < trajectories.size(); ++i) {
+    const Trajectory& t = trajectories[i];
+    std::string label = t.label.empty() ? "trajectory " + std::to_string(i + 1) : t.label;
+    label += " (" + (t.outcome.empty() ? "" : t.outcome + ", ") + std::to_string(t.states.size()) +
+             " poses)";
+    labels.push_back(std::move(label));
+  }
+  std::size_t longest = 24;  // the fixed entries
+  for (const std::string& l : labels) longest = std::max(longest, l.size());
+  const double title_h = 30, scale_h = 44, side = 12;
+  const double legend_w = 34 + 7.0 * static_cast<double>(longest) + 24;
+  View v;
+  v.xmin = e.xmin;
+  v.ymax = e.ymax;
+  v.scale = scale;
+  v.left = side;
+  v.top = title_h;
+  const double plot_w = (e.xmax - e.xmin) * scale, plot_h = (e.ymax - e.ymin) * scale;
+  const double width = side + plot_w + side + legend_w;
+  const std::size_t n_legend = 5 + trajectories.size();
+  const double height = title_h + std::max(plot_h, 24.0 * static_cast<double>(n_legend) + 20) + scale_h;
+
+  std::ostringstream o;
+  o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << num(width) << "\" height=\""
+    << num(height) << "\" viewBox=\"0 0 " << num(width) << " " << num(height)
+    << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  o << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+  const std::string title = opt.title.empty() ? d.name + " - " + split_name(split) + " task " +
+                                                    std::to_string(task) + " (map " +
+                                                    std::to_string(tk.map) + ")"
+                                              : opt.title;
+  o << "<text id=\"title\" x=\"" << num(side) << "\" y=\"20\" font-size=\"15\">"
+    << xml_escape(title) << "</text>\n";
+  o << "<rect id=\"plot-area\" x=\"" << num(v.left) << "\" y=\"" << num(v.top) << "\" width=\""
+    << num(plot_w) << "\" height=\"" << num(plot_h) << "\" fill=\"#fafafa\" stroke=\"#bdbdbd\"/>\n";
+
+  o << "<defs><clipPath id=\"plot-clip\"><rect x=\"" << num(v.left) << "\" y=\"" << num(v.top)
+    << "\" width=\"" << num(plot_w) << "\" height=\"" << num(plot_h)
+    << "\"/></clipPath></defs>\n";
+  o << "<g id=\"world\" clip-path=\"url(#plot-clip)\">\n";
+  // Safety margin first, so the obstacles sit on top of it.
+  o << "<g id=\"safety-margin\" fill=\"none\" stroke=\"" << kMarginColour
+    << "\" stroke-width=\"1.2\" stroke-dasharray=\"5 3\">\n";
+  for (const Rect& r : map.obstacles)
+    rect(o, v, r.cx, r.cy, r.theta, r.half_length + margin, r.half_width + margin, margin,
+         "class=\"margin\"");
+  o << "</g>\n";
+  o << "<g id=\"obstacles\" fill=\"" << kObstacleFill << "\" stroke=\"" << kObstacleStroke
+    << "\" stroke-width=\"1\">\n";
+  for (const Rect& r : map.obstacles)
+    rect(o, v, r.cx, r.cy, r.theta, r.half_length, r.half_width, 0, "class=\"obstacle\"");
+  o << "</g>\n";
+  if (map.bounds) {
+    const Bounds& b = *map.bounds;
+    o << "<rect id=\"bounds\" x=\"" << num(v.px(b.xmin)) << "\" y=\"" << num(v.py(b.ymax))
+      << "\" width=\"" << num(v.len(b.xmax - b.xmin)) << "\" height=\""
+      << num(v.len(b.ymax - b.ymin)) << "\" fill=\"none\" stroke=\"#212121\" stroke-width=\"2\"/>\n";
+  }
+
+  // Goal tolerance, goal and start cars.
+  o << "<g id=\"goal\">\n";
+  o << "<circle class=\"goal-tolerance\" cx=\"" << num(v.px(tk.goal.x)) << "\" cy=\""
+    << num(v.py(tk.goal.y)) << "\" r=\"" << num(v.len(tol)) << "\" fill=\"none\" stroke=\""
+    << kGoalColour << "\" stroke-dasharray=\"3 3\"/>\n";
+  car(o, v, vc, tk.goal, "car goal-car",
+      std::string("fill=\"") + kGoalColour + "\" fill-opacity=\"0.35\" stroke=\"" + kGoalColour +
+          "\" stroke-width=\"1.5\"");
+  o << "</g>\n";
+  o << "<g id=\"start\">\n";
+  car(o, v, vc, tk.start, "car start-car",
+      std::string("fill=\"") + kStartColour + "\" fill-opacity=\"0.35\" stroke=\"" +
+          kStartColour + "\" stroke-width=\"1.5\"");
+  o << "</g>\n";
+
+  // Trajectories: the path of the rear axle, the car every few steps and at the end.
+  for (std::size_t i = 0; i < trajectories.size(); ++i) {
+    const Trajectory& t = trajectories[i];
+    const char* colour = kPalette[i % kPalette.size()];
+    o << "<g id=\"trajectory-" << i << "\" class=\"trajectory\" data-label=\""
+      << xml_escape(t.label) << "\" data-steps=\"" << t.states.size() << "\">\n";
+    for (std::size_t k = 0; k < t.states.size(); ++k) {
+      const bool last = k + 1 == t.states.size();
+      if (k % static_cast<std::size_t>(every) != 0 && !last) continue;
+      car(o, v, vc, t.states[k], last ? "car traj-car last" : "car traj-car",
+          std::string("fill=\"") + (last ? colour : "none") + "\" fill-opacity=\"0.3\" stroke=\"" +
+              colour + "\" stroke-opacity=\"" + (last ? "1" : "0.55") + "\" stroke-width=\"1\"",
+          colour);
+    }
+    o << "<polyline class=\"path\" fill=\"none\" stroke=\"" << colour
+      << "\" stroke-width=\"2\" points=\"";
+    for (std::size_t k = 0; k < t.states.size(); ++k)
+      o << (k ? " " : "") << num(v.px(t.states[k].x)) << "," << num(v.py(t.states[k].y));
+    o << "\"/>\n</g>\n";
+  }
+
+  // Lidar of each trajectory's last pose, or of the start when there is none.
+  if (opt.lidar) {
+    if (trajectories.empty()) {
+      lidar(o, v, sc, tk.map, tk.start, kStartColour, 0);
+    } else {
+      for (std::size_t i = 0; i < trajectories.size(); ++i)
+        lidar(o, v, sc, tk.map, trajectories[i].states.back(), kPalette[i % kPalette.size()],
+              static_cast<int>(i));
+    }
+  }
+
+  o << "</g>\n";  // world
+
+  // Legend, right of the plot.
+  const double lx = side + plot_w + side + 8;
+  double ly = v.top + 8;
+  o << "<g id=\"legend\">\n";
+  o << "<rect x=\"" << num(lx - 8) << "\" y=\"" << num(ly - 4) << "\" width=\"" << num(legend_w - 12)
+    << "\" height=\"" << num(24.0 * static_cast<double>(n_legend) + 8)
+    << "\" fill=\"white\" stroke=\"#bdbdbd\"/>\n";
+  const auto entry = [&](const std::string& swatch, const std::string& text) {
+    o << "<g class=\"legend-entry\">" << swatch << "<text x=\"" << num(lx + 34) << "\" y=\""
+      << num(ly + 13) << "\">" << xml_escape(text) << "</text></g>\n";
+    ly += 24;
+  };
+  const auto box = [&](const std::string& style) {
+    return "<rect x=\"" + num(lx) + "\" y=\"" + num(ly + 3) + "\" width=\"26\" height=\"12\" " +
+           style + "/>";
+  };
+  const auto stroke = [&](const std::string& style) {
+    return "<line x1=\"" + num(lx) + "\" y1=\"" + num(ly + 9) + "\" x2=\"" + num(lx + 26) +
+           "\" y2=\"" + num(ly + 9) + "\" " + style + "/>";
+  };
+  entry(box(std::string("fill=\"") + kObstacleFill + "\" stroke=\"" + kObstacleStroke + "\""),
+        "obstacle");
+  char margin_text[64];
+  std::snprintf(margin_text, sizeof margin_text, "safety margin %.2g m", margin);
+  entry(box(std::string("rx=\"4\" fill=\"none\" stroke=\"") + kMarginColour +
+            "\" stroke-dasharray=\"5 3\""),
+        margin_text);
+  entry(box(std::string("fill=\"") + kStartColour + "\" fill-opacity=\"0.35\" stroke=\"" +
+            kStartColour + "\""),
+        "start");
+  char goal_text[64];
+  std::snprintf(goal_text, sizeof goal_text, "goal (tolerance %.2g m)", tol);
+  entry(box(std::string("fill=\"") + kGoalColour + "\" fill-opacity=\"0.35\" stroke=\"" +
+            kGoalColour + "\""),
+        goal_text);
+  for (std::size_t i = 0; i < trajectories.size(); ++i)
+    entry(stroke(std::string("stroke=\"") + kPalette[i % kPalette.size()] + "\" stroke-width=\"3\""),
+          labels[i]);
+  entry(stroke(std::string("stroke=\"") + (trajectories.empty() ? kStartColour : kPalette[0]) +
+               "\" stroke-opacity=\"0.45\""),
+        std::to_string(cfg.lidar.n_rays) + " lidar rays, last pose");
+  o << "</g>\n";
+
+  // Metre scale bar under the plot.
+  const double bar_m = nice_length(e.xmax - e.xmin);
+  const double bx = v.left, by = v.top + plot_h + 22;
+  char bar_text[32];
+  std::snprintf(bar_text, sizeof bar_text, "%g m", bar_m);
+  o << "<g id=\"scale-bar\" data-metres=\"" << bar_m << "\" stroke=\"#212121\" stroke-width=\"2\">\n"
+    << "<line x1=\"" << num(bx) << "\" y1=\"" << num(by) << "\" x2=\"" << num(bx + v.len(bar_m))
+    << "\" y2=\"" << num(by) << "\"/>\n"
+    << "<line x1=\"" << num(bx) << "\" y1=\"" << num(by - 5) << "\" x2=\"" << num(bx) << "\" y2=\""
+    << num(by + 5) << "\"/>\n"
+    << "<line x1=\"" << num(bx + v.len(bar_m)) << "\" y1=\"" << num(by - 5) << "\" x2=\""
+    << num(bx + v.len(bar_m)) << "\" y2=\"" << num(by + 5) << "\"/>\n"
+    << "<text x=\"" << num(bx + v.len(bar_m) + 8) << "\" y=\"" << num(by + 4)
+    << "\" stroke=\"none\" fill=\"#212121\">" << bar_text << "</text>\n</g>\n";
+  o << "</svg>\n";
+  return o.str();
+}
+
+void write_file_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(path + ": cannot write (temporary " + tmp + ")");
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.flush();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw std::runtime_error(path + ": write failed");
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": cannot rename the temporary file into place");
+  }
+}
+
+}  // namespace navenv

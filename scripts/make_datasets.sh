@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Regenerates the shipped datasets with their recorded seeds; tests/env/generate.test.cpp checks
+# that this gives the committed bytes. Usage: scripts/make_datasets.sh [BUILD_DIR]
+# (default build/release, configured and built with the release preset when missing).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build/release}
+tool=$build/bin/navenv-dataset
+if [ ! -x "$tool" ]; then
+  cmake --preset release >/dev/null
+  cmake --build "$build" -j "$(nproc)" --target navenv-dataset
+fi
+"$tool" generate --layout safety --seed 2023 --train 70 --val 35 -o datasets/safety.json
+"$tool" generate --layout polamp12 --seed 2023 --train 1200 --val 240 -o datasets/polamp12.json
+"$tool" validate datasets/safety.json
+"$tool" validate datasets/polamp12.json

@@ -1,0 +1,103 @@
+// End-to-end tests of navenv-dataset (env/apps/dataset_main.cpp): outputs, exit codes (0 ok,
+// 1 bad input, 2 usage) and messages.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "cli_util.hpp"
+#include "navenv/env/dataset.hpp"
+
+using namespace navenv::test;
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kShared = std::string(NAVENV_SHARED_DIR) + "/polamp";
+const std::string kSource = NAVENV_SOURCE_DIR;
+}  // namespace
+
+TEST_CASE("navenv-dataset generate writes what validate and info read back") {
+  TempDir tmp("dataset-cli");
+  const Run g = run("navenv-dataset generate --layout safety --seed 3 --train 14 --val 7 -o " +
+                    tmp / "s.json");
+  INFO(g.out);
+  REQUIRE(g.code == 0);
+  CHECK_THAT(g.out, Catch::Contains("safety: 1 maps, 4 obstacles, 14 train and 7 val tasks"));
+  const navenv::Dataset d = navenv::load_dataset(tmp / "s.json");
+  CHECK(d.provenance == "navenv-dataset generate --layout safety --seed 3 --train 14 --val 7");
+
+  const Run v = run("navenv-dataset validate " + tmp / "s.json");
+  CHECK(v.code == 0);
+  CHECK_THAT(v.out, Catch::StartsWith("OK ") && Catch::Contains("14 train and 7 val tasks") &&
+                        Catch::Contains(navenv::dataset_hash(d)));
+
+  const Run i = run("navenv-dataset info " + tmp / "s.json");
+  CHECK(i.code == 0);
+  for (const std::string& s : {std::string("name:           safety"), "hash:           " + navenv::dataset_hash(d),
+                               std::string("map 0: 4 obstacles, open plane, 14 train / 7 val tasks"),
+                               std::string("provenance:     navenv-dataset generate --layout safety")})
+    CHECK_THAT(i.out, Catch::Contains(s));
+
+  SECTION("defaults are the reference sizes; --bounds gives polamp12 bounds") {
+    const Run p = run("navenv-dataset generate --layout polamp12 --seed 1 --bounds -o " + tmp / "p.json");
+    REQUIRE(p.code == 0);
+    const navenv::Dataset pd = navenv::load_dataset(tmp / "p.json");
+    CHECK(pd.train.size() == 1200);
+    CHECK(pd.val.size() == 240);
+    CHECK(pd.maps[3].bounds.has_value());
+    CHECK_THAT(run("navenv-dataset info " + tmp / "p.json").out,
+               Catch::Contains("bounds (0, 0, 40, 40)"));
+  }
+}
+
+TEST_CASE("navenv-dataset regenerates the shipped datasets byte for byte") {
+  TempDir tmp("dataset-cli");
+  REQUIRE(run("navenv-dataset generate --layout safety --seed 2023 --train 70 --val 35 -o " +
+              tmp / "s.json")
+              .code == 0);
+  CHECK(read_file(tmp / "s.json") == read_file(kSource + "/datasets/safety.json"));
+}
+
+TEST_CASE("navenv-dataset import-polamp reports dropped tasks") {
+  TempDir tmp("dataset-cli");
+  const Run r = run("navenv-dataset import-polamp " + kShared + "/maps -o " + tmp / "m.json");
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("read 12 maps, 1200 train and 0 val task lines"));
+  CHECK_THAT(r.out, Catch::Contains("train_map4.txt:22: train task dropped"));
+  CHECK_THAT(r.out, Catch::Contains("train_map6.txt:99: train task dropped"));
+  CHECK_THAT(r.out, Catch::Contains("2 task(s) dropped"));
+  CHECK_THAT(r.out, Catch::Contains("maps: 12 maps, 26 obstacles, 1198 train and 0 val tasks"));
+  CHECK(run("navenv-dataset validate " + tmp / "m.json").code == 0);
+
+  const Run named = run("navenv-dataset import-polamp " + kShared + "/safety --name ref-safety -o " +
+                        tmp / "s.json");
+  REQUIRE(named.code == 0);
+  CHECK(navenv::load_dataset(tmp / "s.json").name == "ref-safety");
+}
+
+TEST_CASE("navenv-dataset: bad input exits 1, usage errors exit 2, nothing half-written") {
+  TempDir tmp("dataset-cli");
+  {
+    std::ofstream(tmp / "bad.json") << R"({"format": "navenv-dataset", "format_version": 1})";
+  }
+  const Run bad = run("navenv-dataset validate " + tmp / "bad.json");
+  CHECK(bad.code == 1);
+  CHECK_THAT(bad.out, Catch::Contains("navenv-dataset: error: " + tmp / "bad.json") &&
+                          Catch::Contains("name: missing field"));
+  CHECK(run("navenv-dataset info " + tmp / "missing.json").code == 1);
+  CHECK(run("navenv-dataset import-polamp " + tmp.path.string() + " -o " + tmp / "x.json").code == 1);
+  CHECK_FALSE(fs::exists(tmp / "x.json"));
+
+  CHECK(run("navenv-dataset").code == 2);
+  CHECK(run("navenv-dataset frobnicate").code == 2);
+  CHECK(run("navenv-dataset generate --layout maze --seed 1 -o " + tmp / "y.json").code == 2);
+  CHECK(run("navenv-dataset generate --layout safety --seed 1 --train 0 -o " + tmp / "y.json").code == 2);
+  CHECK(run("navenv-dataset generate --layout safety -o " + tmp / "y.json").code == 2);  // no seed
+  CHECK(run("navenv-dataset generate --layout safety --seed 1 --bounds -o " + tmp / "y.json").code == 1);
+  CHECK(run("navenv-dataset generate --layout safety --seed 1 -o /nonexistent-dir/y.json").code == 1);
+  CHECK_FALSE(fs::exists(tmp / "y.json"));
+  CHECK(run("navenv-dataset --help").code == 0);
+  CHECK_THAT(run("navenv-dataset generate --help").out, Catch::Contains("--layout"));
+}

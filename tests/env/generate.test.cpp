@@ -1,0 +1,356 @@
+// Tests of env/src/generate.cpp: layout geometry (spec section 10), task distributions, clear
+// starts and goals, determinism and the shipped datasets.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "navenv/env/generate.hpp"
+#include "navenv/env/polamp_import.hpp"
+#include "navenv/env/scenario.hpp"
+
+using namespace navenv;
+using Catch::Matchers::WithinAbs;
+
+namespace {
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  REQUIRE(in.good());
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Goal type (0-based) of the safety table whose region and heading hold `g`, or -1.
+int safety_goal_type(const CarState& g) {
+  struct Box {
+    double x_lo, x_hi, y_lo, y_hi, theta;
+  };
+  const Box boxes[kSafetyGoalTypes] = {
+      {4, 12, 0.5, 1.5, kPi},       {4, 12, 32.5, 33.5, kPi},    {24, 32, 0.5, 1.5, 0},
+      {24, 32, 32.5, 33.5, 0},      {17.8, 18.2, 6, 12, -kPi / 2}, {17.8, 18.2, 22, 28, kPi / 2},
+      {24, 32, 16.5, 17.5, 0},
+  };
+  for (int t = 0; t < kSafetyGoalTypes; ++t) {
+    const Box& b = boxes[t];
+    if (g.x >= b.x_lo && g.x <= b.x_hi && g.y >= b.y_lo && g.y <= b.y_hi && g.theta == b.theta)
+      return t;
+  }
+  return -1;
+}
+
+bool is_integer(double v) { return v == std::round(v); }
+
+void require_same_obstacles(const Map& a, const Map& b) {
+  REQUIRE(a.obstacles.size() == b.obstacles.size());
+  for (std::size_t k = 0; k < a.obstacles.size(); ++k) {
+    CHECK(a.obstacles[k].cx == b.obstacles[k].cx);
+    CHECK(a.obstacles[k].cy == b.obstacles[k].cy);
+    CHECK(a.obstacles[k].theta == b.obstacles[k].theta);
+    CHECK(a.obstacles[k].half_length == b.obstacles[k].half_length);
+    CHECK(a.obstacles[k].half_width == b.obstacles[k].half_width);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("spread_evenly gives the remainder to the first groups") {
+  CHECK(spread_evenly(70, 7) == std::vector<int>(7, 10));
+  CHECK(spread_evenly(35, 7) == std::vector<int>(7, 5));
+  CHECK(spread_evenly(9, 7) == std::vector<int>{2, 2, 1, 1, 1, 1, 1});
+  CHECK(spread_evenly(8, 7) == std::vector<int>{2, 1, 1, 1, 1, 1, 1});
+  CHECK(spread_evenly(1200, 12) == std::vector<int>(12, 100));
+  CHECK(spread_evenly(5, 12) == std::vector<int>{1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0});
+  CHECK_THROWS_AS(spread_evenly(-1, 7), std::invalid_argument);
+}
+
+TEST_CASE("safety layout: four 14 x 10 rectangles leaving 6 m corridors") {
+  const Map m = safety_map();
+  CHECK_FALSE(m.bounds.has_value());
+  REQUIRE(m.obstacles.size() == 4);
+  const double centres[4][2] = {{8, 9}, {28, 9}, {8, 25}, {28, 25}};
+  for (std::size_t k = 0; k < 4; ++k) {
+    const Rect& r = m.obstacles[k];
+    CHECK(r.cx == centres[k][0]);
+    CHECK(r.cy == centres[k][1]);
+    CHECK(r.theta == 0);
+    CHECK(r.half_length == 7);
+    CHECK(r.half_width == 5);
+    // No rectangle reaches into the corridors x in (15, 21) and y in (14, 20).
+    CHECK((r.cx + r.half_length <= 15 || r.cx - r.half_length >= 21));
+    CHECK((r.cy + r.half_width <= 14 || r.cy - r.half_width >= 20));
+  }
+  SECTION("the same rectangles as the reference safety/ folder") {
+    const auto imp = import_polamp(std::string(NAVENV_SHARED_DIR) + "/polamp/safety");
+    REQUIRE(imp.dataset.maps.size() == 1);
+    require_same_obstacles(m, imp.dataset.maps[0]);
+  }
+}
+
+TEST_CASE("polamp12 layout: the twelve maps of the spec table") {
+  // (cx, cy, half_length) per map, theta 0 and half_width 5 throughout (spec section 10).
+  const std::vector<std::vector<std::array<double, 3>>> table = {
+      {{20, 5, 20}, {30, 25, 10}},  {{30, 5, 10}, {25, 25, 15}},
+      {{20, 5, 20}, {5, 25, 5}, {35, 25, 5}}, {{20, 15, 20}, {5, 35, 5}, {35, 35, 5}},
+      {{15, 15, 15}, {25, 35, 15}}, {{30, 15, 10}, {25, 35, 15}},
+      {{15, 5, 15}, {25, 25, 15}},  {{25, 15, 15}, {15, 35, 15}},
+      {{20, 15, 20}, {30, 35, 10}}, {{20, 15, 20}, {10, 35, 10}},
+      {{20, 5, 20}, {10, 25, 10}},  {{25, 5, 15}, {15, 25, 15}},
+  };
+  const bool bounds = GENERATE(false, true);
+  const std::vector<Map> maps = polamp12_maps(bounds);
+  REQUIRE(maps.size() == 12);
+  for (std::size_t m = 0; m < 12; ++m) {
+    INFO("map " << m);
+    REQUIRE(maps[m].obstacles.size() == table[m].size());
+    for (std::size_t k = 0; k < table[m].size(); ++k) {
+      const Rect& r = maps[m].obstacles[k];
+      CHECK(r.cx == table[m][k][0]);
+      CHECK(r.cy == table[m][k][1]);
+      CHECK(r.half_length == table[m][k][2]);
+      CHECK(r.half_width == 5);
+      CHECK(r.theta == 0);
+      // Inside the 40 x 40 square.
+      CHECK(r.cx - r.half_length >= 0);
+      CHECK(r.cx + r.half_length <= 40);
+      CHECK(r.cy - r.half_width >= 0);
+      CHECK(r.cy + r.half_width <= 40);
+    }
+    REQUIRE(maps[m].bounds.has_value() == bounds);
+    if (bounds) {
+      CHECK(maps[m].bounds->xmin == 0);
+      CHECK(maps[m].bounds->ymin == 0);
+      CHECK(maps[m].bounds->xmax == 40);
+      CHECK(maps[m].bounds->ymax == 40);
+    }
+  }
+  SECTION("the same rectangles as the reference maps/ folder") {
+    const auto imp = import_polamp(std::string(NAVENV_SHARED_DIR) + "/polamp/maps");
+    REQUIRE(imp.dataset.maps.size() == 12);
+    for (std::size_t m = 0; m < 12; ++m) require_same_obstacles(maps[m], imp.dataset.maps[m]);
+  }
+}
+
+TEST_CASE("safety tasks: start row, seven goal types grouped in order, all clear") {
+  GenerateOptions opt;
+  opt.layout = Layout::safety;
+  opt.seed = 7;
+  const auto [n_train, n_val] = GENERATE(std::pair{70, 35}, std::pair{9, 3}, std::pair{1, 0});
+  opt.train = n_train;
+  opt.val = n_val;
+  const Dataset d = generate_dataset(opt);
+  CHECK(d.name == "safety");
+  CHECK(d.provenance == "navenv-dataset generate --layout safety --seed 7 --train " +
+                            std::to_string(n_train) + " --val " + std::to_string(n_val));
+  REQUIRE(d.maps.size() == 1);
+  REQUIRE(d.train.size() == static_cast<std::size_t>(n_train));
+  REQUIRE(d.val.size() == static_cast<std::size_t>(n_val));
+  const VehicleConfig vc;
+  for (const Split split : {Split::train, Split::val}) {
+    const auto& tasks = d.tasks(split);
+    std::vector<int> per_type(kSafetyGoalTypes, 0);
+    int previous_type = 0;
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      INFO(split_name(split) << " task " << i);
+      const Task& t = tasks[i];
+      CHECK(t.map == 0);
+      CHECK(t.start.x >= 4);
+      CHECK(t.start.x <= 12);
+      CHECK(t.start.y == 17);
+      CHECK(t.start.theta == 0);
+      CHECK(t.start.v == 0);
+      CHECK(t.start.gamma == 0);
+      CHECK(t.goal.v == 0);
+      CHECK(t.goal.gamma == 0);
+      const int type = safety_goal_type(t.goal);
+      REQUIRE(type >= 0);
+      CHECK(type >= previous_type);  // grouped by type, in table order
+      previous_type = type;
+      ++per_type[static_cast<std::size_t>(type)];
+      CHECK_FALSE(car_collides(vc, d.maps[0], t.start));
+      CHECK_FALSE(car_collides(vc, d.maps[0], t.goal));
+    }
+    CHECK(per_type == spread_evenly(static_cast<int>(tasks.size()), kSafetyGoalTypes));
+  }
+}
+
+TEST_CASE("safety 70/35: ten and five tasks of each goal type") {
+  const Dataset d = generate_dataset(GenerateOptions{Layout::safety, 1, 70, 35, false});
+  std::vector<int> train(kSafetyGoalTypes, 0), val(kSafetyGoalTypes, 0);
+  for (const Task& t : d.train) ++train[static_cast<std::size_t>(safety_goal_type(t.goal))];
+  for (const Task& t : d.val) ++val[static_cast<std::size_t>(safety_goal_type(t.goal))];
+  CHECK(train == std::vector<int>(kSafetyGoalTypes, 10));
+  CHECK(val == std::vector<int>(kSafetyGoalTypes, 5));
+}
+
+TEST_CASE("polamp12 tasks: grid, ranges, distances, even over maps, all clear") {
+  const bool bounds = GENERATE(false, true);
+  GenerateOptions opt{Layout::polamp12, 11, 1200, 240, bounds};
+  const Dataset d = generate_dataset(opt);
+  CHECK(d.name == "polamp12");
+  CHECK(d.provenance == std::string("navenv-dataset generate --layout polamp12 --seed 11 --train "
+                                    "1200 --val 240") +
+                            (bounds ? " --bounds" : ""));
+  REQUIRE(d.maps.size() == 12);
+  const VehicleConfig vc;
+  std::set<long> steer_degrees, goal_kmh;
+  std::vector<double> distances;
+  int negative_headings = 0;
+  for (const Split split : {Split::train, Split::val}) {
+    const auto& tasks = d.tasks(split);
+    std::vector<int> per_map(12, 0);
+    int previous_map = 0;
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      INFO(split_name(split) << " task " << i);
+      const Task& t = tasks[i];
+      REQUIRE(t.map >= 0);
+      REQUIRE(t.map < 12);
+      CHECK(t.map >= previous_map);  // map 0's tasks first, in map order
+      previous_map = t.map;
+      ++per_map[static_cast<std::size_t>(t.map)];
+      for (const double c : {t.start.x, t.start.y, t.goal.x, t.goal.y}) {
+        CHECK(is_integer(c));
+        CHECK(c >= 3);
+        CHECK(c <= 37);
+      }
+      for (const double h : {t.start.theta, t.goal.theta}) {
+        CHECK(h > -kPi);
+        CHECK(h <= kPi);
+        negative_headings += h < 0;
+      }
+      CHECK(t.start.v == 0);
+      const double deg = t.start.gamma * 180.0 / kPi;
+      CHECK_THAT(deg, WithinAbs(std::round(deg), 1e-9));
+      CHECK(std::abs(deg) <= 10 + 1e-9);
+      steer_degrees.insert(std::lround(deg));
+      const double kmh = t.goal.v * 3.6;
+      CHECK_THAT(kmh, WithinAbs(std::round(kmh), 1e-9));
+      CHECK(kmh >= 0);
+      CHECK(kmh <= 10 + 1e-9);
+      CHECK(t.goal.v <= vc.v_max);
+      goal_kmh.insert(std::lround(kmh));
+      CHECK(t.goal.gamma == 0);
+      const double dist = std::hypot(t.goal.x - t.start.x, t.goal.y - t.start.y);
+      CHECK(dist >= 10);
+      CHECK(dist <= 37);
+      distances.push_back(dist);
+      const Map& map = d.maps[static_cast<std::size_t>(t.map)];
+      CHECK_FALSE(car_collides(vc, map, t.start));
+      CHECK_FALSE(car_collides(vc, map, t.goal));
+    }
+    CHECK(per_map == std::vector<int>(12, split == Split::train ? 100 : 20));
+  }
+  // The draws cover their ranges: all 21 steering angles, all 11 goal speeds, both signs.
+  CHECK(steer_degrees.size() == 21);
+  CHECK(goal_kmh.size() == 11);
+  CHECK(negative_headings > 1000);
+  CHECK(negative_headings < 1880);
+  // Spec: reference start-goal distances have a median of about 20 m.
+  std::nth_element(distances.begin(), distances.begin() + static_cast<long>(distances.size() / 2),
+                   distances.end());
+  const double median = distances[distances.size() / 2];
+  CHECK(median > 16);
+  CHECK(median < 24);
+}
+
+TEST_CASE("generation is deterministic: same seed same bytes, other seed other bytes") {
+  const Layout layout = GENERATE(Layout::safety, Layout::polamp12);
+  GenerateOptions opt;
+  opt.layout = layout;
+  opt.seed = 42;
+  opt.train = 140;
+  opt.val = 28;
+  const std::string a = dataset_to_string(generate_dataset(opt));
+  const std::string b = dataset_to_string(generate_dataset(opt));
+  CHECK(a == b);
+  GenerateOptions other = opt;
+  other.seed = 43;
+  CHECK(dataset_to_string(generate_dataset(other)) != a);
+
+  SECTION("train and val come from separate streams") {
+    GenerateOptions more_val = opt;
+    more_val.val = 56;
+    const Dataset d1 = generate_dataset(opt), d2 = generate_dataset(more_val);
+    REQUIRE(d1.train.size() == d2.train.size());
+    for (std::size_t i = 0; i < d1.train.size(); ++i) {
+      CHECK(d1.train[i].start.x == d2.train[i].start.x);
+      CHECK(d1.train[i].goal.x == d2.train[i].goal.x);
+      CHECK(d1.train[i].goal.y == d2.train[i].goal.y);
+    }
+  }
+}
+
+TEST_CASE("a generated dataset survives save, load and validation unchanged") {
+  const Layout layout = GENERATE(Layout::safety, Layout::polamp12);
+  const Dataset d = generate_dataset(GenerateOptions{layout, 5, 24, 12, false});
+  const std::string text = dataset_to_string(d);
+  const Dataset back = dataset_from_json(nlohmann::json::parse(text), "generated");
+  CHECK(dataset_to_string(back) == text);
+  CHECK(dataset_hash(back) == dataset_hash(d));
+}
+
+TEST_CASE("the shipped datasets regenerate to the same bytes from their recorded command") {
+  const std::string name = GENERATE(as<std::string>{}, "safety", "polamp12");
+  const std::string path = std::string(NAVENV_SOURCE_DIR) + "/datasets/" + name + ".json";
+  INFO(path);
+  const std::string shipped = read_file(path);
+  const Dataset d = load_dataset(path);
+  CHECK(d.name == name);
+  if (name == "safety") {
+    CHECK(d.train.size() == 70);
+    CHECK(d.val.size() == 35);
+  } else {
+    CHECK(d.train.size() == 1200);
+    CHECK(d.val.size() == 240);
+  }
+  // The provenance is "navenv-dataset generate --layout L --seed S --train N --val M [--bounds]".
+  std::istringstream words(d.provenance);
+  std::string program, command, layout_flag, layout, seed_flag, train_flag, val_flag, rest;
+  std::uint64_t seed = 0;
+  int n_train = 0, n_val = 0;
+  words >> program >> command >> layout_flag >> layout >> seed_flag >> seed >> train_flag >>
+      n_train >> val_flag >> n_val;
+  REQUIRE(words);
+  REQUIRE(program == "navenv-dataset");
+  REQUIRE(command == "generate");
+  REQUIRE(layout_flag == "--layout");
+  REQUIRE(seed_flag == "--seed");
+  REQUIRE(train_flag == "--train");
+  REQUIRE(val_flag == "--val");
+  words >> rest;
+  GenerateOptions opt;
+  opt.layout = parse_layout(layout);
+  opt.seed = seed;
+  opt.train = n_train;
+  opt.val = n_val;
+  opt.bounds = rest == "--bounds";
+  CHECK(opt.bounds == (d.provenance.find("--bounds") != std::string::npos));
+  CHECK(generate_command(opt) == d.provenance);
+  CHECK(dataset_to_string(generate_dataset(opt)) == shipped);
+
+  SECTION("the seed in scripts/make_datasets.sh is the recorded one") {
+    const std::string script = read_file(std::string(NAVENV_SOURCE_DIR) + "/scripts/make_datasets.sh");
+    CHECK(script.find(d.provenance.substr(std::string("navenv-dataset ").size())) !=
+          std::string::npos);
+  }
+}
+
+TEST_CASE("bad generator options are refused") {
+  CHECK_THROWS_WITH(generate_dataset(GenerateOptions{Layout::safety, 1, 0, 35, false}),
+                    Catch::Contains("--train must be at least 1"));
+  CHECK_THROWS_WITH(generate_dataset(GenerateOptions{Layout::safety, 1, 70, -1, false}),
+                    Catch::Contains("--val must be at least 0"));
+  CHECK_THROWS_WITH(generate_dataset(GenerateOptions{Layout::safety, 1, 70, 35, true}),
+                    Catch::Contains("polamp12 layout only"));
+  CHECK_THROWS_WITH(parse_layout("maze"), Catch::Contains("unknown layout 'maze'"));
+  CHECK(parse_layout("safety") == Layout::safety);
+  CHECK(parse_layout("polamp12") == Layout::polamp12);
+}

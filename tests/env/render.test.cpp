@@ -1,0 +1,201 @@
+// Tests of env/src/render.cpp: the SVG holds the expected elements with the right geometry.
+#include <catch2/catch.hpp>
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "navenv/env/render.hpp"
+#include "navenv/env/scenario.hpp"
+
+using namespace navenv;
+
+namespace {
+
+// One obstacle 8.75 m ahead of the start's body centre (x 11.25 -> face at x 20), one behind
+// at an angle, and a bounded second map.
+const char* kScene = R"({
+  "format": "navenv-dataset", "format_version": 1, "name": "render-scene", "version": 1,
+  "maps": [
+    {"obstacles": [
+      {"cx": 22, "cy": 10, "theta": 0, "half_length": 2, "half_width": 3},
+      {"cx": 4, "cy": 16, "theta": 0.5, "half_length": 1.5, "half_width": 1}]},
+    {"obstacles": [{"cx": 10, "cy": 10, "theta": 0, "half_length": 1, "half_width": 1}],
+     "bounds": {"xmin": 0, "ymin": 0, "xmax": 30, "ymax": 20}}],
+  "splits": {
+    "train": [
+      {"map": 0, "start": {"x": 10, "y": 10, "theta": 0, "v": 0, "gamma": 0},
+       "goal": {"x": 15, "y": 2, "theta": -1.5707963267948966, "v": 0, "gamma": 0}}],
+    "val": [
+      {"map": 1, "start": {"x": 3, "y": 3, "theta": 0, "v": 0, "gamma": 0},
+       "goal": {"x": 25, "y": 15, "theta": 0, "v": 0, "gamma": 0}}]}
+})";
+
+Scenario make_scenario() {
+  return Scenario(dataset_from_json(nlohmann::json::parse(kScene), "render-scene"), EnvConfig{});
+}
+
+std::size_t count(const std::string& s, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t pos = s.find(what); pos != std::string::npos; pos = s.find(what, pos + 1)) ++n;
+  return n;
+}
+
+// The text of the first element group with the given id, up to its closing tag.
+std::string group(const std::string& svg, const std::string& id) {
+  const std::size_t start = svg.find("<g id=\"" + id + "\"");
+  REQUIRE(start != std::string::npos);
+  int depth = 0;
+  for (std::size_t pos = start;;) {
+    const std::size_t open = svg.find("<g", pos + 1), close = svg.find("</g>", pos + 1);
+    REQUIRE(close != std::string::npos);
+    if (open != std::string::npos && open < close) {
+      ++depth;
+      pos = open;
+    } else {
+      if (depth == 0) return svg.substr(start, close + 4 - start);
+      --depth;
+      pos = close;
+    }
+  }
+}
+
+std::string straight_run(double x0, int steps) {
+  std::string s;
+  for (int k = 0; k < steps; ++k)
+    s += "{\"step\":" + std::to_string(k) + ",\"x\":" + std::to_string(x0 + 0.2 * k) +
+         ",\"y\":10,\"theta\":0,\"v\":2,\"gamma\":0,\"reward\":-1}\n";
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("a task without trajectory: obstacles, margins, cars, lidar, legend, scale bar") {
+  const Scenario sc = make_scenario();
+  const std::string svg = render_task_svg(sc, Split::train, 0, {});
+  CHECK(svg.rfind("<?xml", 0) == 0);
+  CHECK(svg.find("<svg xmlns=\"http://www.w3.org/2000/svg\"") != std::string::npos);
+  CHECK(svg.size() > 100);
+  CHECK(svg.substr(svg.size() - 7) == "</svg>\n");
+  CHECK(count(svg, "<g") == count(svg, "</g>"));
+
+  const std::string obstacles = group(svg, "obstacles");
+  CHECK(count(obstacles, "class=\"obstacle\"") == 2);
+  CHECK(count(obstacles, "rotate(") == 1);  // only the tilted one
+  // The axis-aligned block: 4 x 6 m at 16 px/m.
+  CHECK(obstacles.find("width=\"64.00\" height=\"96.00\"") != std::string::npos);
+
+  const std::string margins = group(svg, "safety-margin");
+  CHECK(count(margins, "class=\"margin\"") == 2);
+  CHECK(margins.find("stroke-dasharray") != std::string::npos);
+  // 0.5 m rounded offset: (4 + 1) x (6 + 1) m with 0.5 m (8 px) corners.
+  CHECK(margins.find("width=\"80.00\" height=\"112.00\" rx=\"8.00\" ry=\"8.00\"") !=
+        std::string::npos);
+
+  CHECK(count(group(svg, "start"), "class=\"car start-car\"") == 1);
+  const std::string goal = group(svg, "goal");
+  CHECK(count(goal, "class=\"car goal-car\"") == 1);
+  CHECK(goal.find("class=\"goal-tolerance\"") != std::string::npos);
+  CHECK(goal.find("r=\"24.00\"") != std::string::npos);  // 1.5 m tolerance
+  // A car is 3.8 x 2 m.
+  CHECK(group(svg, "start").find("width=\"60.80\" height=\"32.00\"") != std::string::npos);
+
+  const std::string lidar = group(svg, "lidar-0");
+  CHECK(count(lidar, "class=\"ray\"") == 39);
+  // Ray 0 from the body centre (11.25, 10) hits the block face at x = 20.
+  CHECK(lidar.find("class=\"ray\" data-range=\"8.75\"") != std::string::npos);
+  CHECK(count(lidar, "data-range=\"10.00\"") > 0);  // rays that hit nothing end at range_max
+  CHECK(count(lidar, "class=\"hit\"") == 39 - count(lidar, "data-range=\"10.00\""));
+
+  const std::string legend = group(svg, "legend");
+  for (const char* entry : {"obstacle", "safety margin 0.5 m", "start", "goal (tolerance 1.5 m)",
+                            "39 lidar rays"})
+    CHECK(legend.find(entry) != std::string::npos);
+  const std::string bar = group(svg, "scale-bar");
+  CHECK(bar.find("data-metres=\"5\"") != std::string::npos);
+  CHECK(bar.find(">5 m</text>") != std::string::npos);
+  CHECK(svg.find("render-scene - train task 0 (map 0)") != std::string::npos);
+  CHECK(svg.find("id=\"bounds\"") == std::string::npos);
+}
+
+TEST_CASE("bounds are drawn when the map has them") {
+  const Scenario sc = make_scenario();
+  const std::string svg = render_task_svg(sc, Split::val, 0, {});
+  CHECK(svg.find("id=\"bounds\"") != std::string::npos);
+  CHECK(svg.find("width=\"480.00\" height=\"320.00\" fill=\"none\"") != std::string::npos);
+}
+
+TEST_CASE("two trajectories: own colours, labels, cars every few steps, lidar of last poses") {
+  const Scenario sc = make_scenario();
+  Trajectory a = parse_trajectory_jsonl(straight_run(10, 25), "a.jsonl", "PPO");
+  Trajectory b = parse_trajectory_jsonl(straight_run(10, 12), "b.jsonl", "LPPO <safe> & sound");
+  REQUIRE(a.states.size() == 25);
+  CHECK(a.outcome.empty());
+  b = parse_trajectory_jsonl(straight_run(10, 11) +
+                                 "{\"step\":11,\"x\":12.2,\"y\":10,\"theta\":0,\"outcome\":\"timeout\"}\n",
+                             "b.jsonl", "LPPO <safe> & sound");
+  CHECK(b.outcome == "timeout");
+  CHECK(a.states[24].x == Approx(14.8));
+  CHECK(a.states[3].v == 2);
+  RenderOptions opt;
+  opt.car_every = 10;
+  const std::string svg = render_task_svg(sc, Split::train, 0, {a, b}, opt);
+
+  const std::string t0 = group(svg, "trajectory-0"), t1 = group(svg, "trajectory-1");
+  CHECK(count(t0, "class=\"car traj-car") == 3 + 1);  // steps 0, 10, 20 and the last
+  CHECK(count(t0, "traj-car last") == 1);
+  CHECK(count(t1, "class=\"car traj-car") == 2 + 1);
+  CHECK(count(t0, "<polyline class=\"path\"") == 1);
+  CHECK(count(t0, "class=\"heading\"") == 4);
+  CHECK(count(t0, "stroke=\"#1f77b4\"") > 0);
+  CHECK(count(t1, "stroke=\"#d62728\"") > 0);
+  CHECK(count(t0, "stroke=\"#d62728\"") == 0);
+  // 25 points in the path polyline.
+  const std::size_t p = t0.find("points=\"", t0.find("class=\"path\""));
+  REQUIRE(p != std::string::npos);
+  const std::string points = t0.substr(p + 8, t0.find('"', p + 8) - p - 8);
+  CHECK(count(points, ",") == 25);
+
+  // The last pose of PPO is at x = 14.8: ray 0 from body centre 16.05 reaches x = 20.
+  const std::string l0 = group(svg, "lidar-0");
+  CHECK(l0.find("class=\"ray\" data-range=\"3.95\"") != std::string::npos);
+  CHECK(count(group(svg, "lidar-1"), "class=\"ray\"") == 39);
+
+  const std::string legend = group(svg, "legend");
+  CHECK(legend.find("PPO (25 poses)") != std::string::npos);
+  CHECK(legend.find("LPPO &lt;safe&gt; &amp; sound (timeout, 12 poses)") != std::string::npos);
+  CHECK(svg.find("<safe>") == std::string::npos);
+
+  SECTION("no lidar when asked") {
+    opt.lidar = false;
+    CHECK(render_task_svg(sc, Split::train, 0, {a}, opt).find("class=\"ray\"") == std::string::npos);
+  }
+}
+
+TEST_CASE("rendering is deterministic") {
+  const Scenario sc = make_scenario();
+  const Trajectory a = parse_trajectory_jsonl(straight_run(10, 30), "a", "x");
+  CHECK(render_task_svg(sc, Split::train, 0, {a}) == render_task_svg(sc, Split::train, 0, {a}));
+}
+
+TEST_CASE("bad render input gives clear errors") {
+  const Scenario sc = make_scenario();
+  CHECK_THROWS_WITH(render_task_svg(sc, Split::train, 1, {}),
+                    Catch::Contains("task 1 out of range: split train of dataset render-scene has 1 tasks"));
+  CHECK_THROWS_AS(render_task_svg(sc, Split::val, -1, {}), std::out_of_range);
+  CHECK_THROWS_AS(render_task_svg(sc, Split::train, 0, {Trajectory{"empty", {}, ""}}),
+                  std::invalid_argument);
+
+  CHECK_THROWS_WITH(parse_trajectory_jsonl("{\"x\":1,\"y\":2,\"theta\":0}\n{\"x\":1,\"theta\":0}\n", "run.jsonl"),
+                    Catch::Contains("run.jsonl: line 2: missing field 'y'"));
+  CHECK_THROWS_WITH(parse_trajectory_jsonl("\n{\"x\":1,\"y\":2,\"theta\":0}\n{oops\n", "run.jsonl"),
+                    Catch::Contains("run.jsonl: line 3: invalid JSON"));
+  CHECK_THROWS_WITH(parse_trajectory_jsonl("{\"x\":\"1\",\"y\":2,\"theta\":0}\n", "run.jsonl"),
+                    Catch::Contains("run.jsonl: line 1: field 'x' is not a number"));
+  CHECK_THROWS_WITH(parse_trajectory_jsonl("[1,2]\n", "run.jsonl"),
+                    Catch::Contains("run.jsonl: line 1: expected a JSON object"));
+  CHECK_THROWS_WITH(parse_trajectory_jsonl("\n\n", "run.jsonl"),
+                    Catch::Contains("run.jsonl: no trajectory lines"));
+  CHECK_THROWS_WITH(load_trajectory_jsonl("/nonexistent/run.jsonl"),
+                    Catch::Contains("/nonexistent/run.jsonl: cannot open trajectory"));
+}
