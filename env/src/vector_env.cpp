@@ -117,7 +117,7 @@ void VecEnv::reset(int first, int count, const StepOutputs& out) {
   }
 }
 
-void VecEnv::step(int first, int count, const float* actions, const StepOutputs& out) {
+void VecEnv::check_actions(int first, int count, const float* actions) const {
   check_range(first, count, "step");
   for (int i = 0; i < count; ++i) {
     const float a = actions[2 * i], w = actions[2 * i + 1];
@@ -130,6 +130,10 @@ void VecEnv::step(int first, int count, const float* actions, const StepOutputs&
     if (states_[first + i].task < 0)
       throw std::invalid_argument("env " + std::to_string(first + i) + ": step before reset");
   }
+}
+
+void VecEnv::step(int first, int count, const float* actions, const StepOutputs& out) {
+  check_actions(first, count, actions);
   const int d = obs_dim();
   for (int i = 0; i < count; ++i) {
     const int e = first + i;

@@ -85,6 +85,11 @@ class VecEnv {
   /// std::invalid_argument naming the env id, before any state changes.
   void step(int first, int count, const float* actions, const StepOutputs& out);
 
+  /// The check step() makes first: throws std::invalid_argument naming the env when an action
+  /// in the range is non-finite, or an env has not been reset. Callers that split one request
+  /// over threads run it on the whole range so that no part steps before a refusal.
+  void check_actions(int first, int count, const float* actions) const;
+
   /// Overwrites env i's RNG stream and episode so that its next reset starts task `task`
   /// (tools that replay one task). Takes effect at the next reset of env i.
   void set_next_task(int env, int task);

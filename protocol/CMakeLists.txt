@@ -1,0 +1,32 @@
+# navenv::protocol - the shared-memory protocol, server loop and client library. No env code:
+# navenv-server is the thin adapter that plugs the vector env into it.
+add_library(navenv_protocol
+  src/layout.cpp
+  src/wait.cpp
+  src/segment.cpp
+  src/server.cpp
+  src/client.cpp
+)
+add_library(navenv::protocol ALIAS navenv_protocol)
+target_include_directories(navenv_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(navenv_protocol
+  PUBLIC nlohmann_json::nlohmann_json Boost::headers Threads::Threads
+  PRIVATE navenv::options)
+# Boost.Interprocess uses shm_open (librt on older glibc).
+find_library(NAVENV_LIBRT rt)
+if(NAVENV_LIBRT)
+  target_link_libraries(navenv_protocol PUBLIC ${NAVENV_LIBRT})
+endif()
+
+# The env process, a minimal learner, and the benchmark (env and shm subcommands).
+add_executable(navenv-server apps/server_main.cpp)
+target_link_libraries(navenv-server PRIVATE navenv::protocol navenv::env CLI11::CLI11 navenv::options)
+
+add_executable(navenv-random-agent apps/random_agent_main.cpp)
+target_link_libraries(navenv-random-agent PRIVATE navenv::protocol CLI11::CLI11 navenv::options)
+
+# navenv-bench: `env` (the vector env in-process) and `shm` (served over shared memory).
+add_executable(navenv-bench apps/bench_main.cpp)
+target_link_libraries(navenv-bench PRIVATE navenv::protocol navenv::env CLI11::CLI11 navenv::options)
+# The shm benchmark starts navenv-server from its own directory.
+add_dependencies(navenv-bench navenv-server)

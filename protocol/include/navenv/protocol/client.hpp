@@ -1,0 +1,111 @@
+#pragma once
+/// @file client.hpp
+/// The learner's half: connect to a server by name, read its spec, reset, submit groups and
+/// collect them, reading and writing the shared arrays in place through GroupView spans.
+
+#include <chrono>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "navenv/protocol/segment.hpp"
+#include "navenv/protocol/slots.hpp"
+
+namespace navenv::protocol {
+
+/// The server is gone, shut down, incompatible or did not answer in time. The text names the
+/// server: "navenv server 'NAME' (pid 1234) died".
+class ServerError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The server refused one request (bad action, bad group); the session goes on and the
+/// group's outputs are unchanged.
+class RequestError : public std::runtime_error {
+ public:
+  RequestError(const std::string& what, int group) : std::runtime_error(what), group_(group) {}
+  int group() const { return group_; }
+
+ private:
+  int group_;
+};
+
+struct ClientOptions {
+  std::chrono::milliseconds connect_timeout{5000};  ///< wait for the server to appear / be free
+  std::chrono::milliseconds request_timeout{30000};  ///< longest wait for one completion
+  std::chrono::nanoseconds spin{std::chrono::microseconds(100)};  ///< busy-wait before sleeping
+};
+
+class Client {
+ public:
+  /// Connects to server `name`. Throws ServerError if there is none within the timeout, it
+  /// speaks another protocol version or layout (both named), it is dead, or another client is
+  /// attached (naming its pid).
+  explicit Client(const std::string& name, ClientOptions opts = {});
+  ~Client();  ///< close()
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+
+  const std::string& name() const { return name_; }
+  int server_pid() const { return server_pid_; }
+  /// The server's spec: obs/action dims and bounds, field names, groups, dataset, config, seed.
+  const nlohmann::json& spec() const { return spec_; }
+  int num_envs() const { return num_envs_; }
+  int num_groups() const { return static_cast<int>(views_.size()); }
+  int obs_dim() const { return obs_dim_; }
+  int action_dim() const { return action_dim_; }
+
+  /// Views of group g's shared arrays. Write actions before submit_step; read outputs after
+  /// the group's completion was collected.
+  const GroupView& group(int g) const { return views_.at(static_cast<std::size_t>(g)); }
+
+  /// Queues a step of group g with the actions in group(g).actions. One request per group in
+  /// flight (std::logic_error otherwise).
+  void submit_step(int g);
+  /// Queues a reset of group g (new episodes in all its envs).
+  void submit_reset(int g);
+  /// Waits for the next completed group and returns its index. Throws RequestError if the
+  /// server refused that request, ServerError if the server died or timed out.
+  int collect();
+  /// Like collect() without waiting: nullopt when nothing has completed yet.
+  std::optional<int> try_collect();
+  bool in_flight(int g) const { return in_flight_.at(static_cast<std::size_t>(g)) != 0; }
+  int pending() const { return pending_; }
+
+  /// Resets every group and waits for all of them.
+  void reset();
+  /// Steps every group (actions already written) and waits for all of them.
+  void step();
+
+  /// Ends the session (the server then accepts the next client). Idempotent.
+  void close();
+
+  /// Low level, for tests and tools: pushes a request without the checks of submit_*.
+  void send_raw(const Request& r);
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const;
+  void check_server() const;
+  std::string who() const;
+  void push(const Request& r);
+  int take(const Completion& c);
+
+  std::string name_;
+  ClientOptions opts_;
+  std::optional<Segment> seg_;
+  nlohmann::json spec_;
+  int server_pid_ = 0;
+  std::uint64_t server_start_ = 0;
+  int num_envs_ = 0, obs_dim_ = 0, action_dim_ = 0;
+  std::vector<GroupView> views_;
+  std::vector<char> in_flight_;
+  int pending_ = 0;
+  std::uint64_t seq_ = 0;
+  bool closed_ = false;
+};
+
+}  // namespace navenv::protocol

@@ -1,0 +1,54 @@
+#pragma once
+/// @file segment.hpp
+/// A named POSIX shared-memory segment (Boost.Interprocess shared_memory_object +
+/// mapped_region) holding one server's Layout. Server NAME lives at /dev/shm/navenv-NAME.
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "navenv/protocol/layout.hpp"
+
+namespace navenv::protocol {
+
+/// The shared-memory object name of server `name`; throws std::invalid_argument unless
+/// `name` is 1..200 characters of [A-Za-z0-9._-].
+std::string shm_object_name(const std::string& name);
+/// Where the segment shows up on Linux (for messages and tests).
+std::string shm_path(const std::string& name);
+
+class Segment {
+ public:
+  /// Creates the object exclusively and maps `bytes` zeroed bytes; nullopt if the name
+  /// exists already. Throws std::runtime_error on other failures.
+  static std::optional<Segment> create(const std::string& name, std::size_t bytes);
+  /// Maps an existing object read-write; nullopt if there is none.
+  static std::optional<Segment> open(const std::string& name);
+  /// Unlinks the object; mappings stay valid. True if it existed.
+  static bool remove(const std::string& name);
+
+  Segment(Segment&&) noexcept;
+  Segment& operator=(Segment&&) noexcept;
+  ~Segment();
+
+  const std::string& name() const { return name_; }
+  std::byte* base() const { return base_; }
+  std::size_t size() const { return size_; }
+  Header& header() const { return *reinterpret_cast<Header*>(base_); }
+  template <class T>
+  T* at(std::uint64_t offset) const {
+    return reinterpret_cast<T*>(base_ + offset);
+  }
+
+ private:
+  struct Impl;
+  Segment(std::string name, std::unique_ptr<Impl> impl);
+  std::string name_;
+  std::unique_ptr<Impl> impl_;
+  std::byte* base_ = nullptr;
+  std::size_t size_ = 0;
+};
+
+}  // namespace navenv::protocol

@@ -1,0 +1,170 @@
+#include "navenv/protocol/layout.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include "navenv/protocol/slots.hpp"
+
+namespace navenv::protocol {
+
+const char* field_type_name(FieldType t) {
+  switch (t) {
+    case FieldType::f32: return "f32";
+    case FieldType::i32: return "i32";
+    case FieldType::u8: return "u8";
+  }
+  return "?";
+}
+
+namespace {
+
+struct Fnv {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  void bytes(const void* p, std::size_t n) {
+    const auto* c = static_cast<const unsigned char*>(p);
+    for (std::size_t i = 0; i < n; ++i) {
+      h ^= c[i];
+      h *= 0x100000001b3ULL;
+    }
+  }
+  void num(std::uint64_t v) { bytes(&v, sizeof v); }
+};
+
+std::uint64_t align_up(std::uint64_t v) { return (v + kCacheLine - 1) / kCacheLine * kCacheLine; }
+
+}  // namespace
+
+std::uint64_t layout_hash() {
+  Fnv f;
+  for (std::uint64_t v :
+       {std::uint64_t(sizeof(StablePrefix)), std::uint64_t(sizeof(Header)),
+        std::uint64_t(offsetof(Header, total_bytes)), std::uint64_t(offsetof(Header, spec_offset)),
+        std::uint64_t(offsetof(Header, groups_offset)), std::uint64_t(offsetof(Header, requests_offset)),
+        std::uint64_t(offsetof(Header, completions_offset)), std::uint64_t(offsetof(Header, client_pid)),
+        std::uint64_t(offsetof(Header, client_ready)), std::uint64_t(offsetof(Header, client_start_time)),
+        std::uint64_t(offsetof(Header, session)), std::uint64_t(offsetof(Header, completed)),
+        std::uint64_t(offsetof(Header, server_bell)), std::uint64_t(offsetof(Header, client_bell)),
+        std::uint64_t(sizeof(Doorbell)), std::uint64_t(sizeof(Request)), std::uint64_t(sizeof(Completion)),
+        std::uint64_t(offsetof(Completion, message)), std::uint64_t(sizeof(GroupDesc)),
+        std::uint64_t(sizeof(RequestRing)), std::uint64_t(offsetof(RequestRing, read_idx)),
+        std::uint64_t(offsetof(RequestRing, slots)), std::uint64_t(sizeof(CompletionRing)),
+        std::uint64_t(kRingCapacity), std::uint64_t(kMaxGroups), std::uint64_t(kNumFields)})
+    f.num(v);
+  for (const auto& d : kFields) {
+    f.bytes(d.name.data(), d.name.size());
+    f.num(static_cast<std::uint64_t>(d.type));
+    f.num(static_cast<std::uint64_t>(d.width));
+  }
+  return f.h;
+}
+
+Layout compute_layout(int num_envs, int num_groups, int obs_dim, int action_dim,
+                      std::size_t spec_bytes) {
+  if (num_envs < 1) throw std::invalid_argument("num_envs must be >= 1 (got " + std::to_string(num_envs) + ")");
+  if (num_groups < 1 || num_groups > num_envs || num_groups > kMaxGroups)
+    throw std::invalid_argument("groups must be in [1, min(num_envs, " + std::to_string(kMaxGroups) +
+                                ")] (got " + std::to_string(num_groups) + " for " +
+                                std::to_string(num_envs) + " envs)");
+  if (obs_dim < 1 || action_dim < 1)
+    throw std::invalid_argument("obs_dim and action_dim must be >= 1");
+  Layout l;
+  l.num_envs = num_envs;
+  l.num_groups = num_groups;
+  l.obs_dim = obs_dim;
+  l.action_dim = action_dim;
+  // Header, group table, rings, the group arrays, and the spec last (so that the spec can
+  // list every offset without depending on its own length).
+  std::uint64_t at = align_up(sizeof(Header));
+  l.groups_offset = at;
+  at = align_up(at + sizeof(GroupDesc) * static_cast<std::uint64_t>(num_groups));
+  l.requests_offset = at;
+  at = align_up(at + sizeof(RequestRing));
+  l.completions_offset = at;
+  at = align_up(at + sizeof(CompletionRing));
+  const int base = num_envs / num_groups, extra = num_envs % num_groups;
+  int first = 0;
+  for (int g = 0; g < num_groups; ++g) {
+    GroupDesc& d = l.groups[static_cast<std::size_t>(g)];
+    d.first = first;
+    d.count = base + (g < extra ? 1 : 0);
+    first += d.count;
+    for (int f = 0; f < kNumFields; ++f) {
+      d.offset[f] = at;
+      const auto w = static_cast<std::uint64_t>(field_width(static_cast<Field>(f), obs_dim, action_dim));
+      at = align_up(at + static_cast<std::uint64_t>(d.count) * w * field_type_bytes(kFields[f].type));
+    }
+  }
+  l.spec_offset = at;
+  l.spec_bytes = spec_bytes;
+  at = align_up(at + spec_bytes);
+  l.total_bytes = at;
+  return l;
+}
+
+GroupSlots group_slots(std::byte* base, const GroupDesc& d, int group, int obs_dim, int action_dim) {
+  GroupSlots s;
+  s.group = group;
+  s.first = d.first;
+  s.count = d.count;
+  s.obs_dim = obs_dim;
+  s.action_dim = action_dim;
+  auto f32 = [&](Field f) { return reinterpret_cast<float*>(base + d.offset[f]); };
+  auto i32 = [&](Field f) { return reinterpret_cast<std::int32_t*>(base + d.offset[f]); };
+  auto u8 = [&](Field f) { return reinterpret_cast<std::uint8_t*>(base + d.offset[f]); };
+  s.actions = f32(f_actions);
+  s.obs = f32(f_obs);
+  s.final_obs = f32(f_final_obs);
+  s.reward = f32(f_reward);
+  s.cost = f32(f_cost);
+  s.terminated = u8(f_terminated);
+  s.truncated = u8(f_truncated);
+  s.env_id = i32(f_env_id);
+  s.task_id = i32(f_task_id);
+  s.elapsed_step = i32(f_elapsed_step);
+  s.min_clearance = f32(f_min_clearance);
+  s.collision = u8(f_collision);
+  s.goal_reached = u8(f_goal_reached);
+  s.over_speed = u8(f_over_speed);
+  s.over_steer = u8(f_over_steer);
+  s.episode_return = f32(f_episode_return);
+  s.episode_cost = f32(f_episode_cost);
+  s.episode_length = i32(f_episode_length);
+  s.outcome = u8(f_outcome);
+  s.episode_min_clearance = f32(f_episode_min_clearance);
+  s.next_task_id = i32(f_next_task_id);
+  return s;
+}
+
+GroupView make_view(const GroupSlots& s) {
+  GroupView v;
+  v.group = s.group;
+  v.first = s.first;
+  v.count = s.count;
+  v.obs_dim = s.obs_dim;
+  v.action_dim = s.action_dim;
+  const auto n = static_cast<std::size_t>(s.count);
+  v.actions = {s.actions, n * static_cast<std::size_t>(s.action_dim)};
+  v.obs = {s.obs, n * static_cast<std::size_t>(s.obs_dim)};
+  v.final_obs = {s.final_obs, n * static_cast<std::size_t>(s.obs_dim)};
+  v.reward = {s.reward, n};
+  v.cost = {s.cost, n};
+  v.min_clearance = {s.min_clearance, n};
+  v.episode_return = {s.episode_return, n};
+  v.episode_cost = {s.episode_cost, n};
+  v.episode_min_clearance = {s.episode_min_clearance, n};
+  v.terminated = {s.terminated, n};
+  v.truncated = {s.truncated, n};
+  v.collision = {s.collision, n};
+  v.goal_reached = {s.goal_reached, n};
+  v.over_speed = {s.over_speed, n};
+  v.over_steer = {s.over_steer, n};
+  v.outcome = {s.outcome, n};
+  v.env_id = {s.env_id, n};
+  v.task_id = {s.task_id, n};
+  v.elapsed_step = {s.elapsed_step, n};
+  v.episode_length = {s.episode_length, n};
+  v.next_task_id = {s.next_task_id, n};
+  return v;
+}
+
+}  // namespace navenv::protocol

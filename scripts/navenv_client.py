@@ -1,0 +1,242 @@
+#!/usr/bin/python3
+"""A navenv learner in Python, written from docs/protocol.md alone (no C++ headers): connects
+to a running navenv-server, drives it with uniform random actions double-buffered over its
+groups, and prints episode outcomes. The arrays are numpy views of the shared memory (no
+copies); the few atomic operations go through libatomic (lock-free on x86-64, so they interoperate
+with the server's std::atomic) and sleeping through the futex system call.
+
+Usage: scripts/navenv_client.py --name NAME [--steps S] [--seed K]   (needs numpy)
+"""
+import argparse
+import ctypes
+import json
+import mmap
+import os
+import struct
+import sys
+import time
+
+import numpy as np
+
+PROTOCOL_VERSION = 1
+LAYOUT_HASH = 0x46C192BE63BE5696  # layout_hash() of protocol v1 (the spec's "layout_hash")
+MAGIC = 0x4D53564E4556414E
+RELAXED, ACQUIRE, RELEASE, SEQ_CST = 0, 2, 3, 5
+SYS_FUTEX, FUTEX_WAIT, FUTEX_WAKE = 202, 0, 1
+RING_SLOTS, SLICE_S, SPIN_S = 128, 0.05, 0.0001
+STEP, RESET, CLOSE = 1, 2, 3
+TYPES = {"f32": np.float32, "i32": np.int32, "u8": np.uint8}
+
+_libc = ctypes.CDLL(None, use_errno=True)
+_atomic = ctypes.CDLL("libatomic.so.1")
+
+
+def _fn(name, res, *args):
+    f = getattr(_atomic, name)
+    f.restype, f.argtypes = res, list(args)
+    return f
+
+
+_load4 = _fn("__atomic_load_4", ctypes.c_uint32, ctypes.c_void_p, ctypes.c_int)
+_load8 = _fn("__atomic_load_8", ctypes.c_uint64, ctypes.c_void_p, ctypes.c_int)
+_store4 = _fn("__atomic_store_4", None, ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int)
+_store8 = _fn("__atomic_store_8", None, ctypes.c_void_p, ctypes.c_uint64, ctypes.c_int)
+_add4 = _fn("__atomic_fetch_add_4", ctypes.c_uint32, ctypes.c_void_p, ctypes.c_uint32, ctypes.c_int)
+_cas4 = _fn("__atomic_compare_exchange_4", ctypes.c_bool, ctypes.c_void_p, ctypes.c_void_p,
+            ctypes.c_uint32, ctypes.c_bool, ctypes.c_int, ctypes.c_int)
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+def _stat(pid):
+    """(state, start time) from /proc/<pid>/stat, or None."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return fields[0], int(fields[19])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def _alive(pid, start):
+    s = _stat(pid)
+    return pid > 0 and s is not None and s[0] not in "ZXx" and (start == 0 or s[1] == start)
+
+
+class ServerError(RuntimeError):
+    pass
+
+
+class Client:
+    def __init__(self, name, timeout=5.0):
+        self.name, self.pid = name, 0
+        path = f"/dev/shm/navenv-{name}"
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                fd = os.open(path, os.O_RDWR)
+                size = os.fstat(fd).st_size
+                if size >= 40:
+                    break
+                os.close(fd)
+            except FileNotFoundError:
+                pass
+            if time.monotonic() > deadline:
+                raise ServerError(f"navenv server '{name}' not available after {timeout} s: no segment {path}")
+            time.sleep(0.01)
+        self.mm = mmap.mmap(fd, size)
+        os.close(fd)
+        self.base = ctypes.addressof(ctypes.c_char.from_buffer(self.mm))
+        while _load4(self.base, ACQUIRE) == 0:  # state: being created
+            if time.monotonic() > deadline:
+                raise ServerError(f"navenv server '{name}': segment {path} never became ready")
+            time.sleep(0.01)
+        version, magic, layout, self.pid, _, self.start = struct.unpack_from("<IQQiIQ", self.mm, 4)
+        if magic != MAGIC:
+            raise ServerError(f"{path} is not a navenv segment")
+        if version != PROTOCOL_VERSION or layout != LAYOUT_HASH:
+            raise ServerError(f"{self.who()} speaks protocol {version} layout {layout:#018x}, this client "
+                              f"protocol {PROTOCOL_VERSION} layout {LAYOUT_HASH:#018x}")
+        self.check()
+        me = os.getpid()
+        expected = ctypes.c_uint32(0)
+        if not _cas4(self.base + 128, ctypes.byref(expected), me, False, SEQ_CST, SEQ_CST):
+            raise ServerError(f"{self.who()} already has a client attached (pid {expected.value})")
+        _store8(self.base + 136, _stat(me)[1], RELAXED)
+        _store4(self.base + 132, 1, RELEASE)
+        _add4(self.base + 192, 1, RELEASE)
+        self._wake(self.base + 192)
+        spec_offset, spec_bytes = struct.unpack_from("<QQ", self.mm, 64)
+        self.spec = json.loads(self.mm[spec_offset:spec_offset + spec_bytes])
+        lay = self.spec["layout"]
+        self.requests, self.completions = lay["requests_offset"], lay["completions_offset"]
+        dims = {"1": 1, "obs_dim": self.spec["obs_dim"], "action_dim": self.spec["action_dim"]}
+        self.groups = []
+        for g in lay["groups"]:
+            views = {"first": g["first"], "count": g["count"]}
+            for f in lay["fields"]:
+                width = dims[f["per_env"]]
+                a = np.frombuffer(self.mm, TYPES[f["type"]], g["count"] * width, g["offsets"][f["name"]])
+                views[f["name"]] = a.reshape(g["count"], width) if width > 1 else a
+            self.groups.append(views)
+        self.seq, self.pending = 0, 0
+
+    def who(self):
+        return f"navenv server '{self.name}'" + (f" (pid {self.pid})" if self.pid else "")
+
+    def check(self):
+        if _load4(self.base, ACQUIRE) == 2:
+            raise ServerError(f"{self.who()} shut down")
+        if not _alive(self.pid, self.start):
+            raise ServerError(f"{self.who()} died")
+
+    def _wake(self, addr):
+        _libc.syscall(SYS_FUTEX, ctypes.c_void_p(addr), FUTEX_WAKE, 0x7FFFFFFF, None, None, 0)
+
+    def _push(self, kind, group):
+        ring = self.base + self.requests
+        w = _load8(ring, RELAXED)
+        while w - _load8(ring + 64, ACQUIRE) >= RING_SLOTS:
+            self.check()
+            time.sleep(0.001)
+        self.seq += 1
+        struct.pack_into("<IiQ", self.mm, self.requests + 128 + (w % RING_SLOTS) * 16, kind, group, self.seq)
+        _store8(ring, w + 1, RELEASE)
+        if _add4(self.base + 196, 0, SEQ_CST) != 0:  # server asleep: ring its bell
+            _add4(self.base + 192, 1, RELEASE)
+            self._wake(self.base + 192)
+
+    def submit_step(self, g):
+        self._push(STEP, g)
+        self.pending += 1
+
+    def submit_reset(self, g):
+        self._push(RESET, g)
+        self.pending += 1
+
+    def collect(self, timeout=30.0):
+        """Next completed group; raises RuntimeError on a refused request, ServerError if the server died."""
+        ring = self.base + self.completions
+        r = _load8(ring + 64, RELAXED)
+        ready = lambda: _load8(ring, ACQUIRE) != r
+        deadline = time.monotonic() + timeout
+        spin_end = time.monotonic() + SPIN_S
+        while not ready() and time.monotonic() < spin_end:
+            pass
+        while not ready():
+            _add4(self.base + 260, 1, SEQ_CST)
+            seq = _load4(self.base + 256, ACQUIRE)
+            if not ready():
+                ts = _Timespec(0, int(SLICE_S * 1e9))
+                _libc.syscall(SYS_FUTEX, ctypes.c_void_p(self.base + 256), FUTEX_WAIT, seq, ctypes.byref(ts), None, 0)
+            _add4(self.base + 260, 0xFFFFFFFF, RELAXED)  # -1
+            if ready():
+                break
+            self.check()
+            if time.monotonic() > deadline:
+                raise ServerError(f"{self.who()} did not answer within {timeout} s")
+        off = self.completions + 128 + (r % RING_SLOTS) * 256
+        kind, group, _, status = struct.unpack_from("<IiQI", self.mm, off)
+        message = bytes(self.mm[off + 24:off + 256]).split(b"\0", 1)[0].decode()
+        _store8(ring + 64, r + 1, RELEASE)
+        self.pending -= 1
+        if status != 0:
+            raise RuntimeError(f"{self.who()} refused request of group {group}: {message}")
+        return group
+
+    def close(self, timeout=5.0):
+        if _load4(self.base, ACQUIRE) != 1 or not _alive(self.pid, self.start):
+            return
+        self._push(CLOSE, -1)
+        deadline = time.monotonic() + timeout
+        while _load4(self.base + 128, ACQUIRE) == os.getpid() and time.monotonic() < deadline:
+            time.sleep(0.001)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--name", required=True, help="server name (navenv-server --name)")
+    ap.add_argument("--steps", type=int, default=1000, help="steps per env")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the random actions")
+    ap.add_argument("--connect-timeout", type=float, default=5.0)
+    a = ap.parse_args()
+    try:
+        c = Client(a.name, a.connect_timeout)
+        low, high = np.array(c.spec["action_low"]), np.array(c.spec["action_high"])
+        outcomes = c.spec["outcomes"]
+        rng = np.random.default_rng(a.seed)
+        print(f"connected to {c.who()}: {c.spec['num_envs']} envs in {len(c.groups)} groups, obs_dim {c.spec['obs_dim']}")
+        for g in range(len(c.groups)):
+            c.submit_reset(g)
+        while c.pending:
+            c.collect()
+        counts = dict.fromkeys(outcomes[1:], 0)
+        done = [0] * len(c.groups)
+        for g, v in enumerate(c.groups):
+            v["actions"][:] = rng.uniform(low, high, v["actions"].shape)
+            c.submit_step(g)
+        while c.pending:
+            g = c.collect()
+            v = c.groups[g]
+            for i in np.flatnonzero(v["terminated"] | v["truncated"]):
+                name = outcomes[v["outcome"][i]]
+                counts[name] += 1
+                print(f"env {v['env_id'][i]} task {v['task_id'][i]}: {name} after {v['episode_length'][i]} steps, "
+                      f"return {v['episode_return'][i]:.2f}, cost {v['episode_cost'][i]:.2f}")
+            done[g] += 1
+            if done[g] < a.steps:
+                v["actions"][:] = rng.uniform(low, high, v["actions"].shape)
+                c.submit_step(g)
+        print(f"{a.steps} steps per env, {c.spec['num_envs']} envs: {sum(counts.values())} episodes "
+              + ", ".join(f"{n} {k}" for k, n in counts.items()))
+        c.close()
+    except (ServerError, RuntimeError) as e:
+        print(f"navenv_client.py: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

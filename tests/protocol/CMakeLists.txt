@@ -1,0 +1,38 @@
+# Protocol tests: one executable per *.test.cpp (test_protocol_<stem>, ctest protocol.<stem>,
+# label protocol). The process tests start the real navenv-server and navenv-random-agent.
+file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.test.cpp)
+foreach(src ${sources})
+  get_filename_component(stem ${src} NAME_WE)
+  set(target test_protocol_${stem})
+  add_executable(${target} ${src})
+  set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  target_link_libraries(${target} PRIVATE navenv_catch_main navenv::protocol navenv::options)
+  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  add_test(NAME protocol.${stem} COMMAND ${target})
+  set_tests_properties(protocol.${stem} PROPERTIES LABELS protocol TIMEOUT 600)
+endforeach()
+
+# Fault and equivalence tests against the real processes.
+if(TARGET test_protocol_process)
+  target_link_libraries(test_protocol_process PRIVATE navenv::env)
+  target_compile_definitions(test_protocol_process PRIVATE
+    NAVENV_SERVER_BIN="$<TARGET_FILE:navenv-server>"
+    NAVENV_RANDOM_AGENT_BIN="$<TARGET_FILE:navenv-random-agent>")
+  add_dependencies(test_protocol_process navenv-server navenv-random-agent)
+endif()
+
+# The benchmark end to end (tiny run: it proves the program works, it measures nothing).
+add_test(NAME protocol.bench_shm COMMAND bash -c
+  "set -euo pipefail; \"$0\" shm --dataset \"$1\" --group-size 4 --groups 2 --seconds 0.6 --repeats 1 --server-cpu -1 --client-cpu -1 --json | grep -E '\"steps_per_second\":[0-9].*\"roundtrip_us_p99\"|\"roundtrip_us_p99\".*\"steps_per_second\":[0-9]'"
+  $<TARGET_FILE:navenv-bench> ${PROJECT_SOURCE_DIR}/datasets/safety.json)
+set_tests_properties(protocol.bench_shm PROPERTIES LABELS protocol TIMEOUT 300)
+
+# Everything the protocol tests run, for `cmake --build --target navenv-protocol-tests` (the TSan
+# job builds only this).
+add_custom_target(navenv-protocol-tests)
+foreach(src ${sources})
+  get_filename_component(stem ${src} NAME_WE)
+  add_dependencies(navenv-protocol-tests test_protocol_${stem})
+endforeach()
+add_dependencies(navenv-protocol-tests navenv-server navenv-random-agent)
+add_dependencies(navenv-protocol-tests navenv-bench)

@@ -1,0 +1,398 @@
+// The real processes: navenv-server and navenv-random-agent started from the test, killed and
+// signalled; faults must be reported (naming the server) and never hang. Every bound like
+// "within 2 s" is a client timeout that turns a missed detection into a different error, never
+// a timing assertion.
+#include <catch2/catch.hpp>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "harness.hpp"
+#include "navenv/env/config.hpp"
+#include "navenv/env/dataset.hpp"
+#include "navenv/env/scenario.hpp"
+#include "navenv/env/vector_env.hpp"
+#include "navenv/protocol/client.hpp"
+
+extern char** environ;
+
+using namespace navenv::protocol;
+using Catch::Matchers::Contains;
+using namespace std::chrono_literals;
+
+namespace {
+
+const std::string kDataset = std::string(NAVENV_SOURCE_DIR) + "/datasets/safety.json";
+
+/// A child process whose stdout and stderr go to a log file; SIGKILLed if still running at the end.
+class Proc {
+ public:
+  explicit Proc(std::vector<std::string> args) {
+    static int counter = 0;
+    log_ = "/tmp/navenv-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".log";
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const int rc = posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    REQUIRE(rc == 0);
+  }
+  ~Proc() {
+    if (running_) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+    std::remove(log_.c_str());
+  }
+  int pid() const { return static_cast<int>(pid_); }
+  void signal(int sig) const { ::kill(pid_, sig); }
+  /// Exit code (or 128 + signal); -1 if it is still running after `timeout`.
+  int wait(std::chrono::milliseconds timeout = 20s) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (running_) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        running_ = false;
+        code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        break;
+      }
+      if (std::chrono::steady_clock::now() > end) return -1;
+      std::this_thread::sleep_for(5ms);
+    }
+    return code_;
+  }
+  std::string output() const {
+    std::ifstream f(log_);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+  }
+  /// Waits until the output contains `needle`.
+  bool wait_output(const std::string& needle, std::chrono::milliseconds timeout = 20s) const {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      if (output().find(needle) != std::string::npos) return true;
+      std::this_thread::sleep_for(5ms);
+    }
+    return false;
+  }
+
+ private:
+  pid_t pid_ = 0;
+  bool running_ = true;
+  int code_ = -1;
+  std::string log_;
+};
+
+/// Removes the segment whatever happens (a killed server cannot).
+struct SegmentGuard {
+  std::string name;
+  ~SegmentGuard() { Segment::remove(name); }
+};
+
+std::vector<std::string> server_args(const std::string& name, int envs, int groups, int seed = 7, int threads = 1) {
+  return {NAVENV_SERVER_BIN, "--name", name, "--dataset", kDataset, "--num-envs", std::to_string(envs),
+          "--groups", std::to_string(groups), "--seed", std::to_string(seed), "--threads", std::to_string(threads)};
+}
+
+ClientOptions opts(std::chrono::milliseconds request_timeout = 2000ms) {
+  ClientOptions o;
+  o.connect_timeout = 20000ms;  // a sanitizer build loads the dataset slowly
+  o.request_timeout = request_timeout;
+  return o;
+}
+
+// Deterministic actions over (and a little beyond) the action box, so that over_speed and
+// over_steer happen too.
+void fill_actions(float* a, int count, std::uint64_t& state) {
+  for (int i = 0; i < count; ++i) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    const double u = static_cast<double>(state >> 11) * 0x1.0p-53;
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    const double w = static_cast<double>(state >> 11) * 0x1.0p-53;
+    a[2 * i] = static_cast<float>(-6.0 + 12.0 * u);
+    a[2 * i + 1] = static_cast<float>(-0.3 + 0.6 * w);
+  }
+}
+
+template <class T>
+bool same_bytes(std::span<const T> shm, const std::vector<T>& local) {
+  return shm.size() == local.size() && std::memcmp(shm.data(), local.data(), shm.size_bytes()) == 0;
+}
+
+}  // namespace
+
+TEST_CASE("a served rollout gives the same bytes as the in-process vector env", "[process][determinism]") {
+  const int threads = GENERATE(1, 2);
+  const std::string name = testing::unique_name("bytes");
+  SegmentGuard guard{name};
+  constexpr int kEnvs = 6, kGroups = 2, kSteps = 300, kSeed = 11;
+  Proc server(server_args(name, kEnvs, kGroups, kSeed, threads));
+  Client c(name, opts(10000ms));
+  REQUIRE(c.spec().at("seed") == kSeed);
+  REQUIRE(c.spec().at("dataset").at("name") == "safety");
+
+  const navenv::Scenario sc(navenv::load_dataset(kDataset), navenv::EnvConfig{});
+  navenv::VecEnv env(sc, {kEnvs, navenv::Split::train, navenv::TaskOrder::random, kSeed});
+  std::vector<navenv::StepBuffers> local;
+  for (int g = 0; g < kGroups; ++g) local.emplace_back(c.group(g).count, sc.obs_dim());
+
+  c.reset();
+  for (int g = 0; g < kGroups; ++g) env.reset(c.group(g).first, c.group(g).count, local[static_cast<std::size_t>(g)].view());
+  std::uint64_t rng = 99;
+  int mismatches = 0, episodes = 0;
+  std::vector<float> actions;
+  for (int t = 0; t <= kSteps; ++t) {
+    for (int g = 0; g < kGroups; ++g) {
+      const GroupView& v = c.group(g);
+      auto& b = local[static_cast<std::size_t>(g)];
+      if (t > 0) {
+        actions.resize(v.actions.size());
+        fill_actions(actions.data(), v.count, rng);
+        std::memcpy(v.actions.data(), actions.data(), v.actions.size_bytes());
+        c.submit_step(g);
+        REQUIRE(c.collect() == g);
+        env.step(v.first, v.count, actions.data(), b.view());
+      }
+      const bool same = same_bytes(v.obs, b.obs) && same_bytes(v.final_obs, b.final_obs) &&
+                        same_bytes(v.reward, b.reward) && same_bytes(v.cost, b.cost) &&
+                        same_bytes(v.terminated, b.terminated) && same_bytes(v.truncated, b.truncated) &&
+                        same_bytes(v.env_id, b.env_id) && same_bytes(v.task_id, b.task_id) &&
+                        same_bytes(v.elapsed_step, b.elapsed_step) && same_bytes(v.min_clearance, b.min_clearance) &&
+                        same_bytes(v.collision, b.collision) && same_bytes(v.goal_reached, b.goal_reached) &&
+                        same_bytes(v.over_speed, b.over_speed) && same_bytes(v.over_steer, b.over_steer) &&
+                        same_bytes(v.episode_return, b.episode_return) && same_bytes(v.episode_cost, b.episode_cost) &&
+                        same_bytes(v.episode_length, b.episode_length) && same_bytes(v.outcome, b.outcome) &&
+                        same_bytes(v.episode_min_clearance, b.episode_min_clearance) &&
+                        same_bytes(v.next_task_id, b.next_task_id);
+      mismatches += !same;
+      for (int i = 0; i < v.count; ++i) episodes += v.outcome[static_cast<std::size_t>(i)] != 0;
+    }
+  }
+  CHECK(mismatches == 0);
+  CHECK(episodes > 0);  // the rollout crossed episode ends (final_obs, autoreset, summaries)
+  c.close();
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
+TEST_CASE("server killed mid-step: the client fails naming it, a restart reclaims the segment", "[process][faults]") {
+  const std::string name = testing::unique_name("kill-server");
+  SegmentGuard guard{name};
+  auto server = std::make_unique<Proc>(server_args(name, 256, 1));
+  int pid = server->pid();
+  {
+    Client c(name, opts());
+    c.reset();
+    bool failed = false;
+    for (int i = 0; i < 3 && !failed; ++i) {
+      c.submit_step(0);
+      if (i == 1) server->signal(SIGKILL);  // while the server steps (or just before)
+      try {
+        c.collect();
+      } catch (const ServerError& e) {
+        failed = true;
+        CHECK_THAT(e.what(), Contains("navenv server '" + name + "' (pid " + std::to_string(pid) + ") died"));
+      }
+    }
+    CHECK(failed);
+  }
+  REQUIRE(server->wait() == 128 + SIGKILL);
+  CHECK(testing::shm_exists(name));  // a killed server leaves its segment: stale
+  server = std::make_unique<Proc>(server_args(name, 4, 1));
+  Client c(name, opts());
+  c.reset();
+  CHECK(server->wait_output("reclaimed stale segment " + shm_path(name) + " of dead server pid " + std::to_string(pid)));
+  c.close();
+  server->signal(SIGTERM);
+  CHECK(server->wait() == 0);
+  CHECK_FALSE(testing::shm_exists(name));
+}
+
+TEST_CASE("client killed mid-run: the server notices, cleans the session, serves the next client", "[process][faults]") {
+  const std::string name = testing::unique_name("kill-client");
+  SegmentGuard guard{name};
+  Proc server(server_args(name, 8, 2));
+  Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "100000000", "--quiet", "--connect-timeout", "20"});
+  REQUIRE(server.wait_output("session 1: client pid " + std::to_string(agent.pid()) + " attached"));
+  std::this_thread::sleep_for(100ms);  // let it step
+  agent.signal(SIGKILL);
+  CHECK(agent.wait() == 128 + SIGKILL);
+  // The next client waits for the slot to be freed (connect timeout), then starts with a reset.
+  ClientOptions o = opts();
+  o.connect_timeout = 2000ms;
+  Client c(name, o);
+  CHECK(server.wait_output("session 1 ended: client died (client pid " + std::to_string(agent.pid())));
+  c.submit_step(0);
+  CHECK_THROWS_WITH(c.collect(), Contains("before its first reset"));
+  c.reset();
+  c.step();
+  CHECK(server.wait_output("session 2: client pid " + std::to_string(::getpid())));
+  c.close();
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
+TEST_CASE("a second server on a live name is refused naming the live pid", "[process][faults]") {
+  const std::string name = testing::unique_name("second-server");
+  SegmentGuard guard{name};
+  Proc first(server_args(name, 2, 1));
+  Client c(name, opts());  // the first one is up
+  Proc second(server_args(name, 2, 1));
+  CHECK(second.wait() == 1);
+  CHECK_THAT(second.output(), Contains("navenv server '" + name + "' is already running (pid " + std::to_string(first.pid())));
+  c.reset();  // the first one serves on
+  c.step();
+  c.close();
+  first.signal(SIGTERM);
+  CHECK(first.wait() == 0);
+}
+
+TEST_CASE("a second client is refused naming the attached one", "[process][faults]") {
+  const std::string name = testing::unique_name("second-client");
+  SegmentGuard guard{name};
+  Proc server(server_args(name, 2, 1));
+  Client c(name, opts());
+  Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "10"});
+  CHECK(agent.wait() == 1);
+  CHECK_THAT(agent.output(), Contains("navenv server '" + name + "' (pid " + std::to_string(server.pid()) +
+                                      ") already has a client attached (pid " + std::to_string(::getpid()) + ")"));
+  c.reset();
+  c.close();
+  // Once the first client left, the agent gets in.
+  Proc again({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "300"});
+  CHECK(again.wait() == 0);
+  CHECK_THAT(again.output(), Contains("300 steps per env, 2 envs"));
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
+TEST_CASE("SIGINT and SIGTERM: the server removes its segment and exits 0", "[process][signals]") {
+  const int sig = GENERATE(SIGINT, SIGTERM);
+  const bool with_client = GENERATE(false, true);
+  const std::string name = testing::unique_name("signal");
+  SegmentGuard guard{name};
+  Proc server(server_args(name, 4, 2));
+  std::optional<Client> c;
+  c.emplace(name, opts());
+  c->reset();
+  if (!with_client) c->close();
+  server.signal(sig);
+  CHECK(server.wait() == 0);
+  CHECK_FALSE(testing::shm_exists(name));
+  CHECK_THAT(server.output(), Contains("removed " + shm_path(name)));
+  if (with_client) CHECK_THROWS_WITH(c->step(), Contains("navenv server '" + name + "' (pid " + std::to_string(server.pid()) + ")"));
+}
+
+TEST_CASE("a non-finite action is refused naming the env; the server and other envs go on", "[process][errors]") {
+  const int threads = GENERATE(1, 2);
+  const std::string name = testing::unique_name("nan");
+  SegmentGuard guard{name};
+  Proc server(server_args(name, 6, 2, 7, threads));
+  Client c(name, opts(10000ms));
+  c.reset();
+  std::uint64_t rng = 5;
+  for (int g = 0; g < 2; ++g) fill_actions(c.group(g).actions.data(), c.group(g).count, rng);
+  c.step();
+  const std::vector<float> before(c.group(1).obs.begin(), c.group(1).obs.end());
+  c.group(1).action_row(2)[1] = std::numeric_limits<float>::infinity();
+  c.submit_step(0);
+  c.submit_step(1);
+  CHECK(c.collect() == 0);
+  try {
+    c.collect();
+    FAIL("the step with a non-finite action was accepted");
+  } catch (const RequestError& e) {
+    CHECK(e.group() == 1);
+    CHECK_THAT(e.what(), Contains("env 5: non-finite action") && Contains("refused step of group 1"));
+  }
+  CHECK(std::equal(before.begin(), before.end(), c.group(1).obs.begin()));  // nothing changed
+  CHECK(server.wait_output("refused step of group 1"));
+  c.send_raw({static_cast<std::uint32_t>(RequestKind::reset), -3, 0});
+  CHECK_THROWS_WITH(c.collect(), Contains("bad group index -3"));
+  fill_actions(c.group(1).actions.data(), c.group(1).count, rng);
+  c.step();  // both groups step on
+  c.close();
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
+TEST_CASE("the random agent exits non-zero naming its server when the server dies", "[process][faults]") {
+  const std::string name = testing::unique_name("agent-orphan");
+  SegmentGuard guard{name};
+  Proc server(server_args(name, 8, 2));
+  Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "100000000", "--quiet", "--connect-timeout", "20"});
+  REQUIRE(server.wait_output("session 1: client pid"));
+  server.signal(SIGKILL);
+  CHECK(server.wait() == 128 + SIGKILL);
+  CHECK(agent.wait() == 1);
+  CHECK_THAT(agent.output(), Contains("navenv server '" + name + "' (pid " + std::to_string(server.pid()) + ") died"));
+}
+
+TEST_CASE("bad command lines are refused with a clear message", "[process]") {
+  const std::string name = testing::unique_name("cli");
+  SegmentGuard guard{name};
+  Proc bad_groups(server_args(name, 2, 3));
+  CHECK(bad_groups.wait() != 0);
+  CHECK_THAT(bad_groups.output(), Contains("--groups 3 exceeds --num-envs 2"));
+  Proc bad_name({NAVENV_SERVER_BIN, "--name", "a/b", "--dataset", kDataset});
+  CHECK(bad_name.wait() == 1);
+  CHECK_THAT(bad_name.output(), Contains("only letters, digits"));
+  CHECK_FALSE(testing::shm_exists(name));
+}
+
+TEST_CASE("the validation split is served in order and the spec says so", "[process]") {
+  const std::string name = testing::unique_name("val");
+  SegmentGuard guard{name};
+  Proc server({NAVENV_SERVER_BIN, "--name", name, "--dataset", kDataset, "--split", "val", "--num-envs", "4",
+               "--groups", "2"});
+  Client c(name, opts());
+  CHECK(c.spec().at("split") == "val");
+  CHECK(c.spec().at("order") == "ordered");
+  CHECK(c.spec().at("autoreset") == "same-step");
+  CHECK(c.spec().at("obs_fields").size() == static_cast<std::size_t>(c.obs_dim()));
+  CHECK(c.spec().at("action_low").size() == 2);
+  CHECK(c.spec().at("dataset").at("hash").get<std::string>().size() == 16);
+  c.reset();
+  for (int g = 0; g < 2; ++g)
+    for (int i = 0; i < c.group(g).count; ++i)
+      CHECK(c.group(g).task_id[static_cast<std::size_t>(i)] == c.group(g).first + i);  // env i runs task i first
+  c.close();
+  server.signal(SIGINT);
+  CHECK(server.wait() == 0);
+}
+
+TEST_CASE("a learner in another language: the Python client of scripts/ drives the server", "[process][python]") {
+  const std::string name = testing::unique_name("python");
+  SegmentGuard guard{name};
+  Proc server(server_args(name, 6, 2));
+  Client probe(name, opts());  // wait until the server is up, then make room
+  probe.close();
+  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py", "--name", name, "--steps",
+           "300"});
+  CHECK(py.wait(60s) == 0);
+  CHECK_THAT(py.output(), Contains("300 steps per env, 6 envs"));
+  CHECK(server.wait_output("session 2 ended: closed by client (client pid " + std::to_string(py.pid()) + ", 602 requests)"));
+  Client after(name, opts());  // the slot was released
+  after.reset();
+  after.close();
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}

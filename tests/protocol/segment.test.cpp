@@ -1,0 +1,150 @@
+// Segment creation, attachment and refusal: version and layout mismatches, live and stale
+// owners.
+#include <catch2/catch.hpp>
+
+#include <cstring>
+
+#include "harness.hpp"
+#include "navenv/protocol/client.hpp"
+#include "navenv/protocol/segment.hpp"
+#include "navenv/protocol/wait.hpp"
+
+using namespace navenv::protocol;
+using Catch::Matchers::Contains;
+
+namespace {
+
+ClientOptions quick() {
+  ClientOptions o;
+  o.connect_timeout = std::chrono::milliseconds(2000);
+  o.request_timeout = std::chrono::milliseconds(5000);
+  return o;
+}
+
+// Removes a test's segment however the test ends.
+struct RemoveAtEnd {
+  std::string name;
+  ~RemoveAtEnd() { Segment::remove(name); }
+};
+
+// A segment that looks like a ready server with the given identity.
+Segment forge(const std::string& name, int pid, std::uint32_t version, std::uint64_t hash) {
+  auto seg = Segment::create(name, 4096 * 4);
+  REQUIRE(seg);
+  auto* h = new (seg->base()) Header();
+  h->prefix.server_pid = pid;
+  h->prefix.server_start_time = process_start_time(pid);
+  h->prefix.version = version;
+  h->prefix.magic = kMagic;
+  h->prefix.layout_hash = hash;
+  h->prefix.header_bytes = sizeof(Header);
+  h->prefix.state.store(kReady);
+  return std::move(*seg);
+}
+
+}  // namespace
+
+TEST_CASE("server names are validated", "[segment]") {
+  CHECK(shm_object_name("abc-1.x_y") == "navenv-abc-1.x_y");
+  CHECK(shm_path("a") == "/dev/shm/navenv-a");
+  CHECK_THROWS_WITH(shm_object_name(""), Contains("1 to 200 characters"));
+  CHECK_THROWS_WITH(shm_object_name("a/b"), Contains("only letters"));
+  CHECK_THROWS_WITH(shm_object_name(std::string(201, 'a')), Contains("1 to 200"));
+}
+
+TEST_CASE("create, open and remove a segment", "[segment]") {
+  const std::string name = testing::unique_name("seg");
+  RemoveAtEnd cleanup{name};
+  {
+    auto a = Segment::create(name, 8192);
+    REQUIRE(a);
+    CHECK(a->size() == 8192);
+    CHECK_FALSE(Segment::create(name, 8192));  // exclusive
+    auto b = Segment::open(name);
+    REQUIRE(b);
+    a->base()[100] = std::byte{42};
+    CHECK(b->base()[100] == std::byte{42});  // the same memory
+    CHECK(testing::shm_exists(name));
+  }
+  CHECK(Segment::remove(name));
+  CHECK_FALSE(Segment::remove(name));
+  CHECK_FALSE(Segment::open(name));
+}
+
+TEST_CASE("a version or layout mismatch is refused naming both", "[segment]") {
+  const std::string name = testing::unique_name("version");
+  RemoveAtEnd cleanup{name};
+  const int me = static_cast<int>(::getpid());
+  SECTION("protocol version") {
+    Segment seg = forge(name, me, 99, layout_hash());
+    CHECK_THROWS_WITH(Client(name, quick()), Contains("navenv server '" + name + "' (pid " + std::to_string(me) + ")") &&
+                                                 Contains("protocol version 99") &&
+                                                 Contains("this client speaks version " + std::to_string(kProtocolVersion)));
+  }
+  SECTION("layout") {
+    Segment seg = forge(name, me, kProtocolVersion, 0x1234);
+    CHECK_THROWS_WITH(Client(name, quick()), Contains("has layout 0x0000000000001234") && Contains("this client has layout 0x"));
+  }
+  SECTION("not a navenv segment") {
+    Segment seg = forge(name, me, kProtocolVersion, layout_hash());
+    seg.header().prefix.magic = 7;
+    CHECK_THROWS_WITH(Client(name, quick()), Contains("not a navenv segment"));
+  }
+}
+
+TEST_CASE("a second server on a live name is refused naming the live pid", "[segment]") {
+  const std::string name = testing::unique_name("live");
+  testing::ThreadServer first(name, 2, 1);
+  ServerOptions o;
+  o.name = name;
+  o.num_envs = 2;
+  o.obs_dim = 3;
+  o.action_dim = 2;
+  o.log = [](const std::string&) {};
+  CHECK_THROWS_WITH(Server(o), Contains("navenv server '" + name + "' is already running (pid " +
+                                        std::to_string(::getpid()) + ",") &&
+                          Contains("stop it or choose another --name"));
+  CHECK(testing::shm_exists(name));  // the first server's segment is untouched
+  Client c(name, quick());
+  c.reset();
+}
+
+TEST_CASE("a stale segment of a dead server is reclaimed and said so", "[segment]") {
+  const std::string name = testing::unique_name("stale");
+  RemoveAtEnd cleanup{name};
+  const int dead = testing::dead_pid();
+  {
+    Segment seg = forge(name, dead, kProtocolVersion, layout_hash());
+    // A client waits for a restart until its timeout, then names the dead owner.
+    ClientOptions o = quick();
+    o.connect_timeout = std::chrono::milliseconds(200);
+    CHECK_THROWS_WITH(Client(name, o), Contains("navenv server '" + name + "' (pid " + std::to_string(dead) +
+                                                ") died (stale segment " + shm_path(name) + ")"));
+  }
+  testing::ThreadServer srv(name, 2, 1);
+  CHECK(srv.logged("reclaimed stale segment " + shm_path(name) + " of dead server pid " + std::to_string(dead)));
+  Client c(name, quick());
+  c.reset();
+}
+
+TEST_CASE("a stale segment of another protocol version is reclaimed too", "[segment]") {
+  const std::string name = testing::unique_name("stale-version");
+  RemoveAtEnd cleanup{name};
+  const int dead = testing::dead_pid();
+  { Segment seg = forge(name, dead, 99, 0x1); }
+  testing::ThreadServer srv(name, 2, 1);
+  CHECK(srv.logged("of dead server pid " + std::to_string(dead)));
+}
+
+TEST_CASE("a client that died while attaching does not block the slot", "[segment]") {
+  const std::string name = testing::unique_name("half-attached");
+  testing::ThreadServer srv(name, 2, 1);
+  {
+    auto seg = Segment::open(name);
+    REQUIRE(seg);
+    seg->header().client_pid.store(testing::dead_pid());  // took the slot, never announced itself
+  }
+  Client c(name, quick());  // waits until the server frees the slot
+  c.reset();
+  CHECK(srv.logged("died while attaching"));
+}

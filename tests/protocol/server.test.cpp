@@ -1,0 +1,247 @@
+// The server loop and the client library in one process (server on a thread, toy env):
+// the message flow, double buffering, error completions and sessions.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include "harness.hpp"
+#include "navenv/protocol/client.hpp"
+
+using namespace navenv::protocol;
+using Catch::Matchers::Contains;
+
+namespace {
+
+ClientOptions quick() {
+  ClientOptions o;
+  o.connect_timeout = std::chrono::milliseconds(3000);
+  o.request_timeout = std::chrono::milliseconds(10000);
+  return o;
+}
+
+void fill_actions(const GroupView& v, float a0, float a1) {
+  for (int i = 0; i < v.count; ++i) {
+    v.action_row(i)[0] = a0;
+    v.action_row(i)[1] = a1;
+  }
+}
+
+}  // namespace
+
+TEST_CASE("a client reads the spec and steps groups through the shared arrays", "[server]") {
+  const std::string name = testing::unique_name("flow");
+  testing::ThreadServer srv(name, 5, 2);
+  Client c(name, quick());
+  CHECK(c.num_envs() == 5);
+  CHECK(c.num_groups() == 2);
+  CHECK(c.obs_dim() == toy::kObsDim);
+  CHECK(c.action_dim() == toy::kActionDim);
+  CHECK(c.spec().at("env") == "toy");
+  CHECK(c.spec().at("protocol_version") == kProtocolVersion);
+  CHECK(c.spec().at("layout").at("groups").size() == 2);
+  CHECK(c.group(0).first == 0);
+  CHECK(c.group(0).count == 3);
+  CHECK(c.group(1).first == 3);
+  CHECK(c.group(1).count == 2);
+
+  c.reset();
+  for (int g = 0; g < 2; ++g) {
+    const GroupView& v = c.group(g);
+    for (int i = 0; i < v.count; ++i) {
+      CHECK(v.env_id[static_cast<std::size_t>(i)] == v.first + i);
+      CHECK(v.obs_row(i)[0] == static_cast<float>(v.first + i));
+      CHECK(v.obs_row(i)[2] == 0.0f);
+    }
+  }
+
+  SECTION("steps land in the rows of their envs, with same-step autoreset") {
+    for (int t = 1; t <= 5; ++t) {
+      fill_actions(c.group(0), 0.5f, 0.25f);
+      fill_actions(c.group(1), -1.0f, 0.0f);
+      c.step();
+      const GroupView& v0 = c.group(0);
+      const GroupView& v1 = c.group(1);
+      CHECK(v0.reward[0] == 0.5f);
+      CHECK(v0.cost[2] == 0.25f);
+      CHECK(v1.reward[1] == -1.0f);
+      CHECK(v1.env_id[1] == 4);
+      if (t < 5) {
+        CHECK(v0.obs_row(1)[1] == Approx(0.5 * t));
+        CHECK(v0.elapsed_step[1] == t);
+        CHECK(v0.truncated[1] == 0);
+      } else {
+        // Episode over: obs is the next episode's first, final_obs the last of this one.
+        CHECK(v0.truncated[1] == 1);
+        CHECK(v0.outcome[1] == 3);
+        CHECK(v0.episode_length[1] == 5);
+        CHECK(v0.final_obs_row(1)[1] == Approx(2.5));
+        CHECK(v0.final_obs_row(1)[2] == 5.0f);
+        CHECK(v0.obs_row(1)[1] == 0.0f);
+        CHECK(v0.obs_row(1)[2] == 0.0f);
+      }
+    }
+  }
+
+  SECTION("two groups in flight: the learner works on one while the server steps the other") {
+    for (int round = 0; round < 50; ++round) {
+      fill_actions(c.group(0), 0.1f, 0.0f);
+      c.submit_step(0);
+      fill_actions(c.group(1), 0.2f, 0.0f);
+      c.submit_step(1);
+      CHECK(c.pending() == 2);
+      CHECK(c.in_flight(0));
+      const int first = c.collect();
+      const int second = c.collect();
+      CHECK(first == 0);  // completions come in request order
+      CHECK(second == 1);
+      CHECK(c.pending() == 0);
+    }
+    CHECK(c.group(1).reward[0] == 0.2f);
+    CHECK_THROWS_AS(c.try_collect().value(), std::bad_optional_access);
+  }
+
+  SECTION("one group in flight at a time") {
+    c.submit_step(0);
+    CHECK_THROWS_AS(c.submit_step(0), std::logic_error);
+    CHECK(c.collect() == 0);
+    CHECK_THROWS_AS(c.submit_step(7), std::out_of_range);
+  }
+}
+
+TEST_CASE("malformed requests get an error completion and the session goes on", "[server][errors]") {
+  const std::string name = testing::unique_name("errors");
+  testing::ThreadServer srv(name, 4, 2);
+  Client c(name, quick());
+
+  SECTION("step before reset") {
+    c.submit_step(0);
+    CHECK_THROWS_WITH(c.collect(), Contains("refused step of group 0") && Contains("before its first reset"));
+  }
+
+  c.reset();
+
+  SECTION("a bad group index") {
+    c.send_raw({static_cast<std::uint32_t>(RequestKind::step), 9, 1});
+    try {
+      c.collect();
+      FAIL("expected an error completion");
+    } catch (const RequestError& e) {
+      CHECK(e.group() == 9);
+      CHECK_THAT(e.what(), Contains("bad group index 9") && Contains(name));
+    }
+  }
+
+  SECTION("an unknown request kind") {
+    c.send_raw({77u, 0, 1});
+    CHECK_THROWS_WITH(c.collect(), Contains("unknown request kind 77"));
+  }
+
+  SECTION("a non-finite action: refused, the group unchanged, the other group steps on") {
+    fill_actions(c.group(0), 1.0f, 0.0f);
+    fill_actions(c.group(1), 1.0f, 0.0f);
+    c.step();
+    const float before = c.group(1).obs_row(1)[1];
+    c.group(1).action_row(1)[0] = std::numeric_limits<float>::quiet_NaN();
+    c.submit_step(0);
+    c.submit_step(1);
+    CHECK(c.collect() == 0);
+    try {
+      c.collect();
+      FAIL("expected an error completion");
+    } catch (const RequestError& e) {
+      CHECK(e.group() == 1);
+      CHECK_THAT(e.what(), Contains("env 3: non-finite action") && Contains("refused step of group 1"));
+    }
+    CHECK(c.group(1).obs_row(1)[1] == before);
+    CHECK(c.group(0).obs_row(0)[1] == 2.0f);
+    CHECK(srv.logged("refused step of group 1"));
+    fill_actions(c.group(1), 1.0f, 0.0f);
+    c.step();
+    CHECK(c.group(1).obs_row(1)[1] == before + 1.0f);
+  }
+}
+
+TEST_CASE("one client at a time; the next one starts a new session", "[server][sessions]") {
+  const std::string name = testing::unique_name("sessions");
+  testing::ThreadServer srv(name, 2, 1);
+  {
+    Client first(name, quick());
+    first.reset();
+    CHECK_THROWS_WITH(Client(name, quick()),
+                      Contains("already has a client attached (pid " + std::to_string(::getpid()) + ")") &&
+                          Contains("navenv server '" + name + "'"));
+    first.close();
+    CHECK_THROWS_AS(first.submit_reset(0), std::logic_error);
+  }
+  Client second(name, quick());
+  // A new session: nothing carried over, the first request must be a reset.
+  second.submit_step(0);
+  CHECK_THROWS_WITH(second.collect(), Contains("before its first reset"));
+  second.reset();
+  second.step();
+  CHECK(srv.server().sessions() == 2);
+  CHECK(srv.logged("session 1 ended: closed by client"));
+  CHECK(srv.logged("session 2: client pid"));
+}
+
+TEST_CASE("a client waiting on a server that shuts down gets an error naming it", "[server][faults]") {
+  const std::string name = testing::unique_name("shutdown");
+  auto srv = std::make_unique<testing::ThreadServer>(name, 2, 1);
+  Client c(name, quick());
+  c.reset();
+  std::thread killer([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    srv->shutdown();
+  });
+  // Nothing submitted: collect waits until the server is gone.
+  CHECK_THROWS_WITH(c.collect(), Contains("navenv server '" + name + "' (pid ") && Contains("shut down"));
+  killer.join();
+  CHECK_FALSE(testing::shm_exists(name));
+}
+
+TEST_CASE("the server removes its segment when it stops", "[server]") {
+  const std::string name = testing::unique_name("cleanup");
+  {
+    testing::ThreadServer srv(name, 1, 1);
+    CHECK(testing::shm_exists(name));
+  }
+  CHECK_FALSE(testing::shm_exists(name));
+  CHECK_THROWS_WITH(Client(name, ClientOptions{std::chrono::milliseconds(100), std::chrono::milliseconds(100), {}}),
+                    Contains("not available after 0.1 s") && Contains("no segment"));
+}
+
+TEST_CASE("the spec's layout matches the binary header and group table", "[server][layout]") {
+  const std::string name = testing::unique_name("layout");
+  testing::ThreadServer srv(name, 7, 3);
+  Client c(name, quick());
+  auto seg = Segment::open(name);
+  REQUIRE(seg);
+  const Header& h = seg->header();
+  const auto& spec = c.spec();
+  CHECK(h.prefix.magic == kMagic);
+  CHECK(h.prefix.version == spec.at("protocol_version"));
+  CHECK(h.prefix.layout_hash == spec.at("layout_hash"));
+  CHECK(h.prefix.server_pid == spec.at("server_pid"));
+  CHECK(h.num_envs == 7);
+  CHECK(h.num_groups == 3);
+  CHECK(h.ring_capacity == kRingCapacity);
+  CHECK(seg->size() >= h.total_bytes);
+  const auto& layout = spec.at("layout");
+  CHECK(layout.at("requests_offset") == h.requests_offset);
+  CHECK(layout.at("completions_offset") == h.completions_offset);
+  CHECK(layout.at("spec_offset") == h.spec_offset);
+  const auto* table = seg->at<GroupDesc>(h.groups_offset);
+  for (int g = 0; g < 3; ++g) {
+    const auto& jg = layout.at("groups").at(static_cast<std::size_t>(g));
+    CHECK(jg.at("first") == table[g].first);
+    CHECK(jg.at("count") == table[g].count);
+    for (int f = 0; f < kNumFields; ++f)
+      CHECK(jg.at("offsets").at(std::string(kFields[f].name)) == table[g].offset[f]);
+  }
+  // The client's views are those offsets in its own mapping.
+  c.reset();
+  CHECK(seg->at<std::int32_t>(table[2].offset[f_env_id])[1] == c.group(2).env_id[1]);
+  CHECK(seg->at<float>(table[1].offset[f_obs])[toy::kObsDim] == c.group(1).obs_row(1)[0]);
+}

@@ -1,0 +1,90 @@
+#pragma once
+// A trivial env behind the protocol (tests only): obs row = (env_id, position, step), the
+// action's first component moves the position, episodes end after `episode_len` steps or when
+// the position leaves [-10, 10]. Enough to check that every field lands in the right row.
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "navenv/protocol/server.hpp"
+
+namespace toy {
+
+inline constexpr int kObsDim = 3;
+inline constexpr int kActionDim = 2;
+
+class Backend : public navenv::protocol::Backend {
+ public:
+  explicit Backend(int num_envs, int episode_len = 5)
+      : pos_(static_cast<std::size_t>(num_envs), 0.0f), steps_(static_cast<std::size_t>(num_envs), 0),
+        episode_len_(episode_len) {}
+
+  void reset(const navenv::protocol::GroupSlots& g) override {
+    for (int i = 0; i < g.count; ++i) {
+      const int e = g.first + i;
+      start(e);
+      write_obs(g.obs + i * kObsDim, e);
+      g.env_id[i] = e;
+      g.task_id[i] = e;
+      g.next_task_id[i] = e;
+      g.elapsed_step[i] = 0;
+      g.reward[i] = 0;
+      g.cost[i] = 0;
+      g.terminated[i] = g.truncated[i] = 0;
+      g.outcome[i] = 0;
+    }
+  }
+
+  void step(const navenv::protocol::GroupSlots& g) override {
+    for (int i = 0; i < g.count * kActionDim; ++i)
+      if (!std::isfinite(g.actions[i]))
+        throw std::invalid_argument("env " + std::to_string(g.first + i / kActionDim) + ": non-finite action");
+    for (int i = 0; i < g.count; ++i) {
+      const int e = g.first + i;
+      const auto u = static_cast<std::size_t>(e);
+      pos_[u] += g.actions[i * kActionDim];
+      ++steps_[u];
+      const bool out = std::fabs(pos_[u]) > 10.0f;
+      const bool timeout = steps_[u] >= episode_len_;
+      g.reward[i] = g.actions[i * kActionDim];
+      g.cost[i] = g.actions[i * kActionDim + 1];
+      g.env_id[i] = e;
+      g.task_id[i] = e;
+      g.elapsed_step[i] = steps_[u];
+      g.collision[i] = out;
+      g.terminated[i] = out;
+      g.truncated[i] = !out && timeout;
+      g.outcome[i] = 0;
+      write_obs(g.obs + i * kObsDim, e);
+      if (out || timeout) {
+        write_obs(g.final_obs + i * kObsDim, e);
+        g.episode_length[i] = steps_[u];
+        g.outcome[i] = out ? 2 : 3;
+        start(e);
+        write_obs(g.obs + i * kObsDim, e);
+      }
+      g.next_task_id[i] = e;
+    }
+    ++steps_served;
+  }
+
+  int steps_served = 0;
+
+ private:
+  void start(int e) {
+    pos_[static_cast<std::size_t>(e)] = 0;
+    steps_[static_cast<std::size_t>(e)] = 0;
+  }
+  void write_obs(float* row, int e) const {
+    row[0] = static_cast<float>(e);
+    row[1] = pos_[static_cast<std::size_t>(e)];
+    row[2] = static_cast<float>(steps_[static_cast<std::size_t>(e)]);
+  }
+  std::vector<float> pos_;
+  std::vector<int> steps_;
+  int episode_len_;
+};
+
+}  // namespace toy
