@@ -1,0 +1,47 @@
+# navenv::agent - the learner (PPO / Lagrangian PPO on Eigen). It depends on neither env/ nor
+# protocol/ (only the header-only navenv::Rng is shared); the apps below link those.
+add_library(navenv_agent
+  src/config.cpp
+  src/mlp.cpp
+  src/policy.cpp
+  src/normalizer.cpp
+  src/gae.cpp
+  src/losses.cpp
+  src/lagrange.cpp
+  src/learner.cpp
+  src/checkpoint.cpp
+)
+add_library(navenv::agent ALIAS navenv_agent)
+target_include_directories(navenv_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  # navenv/env/rng.hpp only: header-only, no link dependency on navenv::env.
+  ${CMAKE_CURRENT_SOURCE_DIR}/../env/include)
+target_link_libraries(navenv_agent PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE navenv::options)
+# No fused multiply-add contraction: a sample's log-prob must be bit-identical whether computed
+# while acting or in the update (the PPO ratio is exactly 1 before the first step).
+target_compile_options(navenv_agent PRIVATE -ffp-contract=off)
+
+# The learner's matrix products are most of a training iteration; AVX2 + FMA speed them up.
+# Off by default so the build runs on any x86-64; the same binary always gives the same bytes.
+option(NAVENV_AGENT_AVX2 "Compile the learner with -mavx2 -mfma" OFF)
+if(NAVENV_AGENT_AVX2)
+  target_compile_options(navenv_agent PUBLIC -mavx2 -mfma)
+endif()
+
+# The apps step envs in-process (navenv::env) or in navenv-server (navenv::protocol, when built).
+add_library(navenv_agent_backend STATIC apps/backend.cpp)
+target_link_libraries(navenv_agent_backend PUBLIC navenv::env PRIVATE navenv::options)
+if(TARGET navenv::protocol)
+  target_link_libraries(navenv_agent_backend PUBLIC navenv::protocol)
+  target_compile_definitions(navenv_agent_backend PUBLIC NAVENV_HAVE_PROTOCOL=1)
+endif()
+foreach(tool train eval)
+  add_executable(navenv-${tool} apps/${tool}_main.cpp)
+  target_link_libraries(navenv-${tool} PRIVATE navenv::agent navenv_agent_backend CLI11::CLI11 navenv::options)
+endforeach()
+if(TARGET navenv-server)
+  add_dependencies(navenv-train navenv-server)
+endif()
+
+add_executable(navenv-agent-bench apps/bench_main.cpp)
+target_link_libraries(navenv-agent-bench PRIVATE navenv::agent CLI11::CLI11 navenv::options)

@@ -1,0 +1,103 @@
+// navenv-agent-bench: learner speed without envs (synthetic rollouts of the real sizes).
+// Prints one JSON object: update throughput (samples per second per epoch), act() per step of
+// a group, and the deterministic policy's per-observation inference; medians over repeats.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <vector>
+
+#include "navenv/agent/checkpoint.hpp"
+#include "navenv/agent/learner.hpp"
+#include "navenv/env/rng.hpp"
+
+using namespace navenv::agent;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+double secs(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"navenv-agent-bench: learner update and inference speed (JSON on stdout)"};
+  std::string config_path;
+  int repeats = 5, obs_dim = 49;
+  app.add_option("--config", config_path, "agent config JSON (default: the built-in defaults)")->check(CLI::ExistingFile);
+  app.add_option("--repeats", repeats, "updates to time (median reported)")->check(CLI::Range(1, 1000))->capture_default_str();
+  app.add_option("--obs-dim", obs_dim, "observation size")->check(CLI::Range(1, 100000))->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  try {
+    AgentConfig cfg;
+    if (!config_path.empty()) {
+      auto j = read_json_file(config_path);
+      j.erase("env");
+      cfg = agent_config_from_json(j, config_path);
+    }
+    cfg.total_steps = static_cast<std::int64_t>(cfg.batch_size()) * (repeats + 2);
+    Learner l(cfg, obs_dim, {-5.0f, -0.2617994f}, {5.0f, 0.2617994f});
+    const int N = cfg.num_envs, G = cfg.groups, g = N / G, T = cfg.rollout_steps;
+    navenv::Rng rng(1);
+    std::vector<float> obs(static_cast<std::size_t>(N) * obs_dim), act(static_cast<std::size_t>(N) * 2),
+        rew(static_cast<std::size_t>(N)), cost(static_cast<std::size_t>(N));
+    std::vector<std::uint8_t> term(static_cast<std::size_t>(N)), trunc(static_cast<std::size_t>(N));
+    std::vector<double> update_sps, act_us, act_mean_us;
+    for (int r = 0; r < repeats + 1; ++r) {  // the first round warms up and is not counted
+      double t_act = 0;
+      for (int t = 0; t < T; ++t)
+        for (int first = 0; first < N; first += g) {
+          for (auto& x : obs) x = static_cast<float>(5.0 * rng.uniform());
+          for (int i = 0; i < g; ++i) {
+            rew[static_cast<std::size_t>(first + i)] = static_cast<float>(rng.normal());
+            cost[static_cast<std::size_t>(first + i)] = static_cast<float>(rng.uniform());
+            term[static_cast<std::size_t>(first + i)] = rng.uniform() < 0.01;
+            trunc[static_cast<std::size_t>(first + i)] = rng.uniform() < 0.004;
+          }
+          const auto a = Clock::now();
+          l.act(first, g, obs.data() + static_cast<std::ptrdiff_t>(first) * obs_dim, act.data() + 2 * first);
+          t_act += secs(a, Clock::now());
+          l.record(first, g, rew.data() + first, cost.data() + first, term.data() + first, trunc.data() + first,
+                   obs.data() + static_cast<std::ptrdiff_t>(first) * obs_dim);
+        }
+      for (int first = 0; first < N; first += g) l.bootstrap(first, g, obs.data() + static_cast<std::ptrdiff_t>(first) * obs_dim);
+      const UpdateStats st = l.update(5.0);
+      if (r == 0) continue;
+      update_sps.push_back(st.samples_per_second);
+      act_us.push_back(1e6 * t_act / (T * G));
+      const auto a = Clock::now();
+      for (int k = 0; k < 1000; ++k) l.policy.act_mean(obs.data(), 1, act.data());
+      act_mean_us.push_back(1e6 * secs(a, Clock::now()) / 1000);
+    }
+    nlohmann::ordered_json out;
+    out["benchmark"] = "navenv-agent-bench";
+    out["config"] = config_path.empty() ? "defaults" : config_path;
+    out["algorithm"] = cfg.uses_cost() ? "lppo" : "ppo";
+    out["obs_dim"] = obs_dim;
+    out["num_envs"] = N;
+    out["groups"] = G;
+    out["batch"] = cfg.batch_size();
+    out["minibatch"] = cfg.minibatch_size();
+    out["epochs"] = cfg.update_epochs;
+    out["actor_hidden"] = cfg.actor_hidden;
+    out["critic_hidden"] = cfg.critic_hidden;
+    out["repeats"] = repeats;
+    out["update_samples_per_s_median"] = median(update_sps);
+    out["update_seconds_per_epoch_median"] = cfg.batch_size() / median(update_sps);
+    out["act_group_us_median"] = median(act_us);
+    out["act_per_env_us_median"] = median(act_us) / g;
+    out["act_mean_single_obs_us_median"] = median(act_mean_us);
+    std::cout << out.dump() << '\n';
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "navenv-agent-bench: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

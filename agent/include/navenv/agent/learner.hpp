@@ -1,0 +1,106 @@
+#pragma once
+/// @file learner.hpp
+/// PPO / Lagrangian PPO over a vector of envs, independent of how the envs are stepped
+/// (in-process VecEnv or the shared-memory server). One iteration:
+///
+///   for t in [0, rollout_steps), for each env group [first, first + count):
+///       act(first, count, obs, actions)        // sample, store; the caller steps the envs
+///       record(first, count, reward, cost, terminated, truncated, final_obs)
+///   bootstrap(first, count, obs)               // V of the observation after the last step
+///   update(mean_episode_cost)                  // lambda, GAE, PPO epochs
+///
+/// Groups advance independently, so the caller can double-buffer (compute one group's actions
+/// while the other is being stepped). Rollout storage is time-major, column t * num_envs + env.
+/// act/record/bootstrap allocate nothing.
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "navenv/agent/config.hpp"
+#include "navenv/agent/lagrange.hpp"
+#include "navenv/agent/mlp.hpp"
+#include "navenv/agent/normalizer.hpp"
+#include "navenv/agent/policy.hpp"
+#include "navenv/env/rng.hpp"
+
+namespace navenv::agent {
+
+/// What one update did (means over the minibatches that ran).
+struct UpdateStats {
+  double lambda = 0;          ///< multiplier used for this update
+  double learning_rate = 0;   ///< after annealing
+  double pg_loss = 0, v_loss = 0, c_loss = 0, entropy = 0, approx_kl = 0, clipfrac = 0;
+  double explained_variance = 0;  ///< of the reward critic on the batch
+  double first_ratio_min = 0, first_ratio_max = 0;  ///< ratio range on the first minibatch (1, 1)
+  int epochs = 0;             ///< epochs started (fewer than update_epochs after a KL stop)
+  int minibatches = 0;        ///< minibatches run
+  bool kl_stop = false;
+  double seconds = 0;         ///< wall time of the update
+  double samples_per_second = 0;  ///< minibatches * minibatch_size / seconds
+};
+
+class Learner {
+ public:
+  /// obs_dim and the physical action bounds come from the env (spec section 6).
+  Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low, std::vector<float> act_high);
+
+  const AgentConfig& config() const { return cfg_; }
+  int obs_dim() const { return policy.obs_dim(); }
+  int act_dim() const { return policy.act_dim(); }
+
+  /// Samples actions for envs [first, first + count) from their raw observations (count x
+  /// obs_dim) and writes count x act_dim physical (clipped) actions. Updates the observation
+  /// normaliser and stores the normalised observation, unclipped sample, log-prob and values.
+  void act(int first, int count, const float* obs, float* actions);
+  /// Stores the step's outcome for the same envs. final_obs (count x obs_dim, raw) is read only
+  /// in rows that were truncated and not terminated, to bootstrap them.
+  void record(int first, int count, const float* reward, const float* cost,
+              const std::uint8_t* terminated, const std::uint8_t* truncated, const float* final_obs);
+  /// After rollout_steps act/record pairs: values of the observation the rollout stopped at.
+  void bootstrap(int first, int count, const float* obs);
+  /// True when every env has rollout_steps records and a bootstrap.
+  bool rollout_complete() const;
+  /// Updates lambda from the iteration's mean episode cost (unchanged if no episode ended),
+  /// computes GAE and runs the PPO epochs. Starts the next rollout.
+  UpdateStats update(std::optional<double> mean_episode_cost);
+
+  /// Drops a partial rollout (after loading a checkpoint, or when the envs were reset).
+  void restart_rollout();
+  /// Env steps of the current, not yet trained rollout (counted in global_step()).
+  std::int64_t pending_steps() const;
+
+  std::int64_t global_step() const { return global_step_; }
+  std::int64_t iteration() const { return iteration_; }
+  double lambda() const { return lagrange.lambda(); }
+
+  // The learned state; public for checkpoints and tests.
+  Policy policy;
+  Mlp<float> critic, cost_critic;
+  Adam<float> actor_opt, critic_opt, cost_opt;
+  Lagrange lagrange;
+  RewardScaler reward_scaler;
+  std::int64_t global_step_ = 0, iteration_ = 0;
+
+ private:
+  void seed_rng();
+  void values_of(Mlp<float>& net, const float* obs_n, int n, float* out);
+
+  AgentConfig cfg_;
+  navenv::Rng rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
+  int T_, N_, A_, D_;
+  std::vector<int> step_, boot_;  // per env: records this rollout, bootstrapped flag
+  // Rollout storage (time-major columns).
+  std::vector<float> obs_n_, act_u_, logp_, values_, cvalues_, final_values_, final_cvalues_;
+  std::vector<float> rew_, cost_, adv_, ret_, cadv_, cret_;
+  std::vector<std::uint8_t> term_, trunc_;
+  // Scratch (sized once).
+  std::vector<float> scratch_obs_, scratch_v_, scratch_done_f_;
+  std::vector<std::uint8_t> scratch_done_;
+  std::vector<int> scratch_idx_;
+  std::vector<std::int32_t> perm_;
+  std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_adv_, mb_cadv_, mb_ret_, mb_val_, mb_cret_,
+      mb_cval_, mb_dmean_, mb_dv_;
+};
+
+}  // namespace navenv::agent

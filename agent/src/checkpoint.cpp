@@ -1,0 +1,235 @@
+#include "navenv/agent/checkpoint.hpp"
+
+#include <bit>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <unistd.h>
+
+namespace navenv::agent {
+
+static_assert(std::endian::native == std::endian::little, "checkpoints store little-endian arrays");
+
+namespace {
+
+constexpr char kB64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+std::string b64_encode(const unsigned char* p, std::size_t n) {
+  std::string out;
+  out.reserve((n + 2) / 3 * 4);
+  for (std::size_t i = 0; i < n; i += 3) {
+    const unsigned v = (unsigned(p[i]) << 16) | (i + 1 < n ? unsigned(p[i + 1]) << 8 : 0u) |
+                       (i + 2 < n ? unsigned(p[i + 2]) : 0u);
+    out += kB64[(v >> 18) & 63];
+    out += kB64[(v >> 12) & 63];
+    out += i + 1 < n ? kB64[(v >> 6) & 63] : '=';
+    out += i + 2 < n ? kB64[v & 63] : '=';
+  }
+  return out;
+}
+
+std::vector<unsigned char> b64_decode(const std::string& s, const std::string& what) {
+  auto val = [&](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    throw std::runtime_error(what + ": invalid base64");
+  };
+  if (s.size() % 4 != 0) throw std::runtime_error(what + ": invalid base64 length");
+  std::vector<unsigned char> out;
+  for (std::size_t i = 0; i < s.size(); i += 4) {
+    const int a = val(s[i]), b = val(s[i + 1]);
+    const int c = s[i + 2] == '=' ? 0 : val(s[i + 2]);
+    const int d = s[i + 3] == '=' ? 0 : val(s[i + 3]);
+    const unsigned v = (unsigned(a) << 18) | (unsigned(b) << 12) | (unsigned(c) << 6) | unsigned(d);
+    out.push_back(static_cast<unsigned char>(v >> 16));
+    if (s[i + 2] != '=') out.push_back(static_cast<unsigned char>((v >> 8) & 255));
+    if (s[i + 3] != '=') out.push_back(static_cast<unsigned char>(v & 255));
+  }
+  return out;
+}
+
+template <class T>
+std::string tag() {
+  return sizeof(T) == 4 ? "f32:" : "f64:";
+}
+
+template <class T>
+nlohmann::json encode(std::span<const T> v) {
+  return tag<T>() + b64_encode(reinterpret_cast<const unsigned char*>(v.data()), v.size() * sizeof(T));
+}
+
+// Decodes into exactly out.size() values; the size is part of the format check.
+template <class T>
+void decode(const nlohmann::json& j, std::span<T> out, const std::string& what) {
+  if (!j.is_string()) throw std::runtime_error(what + ": expected an encoded array");
+  const std::string s = j.get<std::string>();
+  if (s.rfind(tag<T>(), 0) != 0) throw std::runtime_error(what + ": expected " + tag<T>() + " data");
+  const auto bytes = b64_decode(s.substr(4), what);
+  if (bytes.size() != out.size() * sizeof(T))
+    throw std::runtime_error(what + ": holds " + std::to_string(bytes.size() / sizeof(T)) +
+                             " values, expected " + std::to_string(out.size()));
+  std::memcpy(out.data(), bytes.data(), bytes.size());
+}
+
+nlohmann::json rms_json(const RunningMeanStd& r) {
+  return {{"count", r.count}, {"mean", encode<double>(r.mean)}, {"var", encode<double>(r.var)}};
+}
+void rms_load(RunningMeanStd& r, const nlohmann::json& j, const std::string& what) {
+  r.count = j.at("count").get<double>();
+  decode<double>(j.at("mean"), r.mean, what + ".mean");
+  decode<double>(j.at("var"), r.var, what + ".var");
+}
+
+template <class T>
+nlohmann::json adam_json(const Adam<T>& a) {
+  return {{"t", a.t}, {"m", encode<T>(a.m)}, {"v", encode<T>(a.v)}};
+}
+template <class T>
+void adam_load(Adam<T>& a, const nlohmann::json& j, const std::string& what) {
+  a.t = j.at("t").get<std::int64_t>();
+  decode<T>(j.at("m"), a.m, what + ".m");
+  decode<T>(j.at("v"), a.v, what + ".v");
+}
+
+nlohmann::json policy_part(const Learner& l, const char* kind, const nlohmann::json& meta) {
+  const Policy& p = l.policy;
+  return {{"format", kCheckpointFormat},
+          {"meta", meta},
+          {"format_version", kCheckpointFormatVersion},
+          {"kind", kind},
+          {"config", to_json(l.config())},
+          {"obs_dim", p.obs_dim()},
+          {"act_low", p.low},
+          {"act_high", p.high},
+          {"global_step", l.global_step() - l.pending_steps()},  // trained steps only
+          {"iteration", l.iteration()},
+          {"actor", {{"sizes", p.net.sizes()}, {"params", encode<float>(p.net.params())}}},
+          {"obs_rms", rms_json(p.norm.rms)}};
+}
+
+void check_header(const nlohmann::json& j, const std::string& src) {
+  if (!j.is_object() || j.value("format", "") != kCheckpointFormat)
+    throw std::runtime_error(src + ": not a navenv agent checkpoint (format != " + kCheckpointFormat + ")");
+  const int v = j.at("format_version").get<int>();
+  if (v != kCheckpointFormatVersion)
+    throw std::runtime_error(src + ": checkpoint format_version " + std::to_string(v) +
+                             ", this build reads " + std::to_string(kCheckpointFormatVersion));
+}
+
+}  // namespace
+
+nlohmann::json policy_to_json(const Learner& l, const nlohmann::json& meta) { return policy_part(l, "policy", meta); }
+
+nlohmann::json checkpoint_to_json(const Learner& l, const nlohmann::json& meta) {
+  nlohmann::json j = policy_part(l, "full", meta);
+  j["critic"] = {{"sizes", l.critic.sizes()}, {"params", encode<float>(l.critic.params())}};
+  j["cost_critic"] = {{"sizes", l.cost_critic.sizes()}, {"params", encode<float>(l.cost_critic.params())}};
+  j["adam"] = {{"actor", adam_json(l.actor_opt)}, {"critic", adam_json(l.critic_opt)},
+               {"cost_critic", adam_json(l.cost_opt)}};
+  const Lagrange& g = l.lagrange;
+  j["lagrange"] = {{"lambda", g.lambda_}, {"adam_m", g.adam_m}, {"adam_v", g.adam_v}, {"adam_t", g.adam_t},
+                   {"pid_i", g.pid_i}, {"delta_p", g.delta_p}, {"cost_d", g.cost_d}, {"cost_ds", g.cost_ds}};
+  j["reward_scaler"] = {{"returns", encode<double>(l.reward_scaler.returns)}, {"rms", rms_json(l.reward_scaler.rms)}};
+  return j;
+}
+
+void write_json_atomic(const nlohmann::json& j, const std::string& path) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error(path + ": cannot write (" + tmp + ")");
+    f << j.dump() << '\n';
+    f.flush();
+    if (!f) throw std::runtime_error(path + ": write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(path + ": cannot rename " + tmp + " into place");
+  }
+}
+
+nlohmann::json read_json_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error(path + ": cannot open");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  try {
+    return nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(path + ": invalid JSON: " + e.what());
+  }
+}
+
+void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src) {
+  try {
+    check_header(j, src);
+    if (j.at("kind").get<std::string>() != "full")
+      throw std::runtime_error(src + ": a policy file, not a full checkpoint (cannot resume training from it)");
+    if (j.at("obs_dim").get<int>() != l.obs_dim())
+      throw std::runtime_error(src + ": obs_dim " + std::to_string(j.at("obs_dim").get<int>()) +
+                               " but the env has " + std::to_string(l.obs_dim()));
+    auto sizes_match = [&](const char* key, const std::vector<int>& want) {
+      if (j.at(key).at("sizes").get<std::vector<int>>() != want)
+        throw std::runtime_error(src + ": " + key + ".sizes differ from the config's network sizes");
+    };
+    sizes_match("actor", l.policy.net.sizes());
+    sizes_match("critic", l.critic.sizes());
+    sizes_match("cost_critic", l.cost_critic.sizes());
+    // Decode into copies first so a bad file changes nothing.
+    Learner tmp = l;
+    decode<float>(j.at("actor").at("params"), tmp.policy.net.params(), src + ": actor.params");
+    decode<float>(j.at("critic").at("params"), tmp.critic.params(), src + ": critic.params");
+    decode<float>(j.at("cost_critic").at("params"), tmp.cost_critic.params(), src + ": cost_critic.params");
+    rms_load(tmp.policy.norm.rms, j.at("obs_rms"), src + ": obs_rms");
+    adam_load(tmp.actor_opt, j.at("adam").at("actor"), src + ": adam.actor");
+    adam_load(tmp.critic_opt, j.at("adam").at("critic"), src + ": adam.critic");
+    adam_load(tmp.cost_opt, j.at("adam").at("cost_critic"), src + ": adam.cost_critic");
+    const auto& g = j.at("lagrange");
+    tmp.lagrange.lambda_ = g.at("lambda").get<double>();
+    tmp.lagrange.adam_m = g.at("adam_m").get<double>();
+    tmp.lagrange.adam_v = g.at("adam_v").get<double>();
+    tmp.lagrange.adam_t = g.at("adam_t").get<std::int64_t>();
+    tmp.lagrange.pid_i = g.at("pid_i").get<double>();
+    tmp.lagrange.delta_p = g.at("delta_p").get<double>();
+    tmp.lagrange.cost_d = g.at("cost_d").get<double>();
+    tmp.lagrange.cost_ds = g.at("cost_ds").get<std::vector<double>>();
+    decode<double>(j.at("reward_scaler").at("returns"), tmp.reward_scaler.returns, src + ": reward_scaler.returns");
+    rms_load(tmp.reward_scaler.rms, j.at("reward_scaler").at("rms"), src + ": reward_scaler.rms");
+    tmp.global_step_ = j.at("global_step").get<std::int64_t>();
+    tmp.iteration_ = j.at("iteration").get<std::int64_t>();
+    tmp.restart_rollout();
+    l = std::move(tmp);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(src + ": malformed checkpoint: " + e.what());
+  }
+}
+
+LoadedPolicy load_policy(const std::string& path, int max_batch) {
+  const nlohmann::json j = read_json_file(path);
+  try {
+    check_header(j, path);
+    LoadedPolicy out;
+    out.config = agent_config_from_json(j.at("config"), path + ": config");
+    const int obs_dim = j.at("obs_dim").get<int>();
+    auto low = j.at("act_low").get<std::vector<float>>();
+    auto high = j.at("act_high").get<std::vector<float>>();
+    out.policy = std::make_unique<Policy>(obs_dim, low, high, out.config.actor_hidden, out.config.init_log_std,
+                                          out.config.norm_obs, out.config.obs_clip, max_batch);
+    if (j.at("actor").at("sizes").get<std::vector<int>>() != out.policy->net.sizes())
+      throw std::runtime_error(path + ": actor.sizes do not match config.actor_hidden");
+    decode<float>(j.at("actor").at("params"), out.policy->net.params(), path + ": actor.params");
+    rms_load(out.policy->norm.rms, j.at("obs_rms"), path + ": obs_rms");
+    out.global_step = j.at("global_step").get<std::int64_t>();
+    out.iteration = j.at("iteration").get<std::int64_t>();
+    out.meta = j.value("meta", nlohmann::json::object());
+    return out;
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(path + ": malformed checkpoint: " + e.what());
+  }
+}
+
+}  // namespace navenv::agent

@@ -1,0 +1,113 @@
+#include "navenv/agent/config.hpp"
+
+#include <cmath>
+#include <set>
+#include <stdexcept>
+
+namespace navenv::agent {
+namespace {
+
+// The field list, once: parse, write and the unknown-key check all use it.
+#define NAVENV_AGENT_FIELDS(X)                                                              \
+  X(seed) X(total_steps) X(num_envs) X(groups) X(rollout_steps) X(checkpoint_every)         \
+  X(actor_hidden) X(critic_hidden) X(init_log_std) X(learning_rate) X(anneal_lr) X(gamma)   \
+  X(gae_lambda) X(num_minibatches) X(update_epochs) X(clip_coef) X(clip_vloss) X(ent_coef)  \
+  X(max_grad_norm) X(target_kl) X(norm_adv) X(norm_obs) X(obs_clip) X(norm_reward)          \
+  X(reward_clip) X(lagrangian) X(cost_limit) X(cost_gamma) X(norm_cost_adv) X(lambda_init)  \
+  X(lambda_lr) X(lambda_max) X(pid_kp) X(pid_ki) X(pid_kd) X(pid_d_delay)                   \
+  X(pid_delta_p_ema_alpha) X(pid_delta_d_ema_alpha)
+
+[[noreturn]] void fail(const std::string& source, const std::string& field, const std::string& what) {
+  throw std::runtime_error(source + ": " + field + ": " + what);
+}
+
+void read(const nlohmann::json& v, double& out, const std::string& src, const char* key) {
+  if (!v.is_number()) fail(src, key, "expected a number");
+  out = v.get<double>();
+  if (!std::isfinite(out)) fail(src, key, "expected a finite number");
+}
+void read(const nlohmann::json& v, bool& out, const std::string& src, const char* key) {
+  if (!v.is_boolean()) fail(src, key, "expected true or false");
+  out = v.get<bool>();
+}
+void read(const nlohmann::json& v, std::string& out, const std::string& src, const char* key) {
+  if (!v.is_string()) fail(src, key, "expected a string");
+  out = v.get<std::string>();
+}
+template <class I>
+  requires std::is_integral_v<I>
+void read(const nlohmann::json& v, I& out, const std::string& src, const char* key) {
+  if (!v.is_number_integer() && !v.is_number_unsigned()) fail(src, key, "expected an integer");
+  if constexpr (std::is_unsigned_v<I>) {
+    if (v.is_number_integer() && v.get<std::int64_t>() < 0) fail(src, key, "expected a non-negative integer");
+  }
+  out = v.get<I>();
+}
+void read(const nlohmann::json& v, std::vector<int>& out, const std::string& src, const char* key) {
+  if (!v.is_array()) fail(src, key, "expected an array of layer sizes");
+  out.clear();
+  for (const auto& e : v) {
+    if (!e.is_number_integer() || e.get<int>() < 1) fail(src, key, "expected positive integers");
+    out.push_back(e.get<int>());
+  }
+}
+
+}  // namespace
+
+void validate(const AgentConfig& c, const std::string& src) {
+  auto need = [&](bool ok, const char* key, const char* what) {
+    if (!ok) fail(src, key, what);
+  };
+  need(c.total_steps > 0, "total_steps", "must be > 0");
+  need(c.num_envs >= 1, "num_envs", "must be >= 1");
+  need(c.groups >= 1 && c.num_envs % c.groups == 0, "groups", "must be >= 1 and divide num_envs");
+  need(c.rollout_steps >= 1, "rollout_steps", "must be >= 1");
+  need(c.checkpoint_every >= 1, "checkpoint_every", "must be >= 1");
+  need(c.learning_rate > 0, "learning_rate", "must be > 0");
+  need(c.gamma > 0 && c.gamma <= 1, "gamma", "must be in (0, 1]");
+  need(c.cost_gamma > 0 && c.cost_gamma <= 1, "cost_gamma", "must be in (0, 1]");
+  need(c.gae_lambda >= 0 && c.gae_lambda <= 1, "gae_lambda", "must be in [0, 1]");
+  need(c.num_minibatches >= 1 && c.batch_size() % c.num_minibatches == 0, "num_minibatches",
+       "must be >= 1 and divide num_envs * rollout_steps");
+  need(c.update_epochs >= 1, "update_epochs", "must be >= 1");
+  need(c.clip_coef > 0, "clip_coef", "must be > 0");
+  need(c.ent_coef >= 0, "ent_coef", "must be >= 0");
+  need(c.obs_clip > 0, "obs_clip", "must be > 0");
+  need(c.reward_clip > 0, "reward_clip", "must be > 0");
+  need(c.lagrangian == "none" || c.lagrangian == "gradient" || c.lagrangian == "pid", "lagrangian",
+       "must be \"none\", \"gradient\" or \"pid\"");
+  need(c.cost_limit >= 0, "cost_limit", "must be >= 0");
+  need(c.lambda_init >= 0, "lambda_init", "must be >= 0");
+  need(c.lambda_max >= c.lambda_init, "lambda_max", "must be >= lambda_init");
+  need(c.lambda_lr > 0, "lambda_lr", "must be > 0");
+  need(c.pid_d_delay >= 1, "pid_d_delay", "must be >= 1");
+  need(c.pid_delta_p_ema_alpha >= 0 && c.pid_delta_p_ema_alpha < 1, "pid_delta_p_ema_alpha", "must be in [0, 1)");
+  need(c.pid_delta_d_ema_alpha >= 0 && c.pid_delta_d_ema_alpha < 1, "pid_delta_d_ema_alpha", "must be in [0, 1)");
+  need(!c.actor_hidden.empty(), "actor_hidden", "needs at least one hidden layer");
+  need(!c.critic_hidden.empty(), "critic_hidden", "needs at least one hidden layer");
+}
+
+AgentConfig agent_config_from_json(const nlohmann::json& j, const std::string& source) {
+  if (!j.is_object()) throw std::runtime_error(source + ": expected a JSON object");
+  AgentConfig c;
+  std::set<std::string> known;
+#define X(name)                                                   \
+  known.insert(#name);                                            \
+  if (j.contains(#name)) read(j.at(#name), c.name, source, #name);
+  NAVENV_AGENT_FIELDS(X)
+#undef X
+  for (const auto& [key, value] : j.items())
+    if (!known.count(key)) fail(source, key, "unknown key");
+  validate(c, source);
+  return c;
+}
+
+nlohmann::json to_json(const AgentConfig& c) {
+  nlohmann::json j;
+#define X(name) j[#name] = c.name;
+  NAVENV_AGENT_FIELDS(X)
+#undef X
+  return j;
+}
+
+}  // namespace navenv::agent

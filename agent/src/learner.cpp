@@ -1,0 +1,290 @@
+#include "navenv/agent/learner.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include "navenv/agent/gae.hpp"
+#include "navenv/agent/losses.hpp"
+
+namespace navenv::agent {
+
+namespace {
+std::vector<int> sizes(int in, const std::vector<int>& hidden, int out) {
+  std::vector<int> s{in};
+  s.insert(s.end(), hidden.begin(), hidden.end());
+  s.push_back(out);
+  return s;
+}
+std::size_t sz(long long n) { return static_cast<std::size_t>(n); }
+constexpr std::uint64_t kInitStream = 0x1417'0000ULL;  // RNG stream of the weight init
+}  // namespace
+
+Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low, std::vector<float> act_high)
+    : policy(obs_dim, act_low, act_high, cfg.actor_hidden, cfg.init_log_std, cfg.norm_obs,
+             cfg.obs_clip, std::max(cfg.num_envs, cfg.minibatch_size())),
+      critic(sizes(obs_dim, cfg.critic_hidden, 1), std::max(cfg.num_envs, cfg.minibatch_size())),
+      cost_critic(sizes(obs_dim, cfg.critic_hidden, 1), std::max(cfg.num_envs, cfg.minibatch_size())),
+      actor_opt(policy.net.params().size()),
+      critic_opt(critic.params().size()),
+      cost_opt(cost_critic.params().size()),
+      lagrange(cfg),
+      reward_scaler(cfg.num_envs, cfg.norm_reward, cfg.gamma, cfg.reward_clip),
+      cfg_(std::move(cfg)),
+      T_(cfg_.rollout_steps), N_(cfg_.num_envs), A_(static_cast<int>(act_low.size())), D_(obs_dim) {
+  validate(cfg_, "config");
+  navenv::Rng init(cfg_.seed, kInitStream);
+  policy.net.init_orthogonal(init, std::sqrt(2.0), 0.01);
+  critic.init_orthogonal(init, std::sqrt(2.0), 1.0);
+  cost_critic.init_orthogonal(init, std::sqrt(2.0), 1.0);
+
+  const long long B = static_cast<long long>(T_) * N_, M = cfg_.minibatch_size();
+  step_.assign(sz(N_), 0);
+  boot_.assign(sz(N_), 0);
+  obs_n_.assign(sz(B * D_), 0.f);
+  act_u_.assign(sz(B * A_), 0.f);
+  logp_.assign(sz(B), 0.f);
+  values_.assign(sz(B + N_), 0.f);
+  cvalues_.assign(sz(B + N_), 0.f);
+  final_values_.assign(sz(B), 0.f);
+  final_cvalues_.assign(sz(B), 0.f);
+  for (auto* v : {&rew_, &cost_, &adv_, &ret_, &cadv_, &cret_}) v->assign(sz(B), 0.f);
+  term_.assign(sz(B), 0);
+  trunc_.assign(sz(B), 0);
+  scratch_obs_.assign(sz(static_cast<long long>(N_) * D_), 0.f);
+  scratch_v_.assign(sz(N_), 0.f);
+  scratch_done_.assign(sz(N_), 0);
+  scratch_idx_.assign(sz(N_), 0);
+  perm_.resize(sz(B));
+  mb_obs_.assign(sz(M * D_), 0.f);
+  mb_act_.assign(sz(M * A_), 0.f);
+  mb_dmean_.assign(sz(M * A_), 0.f);
+  for (auto* v : {&mb_logp_, &mb_adv_, &mb_cadv_, &mb_ret_, &mb_val_, &mb_cret_, &mb_cval_, &mb_dv_})
+    v->assign(sz(M), 0.f);
+  seed_rng();
+}
+
+void Learner::restart_rollout() {
+  // Steps of an unfinished rollout were counted by act(); they are not trained on.
+  global_step_ -= pending_steps();
+  std::fill(step_.begin(), step_.end(), 0);
+  std::fill(boot_.begin(), boot_.end(), 0);
+  seed_rng();
+}
+
+std::int64_t Learner::pending_steps() const {
+  std::int64_t n = 0;
+  for (int s : step_) n += s;
+  return n;
+}
+
+void Learner::seed_rng() { rng_ = navenv::Rng(cfg_.seed, static_cast<std::uint64_t>(iteration_)); }
+
+void Learner::values_of(Mlp<float>& net, const float* obs_n, int n, float* out) {
+  const auto v = net.forward(obs_n, n);
+  std::copy(v.data(), v.data() + n, out);
+}
+
+void Learner::act(int first, int count, const float* obs, float* actions) {
+  assert(first >= 0 && count >= 1 && first + count <= N_);
+  const int t = step_[sz(first)];
+  assert(t < T_);
+  const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(t) * N_ + first;
+  float* on = obs_n_.data() + col * D_;
+  policy.norm.update(obs, count);
+  policy.norm.normalize(obs, count, on);
+  const auto mean = policy.net.forward(on, count);
+  const float* log_std = policy.log_std();
+  float* u = act_u_.data() + col * A_;
+  for (int j = 0; j < count; ++j) {
+    const float* mu = mean.data() + static_cast<std::ptrdiff_t>(j) * A_;
+    float* uj = u + static_cast<std::ptrdiff_t>(j) * A_;
+    for (int k = 0; k < A_; ++k)
+      uj[k] = mu[k] + std::exp(log_std[k]) * static_cast<float>(rng_.normal());
+    logp_[sz(col + j)] = gaussian_log_prob(mu, log_std, uj, A_);
+  }
+  policy.to_env(u, count, actions);
+  values_of(critic, on, count, values_.data() + col);
+  if (cfg_.uses_cost()) values_of(cost_critic, on, count, cvalues_.data() + col);
+  for (int i = first; i < first + count; ++i) {
+    assert(step_[sz(i)] == t);
+    ++step_[sz(i)];
+  }
+  global_step_ += count;
+}
+
+void Learner::record(int first, int count, const float* reward, const float* cost,
+                     const std::uint8_t* terminated, const std::uint8_t* truncated, const float* final_obs) {
+  const int t = step_[sz(first)] - 1;
+  assert(t >= 0 && t < T_);
+  const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(t) * N_ + first;
+  int n_boot = 0;
+  for (int j = 0; j < count; ++j) {
+    scratch_done_[sz(j)] = static_cast<std::uint8_t>(terminated[j] || truncated[j]);
+    term_[sz(col + j)] = terminated[j] ? 1 : 0;
+    trunc_[sz(col + j)] = truncated[j] ? 1 : 0;
+    cost_[sz(col + j)] = cost[j];
+    if (truncated[j] && !terminated[j]) scratch_idx_[sz(n_boot++)] = j;
+  }
+  reward_scaler.scale(first, count, reward, scratch_done_.data(), rew_.data() + col);
+  if (n_boot == 0) return;
+  // Truncated episodes bootstrap from V(final observation), normalised with today's statistics.
+  for (int b = 0; b < n_boot; ++b)
+    policy.norm.normalize(final_obs + static_cast<std::ptrdiff_t>(scratch_idx_[sz(b)]) * D_, 1,
+                          scratch_obs_.data() + static_cast<std::ptrdiff_t>(b) * D_);
+  values_of(critic, scratch_obs_.data(), n_boot, scratch_v_.data());
+  for (int b = 0; b < n_boot; ++b) final_values_[sz(col + scratch_idx_[sz(b)])] = scratch_v_[sz(b)];
+  if (cfg_.uses_cost()) {
+    values_of(cost_critic, scratch_obs_.data(), n_boot, scratch_v_.data());
+    for (int b = 0; b < n_boot; ++b) final_cvalues_[sz(col + scratch_idx_[sz(b)])] = scratch_v_[sz(b)];
+  }
+}
+
+void Learner::bootstrap(int first, int count, const float* obs) {
+  for (int i = first; i < first + count; ++i) {
+    assert(step_[sz(i)] == T_);
+    boot_[sz(i)] = 1;
+  }
+  policy.norm.normalize(obs, count, scratch_obs_.data());
+  const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(T_) * N_ + first;
+  values_of(critic, scratch_obs_.data(), count, values_.data() + col);
+  if (cfg_.uses_cost()) values_of(cost_critic, scratch_obs_.data(), count, cvalues_.data() + col);
+}
+
+bool Learner::rollout_complete() const {
+  for (int i = 0; i < N_; ++i)
+    if (step_[sz(i)] != T_ || !boot_[sz(i)]) return false;
+  return true;
+}
+
+UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
+  assert(rollout_complete());
+  const auto t0 = std::chrono::steady_clock::now();
+  UpdateStats st;
+  const bool use_cost = cfg_.uses_cost();
+  if (use_cost && mean_episode_cost) lagrange.update(*mean_episode_cost);
+  st.lambda = lagrange.lambda();
+  const double lam = st.lambda;
+
+  compute_gae(T_, N_, rew_.data(), values_.data(), final_values_.data(), term_.data(), trunc_.data(),
+              cfg_.gamma, cfg_.gae_lambda, adv_.data(), ret_.data());
+  if (use_cost)
+    compute_gae(T_, N_, cost_.data(), cvalues_.data(), final_cvalues_.data(), term_.data(), trunc_.data(),
+                cfg_.cost_gamma, cfg_.gae_lambda, cadv_.data(), cret_.data());
+
+  const int B = T_ * N_, M = cfg_.minibatch_size();
+  const std::int64_t rollout_start = global_step_ - B;
+  double lr = cfg_.learning_rate;
+  if (cfg_.anneal_lr)
+    lr *= std::max(0.0, 1.0 - static_cast<double>(rollout_start) / static_cast<double>(cfg_.total_steps));
+  st.learning_rate = lr;
+
+  std::iota(perm_.begin(), perm_.end(), 0);
+  float* ls_grad = policy.net.extra_grads().data();
+  double sum_pg = 0, sum_v = 0, sum_c = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
+  bool stop = false;
+  for (int epoch = 0; epoch < cfg_.update_epochs && !stop; ++epoch) {
+    ++st.epochs;
+    for (int i = B - 1; i > 0; --i)  // Fisher-Yates with our own RNG: same bytes everywhere
+      std::swap(perm_[sz(i)], perm_[sz(static_cast<long long>(rng_.below(static_cast<std::uint64_t>(i) + 1)))]);
+    for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
+      for (int j = 0; j < M; ++j) {
+        const auto k = static_cast<std::ptrdiff_t>(perm_[sz(static_cast<long long>(mb) * M + j)]);
+        std::copy_n(obs_n_.data() + k * D_, D_, mb_obs_.data() + static_cast<std::ptrdiff_t>(j) * D_);
+        std::copy_n(act_u_.data() + k * A_, A_, mb_act_.data() + static_cast<std::ptrdiff_t>(j) * A_);
+        mb_logp_[sz(j)] = logp_[sz(k)];
+        mb_adv_[sz(j)] = adv_[sz(k)];
+        mb_ret_[sz(j)] = ret_[sz(k)];
+        mb_val_[sz(j)] = values_[sz(k)];
+        if (use_cost) {
+          mb_cadv_[sz(j)] = cadv_[sz(k)];
+          mb_cret_[sz(j)] = cret_[sz(k)];
+          mb_cval_[sz(j)] = cvalues_[sz(k)];
+        }
+      }
+      if (cfg_.norm_adv) standardize(mb_adv_.data(), M, true);
+      if (use_cost) {
+        standardize(mb_cadv_.data(), M, cfg_.norm_cost_adv);
+        penalized_advantage(mb_adv_.data(), mb_cadv_.data(), M, lam, mb_adv_.data());
+      }
+
+      // Actor: clipped surrogate + entropy bonus.
+      const auto mean = policy.net.forward(mb_obs_.data(), M);
+      float dlog_std[16];
+      assert(A_ <= 16);
+      const PolicyLossStats ps =
+          ppo_policy_loss(mean.data(), policy.log_std(), mb_act_.data(), mb_logp_.data(), mb_adv_.data(),
+                          A_, M, cfg_.clip_coef, cfg_.ent_coef, mb_dmean_.data(), dlog_std);
+      if (epoch == 0 && mb == 0) {
+        st.first_ratio_min = ps.ratio_min;
+        st.first_ratio_max = ps.ratio_max;
+      }
+      policy.net.zero_grad();
+      policy.net.backward(mb_dmean_.data());
+      for (int k = 0; k < A_; ++k) ls_grad[k] += dlog_std[k];
+      clip_grad_norm<float>(policy.net.grads(), cfg_.max_grad_norm);
+      actor_opt.step(policy.net.params(), policy.net.grads(), lr);
+
+      // Critics.
+      auto fit = [&](Mlp<float>& net, Adam<float>& opt, const std::vector<float>& old_v,
+                     const std::vector<float>& ret) {
+        const auto v = net.forward(mb_obs_.data(), M);
+        const double loss = value_loss(v.data(), old_v.data(), ret.data(), M, cfg_.clip_vloss,
+                                       cfg_.clip_coef, mb_dv_.data());
+        net.zero_grad();
+        net.backward(mb_dv_.data());
+        clip_grad_norm<float>(net.grads(), cfg_.max_grad_norm);
+        opt.step(net.params(), net.grads(), lr);
+        return loss;
+      };
+      sum_v += fit(critic, critic_opt, mb_val_, mb_ret_);
+      if (use_cost) sum_c += fit(cost_critic, cost_opt, mb_cval_, mb_cret_);
+
+      sum_pg += ps.pg_loss;
+      sum_ent += ps.entropy;
+      sum_kl += ps.approx_kl;
+      sum_cf += ps.clipfrac;
+      ++st.minibatches;
+      if (cfg_.target_kl > 0 && ps.approx_kl > cfg_.target_kl) {
+        st.kl_stop = true;
+        stop = true;
+        break;
+      }
+    }
+  }
+  const double n = std::max(1, st.minibatches);
+  st.pg_loss = sum_pg / n;
+  st.v_loss = sum_v / n;
+  st.c_loss = sum_c / n;
+  st.entropy = sum_ent / n;
+  st.approx_kl = sum_kl / n;
+  st.clipfrac = sum_cf / n;
+
+  // Explained variance of the rollout's values against the returns.
+  double mr = 0, mres = 0;
+  for (int k = 0; k < B; ++k) {
+    mr += ret_[sz(k)];
+    mres += ret_[sz(k)] - values_[sz(k)];
+  }
+  mr /= B;
+  mres /= B;
+  double vr = 0, vres = 0;
+  for (int k = 0; k < B; ++k) {
+    vr += (ret_[sz(k)] - mr) * (ret_[sz(k)] - mr);
+    const double e = ret_[sz(k)] - values_[sz(k)] - mres;
+    vres += e * e;
+  }
+  st.explained_variance = vr > 0 ? 1.0 - vres / vr : 0.0;
+
+  std::fill(step_.begin(), step_.end(), 0);
+  std::fill(boot_.begin(), boot_.end(), 0);
+  ++iteration_;
+  seed_rng();
+  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  st.samples_per_second = st.seconds > 0 ? st.minibatches * static_cast<double>(M) / st.seconds : 0.0;
+  return st;
+}
+
+}  // namespace navenv::agent

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The main job: trains PPO and LPPO on the shipped safety dataset (each with its env server as a
+# child process), evaluates both on the validation split and prints the paper's comparison table
+# and the learning curves. Usage: scripts/reproduce_safety.sh [BUILD_DIR] [RUNS_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build/release}
+runs=${2:-runs}
+bin=$build/bin
+[ -x "$bin/navenv-train" ] || bin=$build/agent
+for p in navenv-train navenv-eval; do
+  [ -x "$bin/$p" ] || { echo "reproduce_safety.sh: $p not found in $build/bin (cmake --preset release && cmake --build --preset release)" >&2; exit 1; }
+done
+mkdir -p "$runs"
+for algo in ppo lppo; do
+  "$bin/navenv-train" --config agent/configs/$algo.json --dataset datasets/safety.json --out "$runs/$algo-safety"
+done
+/usr/bin/python3 scripts/paper_table.py --build "$build" --dataset datasets/safety.json --split val \
+  PPO="$runs/ppo-safety/policy.json" LPPO="$runs/lppo-safety/policy.json"
+/usr/bin/python3 scripts/eval_checkpoints.py --build "$build" "$runs/ppo-safety" "$runs/lppo-safety"
+/usr/bin/python3 scripts/plot_training.py -o "$runs/curves-safety.png" PPO="$runs/ppo-safety" LPPO="$runs/lppo-safety"

@@ -1,0 +1,137 @@
+// Tests of agent/src/learner.cpp on the synthetic task (synthetic.hpp): exact ratio 1 on the
+// first minibatch, learning, LPPO lowering the cost, determinism, checkpoints.
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+
+#include "navenv/agent/checkpoint.hpp"
+#include "navenv/agent/learner.hpp"
+#include "synthetic.hpp"
+
+using namespace navenv::agent;
+
+namespace {
+Learner make(const AgentConfig& c) { return Learner(c, SyntheticEnv::obs_dim, {-2.0f}, {2.0f}); }
+}  // namespace
+
+TEST_CASE("the PPO ratio is exactly 1 on the first minibatch of every update", "[learner]") {
+  auto c = synthetic_config();
+  c.lagrangian = GENERATE(std::string("none"), std::string("pid"));
+  Learner l = make(c);
+  SyntheticEnv env(c.num_envs, 1);
+  for (int it = 0; it < 3; ++it) {
+    const auto st = iterate(l, env);
+    CHECK(st.first_ratio_min == 1.0);
+    CHECK(st.first_ratio_max == 1.0);
+    CHECK(st.minibatches == c.num_minibatches * c.update_epochs);
+  }
+}
+
+TEST_CASE("PPO learns the synthetic task", "[learner]") {
+  const auto c = synthetic_config();
+  Learner l = make(c);
+  SyntheticEnv env(c.num_envs, 2);
+  const double before = evaluate(l).first;
+  while (l.global_step() < c.total_steps) iterate(l, env);
+  const double after = evaluate(l).first;
+  INFO("mean |a - 1.5 t| before " << before << " after " << after);
+  CHECK(before > 0.5);
+  CHECK(after < 0.15);
+  CHECK(l.lambda() == 0.0);
+}
+
+TEST_CASE("LPPO lowers the cost below PPO's on the synthetic task", "[learner]") {
+  auto c = synthetic_config();
+  Learner ppo = make(c);
+  c.lagrangian = GENERATE(std::string("gradient"), std::string("pid"));
+  c.cost_limit = 0.5;  // per 5-step episode; PPO's optimum costs about 5 * 0.375
+  c.lambda_lr = 0.2;
+  c.pid_ki = 0.05;
+  Learner lppo = make(c);
+  SyntheticEnv e1(c.num_envs, 3), e2(c.num_envs, 3);
+  while (ppo.global_step() < c.total_steps) iterate(ppo, e1);
+  double max_lambda = 0;
+  while (lppo.global_step() < c.total_steps) {
+    iterate(lppo, e2);
+    max_lambda = std::max(max_lambda, lppo.lambda());
+  }
+  const auto [ppo_err, ppo_cost] = evaluate(ppo);
+  const auto [lppo_err, lppo_cost] = evaluate(lppo);
+  INFO(c.lagrangian << ": PPO cost/step " << ppo_cost << " err " << ppo_err << "; LPPO cost/step " << lppo_cost
+                    << " err " << lppo_err << " max lambda " << max_lambda);
+  CHECK(max_lambda > 0.1);
+  CHECK(lppo_cost < 0.6 * ppo_cost);
+}
+
+TEST_CASE("same seed, same bytes; another seed, other bytes", "[learner]") {
+  const auto c = synthetic_config();
+  auto run = [&](std::uint64_t seed) {
+    auto cc = c;
+    cc.seed = seed;
+    Learner l = make(cc);
+    SyntheticEnv env(cc.num_envs, 4);
+    iterate(l, env);
+    iterate(l, env);
+    return std::vector<float>(l.policy.net.params().begin(), l.policy.net.params().end());
+  };
+  CHECK(run(1) == run(1));
+  CHECK(run(1) != run(2));
+}
+
+TEST_CASE("a checkpoint restores the learner exactly", "[learner][checkpoint]") {
+  auto c = synthetic_config();
+  c.lagrangian = "pid";
+  Learner a = make(c);
+  SyntheticEnv env_a(c.num_envs, 5);
+  iterate(a, env_a);
+  iterate(a, env_a);
+  const std::string path = "test_agent_checkpoint.json";
+  write_json_atomic(checkpoint_to_json(a), path);
+
+  Learner b = make(c);
+  load_checkpoint(b, read_json_file(path), path);
+  CHECK(b.global_step() == a.global_step());
+  CHECK(b.iteration() == a.iteration());
+  CHECK(b.lambda() == a.lambda());
+  SyntheticEnv env_b = env_a;  // same env state for both from here
+  iterate(a, env_a);
+  iterate(b, env_b);
+  const std::vector<float> pa(a.policy.net.params().begin(), a.policy.net.params().end());
+  const std::vector<float> pb(b.policy.net.params().begin(), b.policy.net.params().end());
+  CHECK(pa == pb);
+  CHECK(std::vector<float>(a.critic.params().begin(), a.critic.params().end()) ==
+        std::vector<float>(b.critic.params().begin(), b.critic.params().end()));
+
+  SECTION("the policy file alone reproduces the deterministic actions") {
+    const std::string ppath = "test_agent_policy.json";
+    write_json_atomic(policy_to_json(a), ppath);
+    auto lp = load_policy(ppath, 4);
+    const float o[3] = {0.3f, 1.0f, -0.05f};
+    float x = 0, y = 0;
+    a.policy.act_mean(o, 1, &x);
+    lp.policy->act_mean(o, 1, &y);
+    CHECK(x == y);
+    CHECK_THROWS_WITH(load_checkpoint(b, read_json_file(ppath), ppath),
+                      Catch::Contains("policy file, not a full checkpoint"));
+    std::remove(ppath.c_str());
+  }
+  SECTION("mismatched sizes are refused and leave the learner untouched") {
+    auto c2 = c;
+    c2.actor_hidden = {8};
+    Learner d = make(c2);
+    const auto before = std::vector<float>(d.policy.net.params().begin(), d.policy.net.params().end());
+    CHECK_THROWS_WITH(load_checkpoint(d, read_json_file(path), path), Catch::Contains("actor.sizes"));
+    CHECK(std::vector<float>(d.policy.net.params().begin(), d.policy.net.params().end()) == before);
+  }
+  std::remove(path.c_str());
+}
+
+TEST_CASE("bad checkpoint files give clear errors", "[checkpoint]") {
+  const std::string path = "test_agent_bad.json";
+  write_json_atomic(nlohmann::json{{"format", "something-else"}}, path);
+  CHECK_THROWS_WITH(load_policy(path, 1), Catch::Contains("not a navenv agent checkpoint"));
+  write_json_atomic(nlohmann::json{{"format", kCheckpointFormat}, {"format_version", 99}}, path);
+  CHECK_THROWS_WITH(load_policy(path, 1), Catch::Contains("format_version 99"));
+  std::remove(path.c_str());
+  CHECK_THROWS_WITH(load_policy("no/such/file.json", 1), Catch::Contains("cannot open"));
+}
