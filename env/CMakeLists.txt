@@ -8,6 +8,7 @@ add_library(navenv_env
   src/generate.cpp
   src/polamp_import.cpp
   src/render.cpp
+  src/trajectory.cpp
 )
 add_library(navenv::env ALIAS navenv_env)
 target_include_directories(navenv_env PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

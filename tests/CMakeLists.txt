@@ -7,9 +7,12 @@ target_compile_definitions(navenv_catch_main PUBLIC
   NAVENV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   NAVENV_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 
-# navenv_add_tests(FOLDER LIBS...): every FOLDER/*.test.cpp becomes a test.
+# navenv_add_tests(FOLDER LIBS...): every tests/FOLDER/*.test.cpp becomes a test; callable from
+# the folder's own CMakeLists.txt. Sets NAVENV_TEST_TARGETS_<FOLDER> in the caller's scope.
+set(NAVENV_TESTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 function(navenv_add_tests folder)
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.test.cpp)
+  file(GLOB sources CONFIGURE_DEPENDS ${NAVENV_TESTS_DIR}/${folder}/*.test.cpp)
+  set(targets)
   foreach(src ${sources})
     get_filename_component(stem ${src} NAME_WE)
     set(target test_${folder}_${stem})
@@ -18,7 +21,9 @@ function(navenv_add_tests folder)
     target_link_libraries(${target} PRIVATE navenv_catch_main ${ARGN} navenv::options)
     add_test(NAME ${folder}.${stem} COMMAND ${target})
     set_tests_properties(${folder}.${stem} PROPERTIES LABELS ${folder} TIMEOUT 600)
+    list(APPEND targets ${target})
   endforeach()
+  set(NAVENV_TEST_TARGETS_${folder} ${targets} PARENT_SCOPE)
 endfunction()
 
 navenv_add_tests(env navenv::env box2d::box2d)

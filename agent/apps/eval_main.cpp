@@ -17,6 +17,7 @@
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env.hpp"
 #include "navenv/env/scenario.hpp"
+#include "navenv/env/trajectory.hpp"
 
 namespace fs = std::filesystem;
 using namespace navenv;
@@ -29,32 +30,6 @@ struct TaskResult {
   int length = 0;
   double ret = 0, cost = 0, min_clearance = 0;
 };
-
-nlohmann::ordered_json step_line(int step, const EnvState& st, const float* obs, int obs_dim, const StepResult& r,
-                                 const float* action) {
-  nlohmann::ordered_json j;
-  j["step"] = step;
-  j["x"] = st.car.x;
-  j["y"] = st.car.y;
-  j["theta"] = st.car.theta;
-  j["v"] = st.car.v;
-  j["gamma"] = st.car.gamma;
-  j["obs"] = std::vector<float>(obs, obs + obs_dim);
-  if (action) {
-    j["a"] = action[0];
-    j["omega"] = action[1];
-  }
-  j["reward"] = r.reward;
-  j["cost"] = r.cost;
-  j["terminated"] = r.terminated;
-  j["truncated"] = r.truncated;
-  j["collision"] = r.collision;
-  j["goal_reached"] = r.goal_reached;
-  j["min_clearance"] = r.min_clearance;
-  j["over_speed"] = r.over_speed;
-  j["over_steer"] = r.over_steer;
-  return j;
-}
 
 }  // namespace
 
@@ -95,19 +70,13 @@ int main(int argc, char** argv) {
       StepResult r;
       r.min_clearance = reset_env(sc, st, split, task, obs.data());
       std::string lines;
-      if (!traj_dir.empty()) lines += step_line(0, st, obs.data(), sc.obs_dim(), r, nullptr).dump() + "\n";
+      if (!traj_dir.empty()) lines += trajectory_line(0, st, obs.data(), sc.obs_dim(), r).dump() + "\n";
       for (int step = 1;; ++step) {
         lp.policy->act_mean(obs.data(), 1, action);
         r = step_env(sc, st, split, action[0], action[1], obs.data());
         if (!traj_dir.empty()) {
-          auto j = step_line(step, st, obs.data(), sc.obs_dim(), r, action);
-          if (r.terminated || r.truncated) {
-            j["outcome"] = outcome_name(r.outcome);
-            j["episode_return"] = st.episode_return;
-            j["episode_cost"] = st.episode_cost;
-            j["episode_length"] = st.elapsed;
-            j["episode_min_clearance"] = st.episode_min_clearance;
-          }
+          auto j = trajectory_line(step, st, obs.data(), sc.obs_dim(), r, action);
+          if (r.terminated || r.truncated) add_episode_summary(j, st, r);
           lines += j.dump() + "\n";
         }
         if (r.terminated || r.truncated) break;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "navenv/env/env.hpp"
+#include "navenv/env/trajectory.hpp"
 
 namespace {
 
@@ -55,28 +56,6 @@ std::vector<Action> read_actions(const std::string& path) {
   return out;
 }
 
-nlohmann::ordered_json line_json(int step, const navenv::EnvState& st, const float* obs, int obs_dim,
-                         const navenv::StepResult& r) {
-  nlohmann::ordered_json j;
-  j["step"] = step;
-  j["x"] = st.car.x;
-  j["y"] = st.car.y;
-  j["theta"] = st.car.theta;
-  j["v"] = st.car.v;
-  j["gamma"] = st.car.gamma;
-  j["obs"] = std::vector<float>(obs, obs + obs_dim);
-  j["reward"] = r.reward;
-  j["cost"] = r.cost;
-  j["terminated"] = r.terminated;
-  j["truncated"] = r.truncated;
-  j["collision"] = r.collision;
-  j["goal_reached"] = r.goal_reached;
-  j["min_clearance"] = r.min_clearance;
-  j["over_speed"] = r.over_speed;
-  j["over_steer"] = r.over_steer;
-  return j;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -106,18 +85,12 @@ int main(int argc, char** argv) {
     std::vector<float> obs(static_cast<std::size_t>(sc.obs_dim()));
     navenv::StepResult r0;
     r0.min_clearance = navenv::reset_env(sc, st, split, task, obs.data());
-    std::cout << line_json(0, st, obs.data(), sc.obs_dim(), r0).dump() << '\n';
+    std::cout << navenv::trajectory_line(0, st, obs.data(), sc.obs_dim(), r0).dump() << '\n';
     for (std::size_t i = 0; i < actions.size(); ++i) {
       const navenv::StepResult r =
           navenv::step_env(sc, st, split, actions[i].a, actions[i].omega, obs.data());
-      auto j = line_json(static_cast<int>(i) + 1, st, obs.data(), sc.obs_dim(), r);
-      if (r.terminated || r.truncated) {
-        j["outcome"] = navenv::outcome_name(r.outcome);
-        j["episode_return"] = st.episode_return;
-        j["episode_cost"] = st.episode_cost;
-        j["episode_length"] = st.elapsed;
-        j["episode_min_clearance"] = st.episode_min_clearance;
-      }
+      auto j = navenv::trajectory_line(static_cast<int>(i) + 1, st, obs.data(), sc.obs_dim(), r);
+      if (r.terminated || r.truncated) navenv::add_episode_summary(j, st, r);
       std::cout << j.dump() << '\n';
       if (r.terminated || r.truncated) break;
     }

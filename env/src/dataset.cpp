@@ -188,8 +188,7 @@ std::string dataset_to_string(const Dataset& d) {
   return o.str();
 }
 
-void save_dataset(const Dataset& d, const std::string& path) {
-  const std::string text = dataset_to_string(d);
+void write_file_atomic(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
@@ -206,6 +205,8 @@ void save_dataset(const Dataset& d, const std::string& path) {
     throw std::runtime_error(path + ": cannot rename the temporary file into place");
   }
 }
+
+void save_dataset(const Dataset& d, const std::string& path) { write_file_atomic(path, dataset_to_string(d)); }
 
 std::string dataset_hash(const Dataset& d) {
   std::uint64_t h = 0xcbf29ce484222325ULL;

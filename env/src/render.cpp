@@ -1,7 +1,5 @@
 #include "navenv/env/render.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -377,9 +375,10 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   for (std::size_t i = 0; i < trajectories.size(); ++i)
     entry(stroke(std::string("stroke=\"") + kPalette[i % kPalette.size()] + "\" stroke-width=\"3\""),
           labels[i]);
-  entry(stroke(std::string("stroke=\"") + (trajectories.empty() ? kStartColour : kPalette[0]) +
-               "\" stroke-opacity=\"0.45\""),
-        std::to_string(cfg.lidar.n_rays) + " lidar rays, last pose");
+  if (opt.lidar)
+    entry(stroke(std::string("stroke=\"") + (trajectories.empty() ? kStartColour : kPalette[0]) +
+                 "\" stroke-opacity=\"0.45\""),
+          std::to_string(cfg.lidar.n_rays) + " lidar rays, last pose");
   o << "</g>\n";
 
   // Metre scale bar under the plot.
@@ -400,22 +399,5 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   return o.str();
 }
 
-void write_file_atomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot write (temporary " + tmp + ")");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the temporary file into place");
-  }
-}
 
 }  // namespace navenv

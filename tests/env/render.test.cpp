@@ -168,7 +168,9 @@ TEST_CASE("two trajectories: own colours, labels, cars every few steps, lidar of
 
   SECTION("no lidar when asked") {
     opt.lidar = false;
-    CHECK(render_task_svg(sc, Split::train, 0, {a}, opt).find("class=\"ray\"") == std::string::npos);
+    const std::string no_rays = render_task_svg(sc, Split::train, 0, {a}, opt);
+    CHECK(no_rays.find("class=\"ray\"") == std::string::npos);
+    CHECK(no_rays.find("lidar rays") == std::string::npos);  // nor its legend entry
   }
 }
 

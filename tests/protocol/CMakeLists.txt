@@ -1,16 +1,6 @@
 # Protocol tests: one executable per *.test.cpp (test_protocol_<stem>, ctest protocol.<stem>,
 # label protocol). The process tests start the real navenv-server and navenv-random-agent.
-file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.test.cpp)
-foreach(src ${sources})
-  get_filename_component(stem ${src} NAME_WE)
-  set(target test_protocol_${stem})
-  add_executable(${target} ${src})
-  set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  target_link_libraries(${target} PRIVATE navenv_catch_main navenv::protocol navenv::options)
-  target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  add_test(NAME protocol.${stem} COMMAND ${target})
-  set_tests_properties(protocol.${stem} PROPERTIES LABELS protocol TIMEOUT 600)
-endforeach()
+navenv_add_tests(protocol navenv::protocol)
 
 # Fault and equivalence tests against the real processes.
 if(TARGET test_protocol_process)
@@ -30,9 +20,5 @@ set_tests_properties(protocol.bench_shm PROPERTIES LABELS protocol TIMEOUT 300)
 # Everything the protocol tests run, for `cmake --build --target navenv-protocol-tests` (the TSan
 # job builds only this).
 add_custom_target(navenv-protocol-tests)
-foreach(src ${sources})
-  get_filename_component(stem ${src} NAME_WE)
-  add_dependencies(navenv-protocol-tests test_protocol_${stem})
-endforeach()
-add_dependencies(navenv-protocol-tests navenv-server navenv-random-agent)
+add_dependencies(navenv-protocol-tests ${NAVENV_TEST_TARGETS_protocol} navenv-server navenv-random-agent)
 add_dependencies(navenv-protocol-tests navenv-bench)

@@ -70,6 +70,9 @@ Dataset load_dataset(const std::string& path, const VehicleConfig& vehicle = {})
 std::string dataset_to_string(const Dataset& d);
 /// Writes dataset_to_string atomically (temp file + rename): no half-written file.
 void save_dataset(const Dataset& d, const std::string& path);
+/// Writes `text` to `path` atomically (temporary file + rename); throws std::runtime_error
+/// naming the path. Used for every file the tools write.
+void write_file_atomic(const std::string& path, const std::string& text);
 /// FNV-1a 64 of dataset_to_string, as 16 hex digits (identifies a dataset in the protocol).
 std::string dataset_hash(const Dataset& d);
 

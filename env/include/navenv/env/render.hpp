@@ -43,7 +43,4 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
                             const std::vector<Trajectory>& trajectories,
                             const RenderOptions& opt = {});
 
-/// Writes `text` to `path` atomically (temporary file + rename); throws std::runtime_error.
-void write_file_atomic(const std::string& path, const std::string& text);
-
 }  // namespace navenv
