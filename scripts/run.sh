@@ -2,7 +2,8 @@
 # The main job on the shipped default dataset: bootstrap, build (release preset), validate the
 # datasets, then train PPO and LPPO on datasets/safety.json (each learner with its env server as
 # a child process), evaluate both on the validation split and print the paper's comparison table.
-# Usage: scripts/run.sh [RUNS_DIR]   (default runs/; about 10-15 minutes per policy on 2 cores)
+# Usage: scripts/run.sh [RUNS_DIR]   (default runs/; 8 M env steps per policy: about 4-5 min each on
+# a quiet 2-core machine, 12-16 min measured on a shared one)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-}" in -h|--help) sed -n '2,5p' "$0"; exit 0 ;; esac

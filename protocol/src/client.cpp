@@ -222,8 +222,9 @@ int Client::collect() {
   return take(copy);
 }
 
-void Client::reset() {
-  for (int g = 0; g < num_groups(); ++g) submit_reset(g);
+// Collects every pending group; the first refused request is rethrown once all are back, so
+// no completion is left in the ring.
+void Client::collect_all() {
   std::optional<RequestError> first;
   while (pending_ > 0) {
     try {
@@ -235,17 +236,14 @@ void Client::reset() {
   if (first) throw *first;
 }
 
+void Client::reset() {
+  for (int g = 0; g < num_groups(); ++g) submit_reset(g);
+  collect_all();
+}
+
 void Client::step() {
   for (int g = 0; g < num_groups(); ++g) submit_step(g);
-  std::optional<RequestError> first;
-  while (pending_ > 0) {
-    try {
-      collect();
-    } catch (const RequestError& e) {
-      if (!first) first = e;
-    }
-  }
-  if (first) throw *first;
+  collect_all();
 }
 
 void Client::close() {

@@ -88,6 +88,7 @@ class Client {
   void send_raw(const Request& r);
 
  private:
+  void collect_all();
   [[noreturn]] void fail(const std::string& what) const;
   void check_server() const;
   std::string who() const;
