@@ -123,6 +123,7 @@ class ServerBackend final : public Backend {
     return "navenv server '" + client_.name() + "' (pid " + std::to_string(client_.server_pid()) + ", " +
            std::to_string(num_envs()) + " envs, " + std::to_string(num_groups()) + " groups)";
   }
+  const nlohmann::json* server_spec() const override { return &client_.spec(); }
   const GroupIo& group(int g) const override { return io_[static_cast<std::size_t>(g)]; }
   void reset_all() override { client_.reset(); }
   void submit_step(int g) override { client_.submit_step(g); }

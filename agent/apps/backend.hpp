@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/vector_env.hpp"
 
@@ -32,6 +34,8 @@ class Backend {
   virtual std::vector<float> action_low() const = 0;
   virtual std::vector<float> action_high() const = 0;
   virtual std::string describe() const = 0;
+  /// The server's env spec (split, order, dataset hash, env_config, ...); null in-process.
+  virtual const nlohmann::json* server_spec() const { return nullptr; }
   /// Group g's arrays; outputs valid from its collection to its next submission.
   virtual const GroupIo& group(int g) const = 0;
   /// New episodes in every env; waits.

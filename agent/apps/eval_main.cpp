@@ -4,7 +4,10 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <memory>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +22,8 @@
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/trajectory.hpp"
 
+#include "backend.hpp"
+
 namespace fs = std::filesystem;
 using namespace navenv;
 
@@ -28,68 +33,178 @@ struct TaskResult {
   int task = 0;
   Outcome outcome = Outcome::none;
   int length = 0;
-  double ret = 0, cost = 0, min_clearance = 0;
+  float ret = 0, cost = 0, min_clearance = 0;  // float32, as a server sends them
 };
+
+// One env, task after task, in this process; optionally every step as a trajectory line.
+std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::Policy& policy,
+                                        const std::string& traj_dir) {
+  const int n = static_cast<int>(sc.dataset().tasks(split).size());
+  if (!traj_dir.empty()) fs::create_directories(traj_dir);
+  std::vector<TaskResult> results;
+  EnvState st = make_env_state(sc);
+  std::vector<float> obs(static_cast<std::size_t>(sc.obs_dim()));
+  float action[2];
+  for (int task = 0; task < n; ++task) {
+    StepResult r;
+    r.min_clearance = reset_env(sc, st, split, task, obs.data());
+    std::string lines;
+    if (!traj_dir.empty()) lines += trajectory_line(0, st, obs.data(), sc.obs_dim(), r).dump() + "\n";
+    for (int step = 1;; ++step) {
+      policy.act_mean(obs.data(), 1, action);
+      r = step_env(sc, st, split, action[0], action[1], obs.data());
+      if (!traj_dir.empty()) {
+        auto j = trajectory_line(step, st, obs.data(), sc.obs_dim(), r, action);
+        if (r.terminated || r.truncated) add_episode_summary(j, st, r);
+        lines += j.dump() + "\n";
+      }
+      if (r.terminated || r.truncated) break;
+    }
+    results.push_back({task, r.outcome, st.elapsed, static_cast<float>(st.episode_return),
+                       static_cast<float>(st.episode_cost), static_cast<float>(st.episode_min_clearance)});
+    if (!traj_dir.empty()) {
+      char name[64];
+      std::snprintf(name, sizeof name, "%s_task%03d.jsonl", split_name(split), task);
+      write_file_atomic((fs::path(traj_dir) / name).string(), lines);
+    }
+  }
+  return results;
+}
+
+// A server's envs in task order (env i runs tasks i, i+N, ...): every group steps until each
+// task's first episode has ended. The policy's output does not depend on the batch, so this gives
+// the same results as eval_in_process.
+std::vector<TaskResult> eval_server(apps::Backend& be, const std::string& name, int n, int max_episode_steps,
+                                    agent::Policy& policy) {
+  std::vector<TaskResult> results(static_cast<std::size_t>(n));
+  std::vector<char> seen(static_cast<std::size_t>(n), 0);
+  int remaining = n;
+  const int N = be.num_envs(), G = be.num_groups();
+  // Each env needs ceil(n / N) episodes of at most max_episode_steps steps.
+  const long long limit = static_cast<long long>(G) * ((n + N - 1) / N + 1) * max_episode_steps;
+  auto act_and_submit = [&](int g) {
+    const auto& io = be.group(g);
+    policy.act_mean(io.obs, io.count, io.actions);
+    be.submit_step(g);
+  };
+  be.reset_all();
+  for (int g = 0; g < G; ++g) act_and_submit(g);
+  for (long long group_steps = 0; remaining > 0; ++group_steps) {
+    if (group_steps > limit)
+      throw std::runtime_error("server '" + name + "': " + std::to_string(remaining) + " of " + std::to_string(n) +
+                               " tasks had not finished after " + std::to_string(limit) +
+                               " group steps (is its order ordered?)");
+    const int g = be.collect();
+    const auto& io = be.group(g);
+    for (int i = 0; i < io.count; ++i) {
+      if (!io.terminated[i] && !io.truncated[i]) continue;
+      const int task = io.task_id[i];
+      if (task < 0 || task >= n)
+        throw std::runtime_error("server '" + name + "': env " + std::to_string(io.first + i) + " finished task " +
+                                 std::to_string(task) + ", outside the split's " + std::to_string(n) + " tasks");
+      if (seen[static_cast<std::size_t>(task)]) continue;
+      seen[static_cast<std::size_t>(task)] = 1;
+      --remaining;
+      results[static_cast<std::size_t>(task)] = {task, static_cast<Outcome>(io.outcome[i]), io.episode_length[i],
+                                                 io.episode_return[i], io.episode_cost[i],
+                                                 io.episode_min_clearance[i]};
+    }
+    if (remaining > 0) act_and_submit(g);
+  }
+  while (be.pending() > 0) be.collect();  // leave no request in flight
+  return results;
+}
+
+// The server must run the requested split in order, on the same dataset and env as the policy.
+void check_server(const nlohmann::json& spec, const std::string& name, const std::string& split_text,
+                  const std::string& dataset_path, const std::string& policy_path, const agent::LoadedPolicy& lp,
+                  int obs_dim) {
+  const std::string where = "server '" + name + "'";
+  const std::string split = spec.at("split").get<std::string>();
+  if (split != split_text)
+    throw std::runtime_error(where + " serves the " + split + " split but --split is " + split_text +
+                             " (start it with --split " + split_text + ")");
+  const std::string order = spec.at("order").get<std::string>();
+  if (order != "ordered")
+    throw std::runtime_error(where + " draws tasks in order '" + order +
+                             "'; evaluation runs every task once: start it with --order ordered");
+  if (!dataset_path.empty()) {
+    const auto want = dataset_hash(load_dataset(dataset_path));
+    const auto have = spec.at("dataset").at("hash").get<std::string>();
+    if (want != have)
+      throw std::runtime_error(where + " serves dataset '" + spec.at("dataset").value("path", "?") + "' (hash " +
+                               have + ") but " + dataset_path + " has hash " + want);
+  }
+  if (obs_dim != lp.policy->obs_dim())
+    throw std::runtime_error(policy_path + ": the policy takes obs_dim " + std::to_string(lp.policy->obs_dim()) + " but " +
+                             where + " gives " + std::to_string(obs_dim) + " (frame_stack/n_rays differ)");
+  const auto low = spec.at("action_low").get<std::vector<double>>();
+  const auto high = spec.at("action_high").get<std::vector<double>>();
+  for (std::size_t k = 0; k < lp.policy->low.size(); ++k)
+    if (k >= low.size() || static_cast<float>(low[k]) != lp.policy->low[k] ||
+        static_cast<float>(high[k]) != lp.policy->high[k])
+      throw std::runtime_error(where + ": action bounds differ from the policy's (action " + std::to_string(k) + ")");
+  if (lp.meta.contains("env_config") && lp.meta.at("env_config") != spec.at("env_config"))
+    std::fprintf(stderr, "navenv-eval: warning: %s runs an env_config that differs from the policy's\n",
+                 where.c_str());
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"navenv-eval: deterministic policy on every task of a split once; SR, CR, timeouts, MMC, cost"};
-  std::string policy_path, dataset_path, split_text = "val", config_path, traj_dir;
+  std::string policy_path, dataset_path, split_text = "val", config_path, traj_dir, server;
   bool as_json = false;
   app.add_option("--policy", policy_path, "checkpoint or policy file (runs/X/policy.json, agent/policies/*.json)")
       ->required()
       ->check(CLI::ExistingFile);
-  app.add_option("--dataset", dataset_path, "dataset JSON")->required()->check(CLI::ExistingFile);
+  auto* ds_opt = app.add_option("--dataset", dataset_path, "dataset JSON (with --server: checked against the server's)")
+                     ->check(CLI::ExistingFile);
   app.add_option("--split", split_text, "train or val")->capture_default_str()->check(CLI::IsMember({"train", "val"}));
-  app.add_option("--config", config_path, "env config JSON (default: the one stored with the policy)")
-      ->check(CLI::ExistingFile);
+  auto* cfg_opt = app.add_option("--config", config_path, "env config JSON (default: the one stored with the policy)")
+                      ->check(CLI::ExistingFile);
   app.add_flag("--json", as_json, "print one JSON object instead of the table");
-  app.add_option("--trajectories", traj_dir,
-                 "write <DIR>/<split>_task<NNN>.jsonl per task (navenv-replay lines, for navenv-render)");
+  auto* traj_opt = app.add_option(
+      "--trajectories", traj_dir, "write <DIR>/<split>_task<NNN>.jsonl per task (navenv-replay lines, for navenv-render)");
+  auto* srv_opt = app.add_option("--server", server,
+                                 "evaluate on a running navenv-server (started with --split SPLIT --order ordered) "
+                                 "instead of in this process");
+  srv_opt->excludes(cfg_opt)->excludes(traj_opt);
   CLI11_PARSE(app, argc, argv);
 
   try {
-    agent::LoadedPolicy lp = agent::load_policy(policy_path, 1);
-    EnvConfig cfg;
-    if (!config_path.empty()) cfg = load_env_config(config_path);
-    else if (lp.meta.contains("env_config")) cfg = env_config_from_json(lp.meta.at("env_config"), policy_path + ": meta.env_config");
-    const Split split = parse_split(split_text);
-    const Scenario sc(load_dataset(dataset_path, cfg.vehicle), cfg);
-    if (sc.obs_dim() != lp.policy->obs_dim())
-      throw std::runtime_error(policy_path + ": the policy takes obs_dim " + std::to_string(lp.policy->obs_dim()) +
-                               " but the env gives " + std::to_string(sc.obs_dim()) + " (frame_stack/n_rays differ)");
-    const int n = static_cast<int>(sc.dataset().tasks(split).size());
-    if (!traj_dir.empty()) fs::create_directories(traj_dir);
-
-    std::vector<TaskResult> results;
-    EnvState st = make_env_state(sc);
-    std::vector<float> obs(static_cast<std::size_t>(sc.obs_dim()));
-    float action[2];
-    for (int task = 0; task < n; ++task) {
-      StepResult r;
-      r.min_clearance = reset_env(sc, st, split, task, obs.data());
-      std::string lines;
-      if (!traj_dir.empty()) lines += trajectory_line(0, st, obs.data(), sc.obs_dim(), r).dump() + "\n";
-      for (int step = 1;; ++step) {
-        lp.policy->act_mean(obs.data(), 1, action);
-        r = step_env(sc, st, split, action[0], action[1], obs.data());
-        if (!traj_dir.empty()) {
-          auto j = trajectory_line(step, st, obs.data(), sc.obs_dim(), r, action);
-          if (r.terminated || r.truncated) add_episode_summary(j, st, r);
-          lines += j.dump() + "\n";
-        }
-        if (r.terminated || r.truncated) break;
-      }
-      results.push_back({task, r.outcome, st.elapsed, st.episode_return, st.episode_cost, st.episode_min_clearance});
-      if (!traj_dir.empty()) {
-        char name[64];
-        std::snprintf(name, sizeof name, "%s_task%03d.jsonl", split_name(split), task);
-        std::ofstream f(fs::path(traj_dir) / name, std::ios::trunc);
-        f << lines;
-        if (!f) throw std::runtime_error((fs::path(traj_dir) / name).string() + ": write failed");
-      }
+    std::unique_ptr<apps::Backend> backend;
+    int max_batch = 1;
+    if (!server.empty()) {
+      backend = apps::connect_server(server, 10.0);
+      for (int g = 0; g < backend->num_groups(); ++g) max_batch = std::max(max_batch, backend->group(g).count);
+    } else if (ds_opt->count() == 0) {
+      throw std::runtime_error("--dataset is required without --server");
     }
+    agent::LoadedPolicy lp = agent::load_policy(policy_path, max_batch);
+    std::vector<TaskResult> results;
+    std::string hash;
+    std::string source = dataset_path;
+    if (backend) {
+      const nlohmann::json& spec = *backend->server_spec();
+      check_server(spec, server, split_text, dataset_path, policy_path, lp, backend->obs_dim());
+      const int n = spec.at("dataset").at("num_tasks").get<int>();
+      hash = spec.at("dataset").at("hash").get<std::string>();
+      source = spec.at("dataset").value("path", "?") + " via server '" + server + "'";
+      results = eval_server(*backend, server, n, spec.at("max_episode_steps").get<int>(), *lp.policy);
+    } else {
+      EnvConfig cfg;
+      if (!config_path.empty()) cfg = load_env_config(config_path);
+      else if (lp.meta.contains("env_config"))
+        cfg = env_config_from_json(lp.meta.at("env_config"), policy_path + ": meta.env_config");
+      const Scenario sc(load_dataset(dataset_path, cfg.vehicle), cfg);
+      if (sc.obs_dim() != lp.policy->obs_dim())
+        throw std::runtime_error(policy_path + ": the policy takes obs_dim " + std::to_string(lp.policy->obs_dim()) +
+                                 " but the env gives " + std::to_string(sc.obs_dim()) + " (frame_stack/n_rays differ)");
+      hash = dataset_hash(sc.dataset());
+      results = eval_in_process(sc, parse_split(split_text), *lp.policy, traj_dir);
+    }
+    const int n = static_cast<int>(results.size());
 
     int succ = 0, coll = 0, tout = 0;
     double mmc = 0, cost = 0, ret = 0;
@@ -107,8 +222,8 @@ int main(int argc, char** argv) {
     if (as_json) {
       nlohmann::ordered_json j;
       j["policy"] = policy_path;
-      j["dataset"] = dataset_path;
-      j["dataset_hash"] = dataset_hash(sc.dataset());
+      j["dataset"] = source;
+      j["dataset_hash"] = hash;
       j["split"] = split_text;
       j["trained_steps"] = lp.global_step;
       j["tasks"] = n;
@@ -129,7 +244,7 @@ int main(int argc, char** argv) {
         std::printf("%-5d %-10s %6d %9.2f %9.2f %9.3f\n", t.task, outcome_name(t.outcome), t.length, t.ret, t.cost,
                     t.min_clearance);
       std::printf("\n%s, %s split of %s (%d tasks), %lld training steps:\n", policy_path.c_str(), split_text.c_str(),
-                  dataset_path.c_str(), n, static_cast<long long>(lp.global_step));
+                  source.c_str(), n, static_cast<long long>(lp.global_step));
       std::printf("SR %.2f %%  CR %.2f %%  timeout %.2f %%  MMC %.3f m  mean episode cost %.3f  mean return %.2f\n", sr,
                   cr, tr, mmc_v, cost / N, ret / N);
     }

@@ -232,6 +232,11 @@ int run(const Options& o, int argc, char** argv) {
         *scenario, VecEnvConfig{cfg.num_envs, Split::train, TaskOrder::random, cfg.seed}, cfg.groups);
   } else if (mode == "server") {
     backend = apps::connect_server(o.server, 10.0);
+    // Training on the held-out split would go unnoticed until the results look too good.
+    const std::string split = backend->server_spec()->at("split").get<std::string>();
+    if (split != "train")
+      throw std::runtime_error("server '" + o.server + "' serves the " + split +
+                               " split; training draws from train (start it with --split train)");
   } else {
     if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --spawn-server");
     const std::string bin = find_server_binary(o.server_bin);

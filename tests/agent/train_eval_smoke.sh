@@ -30,6 +30,34 @@ test "$(wc -l < "$tmp/a/metrics.csv")" -eq 5  # one more iteration appended
 for k in '"tasks":35' '"success_rate"' '"collision_rate"' '"timeout_rate"' '"mmc"' '"mean_episode_cost"' '"per_task"'; do
   grep -q "$k" "$tmp/eval.json" || { echo "eval JSON lacks $k"; cat "$tmp/eval.json"; exit 1; }
 done
+if [ -x "$bin/navenv-server" ]; then
+  # Against a server running val in order (6 envs: tasks wrap unevenly over the envs), navenv-eval
+  # gives the same results as in-process, from "tasks" on.
+  name=eval-smoke-$$
+  "$bin/navenv-server" --name "$name" --dataset "$src/datasets/safety.json" --split val --order ordered \
+    --num-envs 6 --groups 2 2> "$tmp/server.log" &
+  server_pid=$!
+  trap 'kill $server_pid 2>/dev/null || true; rm -rf "$tmp"' EXIT
+  "$bin/navenv-eval" --policy "$tmp/a/policy.json" --server "$name" --dataset "$src/datasets/safety.json" --json \
+    > "$tmp/eval-server.json"
+  diff <(sed -E 's/.*("tasks":)/\1/' "$tmp/eval.json") <(sed -E 's/.*("tasks":)/\1/' "$tmp/eval-server.json")
+  # The wrong split, the wrong dataset, and training on a val server are refused, naming the cause.
+  if "$bin/navenv-eval" --policy "$tmp/a/policy.json" --server "$name" --split train 2> "$tmp/err"; then
+    echo "eval on a val server accepted --split train"; exit 1
+  fi
+  grep -q "serves the val split but --split is train" "$tmp/err"
+  if "$bin/navenv-eval" --policy "$tmp/a/policy.json" --server "$name" --dataset "$src/datasets/polamp12.json" \
+    2> "$tmp/err"; then
+    echo "eval accepted a dataset the server does not serve"; exit 1
+  fi
+  grep -q "has hash" "$tmp/err"
+  if "$bin/navenv-train" --config "$tmp/tiny.json" --server "$name" --out "$tmp/d" --quiet 2> "$tmp/err"; then
+    echo "train accepted a val server"; exit 1
+  fi
+  grep -q "serves the val split; training draws from train" "$tmp/err"
+  kill "$server_pid"
+  wait "$server_pid" || true
+fi
 # Bad input names the field.
 echo '{"gama": 0.9}' > "$tmp/bad.json"
 if "$bin/navenv-train" --config "$tmp/bad.json" --in-process --dataset "$src/datasets/safety.json" --out "$tmp/c" 2> "$tmp/err"; then
