@@ -11,6 +11,9 @@ if [ ! -x "$tool" ]; then
   cmake --build "$build" -j "$(nproc)" --target navenv-dataset
 fi
 "$tool" generate --layout safety --seed 2023 --train 70 --val 35 -o datasets/safety.json
+# The same layout, seed and val split (val draws from its own stream) with 100 training tasks per goal type.
+"$tool" generate --layout safety --seed 2023 --train 700 --val 35 -o datasets/safety700.json
 "$tool" generate --layout polamp12 --seed 2023 --train 1200 --val 240 -o datasets/polamp12.json
 "$tool" validate datasets/safety.json
+"$tool" validate datasets/safety700.json
 "$tool" validate datasets/polamp12.json

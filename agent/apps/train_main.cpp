@@ -217,7 +217,6 @@ int run(const Options& o, int argc, char** argv) {
   const fs::path out(o.out);
   fs::create_directories(out / "checkpoints");
   write_json_atomic(to_json(env_cfg), (out / "env_config.json").string());
-  pin_to(o.cpu);
 
   // Which envs.
   std::string mode = o.in_process ? "in-process" : !o.server.empty() ? "server" : "spawn-server";
@@ -257,6 +256,7 @@ int run(const Options& o, int argc, char** argv) {
                              std::to_string(cfg.num_envs) + ", groups " + std::to_string(cfg.groups));
 
   Learner learner(cfg, backend->obs_dim(), backend->action_low(), backend->action_high());
+  pin_to(o.cpu);  // after the learner started its update helper, which stays free to run on any CPU
   if (!o.resume.empty()) load_checkpoint(learner, read_json_file(o.resume), o.resume);
 
   nlohmann::json resolved = {{"agent", to_json(cfg)},
@@ -411,7 +411,7 @@ int main(int argc, char** argv) {
   app.add_option("--steps", o.steps, "override the config's total_steps")->check(CLI::PositiveNumber);
   app.add_option("--resume", o.resume, "full checkpoint to continue from (runs/X/checkpoint.json)")
       ->check(CLI::ExistingFile);
-  app.add_option("--cpu", o.cpu, "pin the learner to this CPU (a spawned server gets the next one)")
+  app.add_option("--cpu", o.cpu, "pin the learner's main thread to this CPU (a spawned server gets the next one; the second update thread is not pinned)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--server-bin", o.server_bin, "navenv-server binary for --spawn-server");
   app.add_flag("--quiet", o.quiet, "no progress lines");

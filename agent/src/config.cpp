@@ -10,6 +10,7 @@ namespace {
 // The field list, once: parse, write and the unknown-key check all use it.
 #define NAVENV_AGENT_FIELDS(X)                                                              \
   X(seed) X(total_steps) X(num_envs) X(groups) X(rollout_steps) X(checkpoint_every)         \
+  X(update_threads)                                                                         \
   X(actor_hidden) X(critic_hidden) X(init_log_std) X(learning_rate) X(anneal_lr) X(gamma)   \
   X(gae_lambda) X(num_minibatches) X(update_epochs) X(clip_coef) X(clip_vloss) X(ent_coef)  \
   X(max_grad_norm) X(target_kl) X(norm_adv) X(norm_obs) X(obs_clip) X(norm_reward)          \
@@ -63,6 +64,7 @@ void validate(const AgentConfig& c, const std::string& src) {
   need(c.groups >= 1 && c.num_envs % c.groups == 0, "groups", "must be >= 1 and divide num_envs");
   need(c.rollout_steps >= 1, "rollout_steps", "must be >= 1");
   need(c.checkpoint_every >= 1, "checkpoint_every", "must be >= 1");
+  need(c.update_threads == 1 || c.update_threads == 2, "update_threads", "must be 1 or 2");
   need(c.learning_rate > 0, "learning_rate", "must be > 0");
   need(c.gamma > 0 && c.gamma <= 1, "gamma", "must be in (0, 1]");
   need(c.cost_gamma > 0 && c.cost_gamma <= 1, "cost_gamma", "must be in (0, 1]");

@@ -22,6 +22,50 @@ std::size_t sz(long long n) { return static_cast<std::size_t>(n); }
 constexpr std::uint64_t kInitStream = 0x1417'0000ULL;  // RNG stream of the weight init
 }  // namespace
 
+HelperThread::HelperThread(bool enabled) {
+  if (enabled) thread_ = std::thread([this] { loop(); });
+}
+
+HelperThread::~HelperThread() {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lk(m_);
+    quit_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void HelperThread::start(void (*job)(void*), void* arg) {
+  assert(thread_.joinable());
+  {
+    std::lock_guard<std::mutex> lk(m_);
+    assert(!busy_);
+    job_ = job;
+    arg_ = arg;
+    busy_ = true;
+  }
+  cv_.notify_all();
+}
+
+void HelperThread::wait() {
+  std::unique_lock<std::mutex> lk(m_);
+  cv_.wait(lk, [this] { return !busy_; });
+}
+
+void HelperThread::loop() {
+  std::unique_lock<std::mutex> lk(m_);
+  for (;;) {
+    cv_.wait(lk, [this] { return busy_ || quit_; });
+    if (quit_) return;
+    lk.unlock();
+    job_(arg_);
+    lk.lock();
+    busy_ = false;
+    cv_.notify_all();
+  }
+}
+
 Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low, std::vector<float> act_high)
     : policy(obs_dim, act_low, act_high, cfg.actor_hidden, cfg.init_log_std, cfg.norm_obs,
              cfg.obs_clip, std::max(cfg.num_envs, cfg.minibatch_size())),
@@ -33,7 +77,8 @@ Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low, std::
       lagrange(cfg),
       reward_scaler(cfg.num_envs, cfg.norm_reward, cfg.gamma, cfg.reward_clip),
       cfg_(std::move(cfg)),
-      T_(cfg_.rollout_steps), N_(cfg_.num_envs), A_(static_cast<int>(act_low.size())), D_(obs_dim) {
+      T_(cfg_.rollout_steps), N_(cfg_.num_envs), A_(static_cast<int>(act_low.size())), D_(obs_dim),
+      helper_(cfg_.update_threads == 2) {
   validate(cfg_, "config");
   navenv::Rng init(cfg_.seed, kInitStream);
   policy.net.init_orthogonal(init, std::sqrt(2.0), 0.01);
@@ -61,7 +106,7 @@ Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low, std::
   mb_obs_.assign(sz(M * D_), 0.f);
   mb_act_.assign(sz(M * A_), 0.f);
   mb_dmean_.assign(sz(M * A_), 0.f);
-  for (auto* v : {&mb_logp_, &mb_adv_, &mb_cadv_, &mb_ret_, &mb_val_, &mb_cret_, &mb_cval_, &mb_dv_})
+  for (auto* v : {&mb_logp_, &mb_adv_, &mb_cadv_, &mb_ret_, &mb_val_, &mb_cret_, &mb_cval_, &mb_dv_, &mb_dcv_})
     v->assign(sz(M), 0.f);
   seed_rng();
 }
@@ -85,6 +130,23 @@ void Learner::seed_rng() { rng_ = navenv::Rng(cfg_.seed, static_cast<std::uint64
 void Learner::values_of(Mlp<float>& net, const float* obs_n, int n, float* out) {
   const auto v = net.forward(obs_n, n);
   std::copy(v.data(), v.data() + n, out);
+}
+
+void Learner::fit_critics() {
+  const int M = cfg_.minibatch_size();
+  auto fit = [&](Mlp<float>& net, Adam<float>& opt, const std::vector<float>& old_v, const std::vector<float>& ret,
+                 std::vector<float>& dv) {
+    const auto v = net.forward(mb_obs_.data(), M);
+    const double loss =
+        value_loss(v.data(), old_v.data(), ret.data(), M, cfg_.clip_vloss, cfg_.clip_coef, dv.data());
+    net.zero_grad();
+    net.backward(dv.data());
+    clip_grad_norm<float>(net.grads(), cfg_.max_grad_norm);
+    opt.step(net.params(), net.grads(), mb_lr_);
+    return loss;
+  };
+  mb_v_loss_ = fit(critic, critic_opt, mb_val_, mb_ret_, mb_dv_);
+  mb_c_loss_ = cfg_.uses_cost() ? fit(cost_critic, cost_opt, mb_cval_, mb_cret_, mb_dcv_) : 0.0;
 }
 
 void Learner::act(int first, int count, const float* obs, float* actions) {
@@ -210,6 +272,11 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
         penalized_advantage(mb_adv_.data(), mb_cadv_.data(), M, lam, mb_adv_.data());
       }
 
+      // The critics read only the minibatch, so they train beside the actor: same bytes either way.
+      mb_lr_ = lr;
+      const bool two = cfg_.update_threads == 2;
+      if (two) helper_.start(&Learner::fit_critics_job, this);
+
       // Actor: clipped surrogate + entropy bonus.
       const auto mean = policy.net.forward(mb_obs_.data(), M);
       float dlog_std[16];
@@ -227,20 +294,10 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
       clip_grad_norm<float>(policy.net.grads(), cfg_.max_grad_norm);
       actor_opt.step(policy.net.params(), policy.net.grads(), lr);
 
-      // Critics.
-      auto fit = [&](Mlp<float>& net, Adam<float>& opt, const std::vector<float>& old_v,
-                     const std::vector<float>& ret) {
-        const auto v = net.forward(mb_obs_.data(), M);
-        const double loss = value_loss(v.data(), old_v.data(), ret.data(), M, cfg_.clip_vloss,
-                                       cfg_.clip_coef, mb_dv_.data());
-        net.zero_grad();
-        net.backward(mb_dv_.data());
-        clip_grad_norm<float>(net.grads(), cfg_.max_grad_norm);
-        opt.step(net.params(), net.grads(), lr);
-        return loss;
-      };
-      sum_v += fit(critic, critic_opt, mb_val_, mb_ret_);
-      if (use_cost) sum_c += fit(cost_critic, cost_opt, mb_cval_, mb_cret_);
+      if (two) helper_.wait();
+      else fit_critics();
+      sum_v += mb_v_loss_;
+      sum_c += mb_c_loss_;
 
       sum_pg += ps.pg_loss;
       sum_ent += ps.entropy;

@@ -78,6 +78,40 @@ TEST_CASE("same seed, same bytes; another seed, other bytes", "[learner]") {
   CHECK(run(1) != run(2));
 }
 
+TEST_CASE("the critics on a second update thread give the same bytes as one thread", "[learner][threads]") {
+  auto c = synthetic_config();
+  c.lagrangian = GENERATE(std::string("none"), std::string("pid"));
+  auto run = [&](int threads) {
+    auto cc = c;
+    cc.update_threads = threads;
+    Learner l = make(cc);
+    SyntheticEnv env(cc.num_envs, 6);
+    UpdateStats st;
+    for (int it = 0; it < 3; ++it) st = iterate(l, env);
+    std::vector<float> all(l.policy.net.params().begin(), l.policy.net.params().end());
+    all.insert(all.end(), l.critic.params().begin(), l.critic.params().end());
+    all.insert(all.end(), l.cost_critic.params().begin(), l.cost_critic.params().end());
+    all.push_back(static_cast<float>(st.v_loss));
+    all.push_back(static_cast<float>(st.c_loss));
+    all.push_back(static_cast<float>(st.lambda));
+    return all;
+  };
+  const auto one = run(1), two = run(2);
+  CHECK(one == two);
+  // A copy (as load_checkpoint makes) gets its own helper thread and trains the same.
+  auto cc = c;
+  cc.update_threads = 2;
+  Learner a = make(cc);
+  SyntheticEnv env(cc.num_envs, 6);
+  iterate(a, env);
+  Learner b = a;
+  SyntheticEnv env_b = env;
+  iterate(a, env);
+  iterate(b, env_b);
+  CHECK(std::vector<float>(a.critic.params().begin(), a.critic.params().end()) ==
+        std::vector<float>(b.critic.params().begin(), b.critic.params().end()));
+}
+
 TEST_CASE("a checkpoint restores the learner exactly", "[learner][checkpoint]") {
   auto c = synthetic_config();
   c.lagrangian = "pid";

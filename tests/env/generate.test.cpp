@@ -298,14 +298,17 @@ TEST_CASE("a generated dataset survives save, load and validation unchanged") {
 }
 
 TEST_CASE("the shipped datasets regenerate to the same bytes from their recorded command") {
-  const std::string name = GENERATE(as<std::string>{}, "safety", "polamp12");
-  const std::string path = std::string(NAVENV_SOURCE_DIR) + "/datasets/" + name + ".json";
+  const std::string file = GENERATE(as<std::string>{}, "safety", "safety700", "polamp12");
+  const std::string path = std::string(NAVENV_SOURCE_DIR) + "/datasets/" + file + ".json";
   INFO(path);
   const std::string shipped = read_file(path);
   const Dataset d = load_dataset(path);
-  CHECK(d.name == name);
-  if (name == "safety") {
+  CHECK(d.name == (file == "polamp12" ? "polamp12" : "safety"));  // the layout's name
+  if (file == "safety") {
     CHECK(d.train.size() == 70);
+    CHECK(d.val.size() == 35);
+  } else if (file == "safety700") {
+    CHECK(d.train.size() == 700);
     CHECK(d.val.size() == 35);
   } else {
     CHECK(d.train.size() == 1200);
@@ -341,6 +344,17 @@ TEST_CASE("the shipped datasets regenerate to the same bytes from their recorded
     CHECK(script.find(d.provenance.substr(std::string("navenv-dataset ").size())) !=
           std::string::npos);
   }
+}
+
+TEST_CASE("safety700 has the val split of safety and ten times its training tasks") {
+  const std::string dir = std::string(NAVENV_SOURCE_DIR) + "/datasets/";
+  const auto splits = [&](const std::string& f) {
+    return nlohmann::json::parse(dataset_to_string(load_dataset(dir + f))).at("splits");
+  };
+  const auto small = splits("safety.json"), big = splits("safety700.json");
+  CHECK(big.at("val") == small.at("val"));
+  CHECK(big.at("train").size() == 10 * small.at("train").size());
+  CHECK(big.at("train") != small.at("train"));
 }
 
 TEST_CASE("bad generator options are refused") {

@@ -13,8 +13,11 @@
 /// while the other is being stepped). Rollout storage is time-major, column t * num_envs + env.
 /// act/record/bootstrap allocate nothing.
 
+#include <condition_variable>
 #include <cstdint>
+#include <mutex>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include "navenv/agent/config.hpp"
@@ -38,6 +41,28 @@ struct UpdateStats {
   bool kl_stop = false;
   double seconds = 0;         ///< wall time of the update
   double samples_per_second = 0;  ///< minibatches * minibatch_size / seconds
+};
+
+/// A second thread that runs one job at a time for its owner: start(), then wait(). The thread
+/// starts in the constructor (enabled), so it keeps the CPU mask its creator had then; a copy is
+/// a new idle helper (the thread is not part of the learned state).
+class HelperThread {
+ public:
+  explicit HelperThread(bool enabled);
+  HelperThread(const HelperThread& o) : HelperThread(o.thread_.joinable()) {}
+  HelperThread& operator=(const HelperThread&) { return *this; }
+  ~HelperThread();
+  void start(void (*job)(void*), void* arg);
+  void wait();
+
+ private:
+  void loop();
+  std::mutex m_;
+  std::condition_variable cv_;
+  void (*job_)(void*) = nullptr;
+  void* arg_ = nullptr;
+  bool busy_ = false, quit_ = false;
+  std::thread thread_;
 };
 
 class Learner {
@@ -85,6 +110,9 @@ class Learner {
  private:
   void seed_rng();
   void values_of(Mlp<float>& net, const float* obs_n, int n, float* out);
+  // One minibatch step of both critics (on the helper thread when update_threads is 2).
+  void fit_critics();
+  static void fit_critics_job(void* self) { static_cast<Learner*>(self)->fit_critics(); }
 
   AgentConfig cfg_;
   navenv::Rng rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
@@ -100,7 +128,9 @@ class Learner {
   std::vector<int> scratch_idx_;
   std::vector<std::int32_t> perm_;
   std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_adv_, mb_cadv_, mb_ret_, mb_val_, mb_cret_,
-      mb_cval_, mb_dmean_, mb_dv_;
+      mb_cval_, mb_dmean_, mb_dv_, mb_dcv_;
+  double mb_lr_ = 0, mb_v_loss_ = 0, mb_c_loss_ = 0;  // fit_critics' input and outputs
+  HelperThread helper_;
 };
 
 }  // namespace navenv::agent
