@@ -23,14 +23,7 @@ import subprocess
 import sys
 import tempfile
 
-
-def tool(build, name):
-    """A program of the build: build/bin (the top-level layout) or its subdirectory."""
-    for d in ("bin", "agent", "env", "protocol", ""):
-        path = os.path.join(build, d, name)
-        if os.path.isfile(path) and os.access(path, os.X_OK):
-            return path
-    sys.exit(f"{os.path.basename(sys.argv[0])}: {name} not found under {build} (build it first)")
+from navenv_tools import tool
 
 
 def run(cmd):

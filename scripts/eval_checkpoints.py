@@ -8,19 +8,9 @@ Usage: scripts/eval_checkpoints.py [--build DIR] [--dataset datasets/safety.json
 import argparse
 import csv
 import glob
-import json
 import os
-import subprocess
-import sys
 
-
-def tool(build, name):
-    """A program of the build: build/bin (the top-level layout) or its subdirectory."""
-    for d in ("bin", "agent", "env", "protocol", ""):
-        path = os.path.join(build, d, name)
-        if os.path.isfile(path) and os.access(path, os.X_OK):
-            return path
-    sys.exit(f"{os.path.basename(sys.argv[0])}: {name} not found under {build} (build it first)")
+from navenv_tools import evaluate, tool
 
 
 def main():
@@ -30,17 +20,13 @@ def main():
     ap.add_argument("--dataset", default="datasets/safety.json")
     ap.add_argument("--split", default="val")
     a = ap.parse_args()
-    evalbin = tool(a.build, "navenv-eval")
+    tool(a.build, "navenv-eval")  # fail early when it is not built
     for run in a.runs:
         with open(os.path.join(run, "metrics.csv"), newline="") as f:
             wall = {int(r["iteration"]): float(r["wall_time_s"]) for r in csv.DictReader(f)}
         rows = []
         for ck in sorted(glob.glob(os.path.join(run, "checkpoints", "iter_*.json"))):
-            p = subprocess.run([evalbin, "--policy", ck, "--dataset", a.dataset, "--split", a.split, "--json"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            if p.returncode != 0:
-                sys.exit(f"eval_checkpoints.py: navenv-eval failed on {ck}:\n{p.stderr}")
-            r = json.loads(p.stdout)
+            r = evaluate(a.build, ck, a.dataset, a.split)
             it = int(os.path.basename(ck)[5:-5])
             rows.append([it, r["trained_steps"], wall.get(it, ""), r["success_rate"], r["collision_rate"],
                          r["timeout_rate"], "" if r["mmc"] is None else r["mmc"], r["mean_episode_cost"]])

@@ -8,20 +8,11 @@ Labels PPO and LPPO get the paper's row (TAROS 2023, validation set); other labe
 """
 import argparse
 import json
-import os
-import subprocess
 import sys
 
+from navenv_tools import evaluate, tool
+
 PAPER = {"PPO": (96.25, 3.75, 0.61), "LPPO": (94.5, 3.5, 0.67)}
-
-
-def tool(build, name):
-    """A program of the build: build/bin (the top-level layout) or its subdirectory."""
-    for d in ("bin", "agent", "env", "protocol", ""):
-        path = os.path.join(build, d, name)
-        if os.path.isfile(path) and os.access(path, os.X_OK):
-            return path
-    sys.exit(f"{os.path.basename(sys.argv[0])}: {name} not found under {build} (build it first)")
 
 
 def main():
@@ -32,17 +23,13 @@ def main():
     ap.add_argument("--split", default="val")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON instead of markdown")
     a = ap.parse_args()
-    evalbin = tool(a.build, "navenv-eval")
+    tool(a.build, "navenv-eval")  # fail early when it is not built
     rows = []
     for spec in a.policies:
         if "=" not in spec:
             sys.exit(f"paper_table.py: {spec}: expected LABEL=POLICY")
         label, path = spec.split("=", 1)
-        p = subprocess.run([evalbin, "--policy", path, "--dataset", a.dataset, "--split", a.split, "--json"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        if p.returncode != 0:
-            sys.exit(f"paper_table.py: navenv-eval failed on {path}:\n{p.stderr}")
-        r = json.loads(p.stdout)
+        r = evaluate(a.build, path, a.dataset, a.split)
         r["label"] = label
         rows.append(r)
     if a.json:

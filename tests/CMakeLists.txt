@@ -36,3 +36,12 @@ foreach(sub protocol agent)
     add_subdirectory(${sub})
   endif()
 endforeach()
+
+# What the TSan job builds and runs (ctest -L 'protocol|threads'): the protocol tests and the
+# threaded learner test.
+add_custom_target(navenv-tsan-tests)
+foreach(t navenv-protocol-tests test_agent_learner)
+  if(TARGET ${t})
+    add_dependencies(navenv-tsan-tests ${t})
+  endif()
+endforeach()

@@ -8,3 +8,6 @@ if(TARGET navenv-train AND TARGET navenv-eval)
   set_tests_properties(agent.train_eval_smoke PROPERTIES LABELS agent TIMEOUT 600)
   add_dependencies(test_agent_config navenv-train navenv-eval)
 endif()
+
+# The learner test runs under ThreadSanitizer too (its update helper thread): label threads.
+set_tests_properties(agent.learner PROPERTIES LABELS "agent;threads")

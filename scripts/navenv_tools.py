@@ -1,0 +1,23 @@
+"""Helpers shared by the evaluation and benchmark scripts (Debian's /usr/bin/python3)."""
+import json
+import os
+import subprocess
+import sys
+
+
+def tool(build, name):
+    """A program of the build: build/bin (the top-level layout) or its subdirectory."""
+    for d in ("bin", "agent", "env", "protocol", ""):
+        path = os.path.join(build, d, name)
+        if os.path.isfile(path) and os.access(path, os.X_OK):
+            return path
+    sys.exit(f"{os.path.basename(sys.argv[0])}: {name} not found under {build} (build it first)")
+
+
+def evaluate(build, policy, dataset, split="val"):
+    """navenv-eval --json of one policy (deterministic, every task of the split once), as a dict."""
+    p = subprocess.run([tool(build, "navenv-eval"), "--policy", policy, "--dataset", dataset, "--split", split,
+                        "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if p.returncode != 0:
+        sys.exit(f"{os.path.basename(sys.argv[0])}: navenv-eval failed on {policy}:\n{p.stderr}")
+    return json.loads(p.stdout)
