@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# The main job: trains PPO and LPPO on the shipped safety dataset (each with its env server as a
-# child process), evaluates both on the validation split and prints the paper's comparison table
-# and the learning curves. Usage: scripts/reproduce_safety.sh [BUILD_DIR] [RUNS_DIR]
+# The main job: trains PPO and LPPO on the safety layout's 700 training tasks
+# (datasets/safety700.json; each learner with its env server as a child process), evaluates both on
+# the 35 validation tasks (the same in safety.json and safety700.json), prints the paper's
+# comparison table and draws the learning curves. Usage: scripts/reproduce_safety.sh [BUILD_DIR] [RUNS_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+case "${1:-}" in -h|--help) sed -n '2,5p' "$0"; exit 0 ;; esac
 build=${1:-build/release}
 runs=${2:-runs}
 bin=$build/bin
@@ -13,9 +15,10 @@ for p in navenv-train navenv-eval; do
 done
 mkdir -p "$runs"
 for algo in ppo lppo; do
-  "$bin/navenv-train" --config agent/configs/$algo.json --dataset datasets/safety.json --out "$runs/$algo-safety"
+  "$bin/navenv-train" --config agent/configs/$algo.json --dataset datasets/safety700.json --out "$runs/$algo-safety"
 done
 /usr/bin/python3 scripts/paper_table.py --build "$build" --dataset datasets/safety.json --split val \
   PPO="$runs/ppo-safety/policy.json" LPPO="$runs/lppo-safety/policy.json"
 /usr/bin/python3 scripts/eval_checkpoints.py --build "$build" "$runs/ppo-safety" "$runs/lppo-safety"
 /usr/bin/python3 scripts/plot_training.py -o "$runs/curves-safety.png" PPO="$runs/ppo-safety" LPPO="$runs/lppo-safety"
+/usr/bin/python3 scripts/seed_table.py --build "$build" PPO="$runs/ppo-safety" LPPO="$runs/lppo-safety"

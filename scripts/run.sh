@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # The main job on the shipped default dataset: bootstrap, build (release preset), validate the
-# datasets, then train PPO and LPPO on datasets/safety.json (each learner with its env server as
-# a child process), evaluate both on the validation split and print the paper's comparison table.
-# Usage: scripts/run.sh [RUNS_DIR]   (default runs/; 8 M env steps per policy: about 4-5 min each on
-# a quiet 2-core machine, 12-16 min measured on a shared one)
+# datasets, then train PPO and LPPO on datasets/safety700.json (each learner with its env server as
+# a child process), evaluate both on the 35 validation tasks and print the paper's comparison table.
+# Usage: scripts/run.sh [RUNS_DIR]   (default runs/; 16 M env steps per policy: 5.3 min for PPO and
+# 10.3 min for LPPO measured on a quiet 2-core machine, longer when it is shared)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-case "${1:-}" in -h|--help) sed -n '2,5p' "$0"; exit 0 ;; esac
+case "${1:-}" in -h|--help) sed -n '2,6p' "$0"; exit 0 ;; esac
 runs=${1:-runs}
 bash scripts/bootstrap.sh
 cmake --preset release >/dev/null

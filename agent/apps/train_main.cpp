@@ -3,7 +3,6 @@
 // process (sequential baseline). Writes runs/X/{config.json, metrics.csv, checkpoint.json,
 // checkpoints/, policy.json}.
 #include <fcntl.h>
-#include <sched.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -28,6 +27,7 @@
 #include "navenv/agent/checkpoint.hpp"
 #include "navenv/agent/config.hpp"
 #include "navenv/agent/learner.hpp"
+#include "navenv/env/affinity.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env.hpp"
@@ -44,15 +44,6 @@ static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler
 extern "C" void on_signal(int) { g_stop.store(true, std::memory_order_relaxed); }
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-void pin_to(int cpu) {
-  if (cpu < 0) return;
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  if (sched_setaffinity(0, sizeof set, &set) != 0)
-    throw std::runtime_error("--cpu " + std::to_string(cpu) + ": sched_setaffinity failed");
-}
 
 std::string hms(double s) {
   const long t = static_cast<long>(s);
@@ -256,7 +247,7 @@ int run(const Options& o, int argc, char** argv) {
                              std::to_string(cfg.num_envs) + ", groups " + std::to_string(cfg.groups));
 
   Learner learner(cfg, backend->obs_dim(), backend->action_low(), backend->action_high());
-  pin_to(o.cpu);  // after the learner started its update helper, which stays free to run on any CPU
+  navenv::pin_this_thread(o.cpu);  // after the learner started its update helper, which stays free to run on any CPU
   if (!o.resume.empty()) load_checkpoint(learner, read_json_file(o.resume), o.resume);
 
   nlohmann::json resolved = {{"agent", to_json(cfg)},

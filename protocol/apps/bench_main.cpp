@@ -3,7 +3,6 @@
 // navenv-server process to a client that does no work, against the same envs stepped in-process
 // in the same run; median steps/s, their ratio, and the round trip of one group.
 // (The env subcommand is env/apps/bench_main.cpp's, moved here unchanged.)
-#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -20,6 +19,7 @@
 #include <iostream>
 #include <vector>
 
+#include "navenv/env/affinity.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/client.hpp"
 
@@ -40,17 +40,8 @@ struct EnvBenchOptions {
   bool json = false;
 };
 
-void pin_cpu(int cpu) {
-  if (cpu < 0) return;
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  if (sched_setaffinity(0, sizeof set, &set) != 0)
-    throw std::runtime_error("--cpu " + std::to_string(cpu) + ": sched_setaffinity failed");
-}
-
 int run_env_bench(const EnvBenchOptions& o) {
-  pin_cpu(o.cpu);
+  navenv::pin_this_thread(o.cpu);
   const navenv::EnvConfig cfg = o.config.empty() ? navenv::EnvConfig{} : navenv::load_env_config(o.config);
   navenv::Scenario sc(navenv::load_dataset(o.dataset, cfg.vehicle), cfg);
   navenv::VecEnv env(sc, {o.num_envs, navenv::Split::train, navenv::TaskOrder::random, o.seed});
@@ -225,7 +216,7 @@ int run_shm_bench(const ShmBenchOptions& o) {
                                 "--spin-us", std::to_string(o.spin_us)};
   if (!o.config.empty()) args.insert(args.end(), {"--config", o.config});
   ServerProcess server(name, args);
-  pin_cpu(o.client_cpu);
+  navenv::pin_this_thread(o.client_cpu);
 
   proto::ClientOptions co;
   co.connect_timeout = std::chrono::milliseconds(30000);

@@ -1,7 +1,6 @@
 // navenv-server: the env process. Serves a navenv::VecEnv over the shared-memory protocol to
 // one learner at a time; the adapter below points the VecEnv's output arrays straight at the
 // group's slots in the segment, so every result is written once, where the learner reads it.
-#include <sched.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -16,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "navenv/env/affinity.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/scenario.hpp"
@@ -31,15 +31,6 @@ static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler
 
 extern "C" void on_signal(int) { g_stop.store(true, std::memory_order_relaxed); }
 
-void pin_thread(int cpu) {
-  if (cpu < 0) return;
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  if (sched_setaffinity(0, sizeof set, &set) != 0)
-    throw std::runtime_error("--cpu " + std::to_string(cpu) + ": sched_setaffinity failed");
-}
-
 /// Runs part(0..n-1) on n threads (the caller is thread 0) and waits for all. Workers spin
 /// briefly, then sleep on an atomic (futex); a group's step is split in disjoint env ranges.
 class WorkerPool {
@@ -48,7 +39,7 @@ class WorkerPool {
     const int ncpu = static_cast<int>(std::thread::hardware_concurrency());
     for (int i = 1; i < n; ++i)
       threads_.emplace_back([this, i, first_cpu, ncpu] {
-        if (first_cpu >= 0) pin_thread((first_cpu + i) % std::max(1, ncpu));
+        if (first_cpu >= 0) navenv::pin_this_thread((first_cpu + i) % std::max(1, ncpu));
         work(i);
       });
   }
@@ -193,7 +184,7 @@ struct Options {
 };
 
 int run(const Options& o) {
-  pin_thread(o.cpu);
+  navenv::pin_this_thread(o.cpu);
   const navenv::EnvConfig cfg = o.config.empty() ? navenv::EnvConfig{} : navenv::load_env_config(o.config);
   const navenv::Split split = navenv::parse_split(o.split);
   const std::string order = o.order.empty() ? (split == navenv::Split::train ? "random" : "ordered") : o.order;

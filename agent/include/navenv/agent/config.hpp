@@ -48,7 +48,7 @@ struct AgentConfig {
 
   // --- Lagrangian (LPPO) ---
   std::string lagrangian = "none";  ///< "none" (PPO, lambda = 0), "gradient" (OmniSafe PPO-Lag), "pid" (Stooke et al. 2020)
-  double cost_limit = 12.0;         ///< target mean episode cost d
+  double cost_limit = 20.0;         ///< target mean episode cost d (20: docs/results.md, "Cost limit 20")
   double cost_gamma = 0.995;        ///< cost discount
   bool norm_cost_adv = true;        ///< standardise cost advantages per minibatch (else centre only)
   double lambda_init = 0.0;         ///< initial multiplier
