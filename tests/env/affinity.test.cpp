@@ -20,13 +20,17 @@ TEST_CASE("pin_this_thread pins the calling thread, not the others") {
   const cpu_set_t before = affinity();
   int cpu = 0;
   while (!CPU_ISSET(cpu, &before)) ++cpu;  // the first CPU this process may use
-  std::thread other([&] {
+  cpu_set_t pinned;
+  CPU_ZERO(&pinned);
+  int rc = -1;
+  std::thread other([&] {  // Catch2 assertions are not thread-safe: record, check on this thread
     navenv::pin_this_thread(cpu);
-    const cpu_set_t now = affinity();
-    CHECK(CPU_COUNT(&now) == 1);
-    CHECK(CPU_ISSET(cpu, &now));
+    rc = sched_getaffinity(0, sizeof pinned, &pinned);
   });
   other.join();
+  REQUIRE(rc == 0);
+  CHECK(CPU_COUNT(&pinned) == 1);
+  CHECK(CPU_ISSET(cpu, &pinned));
   const cpu_set_t after = affinity();
   CHECK(CPU_EQUAL(&before, &after));
 }
@@ -39,5 +43,5 @@ TEST_CASE("pin_this_thread with a negative CPU leaves the thread free") {
 }
 
 TEST_CASE("pin_this_thread names a CPU that does not exist") {
-  CHECK_THROWS_WITH(navenv::pin_this_thread(CPU_SETSIZE - 1), Catch::Contains("--cpu 1023"));
+  CHECK_THROWS_WITH(navenv::pin_this_thread(CPU_SETSIZE - 1), Catch::Contains("--cpu 1023") && Catch::Contains("Invalid argument"));
 }
