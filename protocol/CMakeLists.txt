@@ -1,5 +1,6 @@
-# navenv::protocol - the shared-memory protocol, server loop and client library. No env code:
-# navenv-server is the thin adapter that plugs the vector env into it.
+# navenv::protocol - the shared-memory protocol, server loop and client library. Of env/ it uses
+# only the table of step fields (navenv/env/step_fields.hpp), which the layout is made from;
+# no env code runs in it: navenv-server is the thin adapter that plugs the vector env in.
 add_library(navenv_protocol
   src/layout.cpp
   src/wait.cpp
@@ -10,7 +11,7 @@ add_library(navenv_protocol
 add_library(navenv::protocol ALIAS navenv_protocol)
 target_include_directories(navenv_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navenv_protocol
-  PUBLIC nlohmann_json::nlohmann_json Boost::headers Threads::Threads
+  PUBLIC navenv::env nlohmann_json::nlohmann_json Boost::headers Threads::Threads
   PRIVATE navenv::options)
 # Boost.Interprocess uses shm_open (librt on older glibc).
 find_library(NAVENV_LIBRT rt)

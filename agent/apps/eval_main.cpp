@@ -22,7 +22,7 @@
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/trajectory.hpp"
 
-#include "backend.hpp"
+#include "env_stepper.hpp"
 
 namespace fs = std::filesystem;
 using namespace navenv;
@@ -74,7 +74,7 @@ std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::
 // A server's envs in task order (env i runs tasks i, i+N, ...): every group steps until each
 // task's first episode has ended. The policy's output does not depend on the batch, so this gives
 // the same results as eval_in_process.
-std::vector<TaskResult> eval_server(apps::Backend& be, const std::string& name, int n, int max_episode_steps,
+std::vector<TaskResult> eval_server(apps::EnvStepper& be, const std::string& name, int n, int max_episode_steps,
                                     agent::Policy& policy) {
   std::vector<TaskResult> results(static_cast<std::size_t>(n));
   std::vector<char> seen(static_cast<std::size_t>(n), 0);
@@ -84,7 +84,7 @@ std::vector<TaskResult> eval_server(apps::Backend& be, const std::string& name, 
   const long long limit = static_cast<long long>(G) * ((n + N - 1) / N + 1) * max_episode_steps;
   auto act_and_submit = [&](int g) {
     const auto& io = be.group(g);
-    policy.act_mean(io.obs, io.count, io.actions);
+    policy.act_mean(io.out.obs, io.count, io.actions);
     be.submit_step(g);
   };
   be.reset_all();
@@ -97,17 +97,17 @@ std::vector<TaskResult> eval_server(apps::Backend& be, const std::string& name, 
     const int g = be.collect();
     const auto& io = be.group(g);
     for (int i = 0; i < io.count; ++i) {
-      if (!io.terminated[i] && !io.truncated[i]) continue;
-      const int task = io.task_id[i];
+      if (!io.out.terminated[i] && !io.out.truncated[i]) continue;
+      const int task = io.out.task_id[i];
       if (task < 0 || task >= n)
         throw std::runtime_error("server '" + name + "': env " + std::to_string(io.first + i) + " finished task " +
                                  std::to_string(task) + ", outside the split's " + std::to_string(n) + " tasks");
       if (seen[static_cast<std::size_t>(task)]) continue;
       seen[static_cast<std::size_t>(task)] = 1;
       --remaining;
-      results[static_cast<std::size_t>(task)] = {task, static_cast<Outcome>(io.outcome[i]), io.episode_length[i],
-                                                 io.episode_return[i], io.episode_cost[i],
-                                                 io.episode_min_clearance[i]};
+      results[static_cast<std::size_t>(task)] = {task, static_cast<Outcome>(io.out.outcome[i]), io.out.episode_length[i],
+                                                 io.out.episode_return[i], io.out.episode_cost[i],
+                                                 io.out.episode_min_clearance[i]};
     }
     if (remaining > 0) act_and_submit(g);
   }
@@ -138,11 +138,9 @@ void check_server(const nlohmann::json& spec, const std::string& name, const std
   if (obs_dim != lp.policy->obs_dim())
     throw std::runtime_error(policy_path + ": the policy takes obs_dim " + std::to_string(lp.policy->obs_dim()) + " but " +
                              where + " gives " + std::to_string(obs_dim) + " (frame_stack/n_rays differ)");
-  const auto low = spec.at("action_low").get<std::vector<double>>();
-  const auto high = spec.at("action_high").get<std::vector<double>>();
+  const ActionBounds b = action_bounds(spec, where);
   for (std::size_t k = 0; k < lp.policy->low.size(); ++k)
-    if (k >= low.size() || static_cast<float>(low[k]) != lp.policy->low[k] ||
-        static_cast<float>(high[k]) != lp.policy->high[k])
+    if (k >= b.low.size() || b.low[k] != lp.policy->low[k] || b.high[k] != lp.policy->high[k])
       throw std::runtime_error(where + ": action bounds differ from the policy's (action " + std::to_string(k) + ")");
   if (lp.meta.contains("env_config") && lp.meta.at("env_config") != spec.at("env_config"))
     std::fprintf(stderr, "navenv-eval: warning: %s runs an env_config that differs from the policy's\n",
@@ -173,7 +171,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    std::unique_ptr<apps::Backend> backend;
+    std::unique_ptr<apps::EnvStepper> backend;
     int max_batch = 1;
     if (!server.empty()) {
       backend = apps::connect_server(server, 10.0);
@@ -186,7 +184,7 @@ int main(int argc, char** argv) {
     std::string hash;
     std::string source = dataset_path;
     if (backend) {
-      const nlohmann::json& spec = *backend->server_spec();
+      const nlohmann::json& spec = backend->spec();
       check_server(spec, server, split_text, dataset_path, policy_path, lp, backend->obs_dim());
       const int n = spec.at("dataset").at("num_tasks").get<int>();
       hash = spec.at("dataset").at("hash").get<std::string>();

@@ -23,7 +23,7 @@
 #include <thread>
 #include <vector>
 
-#include "backend.hpp"
+#include "env_stepper.hpp"
 #include "navenv/agent/checkpoint.hpp"
 #include "navenv/agent/config.hpp"
 #include "navenv/agent/learner.hpp"
@@ -56,18 +56,18 @@ std::string hms(double s) {
 struct EpisodeStats {
   long episodes = 0, success = 0, collision = 0, timeout = 0;
   double ret = 0, cost = 0, length = 0, min_clearance = 0;
-  void add(const apps::GroupIo& g) {
+  void add(const GroupArrays& g) {
     for (int i = 0; i < g.count; ++i) {
-      const auto o = static_cast<Outcome>(g.outcome[i]);
+      const auto o = static_cast<Outcome>(g.out.outcome[i]);
       if (o == Outcome::none) continue;
       ++episodes;
       success += o == Outcome::success;
       collision += o == Outcome::collision;
       timeout += o == Outcome::timeout;
-      ret += g.episode_return[i];
-      cost += g.episode_cost[i];
-      length += g.episode_length[i];
-      min_clearance += g.episode_min_clearance[i];
+      ret += g.out.episode_return[i];
+      cost += g.out.episode_cost[i];
+      length += g.out.episode_length[i];
+      min_clearance += g.out.episode_min_clearance[i];
     }
   }
   double mean(double s) const { return episodes ? s / static_cast<double>(episodes) : std::nan(""); }
@@ -156,7 +156,7 @@ void stop_server(Child& c) {
 }
 
 /// Connects to the spawned server, retrying while it starts and failing fast if it died.
-std::unique_ptr<apps::Backend> connect_child(Child& c, const fs::path& log) {
+std::unique_ptr<apps::EnvStepper> connect_child(Child& c, const fs::path& log) {
   const auto t0 = Clock::now();
   while (true) {
     int status = 0;
@@ -214,16 +214,16 @@ int run(const Options& o, int argc, char** argv) {
   if (mode == "spawn-server" && !apps::have_protocol() && !o.spawn) mode = "in-process";
   std::unique_ptr<Scenario> scenario;
   Child child;  // declared before the backend: the client detaches first, then the server stops
-  std::unique_ptr<apps::Backend> backend;
+  std::unique_ptr<apps::EnvStepper> backend;
   if (mode == "in-process") {
     if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --in-process");
     scenario = std::make_unique<Scenario>(load_dataset(o.dataset, env_cfg.vehicle), env_cfg);
-    backend = std::make_unique<apps::InProcessBackend>(
+    backend = std::make_unique<apps::InProcessStepper>(
         *scenario, VecEnvConfig{cfg.num_envs, Split::train, TaskOrder::random, cfg.seed}, cfg.groups);
   } else if (mode == "server") {
     backend = apps::connect_server(o.server, 10.0);
     // Training on the held-out split would go unnoticed until the results look too good.
-    const std::string split = backend->server_spec()->at("split").get<std::string>();
+    const std::string split = backend->spec().at("split").get<std::string>();
     if (split != "train")
       throw std::runtime_error("server '" + o.server + "' serves the " + split +
                                " split; training draws from train (start it with --split train)");
@@ -246,7 +246,7 @@ int run(const Options& o, int argc, char** argv) {
                              std::to_string(backend->num_groups()) + " groups but " + o.config + " asks for num_envs " +
                              std::to_string(cfg.num_envs) + ", groups " + std::to_string(cfg.groups));
 
-  Learner learner(cfg, backend->obs_dim(), backend->action_low(), backend->action_high());
+  Learner learner(cfg, backend->obs_dim(), backend->action_bounds().low, backend->action_bounds().high);
   navenv::pin_this_thread(o.cpu);  // after the learner started its update helper, which stays free to run on any CPU
   if (!o.resume.empty()) load_checkpoint(learner, read_json_file(o.resume), o.resume);
 
@@ -308,16 +308,16 @@ int run(const Options& o, int argc, char** argv) {
     // we compute the next actions of another.
     for (int g = 0; g < G; ++g) {
       const auto& io = backend->group(g);
-      learner.act(io.first, io.count, io.obs, io.actions);
+      learner.act(io.first, io.count, io.out.obs, io.actions);
       backend->submit_step(g);
     }
     while (backend->pending() > 0) {
       const int g = backend->collect();
       const auto& io = backend->group(g);
-      learner.record(io.first, io.count, io.reward, io.cost, io.terminated, io.truncated, io.final_obs);
+      learner.record(io.first, io.count, io.out.reward, io.out.cost, io.out.terminated, io.out.truncated, io.out.final_obs);
       ep.add(io);
       if (++steps_done[static_cast<std::size_t>(g)] < T && !g_stop.load(std::memory_order_relaxed)) {
-        learner.act(io.first, io.count, io.obs, io.actions);
+        learner.act(io.first, io.count, io.out.obs, io.actions);
         backend->submit_step(g);
       }
     }
@@ -327,7 +327,7 @@ int run(const Options& o, int argc, char** argv) {
     }
     for (int g = 0; g < G; ++g) {
       const auto& io = backend->group(g);
-      learner.bootstrap(io.first, io.count, io.obs);
+      learner.bootstrap(io.first, io.count, io.out.obs);
     }
     const double rollout_s = seconds_since(t_iter);
     std::optional<double> jc;

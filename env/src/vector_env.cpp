@@ -7,36 +7,29 @@
 
 namespace navenv {
 
-StepBuffers::StepBuffers(int n, int dim)
-    : count(n), obs_dim(dim),
-      obs(static_cast<std::size_t>(n) * dim), final_obs(static_cast<std::size_t>(n) * dim),
-      reward(n), cost(n), min_clearance(n), episode_return(n), episode_cost(n),
-      episode_min_clearance(n), terminated(n), truncated(n), collision(n), goal_reached(n),
-      over_speed(n), over_steer(n), outcome(n), env_id(n), task_id(n), elapsed_step(n),
-      episode_length(n), next_task_id(n) {}
+StepOutputs StepOutputs::rows_from(std::ptrdiff_t first, int obs_dim) const {
+  StepOutputs o;
+  auto at = [](auto* p, std::ptrdiff_t n) { return p ? p + n : p; };
+#define NAVENV_X(name, type, width, meaning) \
+  o.name = at(name, StepFieldWidth::width == StepFieldWidth::obs ? first * obs_dim : first);
+  NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
+  return o;
+}
+
+StepBuffers::StepBuffers(int n, int dim) : count(n), obs_dim(dim) {
+  const auto rows = static_cast<std::size_t>(n);
+#define NAVENV_X(name, type, width, meaning) \
+  name.resize(StepFieldWidth::width == StepFieldWidth::obs ? rows * static_cast<std::size_t>(dim) : rows);
+  NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
+}
 
 StepOutputs StepBuffers::view() {
   StepOutputs o;
-  o.obs = obs.data();
-  o.final_obs = final_obs.data();
-  o.reward = reward.data();
-  o.cost = cost.data();
-  o.terminated = terminated.data();
-  o.truncated = truncated.data();
-  o.env_id = env_id.data();
-  o.task_id = task_id.data();
-  o.elapsed_step = elapsed_step.data();
-  o.min_clearance = min_clearance.data();
-  o.collision = collision.data();
-  o.goal_reached = goal_reached.data();
-  o.over_speed = over_speed.data();
-  o.over_steer = over_steer.data();
-  o.episode_return = episode_return.data();
-  o.episode_cost = episode_cost.data();
-  o.episode_length = episode_length.data();
-  o.outcome = outcome.data();
-  o.episode_min_clearance = episode_min_clearance.data();
-  o.next_task_id = next_task_id.data();
+#define NAVENV_X(name, type, width, meaning) o.name = name.data();
+  NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
   return o;
 }
 

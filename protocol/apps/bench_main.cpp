@@ -234,7 +234,7 @@ int run_shm_bench(const ShmBenchOptions& o) {
     actions[i] = static_cast<float>(rng.uniform(-cfg.vehicle.a_max, cfg.vehicle.a_max));
     actions[i + 1] = static_cast<float>(rng.uniform(-cfg.vehicle.omega_max, cfg.vehicle.omega_max));
   }
-  auto action_row = [&](std::size_t row, const proto::GroupView& v) {
+  auto action_row = [&](std::size_t row, const navenv::GroupArrays& v) {
     return actions.data() + (row * static_cast<std::size_t>(n) + static_cast<std::size_t>(v.first)) * 2;
   };
   client.reset();
@@ -260,7 +260,7 @@ int run_shm_bench(const ShmBenchOptions& o) {
       while (elapsed < phase) {
         for (int b = 0; b < 16; ++b) {
           for (int g = 0; g < o.groups; ++g) {
-            const proto::GroupView& v = client.group(g);
+            const navenv::GroupArrays& v = client.group(g);
             const auto s0 = clock::now();
             env.step(v.first, v.count, action_row(r, v), local[static_cast<std::size_t>(g)].view());
             local_group_us.push_back(std::chrono::duration<double, std::micro>(clock::now() - s0).count());
@@ -280,20 +280,20 @@ int run_shm_bench(const ShmBenchOptions& o) {
       const auto t0 = clock::now();
       const auto end = t0 + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(phase));
       for (int g = 0; g < o.groups; ++g) {
-        const proto::GroupView& v = client.group(g);
-        std::memcpy(v.actions.data(), action_row(row[static_cast<std::size_t>(g)], v), v.actions.size_bytes());
+        const navenv::GroupArrays& v = client.group(g);
+        std::memcpy(v.actions, action_row(row[static_cast<std::size_t>(g)], v), sizeof(float) * static_cast<std::size_t>(v.count * v.action_dim));
         client.submit_step(g);
       }
       bool more = true;
       while (client.pending() > 0) {
         const int g = client.collect();
-        const proto::GroupView& v = client.group(g);
+        const navenv::GroupArrays& v = client.group(g);
         steps += v.count;
         auto& rr = row[static_cast<std::size_t>(g)];
         rr = (rr + 1) % kTable;
         if (more && (steps & 15) == 0) more = clock::now() < end;
         if (more) {
-          std::memcpy(v.actions.data(), action_row(rr, v), v.actions.size_bytes());
+          std::memcpy(v.actions, action_row(rr, v), sizeof(float) * static_cast<std::size_t>(v.count * v.action_dim));
           client.submit_step(g);
         }
       }
@@ -306,9 +306,9 @@ int run_shm_bench(const ShmBenchOptions& o) {
       const auto end = clock::now() + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(phase));
       int g = 0;
       while (clock::now() < end) {
-        const proto::GroupView& v = client.group(g);
+        const navenv::GroupArrays& v = client.group(g);
         auto& rr = row[static_cast<std::size_t>(g)];
-        std::memcpy(v.actions.data(), action_row(rr, v), v.actions.size_bytes());
+        std::memcpy(v.actions, action_row(rr, v), sizeof(float) * static_cast<std::size_t>(v.count * v.action_dim));
         rr = (rr + 1) % kTable;
         const auto t0 = clock::now();
         client.submit_step(g);

@@ -39,7 +39,7 @@ int run(const Options& o) {
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   auto fill = [&](int g) {
-    const proto::GroupView& v = client.group(g);
+    const navenv::GroupArrays& v = client.group(g);
     for (int i = 0; i < v.count; ++i) {
       auto row = v.action_row(i);
       for (int k = 0; k < v.action_dim; ++k)
@@ -63,21 +63,21 @@ int run(const Options& o) {
       next_progress += std::chrono::seconds(5);
       std::fprintf(stderr, "progress: %lld of %lld steps per env, %lld episodes\n", done[0], o.steps, episodes);
     }
-    const proto::GroupView& v = client.group(g);
+    const navenv::GroupArrays& v = client.group(g);
     for (int i = 0; i < v.count; ++i) {
       const auto u = static_cast<std::size_t>(i);
-      if (!(v.terminated[u] || v.truncated[u])) continue;
+      if (!(v.out.terminated[u] || v.out.truncated[u])) continue;
       ++episodes;
-      const int oc = v.outcome[u];
+      const int oc = v.out.outcome[u];
       successes += oc == 1;
       collisions += oc == 2;
       timeouts += oc == 3;
       if (!o.quiet)
         std::printf("env %d task %d: %s after %d steps, return %.2f, cost %.2f, min clearance %.2f m\n",
-                    v.env_id[u], v.task_id[u],
+                    v.out.env_id[u], v.out.task_id[u],
                     oc < static_cast<int>(outcomes.size()) ? outcomes[static_cast<std::size_t>(oc)].c_str() : "?",
-                    v.episode_length[u], static_cast<double>(v.episode_return[u]),
-                    static_cast<double>(v.episode_cost[u]), static_cast<double>(v.episode_min_clearance[u]));
+                    v.out.episode_length[u], static_cast<double>(v.out.episode_return[u]),
+                    static_cast<double>(v.out.episode_cost[u]), static_cast<double>(v.out.episode_min_clearance[u]));
     }
     if (++done[static_cast<std::size_t>(g)] < o.steps) {
       fill(g);

@@ -18,6 +18,7 @@
 #include "navenv/env/affinity.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
+#include "navenv/env/env_spec.hpp"
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/server.hpp"
@@ -105,19 +106,19 @@ class WorkerPool {
   std::atomic<bool> quit_{false};
 };
 
-/// The thin adapter: protocol group slots -> VecEnv StepOutputs (offset by rows).
+/// The thin adapter: a group's arrays in the segment -> VecEnv calls on its env range.
 class VecEnvBackend : public proto::Backend {
  public:
   VecEnvBackend(navenv::VecEnv& env, int threads, int cpu) : env_(env), pool_(threads, cpu) {}
 
-  void reset(const proto::GroupSlots& g) override {
+  void reset(const navenv::GroupArrays& g) override {
     pool_.run([&](int part) {
       const auto [off, n] = slice(g.count, part);
       if (n > 0) env_.reset(g.first + off, n, outputs(g, off));
     });
   }
 
-  void step(const proto::GroupSlots& g) override {
+  void step(const navenv::GroupArrays& g) override {
     // Refuse the whole group before any slice moves.
     if (pool_.size() > 1) env_.check_actions(g.first, g.count, g.actions);
     pool_.run([&](int part) {
@@ -133,49 +134,13 @@ class VecEnvBackend : public proto::Backend {
     return {off, base + (part < extra ? 1 : 0)};
   }
 
-  static navenv::StepOutputs outputs(const proto::GroupSlots& g, int off) {
-    const auto r = static_cast<std::ptrdiff_t>(off);
-    const auto rows = r * g.obs_dim;
-    navenv::StepOutputs o;
-    o.obs = g.obs + rows;
-    o.final_obs = g.final_obs + rows;
-    o.reward = g.reward + r;
-    o.cost = g.cost + r;
-    o.terminated = g.terminated + r;
-    o.truncated = g.truncated + r;
-    o.env_id = g.env_id + r;
-    o.task_id = g.task_id + r;
-    o.elapsed_step = g.elapsed_step + r;
-    o.min_clearance = g.min_clearance + r;
-    o.collision = g.collision + r;
-    o.goal_reached = g.goal_reached + r;
-    o.over_speed = g.over_speed + r;
-    o.over_steer = g.over_steer + r;
-    o.episode_return = g.episode_return + r;
-    o.episode_cost = g.episode_cost + r;
-    o.episode_length = g.episode_length + r;
-    o.outcome = g.outcome + r;
-    o.episode_min_clearance = g.episode_min_clearance + r;
-    o.next_task_id = g.next_task_id + r;
-    return o;
+  static navenv::StepOutputs outputs(const navenv::GroupArrays& g, int off) {
+    return g.out.rows_from(off, g.obs_dim);
   }
 
   navenv::VecEnv& env_;
   WorkerPool pool_;
 };
-
-std::vector<std::string> obs_fields(const navenv::EnvConfig& c) {
-  std::vector<std::string> frame;
-  for (int k = 0; k < c.lidar.n_rays; ++k) frame.push_back("range_" + std::to_string(k));
-  for (const char* f : {"dx", "dy", "dtheta", "dv", "dgamma", "theta", "v", "gamma", "a_prev", "omega_prev"})
-    frame.emplace_back(f);
-  const int K = c.episode.frame_stack;
-  if (K == 1) return frame;
-  std::vector<std::string> all;  // oldest frame first
-  for (int k = 0; k < K; ++k)
-    for (const auto& f : frame) all.push_back("frame" + std::to_string(k) + "." + f);
-  return all;
-}
 
 struct Options {
   std::string name, dataset, config, split = "train", order;
@@ -200,27 +165,17 @@ int run(const Options& o) {
   so.spin = std::chrono::microseconds(o.spin_us);
   so.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   const navenv::Dataset& ds = sc.dataset();
-  so.env_spec = {
-      {"env", "navenv"},
-      {"env_spec_version", 1},
-      {"frame_dim", sc.frame_dim()},
-      {"frame_stack", cfg.episode.frame_stack},
-      {"n_rays", cfg.lidar.n_rays},
-      {"obs_fields", obs_fields(cfg)},
-      {"action_fields", {"a", "omega"}},
-      {"action_low", {-cfg.vehicle.a_max, -cfg.vehicle.omega_max}},
-      {"action_high", {cfg.vehicle.a_max, cfg.vehicle.omega_max}},
-      {"autoreset", "same-step"},
-      {"outcomes", {"none", "success", "collision", "timeout"}},
-      {"max_episode_steps", cfg.episode.max_episode_steps},
-      {"dataset", {{"name", ds.name}, {"version", ds.version}, {"hash", navenv::dataset_hash(ds)}, {"path", o.dataset},
-                   {"num_tasks", ds.tasks(split).size()}}},
-      {"split", navenv::split_name(split)},
-      {"order", order},
-      {"seed", o.seed},
-      {"threads", o.threads},
-      {"env_config", navenv::to_json(cfg)},
-  };
+  // The env describes itself; the server adds what it serves of it.
+  so.env_spec = navenv::env_spec_json(sc);
+  so.env_spec["dataset"] = {{"name", ds.name},
+                            {"version", ds.version},
+                            {"hash", navenv::dataset_hash(ds)},
+                            {"path", o.dataset},
+                            {"num_tasks", ds.tasks(split).size()}};
+  so.env_spec["split"] = navenv::split_name(split);
+  so.env_spec["order"] = order;
+  so.env_spec["seed"] = o.seed;
+  so.env_spec["threads"] = o.threads;
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;

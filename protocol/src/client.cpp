@@ -128,7 +128,7 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
   }
   const auto* table = seg_->at<GroupDesc>(h.groups_offset);
   for (int g = 0; g < static_cast<int>(h.num_groups); ++g)
-    views_.push_back(make_view(group_slots(seg_->base(), table[g], g, obs_dim_, action_dim_)));
+    views_.push_back(group_arrays(seg_->base(), table[g], g, obs_dim_, action_dim_));
   in_flight_.assign(views_.size(), 0);
 }
 

@@ -3,7 +3,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "navenv/protocol/slots.hpp"
 
 namespace navenv::protocol {
 
@@ -101,70 +100,20 @@ Layout compute_layout(int num_envs, int num_groups, int obs_dim, int action_dim,
   return l;
 }
 
-GroupSlots group_slots(std::byte* base, const GroupDesc& d, int group, int obs_dim, int action_dim) {
-  GroupSlots s;
-  s.group = group;
-  s.first = d.first;
-  s.count = d.count;
-  s.obs_dim = obs_dim;
-  s.action_dim = action_dim;
-  auto f32 = [&](Field f) { return reinterpret_cast<float*>(base + d.offset[f]); };
-  auto i32 = [&](Field f) { return reinterpret_cast<std::int32_t*>(base + d.offset[f]); };
-  auto u8 = [&](Field f) { return reinterpret_cast<std::uint8_t*>(base + d.offset[f]); };
-  s.actions = f32(f_actions);
-  s.obs = f32(f_obs);
-  s.final_obs = f32(f_final_obs);
-  s.reward = f32(f_reward);
-  s.cost = f32(f_cost);
-  s.terminated = u8(f_terminated);
-  s.truncated = u8(f_truncated);
-  s.env_id = i32(f_env_id);
-  s.task_id = i32(f_task_id);
-  s.elapsed_step = i32(f_elapsed_step);
-  s.min_clearance = f32(f_min_clearance);
-  s.collision = u8(f_collision);
-  s.goal_reached = u8(f_goal_reached);
-  s.over_speed = u8(f_over_speed);
-  s.over_steer = u8(f_over_steer);
-  s.episode_return = f32(f_episode_return);
-  s.episode_cost = f32(f_episode_cost);
-  s.episode_length = i32(f_episode_length);
-  s.outcome = u8(f_outcome);
-  s.episode_min_clearance = f32(f_episode_min_clearance);
-  s.next_task_id = i32(f_next_task_id);
-  return s;
-}
-
-GroupView make_view(const GroupSlots& s) {
-  GroupView v;
-  v.group = s.group;
-  v.first = s.first;
-  v.count = s.count;
-  v.obs_dim = s.obs_dim;
-  v.action_dim = s.action_dim;
-  const auto n = static_cast<std::size_t>(s.count);
-  v.actions = {s.actions, n * static_cast<std::size_t>(s.action_dim)};
-  v.obs = {s.obs, n * static_cast<std::size_t>(s.obs_dim)};
-  v.final_obs = {s.final_obs, n * static_cast<std::size_t>(s.obs_dim)};
-  v.reward = {s.reward, n};
-  v.cost = {s.cost, n};
-  v.min_clearance = {s.min_clearance, n};
-  v.episode_return = {s.episode_return, n};
-  v.episode_cost = {s.episode_cost, n};
-  v.episode_min_clearance = {s.episode_min_clearance, n};
-  v.terminated = {s.terminated, n};
-  v.truncated = {s.truncated, n};
-  v.collision = {s.collision, n};
-  v.goal_reached = {s.goal_reached, n};
-  v.over_speed = {s.over_speed, n};
-  v.over_steer = {s.over_steer, n};
-  v.outcome = {s.outcome, n};
-  v.env_id = {s.env_id, n};
-  v.task_id = {s.task_id, n};
-  v.elapsed_step = {s.elapsed_step, n};
-  v.episode_length = {s.episode_length, n};
-  v.next_task_id = {s.next_task_id, n};
-  return v;
+GroupArrays group_arrays(std::byte* base, const GroupDesc& d, int group, int obs_dim,
+                         int action_dim) {
+  GroupArrays a;
+  a.group = group;
+  a.first = d.first;
+  a.count = d.count;
+  a.obs_dim = obs_dim;
+  a.action_dim = action_dim;
+  a.actions = reinterpret_cast<float*>(base + d.offset[f_actions]);
+#define NAVENV_X(name, type, width, meaning) \
+  a.out.name = reinterpret_cast<type*>(base + d.offset[f_##name]);
+  NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
+  return a;
 }
 
 }  // namespace navenv::protocol

@@ -138,7 +138,7 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
   auto* table = seg_->at<GroupDesc>(layout_.groups_offset);
   for (int g = 0; g < layout_.num_groups; ++g) {
     table[g] = layout_.groups[static_cast<std::size_t>(g)];
-    slots_.push_back(group_slots(base, table[g], g, layout_.obs_dim, layout_.action_dim));
+    groups_.push_back(group_arrays(base, table[g], g, layout_.obs_dim, layout_.action_dim));
   }
   new (seg_->at<RequestRing>(layout_.requests_offset)) RequestRing();
   new (seg_->at<CompletionRing>(layout_.completions_offset)) CompletionRing();
@@ -225,13 +225,13 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
                                     std::to_string(layout_.num_groups) + " groups)");
       const auto g = static_cast<std::size_t>(r.group);
       if (r.kind == static_cast<std::uint32_t>(RequestKind::reset)) {
-        backend.reset(slots_[g]);
+        backend.reset(groups_[g]);
         reset_done_[g] = 1;
       } else if (r.kind == static_cast<std::uint32_t>(RequestKind::step)) {
         if (!reset_done_[g])
           throw std::invalid_argument("group " + std::to_string(r.group) +
                                       " stepped before its first reset of this session");
-        backend.step(slots_[g]);
+        backend.step(groups_[g]);
       } else {
         throw std::invalid_argument("unknown request kind " + std::to_string(r.kind));
       }

@@ -133,8 +133,8 @@ void fill_actions(float* a, int count, std::uint64_t& state) {
 }
 
 template <class T>
-bool same_bytes(std::span<const T> shm, const std::vector<T>& local) {
-  return shm.size() == local.size() && std::memcmp(shm.data(), local.data(), shm.size_bytes()) == 0;
+bool same_bytes(const T* shm, const std::vector<T>& local) {
+  return std::memcmp(shm, local.data(), sizeof(T) * local.size()) == 0;
 }
 
 }  // namespace
@@ -161,29 +161,23 @@ TEST_CASE("a served rollout gives the same bytes as the in-process vector env", 
   std::vector<float> actions;
   for (int t = 0; t <= kSteps; ++t) {
     for (int g = 0; g < kGroups; ++g) {
-      const GroupView& v = c.group(g);
+      const navenv::GroupArrays& v = c.group(g);
       auto& b = local[static_cast<std::size_t>(g)];
       if (t > 0) {
-        actions.resize(v.actions.size());
+        actions.resize(static_cast<std::size_t>(v.count * v.action_dim));
         fill_actions(actions.data(), v.count, rng);
-        std::memcpy(v.actions.data(), actions.data(), v.actions.size_bytes());
+        std::memcpy(v.actions, actions.data(), sizeof(float) * actions.size());
         c.submit_step(g);
         REQUIRE(c.collect() == g);
         env.step(v.first, v.count, actions.data(), b.view());
       }
-      const bool same = same_bytes(v.obs, b.obs) && same_bytes(v.final_obs, b.final_obs) &&
-                        same_bytes(v.reward, b.reward) && same_bytes(v.cost, b.cost) &&
-                        same_bytes(v.terminated, b.terminated) && same_bytes(v.truncated, b.truncated) &&
-                        same_bytes(v.env_id, b.env_id) && same_bytes(v.task_id, b.task_id) &&
-                        same_bytes(v.elapsed_step, b.elapsed_step) && same_bytes(v.min_clearance, b.min_clearance) &&
-                        same_bytes(v.collision, b.collision) && same_bytes(v.goal_reached, b.goal_reached) &&
-                        same_bytes(v.over_speed, b.over_speed) && same_bytes(v.over_steer, b.over_steer) &&
-                        same_bytes(v.episode_return, b.episode_return) && same_bytes(v.episode_cost, b.episode_cost) &&
-                        same_bytes(v.episode_length, b.episode_length) && same_bytes(v.outcome, b.outcome) &&
-                        same_bytes(v.episode_min_clearance, b.episode_min_clearance) &&
-                        same_bytes(v.next_task_id, b.next_task_id);
+      bool same = true;
+#define NAVENV_X(name, type, width, meaning) \
+  same = same && same_bytes(v.out.name, b.name);
+      NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
       mismatches += !same;
-      for (int i = 0; i < v.count; ++i) episodes += v.outcome[static_cast<std::size_t>(i)] != 0;
+      for (int i = 0; i < v.count; ++i) episodes += v.out.outcome[static_cast<std::size_t>(i)] != 0;
     }
   }
   CHECK(mismatches == 0);
@@ -309,9 +303,10 @@ TEST_CASE("a non-finite action is refused naming the env; the server and other e
   Client c(name, opts(10000ms));
   c.reset();
   std::uint64_t rng = 5;
-  for (int g = 0; g < 2; ++g) fill_actions(c.group(g).actions.data(), c.group(g).count, rng);
+  for (int g = 0; g < 2; ++g) fill_actions(c.group(g).actions, c.group(g).count, rng);
   c.step();
-  const std::vector<float> before(c.group(1).obs.begin(), c.group(1).obs.end());
+  const navenv::GroupArrays& g1 = c.group(1);
+  const std::vector<float> before(g1.out.obs, g1.out.obs + g1.count * g1.obs_dim);
   c.group(1).action_row(2)[1] = std::numeric_limits<float>::infinity();
   c.submit_step(0);
   c.submit_step(1);
@@ -323,11 +318,11 @@ TEST_CASE("a non-finite action is refused naming the env; the server and other e
     CHECK(e.group() == 1);
     CHECK_THAT(e.what(), Contains("env 5: non-finite action") && Contains("refused step of group 1"));
   }
-  CHECK(std::equal(before.begin(), before.end(), c.group(1).obs.begin()));  // nothing changed
+  CHECK(std::equal(before.begin(), before.end(), g1.out.obs));  // nothing changed
   CHECK(server.wait_output("refused step of group 1"));
   c.send_raw({static_cast<std::uint32_t>(RequestKind::reset), -3, 0});
   CHECK_THROWS_WITH(c.collect(), Contains("bad group index -3"));
-  fill_actions(c.group(1).actions.data(), c.group(1).count, rng);
+  fill_actions(c.group(1).actions, c.group(1).count, rng);
   c.step();  // both groups step on
   c.close();
   server.signal(SIGTERM);
@@ -373,7 +368,7 @@ TEST_CASE("the validation split is served in order and the spec says so", "[proc
   c.reset();
   for (int g = 0; g < 2; ++g)
     for (int i = 0; i < c.group(g).count; ++i)
-      CHECK(c.group(g).task_id[static_cast<std::size_t>(i)] == c.group(g).first + i);  // env i runs task i first
+      CHECK(c.group(g).out.task_id[static_cast<std::size_t>(i)] == c.group(g).first + i);  // env i runs task i first
   c.close();
   server.signal(SIGINT);
   CHECK(server.wait() == 0);

@@ -21,7 +21,7 @@ ClientOptions quick() {
   return o;
 }
 
-void fill_actions(const GroupView& v, float a0, float a1) {
+void fill_actions(const navenv::GroupArrays& v, float a0, float a1) {
   for (int i = 0; i < v.count; ++i) {
     v.action_row(i)[0] = a0;
     v.action_row(i)[1] = a1;
@@ -48,9 +48,9 @@ TEST_CASE("a client reads the spec and steps groups through the shared arrays", 
 
   c.reset();
   for (int g = 0; g < 2; ++g) {
-    const GroupView& v = c.group(g);
+    const navenv::GroupArrays& v = c.group(g);
     for (int i = 0; i < v.count; ++i) {
-      CHECK(v.env_id[static_cast<std::size_t>(i)] == v.first + i);
+      CHECK(v.out.env_id[static_cast<std::size_t>(i)] == v.first + i);
       CHECK(v.obs_row(i)[0] == static_cast<float>(v.first + i));
       CHECK(v.obs_row(i)[2] == 0.0f);
     }
@@ -61,21 +61,21 @@ TEST_CASE("a client reads the spec and steps groups through the shared arrays", 
       fill_actions(c.group(0), 0.5f, 0.25f);
       fill_actions(c.group(1), -1.0f, 0.0f);
       c.step();
-      const GroupView& v0 = c.group(0);
-      const GroupView& v1 = c.group(1);
-      CHECK(v0.reward[0] == 0.5f);
-      CHECK(v0.cost[2] == 0.25f);
-      CHECK(v1.reward[1] == -1.0f);
-      CHECK(v1.env_id[1] == 4);
+      const navenv::GroupArrays& v0 = c.group(0);
+      const navenv::GroupArrays& v1 = c.group(1);
+      CHECK(v0.out.reward[0] == 0.5f);
+      CHECK(v0.out.cost[2] == 0.25f);
+      CHECK(v1.out.reward[1] == -1.0f);
+      CHECK(v1.out.env_id[1] == 4);
       if (t < 5) {
         CHECK(v0.obs_row(1)[1] == Approx(0.5 * t));
-        CHECK(v0.elapsed_step[1] == t);
-        CHECK(v0.truncated[1] == 0);
+        CHECK(v0.out.elapsed_step[1] == t);
+        CHECK(v0.out.truncated[1] == 0);
       } else {
         // Episode over: obs is the next episode's first, final_obs the last of this one.
-        CHECK(v0.truncated[1] == 1);
-        CHECK(v0.outcome[1] == 3);
-        CHECK(v0.episode_length[1] == 5);
+        CHECK(v0.out.truncated[1] == 1);
+        CHECK(v0.out.outcome[1] == 3);
+        CHECK(v0.out.episode_length[1] == 5);
         CHECK(v0.final_obs_row(1)[1] == Approx(2.5));
         CHECK(v0.final_obs_row(1)[2] == 5.0f);
         CHECK(v0.obs_row(1)[1] == 0.0f);
@@ -98,7 +98,7 @@ TEST_CASE("a client reads the spec and steps groups through the shared arrays", 
       CHECK(second == 1);
       CHECK(c.pending() == 0);
     }
-    CHECK(c.group(1).reward[0] == 0.2f);
+    CHECK(c.group(1).out.reward[0] == 0.2f);
     CHECK_THROWS_AS(c.try_collect().value(), std::bad_optional_access);
   }
 
@@ -242,6 +242,6 @@ TEST_CASE("the spec's layout matches the binary header and group table", "[serve
   }
   // The client's views are those offsets in its own mapping.
   c.reset();
-  CHECK(seg->at<std::int32_t>(table[2].offset[f_env_id])[1] == c.group(2).env_id[1]);
+  CHECK(seg->at<std::int32_t>(table[2].offset[f_env_id])[1] == c.group(2).out.env_id[1]);
   CHECK(seg->at<float>(table[1].offset[f_obs])[toy::kObsDim] == c.group(1).obs_row(1)[0]);
 }

@@ -21,23 +21,23 @@ class Backend : public navenv::protocol::Backend {
       : pos_(static_cast<std::size_t>(num_envs), 0.0f), steps_(static_cast<std::size_t>(num_envs), 0),
         episode_len_(episode_len) {}
 
-  void reset(const navenv::protocol::GroupSlots& g) override {
+  void reset(const navenv::GroupArrays& g) override {
     for (int i = 0; i < g.count; ++i) {
       const int e = g.first + i;
       start(e);
-      write_obs(g.obs + i * kObsDim, e);
-      g.env_id[i] = e;
-      g.task_id[i] = e;
-      g.next_task_id[i] = e;
-      g.elapsed_step[i] = 0;
-      g.reward[i] = 0;
-      g.cost[i] = 0;
-      g.terminated[i] = g.truncated[i] = 0;
-      g.outcome[i] = 0;
+      write_obs(g.out.obs + i * kObsDim, e);
+      g.out.env_id[i] = e;
+      g.out.task_id[i] = e;
+      g.out.next_task_id[i] = e;
+      g.out.elapsed_step[i] = 0;
+      g.out.reward[i] = 0;
+      g.out.cost[i] = 0;
+      g.out.terminated[i] = g.out.truncated[i] = 0;
+      g.out.outcome[i] = 0;
     }
   }
 
-  void step(const navenv::protocol::GroupSlots& g) override {
+  void step(const navenv::GroupArrays& g) override {
     for (int i = 0; i < g.count * kActionDim; ++i)
       if (!std::isfinite(g.actions[i]))
         throw std::invalid_argument("env " + std::to_string(g.first + i / kActionDim) + ": non-finite action");
@@ -48,24 +48,24 @@ class Backend : public navenv::protocol::Backend {
       ++steps_[u];
       const bool out = std::fabs(pos_[u]) > 10.0f;
       const bool timeout = steps_[u] >= episode_len_;
-      g.reward[i] = g.actions[i * kActionDim];
-      g.cost[i] = g.actions[i * kActionDim + 1];
-      g.env_id[i] = e;
-      g.task_id[i] = e;
-      g.elapsed_step[i] = steps_[u];
-      g.collision[i] = out;
-      g.terminated[i] = out;
-      g.truncated[i] = !out && timeout;
-      g.outcome[i] = 0;
-      write_obs(g.obs + i * kObsDim, e);
+      g.out.reward[i] = g.actions[i * kActionDim];
+      g.out.cost[i] = g.actions[i * kActionDim + 1];
+      g.out.env_id[i] = e;
+      g.out.task_id[i] = e;
+      g.out.elapsed_step[i] = steps_[u];
+      g.out.collision[i] = out;
+      g.out.terminated[i] = out;
+      g.out.truncated[i] = !out && timeout;
+      g.out.outcome[i] = 0;
+      write_obs(g.out.obs + i * kObsDim, e);
       if (out || timeout) {
-        write_obs(g.final_obs + i * kObsDim, e);
-        g.episode_length[i] = steps_[u];
-        g.outcome[i] = out ? 2 : 3;
+        write_obs(g.out.final_obs + i * kObsDim, e);
+        g.out.episode_length[i] = steps_[u];
+        g.out.outcome[i] = out ? 2 : 3;
         start(e);
-        write_obs(g.obs + i * kObsDim, e);
+        write_obs(g.out.obs + i * kObsDim, e);
       }
-      g.next_task_id[i] = e;
+      g.out.next_task_id[i] = e;
     }
     ++steps_served;
   }

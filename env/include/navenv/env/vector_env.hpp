@@ -10,6 +10,7 @@
 
 #include "navenv/env/env.hpp"
 #include "navenv/env/rng.hpp"
+#include "navenv/env/step_fields.hpp"
 
 namespace navenv {
 
@@ -24,45 +25,6 @@ struct VecEnvConfig {
   Split split = Split::train;
   TaskOrder order = TaskOrder::random;
   std::uint64_t seed = 0;
-};
-
-/// Caller-owned output arrays for a range of `count` envs; row i belongs to env first + i.
-/// obs and final_obs are count x obs_dim floats. final_obs row i and the episode_* entries are
-/// written only where the episode ended this step (terminated or truncated); elsewhere they
-/// keep what they held. Any pointer except obs may be null to skip that field.
-struct StepOutputs {
-  float* obs = nullptr;
-  float* final_obs = nullptr;
-  float* reward = nullptr;
-  float* cost = nullptr;
-  std::uint8_t* terminated = nullptr;
-  std::uint8_t* truncated = nullptr;
-  std::int32_t* env_id = nullptr;
-  std::int32_t* task_id = nullptr;       ///< task of the step (the finished episode's on a reset)
-  std::int32_t* elapsed_step = nullptr;  ///< steps of the episode after this step
-  float* min_clearance = nullptr;
-  std::uint8_t* collision = nullptr;
-  std::uint8_t* goal_reached = nullptr;
-  std::uint8_t* over_speed = nullptr;
-  std::uint8_t* over_steer = nullptr;
-  float* episode_return = nullptr;
-  float* episode_cost = nullptr;
-  std::int32_t* episode_length = nullptr;
-  std::uint8_t* outcome = nullptr;  ///< Outcome; none where no episode ended
-  float* episode_min_clearance = nullptr;
-  std::int32_t* next_task_id = nullptr;  ///< task the env runs now (after any autoreset)
-};
-
-/// Owns the arrays of one StepOutputs for `count` envs (tools, tests, in-process learners).
-struct StepBuffers {
-  StepBuffers(int count, int obs_dim);
-  StepOutputs view();
-  int count, obs_dim;
-  std::vector<float> obs, final_obs, reward, cost, min_clearance, episode_return, episode_cost,
-      episode_min_clearance;
-  std::vector<std::uint8_t> terminated, truncated, collision, goal_reached, over_speed,
-      over_steer, outcome;
-  std::vector<std::int32_t> env_id, task_id, elapsed_step, episode_length, next_task_id;
 };
 
 class VecEnv {

@@ -1,7 +1,7 @@
 #pragma once
 /// @file client.hpp
 /// The learner's half: connect to a server by name, read its spec, reset, submit groups and
-/// collect them, reading and writing the shared arrays in place through GroupView spans.
+/// collect them, reading and writing the shared arrays in place through GroupArrays.
 
 #include <chrono>
 #include <optional>
@@ -12,7 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "navenv/protocol/segment.hpp"
-#include "navenv/protocol/slots.hpp"
+#include "navenv/protocol/layout.hpp"
 
 namespace navenv::protocol {
 
@@ -61,7 +61,7 @@ class Client {
 
   /// Views of group g's shared arrays. Write actions before submit_step; read outputs after
   /// the group's completion was collected.
-  const GroupView& group(int g) const { return views_.at(static_cast<std::size_t>(g)); }
+  const GroupArrays& group(int g) const { return views_.at(static_cast<std::size_t>(g)); }
 
   /// Queues a step of group g with the actions in group(g).actions. One request per group in
   /// flight (std::logic_error otherwise).
@@ -102,7 +102,7 @@ class Client {
   int server_pid_ = 0;
   std::uint64_t server_start_ = 0;
   int num_envs_ = 0, obs_dim_ = 0, action_dim_ = 0;
-  std::vector<GroupView> views_;
+  std::vector<GroupArrays> views_;
   std::vector<char> in_flight_;
   int pending_ = 0;
   std::uint64_t seq_ = 0;

@@ -13,6 +13,7 @@
 #include <string_view>
 #include <type_traits>
 
+#include "navenv/env/step_fields.hpp"
 #include "navenv/protocol/spsc_ring.hpp"
 
 namespace navenv::protocol {
@@ -60,55 +61,32 @@ struct FieldDesc {
   FieldWidth width;
 };
 
-/// The per-group arrays, in segment order. `actions` is written by the client, all others by
-/// the server (spec section 7 plus final_obs and next_task_id).
+/// Element type of a step field's C++ type.
+template <class T>
+constexpr FieldType field_type_of() {
+  static_assert(std::is_same_v<T, float> || std::is_same_v<T, std::int32_t> ||
+                    std::is_same_v<T, std::uint8_t>,
+                "a step field's type must be float, int32_t or uint8_t");
+  return std::is_same_v<T, float> ? FieldType::f32
+         : std::is_same_v<T, std::int32_t> ? FieldType::i32
+                                           : FieldType::u8;
+}
+
+/// The per-group arrays, in segment order: `actions`, written by the client, then the env's
+/// step fields (navenv/env/step_fields.hpp), written by the server.
 enum Field : int {
   f_actions,
-  f_obs,
-  f_final_obs,
-  f_reward,
-  f_cost,
-  f_terminated,
-  f_truncated,
-  f_env_id,
-  f_task_id,
-  f_elapsed_step,
-  f_min_clearance,
-  f_collision,
-  f_goal_reached,
-  f_over_speed,
-  f_over_steer,
-  f_episode_return,
-  f_episode_cost,
-  f_episode_length,
-  f_outcome,
-  f_episode_min_clearance,
-  f_next_task_id,
+#define NAVENV_X(name, type, width, meaning) f_##name,
+  NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
   kNumFields
 };
 
 inline constexpr std::array<FieldDesc, kNumFields> kFields{{
     {"actions", FieldType::f32, FieldWidth::action},
-    {"obs", FieldType::f32, FieldWidth::obs},
-    {"final_obs", FieldType::f32, FieldWidth::obs},
-    {"reward", FieldType::f32, FieldWidth::one},
-    {"cost", FieldType::f32, FieldWidth::one},
-    {"terminated", FieldType::u8, FieldWidth::one},
-    {"truncated", FieldType::u8, FieldWidth::one},
-    {"env_id", FieldType::i32, FieldWidth::one},
-    {"task_id", FieldType::i32, FieldWidth::one},
-    {"elapsed_step", FieldType::i32, FieldWidth::one},
-    {"min_clearance", FieldType::f32, FieldWidth::one},
-    {"collision", FieldType::u8, FieldWidth::one},
-    {"goal_reached", FieldType::u8, FieldWidth::one},
-    {"over_speed", FieldType::u8, FieldWidth::one},
-    {"over_steer", FieldType::u8, FieldWidth::one},
-    {"episode_return", FieldType::f32, FieldWidth::one},
-    {"episode_cost", FieldType::f32, FieldWidth::one},
-    {"episode_length", FieldType::i32, FieldWidth::one},
-    {"outcome", FieldType::u8, FieldWidth::one},
-    {"episode_min_clearance", FieldType::f32, FieldWidth::one},
-    {"next_task_id", FieldType::i32, FieldWidth::one},
+#define NAVENV_X(name, type, width, meaning) {#name, field_type_of<type>(), FieldWidth::width},
+    NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
 }};
 
 constexpr std::size_t field_type_bytes(FieldType t) { return t == FieldType::u8 ? 1 : 4; }
@@ -223,6 +201,12 @@ struct Layout {
 /// a bad shape (num_groups outside [1, min(num_envs, kMaxGroups)], non-positive dims).
 Layout compute_layout(int num_envs, int num_groups, int obs_dim, int action_dim,
                       std::size_t spec_bytes);
+
+/// Group `group`'s arrays inside a mapped segment whose base is `base`, where `desc` places
+/// them (checked by the caller against the segment's size). The server writes env results
+/// straight into them, the client reads them in place.
+GroupArrays group_arrays(std::byte* base, const GroupDesc& desc, int group, int obs_dim,
+                         int action_dim);
 
 /// Elements per env of field `f` for these dims.
 inline int field_width(Field f, int obs_dim, int action_dim) {

@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "navenv/protocol/segment.hpp"
-#include "navenv/protocol/slots.hpp"
+#include "navenv/protocol/layout.hpp"
 
 namespace navenv::protocol {
 
@@ -22,10 +22,10 @@ class Backend {
  public:
   virtual ~Backend() = default;
   /// Starts new episodes in the group's envs and writes obs, env_id, task_id, ... into `g`.
-  virtual void reset(const GroupSlots& g) = 0;
+  virtual void reset(const GroupArrays& g) = 0;
   /// Steps the group's envs with g.actions. Throws (std::exception) to refuse the request:
   /// the message goes to the client, and the backend must have changed nothing.
-  virtual void step(const GroupSlots& g) = 0;
+  virtual void step(const GroupArrays& g) = 0;
 };
 
 struct ServerOptions {
@@ -56,7 +56,7 @@ class Server {
 
   const std::string& name() const { return opts_.name; }
   int num_groups() const { return layout_.num_groups; }
-  const GroupSlots& slots(int g) const { return slots_[static_cast<std::size_t>(g)]; }
+  const GroupArrays& group(int g) const { return groups_[static_cast<std::size_t>(g)]; }
   const nlohmann::json& spec() const { return spec_; }
   std::uint64_t sessions() const;
 
@@ -71,7 +71,7 @@ class Server {
   Layout layout_;
   nlohmann::json spec_;
   std::optional<Segment> seg_;
-  std::vector<GroupSlots> slots_;
+  std::vector<GroupArrays> groups_;
   std::vector<char> reset_done_;  // per group: reset in this session
   int client_pid_ = 0;
   std::uint64_t client_start_ = 0;
