@@ -10,6 +10,7 @@ add_library(navenv_agent
   src/lagrange.cpp
   src/learner.cpp
   src/checkpoint.cpp
+  src/metrics.cpp
 )
 add_library(navenv::agent ALIAS navenv_agent)
 target_include_directories(navenv_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
