@@ -2,22 +2,20 @@
 // navenv-server (spawned as a child, or attached by name; group double buffering) or in this
 // process (sequential baseline). Writes runs/X/{config.json, metrics.csv, checkpoint.json,
 // checkpoints/, policy.json}.
-#include <fcntl.h>
 #include <signal.h>
-#include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <string>
 #include <thread>
@@ -27,10 +25,12 @@
 #include "navenv/agent/checkpoint.hpp"
 #include "navenv/agent/config.hpp"
 #include "navenv/agent/learner.hpp"
+#include "navenv/agent/metrics.hpp"
 #include "navenv/env/affinity.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env.hpp"
+#include "navenv/util/child_process.hpp"
 
 namespace fs = std::filesystem;
 using namespace navenv;
@@ -74,24 +74,58 @@ struct EpisodeStats {
   double pct(long n) const { return episodes ? 100.0 * static_cast<double>(n) / static_cast<double>(episodes) : std::nan(""); }
 };
 
-// ---- the spawned server ----------------------------------------------------------------
+struct Options {
+  std::string config, server, dataset, out, resume, server_bin;
+  bool spawn = false, in_process = false, quiet = false;
+  std::optional<std::uint64_t> seed;
+  std::optional<std::int64_t> steps;
+  int cpu = -1;
+};
 
-void stop_server(struct Child& c);
+// ---- config and run folder ---------------------------------------------------------------
 
-/// The spawned navenv-server; stopped when this goes out of scope (errors included).
-struct Child {
-  pid_t pid = -1;
-  std::string name;
-  Child() = default;
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-  Child(Child&& o) noexcept : pid(o.pid), name(std::move(o.name)) { o.pid = -1; }
-  Child& operator=(Child&& o) noexcept {
-    std::swap(pid, o.pid);
-    std::swap(name, o.name);
-    return *this;
+struct Configs {
+  AgentConfig agent;
+  EnvConfig env;
+};
+
+/// The agent's fields of --config (command-line overrides applied) and its optional "env" object.
+Configs load_configs(const Options& o) {
+  nlohmann::json j = read_json_file(o.config);
+  if (!j.is_object()) throw std::runtime_error(o.config + ": expected a JSON object");
+  nlohmann::json env_j = nlohmann::json::object();
+  if (j.contains("env")) {
+    env_j = j.at("env");
+    j.erase("env");
   }
-  ~Child() { stop_server(*this); }
+  Configs c{agent_config_from_json(j, o.config), {}};
+  if (o.seed) c.agent.seed = *o.seed;
+  if (o.steps) c.agent.total_steps = *o.steps;
+  validate(c.agent, "command line");
+  c.env = env_config_from_json(env_j, o.config + ": env");
+  return c;
+}
+
+/// Creates the run folder and writes env_config.json (a spawned server reads it).
+void prepare_run_folder(const fs::path& out, const EnvConfig& env_cfg) {
+  fs::create_directories(out / "checkpoints");
+  write_json_atomic(to_json(env_cfg), (out / "env_config.json").string());
+}
+
+// ---- where the envs are stepped ----------------------------------------------------------
+
+/// The envs and what they need. Members go in reverse order: the client detaches, then the
+/// server stops, then the scenario goes.
+struct EnvSource {
+  std::string mode;  // "in-process", "server" or "spawn-server"
+  std::unique_ptr<Scenario> scenario;
+  util::ChildProcess server;
+  std::unique_ptr<apps::Backend> backend;
+
+  void close() {
+    backend.reset();
+    if (server.pid() > 0) server.stop();
+  }
 };
 
 fs::path self_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
@@ -101,282 +135,311 @@ std::string find_server_binary(const std::string& given) {
     if (!fs::exists(given)) throw std::runtime_error("--server-bin " + given + ": no such file");
     return given;
   }
-  for (const fs::path& p : {self_dir() / "navenv-server", self_dir() / ".." / "protocol" / "navenv-server"})
-    if (fs::exists(p)) return fs::canonical(p).string();
-  throw std::runtime_error("--spawn-server: navenv-server not found beside navenv-train or in ../protocol/ "
+  const fs::path p = self_dir() / "navenv-server";
+  if (fs::exists(p)) return fs::canonical(p).string();
+  throw std::runtime_error("--spawn-server: navenv-server not found beside navenv-train "
                            "(build it, or give --server-bin)");
 }
 
-Child spawn_server(const std::string& bin, const std::vector<std::string>& args, const fs::path& log) {
-  Child c;
-  c.name = args.at(1);
-  std::vector<char*> argv;
-  argv.push_back(const_cast<char*>(bin.c_str()));
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  if (fd < 0) throw std::runtime_error(log.string() + ": cannot open the server log");
-  c.pid = ::fork();
-  if (c.pid < 0) throw std::runtime_error("fork failed");
-  if (c.pid == 0) {
-    ::setpgid(0, 0);  // own process group: the terminal's Ctrl-C reaches only the learner, which stops us
-    ::dup2(fd, 1);
-    ::dup2(fd, 2);
-    ::execv(bin.c_str(), argv.data());
-    std::fprintf(stderr, "navenv-train: cannot exec %s\n", bin.c_str());
-    ::_exit(127);
-  }
-  ::close(fd);
-  return c;
-}
-
-std::string exit_text(int status) {
-  if (WIFEXITED(status)) return "exited with status " + std::to_string(WEXITSTATUS(status));
-  if (WIFSIGNALED(status)) return std::string("was killed by signal ") + strsignal(WTERMSIG(status));
-  return "ended";
-}
-
-/// Stops the child: SIGTERM, wait up to 5 s, then SIGKILL.
-void stop_server(Child& c) {
-  if (c.pid <= 0) return;
-  int status = 0;
-  if (::waitpid(c.pid, &status, WNOHANG) == 0) {
-    ::kill(c.pid, SIGTERM);
-    const auto t0 = Clock::now();
-    while (::waitpid(c.pid, &status, WNOHANG) == 0) {
-      if (seconds_since(t0) > 5.0) {
-        ::kill(c.pid, SIGKILL);
-        ::waitpid(c.pid, &status, 0);
-        break;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-  }
-  c.pid = -1;
-}
-
 /// Connects to the spawned server, retrying while it starts and failing fast if it died.
-std::unique_ptr<apps::Backend> connect_child(Child& c, const fs::path& log) {
+std::unique_ptr<apps::Backend> connect_child(util::ChildProcess& child, const std::string& name,
+                                             const fs::path& log) {
   const auto t0 = Clock::now();
   while (true) {
-    int status = 0;
-    if (::waitpid(c.pid, &status, WNOHANG) == c.pid) {
-      c.pid = -1;
-      throw std::runtime_error("navenv-server " + exit_text(status) + " before accepting the learner; see " +
-                               log.string());
-    }
+    if (const auto status = child.try_wait())
+      throw std::runtime_error("navenv-server " + status->text() +
+                               " before accepting the learner; see " + log.string());
     try {
-      return apps::connect_server(c.name, 1.0);
+      return apps::connect_server(name, 1.0);
     } catch (const std::exception& e) {
       if (seconds_since(t0) > 60.0)
-        throw std::runtime_error(std::string("navenv-server did not accept the learner within 60 s: ") + e.what());
+        throw std::runtime_error(
+            std::string("navenv-server did not accept the learner within 60 s: ") + e.what());
     }
   }
 }
 
-// ---- metrics ---------------------------------------------------------------------------
+void open_in_process(const Options& o, const Configs& c, EnvSource& s) {
+  if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --in-process");
+  s.scenario = std::make_unique<Scenario>(load_dataset(o.dataset, c.env.vehicle), c.env);
+  const AgentConfig& cfg = c.agent;
+  s.backend = std::make_unique<apps::InProcessBackend>(
+      *s.scenario, VecEnvConfig{cfg.num_envs, Split::train, TaskOrder::random, cfg.seed},
+      cfg.groups);
+}
 
-const char* kCsvHeader =
-    "iteration,env_steps,wall_time_s,steps_per_s,rollout_steps_per_s,rollout_s,update_s,episodes,mean_return,"
-    "mean_episode_cost,mean_episode_length,success_rate,collision_rate,timeout_rate,mean_min_clearance,lambda,"
-    "learning_rate,pg_loss,v_loss,c_loss,entropy,approx_kl,clipfrac,explained_variance,epochs,"
-    "update_samples_per_s";
+void attach_server(const Options& o, EnvSource& s) {
+  s.backend = apps::connect_server(o.server, 10.0);
+  // Training on the held-out split would go unnoticed until the results look too good.
+  const std::string split = s.backend->server_spec()->at("split").get<std::string>();
+  if (split != "train")
+    throw std::runtime_error("server '" + o.server + "' serves the " + split +
+                             " split; training draws from train (start it with --split train)");
+}
 
-struct Options {
-  std::string config, server, dataset, out, resume, server_bin;
-  bool spawn = false, in_process = false, quiet = false;
-  std::optional<std::uint64_t> seed;
-  std::optional<std::int64_t> steps;
-  int cpu = -1;
-};
-
-int run(const Options& o, int argc, char** argv) {
-  // Config: the agent's fields plus an optional "env" object for the env config.
-  nlohmann::json j = read_json_file(o.config);
-  if (!j.is_object()) throw std::runtime_error(o.config + ": expected a JSON object");
-  nlohmann::json env_j = nlohmann::json::object();
-  if (j.contains("env")) {
-    env_j = j.at("env");
-    j.erase("env");
+void spawn_server(const Options& o, const AgentConfig& cfg, const fs::path& out, EnvSource& s) {
+  if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --spawn-server");
+  const std::string bin = find_server_binary(o.server_bin);
+  const std::string name = "train-" + std::to_string(::getpid());
+  std::vector<std::string> args{"--name", name, "--dataset", o.dataset, "--split", "train",
+                                "--num-envs", std::to_string(cfg.num_envs),
+                                "--groups", std::to_string(cfg.groups),
+                                "--seed", std::to_string(cfg.seed),
+                                "--config", (out / "env_config.json").string()};
+  if (o.cpu >= 0) {
+    const int ncpu = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+    args.insert(args.end(), {"--cpu", std::to_string((o.cpu + 1) % ncpu)});
   }
-  AgentConfig cfg = agent_config_from_json(j, o.config);
-  if (o.seed) cfg.seed = *o.seed;
-  if (o.steps) cfg.total_steps = *o.steps;
-  validate(cfg, "command line");
-  const EnvConfig env_cfg = env_config_from_json(env_j, o.config + ": env");
+  util::SpawnOptions so;
+  so.log_file = (out / "server.log").string();
+  so.own_process_group = true;  // the terminal's Ctrl-C reaches only us; we stop the server
+  s.server = util::ChildProcess::spawn(bin, args, so);
+  s.backend = connect_child(s.server, name, out / "server.log");
+}
 
-  const fs::path out(o.out);
-  fs::create_directories(out / "checkpoints");
-  write_json_atomic(to_json(env_cfg), (out / "env_config.json").string());
+/// The envs by mode: --in-process, --server NAME, or a spawned server (the default when built
+/// with the protocol); they must match the config's num_envs and groups.
+EnvSource open_envs(const Options& o, const Configs& c, const fs::path& out) {
+  EnvSource s;
+  s.mode = o.in_process ? "in-process" : !o.server.empty() ? "server" : "spawn-server";
+  if (s.mode == "spawn-server" && !apps::have_protocol() && !o.spawn) s.mode = "in-process";
+  if (s.mode == "in-process")
+    open_in_process(o, c, s);
+  else if (s.mode == "server")
+    attach_server(o, s);
+  else
+    spawn_server(o, c.agent, out, s);
+  const apps::Backend& b = *s.backend;
+  if (b.num_envs() != c.agent.num_envs || b.num_groups() != c.agent.groups)
+    throw std::runtime_error(b.describe() + ": serves " + std::to_string(b.num_envs()) +
+                             " envs in " + std::to_string(b.num_groups()) + " groups but " +
+                             o.config + " asks for num_envs " + std::to_string(c.agent.num_envs) +
+                             ", groups " + std::to_string(c.agent.groups));
+  return s;
+}
 
-  // Which envs.
-  std::string mode = o.in_process ? "in-process" : !o.server.empty() ? "server" : "spawn-server";
-  if (mode == "spawn-server" && !apps::have_protocol() && !o.spawn) mode = "in-process";
-  std::unique_ptr<Scenario> scenario;
-  Child child;  // declared before the backend: the client detaches first, then the server stops
-  std::unique_ptr<apps::Backend> backend;
-  if (mode == "in-process") {
-    if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --in-process");
-    scenario = std::make_unique<Scenario>(load_dataset(o.dataset, env_cfg.vehicle), env_cfg);
-    backend = std::make_unique<apps::InProcessBackend>(
-        *scenario, VecEnvConfig{cfg.num_envs, Split::train, TaskOrder::random, cfg.seed}, cfg.groups);
-  } else if (mode == "server") {
-    backend = apps::connect_server(o.server, 10.0);
-    // Training on the held-out split would go unnoticed until the results look too good.
-    const std::string split = backend->server_spec()->at("split").get<std::string>();
-    if (split != "train")
-      throw std::runtime_error("server '" + o.server + "' serves the " + split +
-                               " split; training draws from train (start it with --split train)");
-  } else {
-    if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --spawn-server");
-    const std::string bin = find_server_binary(o.server_bin);
-    std::vector<std::string> args{"--name", "train-" + std::to_string(::getpid()), "--dataset", o.dataset,
-                                  "--split", "train", "--num-envs", std::to_string(cfg.num_envs),
-                                  "--groups", std::to_string(cfg.groups), "--seed", std::to_string(cfg.seed),
-                                  "--config", (out / "env_config.json").string()};
-    if (o.cpu >= 0) {
-      const int ncpu = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-      args.insert(args.end(), {"--cpu", std::to_string((o.cpu + 1) % ncpu)});
-    }
-    child = spawn_server(bin, args, out / "server.log");
-    backend = connect_child(child, out / "server.log");
-  }
-  if (backend->num_envs() != cfg.num_envs || backend->num_groups() != cfg.groups)
-    throw std::runtime_error(backend->describe() + ": serves " + std::to_string(backend->num_envs()) + " envs in " +
-                             std::to_string(backend->num_groups()) + " groups but " + o.config + " asks for num_envs " +
-                             std::to_string(cfg.num_envs) + ", groups " + std::to_string(cfg.groups));
+// ---- the run's files ---------------------------------------------------------------------
 
-  Learner learner(cfg, backend->obs_dim(), backend->action_low(), backend->action_high());
-  navenv::pin_this_thread(o.cpu);  // after the learner started its update helper, which stays free to run on any CPU
-  if (!o.resume.empty()) load_checkpoint(learner, read_json_file(o.resume), o.resume);
-
-  nlohmann::json resolved = {{"agent", to_json(cfg)},
-                             {"env", to_json(env_cfg)},
+/// config.json: the resolved configs, the backend and the command line.
+void write_resolved_config(const fs::path& out, const Configs& c, const Options& o,
+                           const EnvSource& envs, int argc, char** argv) {
+  nlohmann::json resolved = {{"agent", to_json(c.agent)},
+                             {"env", to_json(c.env)},
                              {"dataset", o.dataset},
-                             {"backend", mode},
-                             {"backend_detail", backend->describe()},
+                             {"backend", envs.mode},
+                             {"backend_detail", envs.backend->describe()},
                              {"resume", o.resume},
                              {"cpu", o.cpu}};
   std::string cmd;
   for (int i = 0; i < argc; ++i) cmd += std::string(i ? " " : "") + argv[i];
   resolved["command"] = cmd;
   write_json_atomic(resolved, (out / "config.json").string());
+}
 
-  const fs::path csv_path = out / "metrics.csv";
-  const bool fresh_csv = o.resume.empty() || !fs::exists(csv_path);
-  std::ofstream csv(csv_path, fresh_csv ? std::ios::trunc : std::ios::app);
-  if (!csv) throw std::runtime_error(csv_path.string() + ": cannot write");
-  if (fresh_csv) csv << kCsvHeader << '\n';
+/// metrics.csv, new with its header, or appended to when resuming a run that has one.
+std::ofstream open_metrics_csv(const fs::path& path, bool resuming) {
+  const bool fresh = !resuming || !fs::exists(path);
+  std::ofstream csv(path, fresh ? std::ios::trunc : std::ios::app);
+  if (!csv) throw std::runtime_error(path.string() + ": cannot write");
+  if (fresh) csv << metrics_csv_header() << '\n';
+  return csv;
+}
 
+/// checkpoint.json and policy.json after every iteration, checkpoints/iter_N.json every
+/// checkpoint_every iterations.
+struct Checkpoints {
+  fs::path out;
+  nlohmann::json meta;
+  int every = 1;
+
+  void save(const Learner& learner, bool final_save) const {
+    write_json_atomic(checkpoint_to_json(learner, meta), (out / "checkpoint.json").string());
+    if (!final_save && learner.iteration() % every == 0) {
+      char name[64];
+      std::snprintf(name, sizeof name, "iter_%06lld.json",
+                    static_cast<long long>(learner.iteration()));
+      write_json_atomic(checkpoint_to_json(learner, meta), (out / "checkpoints" / name).string());
+    }
+    write_json_atomic(policy_to_json(learner, meta), (out / "policy.json").string());
+  }
+};
+
+// ---- the iterations ----------------------------------------------------------------------
+
+/// SIGINT and SIGTERM stop training after the group steps in flight.
+void install_stop_handlers() {
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+}
 
-  const nlohmann::json meta = {{"env_config", to_json(env_cfg)}, {"dataset", o.dataset}, {"backend", mode}};
-  auto save = [&](bool final_save) {
-    write_json_atomic(checkpoint_to_json(learner, meta), (out / "checkpoint.json").string());
-    if (!final_save && learner.iteration() % cfg.checkpoint_every == 0) {
-      char name[64];
-      std::snprintf(name, sizeof name, "iter_%06lld.json", static_cast<long long>(learner.iteration()));
-      write_json_atomic(checkpoint_to_json(learner, meta), (out / "checkpoints" / name).string());
-    }
-    write_json_atomic(policy_to_json(learner, meta), (out / "policy.json").string());
-  };
+std::int64_t total_iterations(const AgentConfig& cfg) {
+  const std::int64_t batch = cfg.batch_size();
+  return (cfg.total_steps + batch - 1) / batch;
+}
 
-  const int G = backend->num_groups(), T = cfg.rollout_steps;
-  const std::int64_t batch = static_cast<std::int64_t>(cfg.batch_size());
-  const std::int64_t iters_total = (cfg.total_steps + batch - 1) / batch;
-  std::printf("navenv-train: %s, %s, %s on %s; %lld iterations of %lld steps (seed %llu) -> %s\n",
-              cfg.uses_cost() ? "LPPO" : "PPO", cfg.lagrangian.c_str(), backend->describe().c_str(),
-              o.dataset.empty() ? "(server's dataset)" : o.dataset.c_str(), static_cast<long long>(iters_total),
-              static_cast<long long>(batch), static_cast<unsigned long long>(cfg.seed), o.out.c_str());
-  std::fflush(stdout);
-
-  const auto t_start = Clock::now();
-  backend->reset_all();
-  std::vector<int> steps_done(static_cast<std::size_t>(G), 0);
-  bool interrupted = false;
-  try {
-  while (learner.global_step() < cfg.total_steps) {
-    const auto t_iter = Clock::now();
-    EpisodeStats ep;
-    std::fill(steps_done.begin(), steps_done.end(), 0);
-    // Fill the pipeline: every group gets its first actions and is submitted; then whenever a
-    // group comes back, record it and send it off again, so the server steps one group while
-    // we compute the next actions of another.
-    for (int g = 0; g < G; ++g) {
-      const auto& io = backend->group(g);
+/// One rollout through the group pipeline and the bootstrap values; false if a signal stopped
+/// it. Every group gets its first actions and is submitted; then whenever a group comes back,
+/// it is recorded and sent off again, so the server steps one group while we compute the next
+/// actions of another.
+bool rollout(Learner& learner, apps::Backend& backend, int steps, EpisodeStats& ep,
+             std::vector<int>& steps_done) {
+  const int G = backend.num_groups();
+  std::fill(steps_done.begin(), steps_done.end(), 0);
+  for (int g = 0; g < G; ++g) {
+    const auto& io = backend.group(g);
+    learner.act(io.first, io.count, io.obs, io.actions);
+    backend.submit_step(g);
+  }
+  while (backend.pending() > 0) {
+    const int g = backend.collect();
+    const auto& io = backend.group(g);
+    learner.record(io.first, io.count, io.reward, io.cost, io.terminated, io.truncated,
+                   io.final_obs);
+    ep.add(io);
+    if (++steps_done[static_cast<std::size_t>(g)] < steps &&
+        !g_stop.load(std::memory_order_relaxed)) {
       learner.act(io.first, io.count, io.obs, io.actions);
-      backend->submit_step(g);
-    }
-    while (backend->pending() > 0) {
-      const int g = backend->collect();
-      const auto& io = backend->group(g);
-      learner.record(io.first, io.count, io.reward, io.cost, io.terminated, io.truncated, io.final_obs);
-      ep.add(io);
-      if (++steps_done[static_cast<std::size_t>(g)] < T && !g_stop.load(std::memory_order_relaxed)) {
-        learner.act(io.first, io.count, io.obs, io.actions);
-        backend->submit_step(g);
-      }
-    }
-    if (g_stop.load()) {
-      interrupted = true;
-      break;
-    }
-    for (int g = 0; g < G; ++g) {
-      const auto& io = backend->group(g);
-      learner.bootstrap(io.first, io.count, io.obs);
-    }
-    const double rollout_s = seconds_since(t_iter);
-    std::optional<double> jc;
-    if (ep.episodes > 0) jc = ep.mean(ep.cost);
-    const UpdateStats us = learner.update(jc);
-    const double iter_s = seconds_since(t_iter);
-    const double wall = seconds_since(t_start);
-
-    char line[1024];
-    std::snprintf(line, sizeof line,
-                  "%lld,%lld,%.3f,%.1f,%.1f,%.4f,%.4f,%ld,%.4f,%.4f,%.2f,%.2f,%.2f,%.2f,%.4f,%.6f,%.3e,%.6f,%.6f,%.6f,%.5f,"
-                  "%.6f,%.5f,%.4f,%d,%.1f",
-                  static_cast<long long>(learner.iteration()), static_cast<long long>(learner.global_step()), wall,
-                  static_cast<double>(batch) / iter_s, static_cast<double>(batch) / rollout_s, rollout_s, us.seconds,
-                  ep.episodes, ep.mean(ep.ret), ep.mean(ep.cost), ep.mean(ep.length), ep.pct(ep.success),
-                  ep.pct(ep.collision), ep.pct(ep.timeout), ep.mean(ep.min_clearance), us.lambda, us.learning_rate,
-                  us.pg_loss, us.v_loss, us.c_loss, us.entropy, us.approx_kl, us.clipfrac, us.explained_variance,
-                  us.epochs, us.samples_per_second);
-    csv << line << '\n';
-    csv.flush();
-    if (!o.quiet) {
-      std::printf("iter %4lld/%lld  steps %9lld  %6.0f steps/s  ret %7.1f  cost %6.2f  SR %5.1f%%  CR %5.1f%%  "
-                  "lambda %.3f  kl %.4f  ent %.2f  roll %.1fs upd %.1fs  %s\n",
-                  static_cast<long long>(learner.iteration()), static_cast<long long>(iters_total),
-                  static_cast<long long>(learner.global_step()), static_cast<double>(batch) / iter_s,
-                  ep.mean(ep.ret), ep.mean(ep.cost), ep.pct(ep.success), ep.pct(ep.collision), us.lambda,
-                  us.approx_kl, us.entropy, rollout_s, us.seconds, hms(wall).c_str());
-      std::fflush(stdout);
-    }
-    save(false);
-    if (g_stop.load()) {
-      interrupted = true;
-      break;
+      backend.submit_step(g);
     }
   }
+  if (g_stop.load()) return false;
+  for (int g = 0; g < G; ++g) {
+    const auto& io = backend.group(g);
+    learner.bootstrap(io.first, io.count, io.obs);
+  }
+  return true;
+}
+
+MetricsRow metrics_row(const Learner& learner, std::int64_t batch, const EpisodeStats& ep,
+                       const UpdateStats& us, double rollout_s, double iter_s, double wall) {
+  MetricsRow r;
+  r.iteration = learner.iteration();
+  r.env_steps = learner.global_step();
+  r.wall_time_s = wall;
+  r.steps_per_s = static_cast<double>(batch) / iter_s;
+  r.rollout_steps_per_s = static_cast<double>(batch) / rollout_s;
+  r.rollout_s = rollout_s;
+  r.update_s = us.seconds;
+  r.episodes = ep.episodes;
+  r.mean_return = ep.mean(ep.ret);
+  r.mean_episode_cost = ep.mean(ep.cost);
+  r.mean_episode_length = ep.mean(ep.length);
+  r.success_rate = ep.pct(ep.success);
+  r.collision_rate = ep.pct(ep.collision);
+  r.timeout_rate = ep.pct(ep.timeout);
+  r.mean_min_clearance = ep.mean(ep.min_clearance);
+  r.lambda = us.lambda;
+  r.learning_rate = us.learning_rate;
+  r.pg_loss = us.pg_loss;
+  r.v_loss = us.v_loss;
+  r.c_loss = us.c_loss;
+  r.entropy = us.entropy;
+  r.approx_kl = us.approx_kl;
+  r.clipfrac = us.clipfrac;
+  r.explained_variance = us.explained_variance;
+  r.epochs = us.epochs;
+  r.update_samples_per_s = us.samples_per_second;
+  return r;
+}
+
+/// One iteration: rollout, update and its metrics; none if a signal stopped the rollout.
+std::optional<MetricsRow> iterate(Learner& learner, apps::Backend& backend,
+                                  const AgentConfig& cfg, Clock::time_point t_start,
+                                  std::vector<int>& steps_done) {
+  const auto t_iter = Clock::now();
+  EpisodeStats ep;
+  if (!rollout(learner, backend, cfg.rollout_steps, ep, steps_done)) return std::nullopt;
+  const double rollout_s = seconds_since(t_iter);
+  std::optional<double> jc;
+  if (ep.episodes > 0) jc = ep.mean(ep.cost);
+  const UpdateStats us = learner.update(jc);
+  const double iter_s = seconds_since(t_iter);
+  return metrics_row(learner, cfg.batch_size(), ep, us, rollout_s, iter_s, seconds_since(t_start));
+}
+
+void print_start(const AgentConfig& cfg, const apps::Backend& backend, const Options& o) {
+  std::printf("navenv-train: %s, %s, %s on %s; %lld iterations of %lld steps (seed %llu) -> %s\n",
+              cfg.uses_cost() ? "LPPO" : "PPO", cfg.lagrangian.c_str(),
+              backend.describe().c_str(),
+              o.dataset.empty() ? "(server's dataset)" : o.dataset.c_str(),
+              static_cast<long long>(total_iterations(cfg)),
+              static_cast<long long>(cfg.batch_size()),
+              static_cast<unsigned long long>(cfg.seed), o.out.c_str());
+  std::fflush(stdout);
+}
+
+void print_progress(const MetricsRow& r, std::int64_t iters_total) {
+  std::printf("iter %4lld/%lld  steps %9lld  %6.0f steps/s  ret %7.1f  cost %6.2f  "
+              "SR %5.1f%%  CR %5.1f%%  lambda %.3f  kl %.4f  ent %.2f  roll %.1fs upd %.1fs  %s\n",
+              static_cast<long long>(r.iteration), static_cast<long long>(iters_total),
+              static_cast<long long>(r.env_steps), r.steps_per_s, r.mean_return,
+              r.mean_episode_cost, r.success_rate, r.collision_rate, r.lambda, r.approx_kl,
+              r.entropy, r.rollout_s, r.update_s, hms(r.wall_time_s).c_str());
+  std::fflush(stdout);
+}
+
+/// Iterates until total_steps, writing a metrics row and the checkpoints after each update;
+/// true if a signal stopped it.
+bool train(Learner& learner, apps::Backend& backend, const AgentConfig& cfg,
+           const Checkpoints& checkpoints, std::ofstream& csv, bool quiet,
+           Clock::time_point t_start) {
+  std::vector<int> steps_done(static_cast<std::size_t>(backend.num_groups()), 0);
+  while (learner.global_step() < cfg.total_steps) {
+    const std::optional<MetricsRow> row = iterate(learner, backend, cfg, t_start, steps_done);
+    if (!row) return true;
+    csv << metrics_csv_row(*row) << '\n';
+    csv.flush();
+    if (!quiet) print_progress(*row, total_iterations(cfg));
+    checkpoints.save(learner, false);
+    if (g_stop.load()) return true;
+  }
+  return false;
+}
+
+int run(const Options& o, int argc, char** argv) {
+  const Configs c = load_configs(o);
+  const AgentConfig& cfg = c.agent;
+  const fs::path out(o.out);
+  prepare_run_folder(out, c.env);
+  EnvSource envs = open_envs(o, c, out);
+  apps::Backend& backend = *envs.backend;
+
+  Learner learner(cfg, backend.obs_dim(), backend.action_low(), backend.action_high());
+  // After the learner started its update helper, which stays free to run on any CPU.
+  navenv::pin_this_thread(o.cpu);
+  if (!o.resume.empty()) load_checkpoint(learner, read_json_file(o.resume), o.resume);
+  write_resolved_config(out, c, o, envs, argc, argv);
+  std::ofstream csv = open_metrics_csv(out / "metrics.csv", !o.resume.empty());
+  install_stop_handlers();
+  const Checkpoints checkpoints{
+      out,
+      {{"env_config", to_json(c.env)}, {"dataset", o.dataset}, {"backend", envs.mode}},
+      cfg.checkpoint_every};
+  print_start(cfg, backend, o);
+
+  const auto t_start = Clock::now();
+  backend.reset_all();
+  bool interrupted = false;
+  try {
+    interrupted = train(learner, backend, cfg, checkpoints, csv, o.quiet, t_start);
   } catch (const std::exception& e) {
     // A dead server or a refused step: keep what was learned up to the last update.
     learner.restart_rollout();
-    save(true);
+    checkpoints.save(learner, true);
     throw std::runtime_error(std::string(e.what()) + " (checkpoint of iteration " +
-                             std::to_string(learner.iteration()) + " saved to " + (out / "checkpoint.json").string() + ")");
+                             std::to_string(learner.iteration()) + " saved to " +
+                             (out / "checkpoint.json").string() + ")");
   }
   learner.restart_rollout();  // an interrupted rollout is not trained on
-  save(true);
-  backend.reset();  // detach before stopping the child
-  stop_server(child);
+  checkpoints.save(learner, true);
+  envs.close();
   std::printf("navenv-train: %s after %lld steps (%s); checkpoint %s, policy %s\n",
-              interrupted ? "interrupted, stopped cleanly" : "done", static_cast<long long>(learner.global_step()),
-              hms(seconds_since(t_start)).c_str(), (out / "checkpoint.json").c_str(), (out / "policy.json").c_str());
+              interrupted ? "interrupted, stopped cleanly" : "done",
+              static_cast<long long>(learner.global_step()), hms(seconds_since(t_start)).c_str(),
+              (out / "checkpoint.json").c_str(), (out / "policy.json").c_str());
   return interrupted ? 130 : 0;
 }
 
