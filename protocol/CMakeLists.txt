@@ -27,6 +27,7 @@ target_link_libraries(navenv-random-agent PRIVATE navenv::protocol CLI11::CLI11 
 
 # navenv-bench: `env` (the vector env in-process) and `shm` (served over shared memory).
 add_executable(navenv-bench apps/bench_main.cpp)
-target_link_libraries(navenv-bench PRIVATE navenv::protocol navenv::env CLI11::CLI11 navenv::options)
+target_link_libraries(navenv-bench PRIVATE navenv::protocol navenv::env navenv::util CLI11::CLI11
+  navenv::options)
 # The shm benchmark starts navenv-server from its own directory.
 add_dependencies(navenv-bench navenv-server)

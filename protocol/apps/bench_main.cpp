@@ -4,8 +4,6 @@
 // in the same run; median steps/s, their ratio, and the round trip of one group.
 // (The env subcommand is env/apps/bench_main.cpp's, moved here unchanged.)
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -22,8 +20,7 @@
 #include "navenv/env/affinity.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/client.hpp"
-
-extern char** environ;
+#include "navenv/util/child_process.hpp"
 
 namespace {
 
@@ -172,37 +169,22 @@ double thread_cpu_seconds() {
 /// The server child: SIGTERM on scope exit (SIGKILL if it does not go), segment removed.
 class ServerProcess {
  public:
-  ServerProcess(const std::string& name, std::vector<std::string> args) : name_(name) {
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawn(&pid_, argv[0], nullptr, nullptr, argv.data(), environ) != 0)
-      throw std::runtime_error("cannot start " + args[0]);
-  }
+  ServerProcess(const std::string& name, std::vector<std::string> args)
+      : name_(name),
+        child_(navenv::util::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()})) {}
   ~ServerProcess() {
-    if (pid_ > 0) stop();
+    if (child_.running()) stop();
   }
-  int pid() const { return static_cast<int>(pid_); }
+  int pid() const { return static_cast<int>(child_.pid()); }
   int stop() {
-    ::kill(pid_, SIGTERM);
-    int status = 0;
-    for (int i = 0; i < 500; ++i) {
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = 0;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      ::usleep(10000);
-    }
-    ::kill(pid_, SIGKILL);
-    ::waitpid(pid_, &status, 0);
-    pid_ = 0;
-    proto::Segment::remove(name_);
-    return 128 + SIGKILL;
+    const navenv::util::ExitStatus s = child_.stop(std::chrono::seconds(5));
+    if (s.signaled() && s.signal() == SIGKILL) proto::Segment::remove(name_);  // it could not
+    return s.code();
   }
 
  private:
   std::string name_;
-  pid_t pid_ = 0;
+  navenv::util::ChildProcess child_;
 };
 
 int run_shm_bench(const ShmBenchOptions& o) {

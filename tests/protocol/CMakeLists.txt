@@ -1,6 +1,6 @@
 # Protocol tests: one executable per *.test.cpp (test_protocol_<stem>, ctest protocol.<stem>,
 # label protocol). The process tests start the real navenv-server and navenv-random-agent.
-navenv_add_tests(protocol navenv::protocol)
+navenv_add_tests(protocol navenv::protocol navenv::util)
 
 # Fault and equivalence tests against the real processes.
 if(TARGET test_protocol_process)

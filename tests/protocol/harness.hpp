@@ -3,7 +3,6 @@
 // serving the toy backend.
 
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -14,6 +13,7 @@
 #include <vector>
 
 #include "navenv/protocol/server.hpp"
+#include "navenv/util/child_process.hpp"
 #include "toy_backend.hpp"
 
 namespace testing {
@@ -29,11 +29,9 @@ inline bool shm_exists(const std::string& name) {
 
 /// A pid that surely belongs to no process any more: a child that exited and was reaped.
 inline int dead_pid() {
-  const pid_t pid = ::fork();
-  if (pid == 0) ::_exit(0);
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return static_cast<int>(pid);
+  navenv::util::ChildProcess child = navenv::util::ChildProcess::spawn("/bin/true", {});
+  child.wait();
+  return static_cast<int>(child.pid());
 }
 
 class ThreadServer {

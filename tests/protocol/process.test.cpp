@@ -4,10 +4,7 @@
 // a timing assertion.
 #include <catch2/catch.hpp>
 
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -26,8 +23,7 @@
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/client.hpp"
-
-extern char** environ;
+#include "navenv/util/child_process.hpp"
 
 using namespace navenv::protocol;
 using Catch::Matchers::Contains;
@@ -37,46 +33,24 @@ namespace {
 
 const std::string kDataset = std::string(NAVENV_SOURCE_DIR) + "/datasets/safety.json";
 
-/// A child process whose stdout and stderr go to a log file; SIGKILLed if still running at the end.
+/// A child process whose stdout and stderr go to a log file; stopped if still running at the end.
 class Proc {
  public:
   explicit Proc(std::vector<std::string> args) {
     static int counter = 0;
     log_ = "/tmp/navenv-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".log";
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const int rc = posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
-    REQUIRE(rc == 0);
+    navenv::util::SpawnOptions so;
+    so.log_file = log_;
+    so.truncate_log = true;
+    child_ = navenv::util::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()}, so);
   }
-  ~Proc() {
-    if (running_) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-    std::remove(log_.c_str());
-  }
-  int pid() const { return static_cast<int>(pid_); }
-  void signal(int sig) const { ::kill(pid_, sig); }
+  ~Proc() { std::remove(log_.c_str()); }
+  int pid() const { return static_cast<int>(child_.pid()); }
+  void signal(int sig) const { child_.signal(sig); }
   /// Exit code (or 128 + signal); -1 if it is still running after `timeout`.
   int wait(std::chrono::milliseconds timeout = 20s) {
-    const auto end = std::chrono::steady_clock::now() + timeout;
-    while (running_) {
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        running_ = false;
-        code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-        break;
-      }
-      if (std::chrono::steady_clock::now() > end) return -1;
-      std::this_thread::sleep_for(5ms);
-    }
-    return code_;
+    const auto status = child_.wait_for(timeout);
+    return status ? status->code() : -1;
   }
   std::string output() const {
     std::ifstream f(log_);
@@ -95,10 +69,8 @@ class Proc {
   }
 
  private:
-  pid_t pid_ = 0;
-  bool running_ = true;
-  int code_ = -1;
   std::string log_;
+  navenv::util::ChildProcess child_;
 };
 
 /// Removes the segment whatever happens (a killed server cannot).

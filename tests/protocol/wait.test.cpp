@@ -90,14 +90,11 @@ TEST_CASE("process liveness uses the start time against pid reuse", "[wait]") {
 }
 
 TEST_CASE("a killed child that is not yet reaped counts as dead", "[wait]") {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::pause();
-    ::_exit(0);
-  }
+  navenv::util::ChildProcess child = navenv::util::ChildProcess::spawn("/bin/sleep", {"100"});
+  const pid_t pid = child.pid();
   const std::uint64_t start = process_start_time(pid);
   CHECK(process_alive(pid, start));
-  ::kill(pid, SIGKILL);
+  child.signal(SIGKILL);
   // A zombie until waitpid: kill(pid, 0) still succeeds, /proc says 'Z'.
   bool dead = false;
   for (int i = 0; i < 400 && !dead; ++i) {
@@ -106,5 +103,5 @@ TEST_CASE("a killed child that is not yet reaped counts as dead", "[wait]") {
   }
   CHECK(dead);
   CHECK(::kill(pid, 0) == 0);
-  ::waitpid(pid, nullptr, 0);
+  CHECK(child.wait().signal() == SIGKILL);
 }
