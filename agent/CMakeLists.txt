@@ -10,6 +10,7 @@ add_library(navenv_agent
   src/lagrange.cpp
   src/learner.cpp
   src/checkpoint.cpp
+  src/metrics.cpp
 )
 add_library(navenv::agent ALIAS navenv_agent)
 target_include_directories(navenv_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
@@ -39,6 +40,7 @@ foreach(tool train eval)
   add_executable(navenv-${tool} apps/${tool}_main.cpp)
   target_link_libraries(navenv-${tool} PRIVATE navenv::agent navenv_agent_env_stepper CLI11::CLI11 navenv::options)
 endforeach()
+target_link_libraries(navenv-train PRIVATE navenv::util)
 if(TARGET navenv-server)
   add_dependencies(navenv-train navenv-server)
 endif()

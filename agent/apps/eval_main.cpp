@@ -171,11 +171,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    std::unique_ptr<apps::EnvStepper> backend;
+    std::unique_ptr<apps::EnvStepper> server_envs;
     int max_batch = 1;
     if (!server.empty()) {
-      backend = apps::connect_server(server, 10.0);
-      for (int g = 0; g < backend->num_groups(); ++g) max_batch = std::max(max_batch, backend->group(g).count);
+      server_envs = apps::connect_server(server, 10.0);
+      for (int g = 0; g < server_envs->num_groups(); ++g) max_batch = std::max(max_batch, server_envs->group(g).count);
     } else if (ds_opt->count() == 0) {
       throw std::runtime_error("--dataset is required without --server");
     }
@@ -183,13 +183,13 @@ int main(int argc, char** argv) {
     std::vector<TaskResult> results;
     std::string hash;
     std::string source = dataset_path;
-    if (backend) {
-      const nlohmann::json& spec = backend->spec();
-      check_server(spec, server, split_text, dataset_path, policy_path, lp, backend->obs_dim());
+    if (server_envs) {
+      const nlohmann::json& spec = server_envs->spec();
+      check_server(spec, server, split_text, dataset_path, policy_path, lp, server_envs->obs_dim());
       const int n = spec.at("dataset").at("num_tasks").get<int>();
       hash = spec.at("dataset").at("hash").get<std::string>();
       source = spec.at("dataset").value("path", "?") + " via server '" + server + "'";
-      results = eval_server(*backend, server, n, spec.at("max_episode_steps").get<int>(), *lp.policy);
+      results = eval_server(*server_envs, server, n, spec.at("max_episode_steps").get<int>(), *lp.policy);
     } else {
       EnvConfig cfg;
       if (!config_path.empty()) cfg = load_env_config(config_path);
