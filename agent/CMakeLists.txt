@@ -9,6 +9,7 @@ add_library(navenv_agent
   src/losses.cpp
   src/lagrange.cpp
   src/learner.cpp
+  src/helper_thread.cpp
   src/checkpoint.cpp
 )
 add_library(navenv::agent ALIAS navenv_agent)

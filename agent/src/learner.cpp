@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "helper_thread.hpp"
 #include "navenv/agent/gae.hpp"
 #include "navenv/agent/losses.hpp"
 
@@ -22,49 +23,11 @@ std::size_t sz(long long n) { return static_cast<std::size_t>(n); }
 constexpr std::uint64_t kInitStream = 0x1417'0000ULL;  // RNG stream of the weight init
 }  // namespace
 
-HelperThread::HelperThread(bool enabled) {
-  if (enabled) thread_ = std::thread([this] { loop(); });
+Learner::HelperSlot::HelperSlot(bool enabled) {
+  if (enabled) thread_ = std::make_unique<HelperThread>();
 }
-
-HelperThread::~HelperThread() {
-  if (!thread_.joinable()) return;
-  {
-    std::lock_guard<std::mutex> lk(m_);
-    quit_ = true;
-  }
-  cv_.notify_all();
-  thread_.join();
-}
-
-void HelperThread::start(void (*job)(void*), void* arg) {
-  assert(thread_.joinable());
-  {
-    std::lock_guard<std::mutex> lk(m_);
-    assert(!busy_);
-    job_ = job;
-    arg_ = arg;
-    busy_ = true;
-  }
-  cv_.notify_all();
-}
-
-void HelperThread::wait() {
-  std::unique_lock<std::mutex> lk(m_);
-  cv_.wait(lk, [this] { return !busy_; });
-}
-
-void HelperThread::loop() {
-  std::unique_lock<std::mutex> lk(m_);
-  for (;;) {
-    cv_.wait(lk, [this] { return busy_ || quit_; });
-    if (quit_) return;
-    lk.unlock();
-    job_(arg_);
-    lk.lock();
-    busy_ = false;
-    cv_.notify_all();
-  }
-}
+Learner::HelperSlot::HelperSlot(const HelperSlot& o) : HelperSlot(o.thread_ != nullptr) {}
+Learner::HelperSlot::~HelperSlot() = default;
 
 Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low, std::vector<float> act_high)
     : policy(obs_dim, act_low, act_high, cfg.actor_hidden, cfg.init_log_std, cfg.norm_obs,
@@ -274,8 +237,9 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
 
       // The critics read only the minibatch, so they train beside the actor: same bytes either way.
       mb_lr_ = lr;
-      const bool two = cfg_.update_threads == 2;
-      if (two) helper_.start(&Learner::fit_critics_job, this);
+      HelperThread* helper = helper_.get();
+      assert((helper != nullptr) == (cfg_.update_threads == 2));
+      if (helper) helper->start(&Learner::fit_critics_job, this);
 
       // Actor: clipped surrogate + entropy bonus.
       const auto mean = policy.net.forward(mb_obs_.data(), M);
@@ -294,7 +258,7 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
       clip_grad_norm<float>(policy.net.grads(), cfg_.max_grad_norm);
       actor_opt.step(policy.net.params(), policy.net.grads(), lr);
 
-      if (two) helper_.wait();
+      if (helper) helper->wait();
       else fit_critics();
       sum_v += mb_v_loss_;
       sum_c += mb_c_loss_;

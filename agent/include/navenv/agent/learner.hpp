@@ -13,11 +13,9 @@
 /// while the other is being stepped). Rollout storage is time-major, column t * num_envs + env.
 /// act/record/bootstrap allocate nothing.
 
-#include <condition_variable>
 #include <cstdint>
-#include <mutex>
+#include <memory>
 #include <optional>
-#include <thread>
 #include <vector>
 
 #include "navenv/agent/config.hpp"
@@ -43,27 +41,7 @@ struct UpdateStats {
   double samples_per_second = 0;  ///< minibatches * minibatch_size / seconds
 };
 
-/// A second thread that runs one job at a time for its owner: start(), then wait(). The thread
-/// starts in the constructor (enabled), so it keeps the CPU mask its creator had then; a copy is
-/// a new idle helper (the thread is not part of the learned state).
-class HelperThread {
- public:
-  explicit HelperThread(bool enabled);
-  HelperThread(const HelperThread& o) : HelperThread(o.thread_.joinable()) {}
-  HelperThread& operator=(const HelperThread&) { return *this; }
-  ~HelperThread();
-  void start(void (*job)(void*), void* arg);
-  void wait();
-
- private:
-  void loop();
-  std::mutex m_;
-  std::condition_variable cv_;
-  void (*job_)(void*) = nullptr;
-  void* arg_ = nullptr;
-  bool busy_ = false, quit_ = false;
-  std::thread thread_;
-};
+class HelperThread;  // agent/src/helper_thread.hpp: the update's second thread
 
 class Learner {
  public:
@@ -130,7 +108,21 @@ class Learner {
   std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_adv_, mb_cadv_, mb_ret_, mb_val_, mb_cret_,
       mb_cval_, mb_dmean_, mb_dv_, mb_dcv_;
   double mb_lr_ = 0, mb_v_loss_ = 0, mb_c_loss_ = 0;  // fit_critics' input and outputs
-  HelperThread helper_;
+
+  // Owns the helper thread when update_threads is 2. The thread is not learned state: a copy
+  // gets its own idle thread, an assignment keeps the target's.
+  class HelperSlot {
+   public:
+    explicit HelperSlot(bool enabled);
+    HelperSlot(const HelperSlot& o);
+    HelperSlot& operator=(const HelperSlot&) { return *this; }
+    ~HelperSlot();
+    HelperThread* get() const { return thread_.get(); }
+
+   private:
+    std::unique_ptr<HelperThread> thread_;
+  };
+  HelperSlot helper_;
 };
 
 }  // namespace navenv::agent
