@@ -21,6 +21,33 @@ std::vector<int> sizes(int in, const std::vector<int>& hidden, int out) {
 }
 std::size_t sz(long long n) { return static_cast<std::size_t>(n); }
 constexpr std::uint64_t kInitStream = 0x1417'0000ULL;  // RNG stream of the weight init
+
+// Per-minibatch losses summed over an update; UpdateStats reports their means.
+struct LossSums {
+  double pg = 0, v = 0, c = 0, ent = 0, kl = 0, cf = 0;
+  void add(const PolicyLossStats& ps, double v_loss, double c_loss) {
+    pg += ps.pg_loss;
+    v += v_loss;
+    c += c_loss;
+    ent += ps.entropy;
+    kl += ps.approx_kl;
+    cf += ps.clipfrac;
+  }
+  void write_means(UpdateStats& st) const {
+    const double n = std::max(1, st.minibatches);
+    st.pg_loss = pg / n;
+    st.v_loss = v / n;
+    st.c_loss = c / n;
+    st.entropy = ent / n;
+    st.approx_kl = kl / n;
+    st.clipfrac = cf / n;
+  }
+};
+
+// Early stop: the update ends after a minibatch whose KL passes target_kl (0 turns it off).
+bool kl_exceeded(const AgentConfig& c, double approx_kl) {
+  return c.target_kl > 0 && approx_kl > c.target_kl;
+}
 }  // namespace
 
 Learner::HelperSlot::HelperSlot(bool enabled) {
@@ -93,23 +120,6 @@ void Learner::seed_rng() { rng_ = navenv::Rng(cfg_.seed, static_cast<std::uint64
 void Learner::values_of(Mlp<float>& net, const float* obs_n, int n, float* out) {
   const auto v = net.forward(obs_n, n);
   std::copy(v.data(), v.data() + n, out);
-}
-
-void Learner::fit_critics() {
-  const int M = cfg_.minibatch_size();
-  auto fit = [&](Mlp<float>& net, Adam<float>& opt, const std::vector<float>& old_v, const std::vector<float>& ret,
-                 std::vector<float>& dv) {
-    const auto v = net.forward(mb_obs_.data(), M);
-    const double loss =
-        value_loss(v.data(), old_v.data(), ret.data(), M, cfg_.clip_vloss, cfg_.clip_coef, dv.data());
-    net.zero_grad();
-    net.backward(dv.data());
-    clip_grad_norm<float>(net.grads(), cfg_.max_grad_norm);
-    opt.step(net.params(), net.grads(), mb_lr_);
-    return loss;
-  };
-  mb_v_loss_ = fit(critic, critic_opt, mb_val_, mb_ret_, mb_dv_);
-  mb_c_loss_ = cfg_.uses_cost() ? fit(cost_critic, cost_opt, mb_cval_, mb_cret_, mb_dcv_) : 0.0;
 }
 
 void Learner::act(int first, int count, const float* obs, float* actions) {
@@ -188,124 +198,153 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
   assert(rollout_complete());
   const auto t0 = std::chrono::steady_clock::now();
   UpdateStats st;
-  const bool use_cost = cfg_.uses_cost();
-  if (use_cost && mean_episode_cost) lagrange.update(*mean_episode_cost);
+  if (cfg_.uses_cost() && mean_episode_cost) lagrange.update(*mean_episode_cost);
   st.lambda = lagrange.lambda();
-  const double lam = st.lambda;
-
-  compute_gae(T_, N_, rew_.data(), values_.data(), final_values_.data(), term_.data(), trunc_.data(),
-              cfg_.gamma, cfg_.gae_lambda, adv_.data(), ret_.data());
-  if (use_cost)
-    compute_gae(T_, N_, cost_.data(), cvalues_.data(), final_cvalues_.data(), term_.data(), trunc_.data(),
-                cfg_.cost_gamma, cfg_.gae_lambda, cadv_.data(), cret_.data());
-
-  const int B = T_ * N_, M = cfg_.minibatch_size();
-  const std::int64_t rollout_start = global_step_ - B;
-  double lr = cfg_.learning_rate;
-  if (cfg_.anneal_lr)
-    lr *= std::max(0.0, 1.0 - static_cast<double>(rollout_start) / static_cast<double>(cfg_.total_steps));
-  st.learning_rate = lr;
+  compute_advantages();
+  st.learning_rate = annealed_learning_rate();
 
   std::iota(perm_.begin(), perm_.end(), 0);
-  float* ls_grad = policy.net.extra_grads().data();
-  double sum_pg = 0, sum_v = 0, sum_c = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
-  bool stop = false;
-  for (int epoch = 0; epoch < cfg_.update_epochs && !stop; ++epoch) {
+  LossSums sums;
+  for (int epoch = 0; epoch < cfg_.update_epochs && !st.kl_stop; ++epoch) {
     ++st.epochs;
-    for (int i = B - 1; i > 0; --i)  // Fisher-Yates with our own RNG: same bytes everywhere
-      std::swap(perm_[sz(i)], perm_[sz(static_cast<long long>(rng_.below(static_cast<std::uint64_t>(i) + 1)))]);
-    for (int mb = 0; mb < cfg_.num_minibatches; ++mb) {
-      for (int j = 0; j < M; ++j) {
-        const auto k = static_cast<std::ptrdiff_t>(perm_[sz(static_cast<long long>(mb) * M + j)]);
-        std::copy_n(obs_n_.data() + k * D_, D_, mb_obs_.data() + static_cast<std::ptrdiff_t>(j) * D_);
-        std::copy_n(act_u_.data() + k * A_, A_, mb_act_.data() + static_cast<std::ptrdiff_t>(j) * A_);
-        mb_logp_[sz(j)] = logp_[sz(k)];
-        mb_adv_[sz(j)] = adv_[sz(k)];
-        mb_ret_[sz(j)] = ret_[sz(k)];
-        mb_val_[sz(j)] = values_[sz(k)];
-        if (use_cost) {
-          mb_cadv_[sz(j)] = cadv_[sz(k)];
-          mb_cret_[sz(j)] = cret_[sz(k)];
-          mb_cval_[sz(j)] = cvalues_[sz(k)];
-        }
-      }
-      if (cfg_.norm_adv) standardize(mb_adv_.data(), M, true);
-      if (use_cost) {
-        standardize(mb_cadv_.data(), M, cfg_.norm_cost_adv);
-        penalized_advantage(mb_adv_.data(), mb_cadv_.data(), M, lam, mb_adv_.data());
-      }
-
-      // The critics read only the minibatch, so they train beside the actor: same bytes either way.
-      mb_lr_ = lr;
-      HelperThread* helper = helper_.get();
-      assert((helper != nullptr) == (cfg_.update_threads == 2));
-      if (helper) helper->start(&Learner::fit_critics_job, this);
-
-      // Actor: clipped surrogate + entropy bonus.
-      const auto mean = policy.net.forward(mb_obs_.data(), M);
-      float dlog_std[16];
-      assert(A_ <= 16);
-      const PolicyLossStats ps =
-          ppo_policy_loss(mean.data(), policy.log_std(), mb_act_.data(), mb_logp_.data(), mb_adv_.data(),
-                          A_, M, cfg_.clip_coef, cfg_.ent_coef, mb_dmean_.data(), dlog_std);
+    shuffle_rollout();
+    for (int mb = 0; mb < cfg_.num_minibatches && !st.kl_stop; ++mb) {
+      gather_minibatch(mb);
+      normalize_advantages(st.lambda);
+      const PolicyLossStats ps = train_minibatch(st.learning_rate);
       if (epoch == 0 && mb == 0) {
         st.first_ratio_min = ps.ratio_min;
         st.first_ratio_max = ps.ratio_max;
       }
-      policy.net.zero_grad();
-      policy.net.backward(mb_dmean_.data());
-      for (int k = 0; k < A_; ++k) ls_grad[k] += dlog_std[k];
-      clip_grad_norm<float>(policy.net.grads(), cfg_.max_grad_norm);
-      actor_opt.step(policy.net.params(), policy.net.grads(), lr);
-
-      if (helper) helper->wait();
-      else fit_critics();
-      sum_v += mb_v_loss_;
-      sum_c += mb_c_loss_;
-
-      sum_pg += ps.pg_loss;
-      sum_ent += ps.entropy;
-      sum_kl += ps.approx_kl;
-      sum_cf += ps.clipfrac;
+      sums.add(ps, mb_v_loss_, mb_c_loss_);
       ++st.minibatches;
-      if (cfg_.target_kl > 0 && ps.approx_kl > cfg_.target_kl) {
-        st.kl_stop = true;
-        stop = true;
-        break;
-      }
+      st.kl_stop = kl_exceeded(cfg_, ps.approx_kl);
     }
   }
-  const double n = std::max(1, st.minibatches);
-  st.pg_loss = sum_pg / n;
-  st.v_loss = sum_v / n;
-  st.c_loss = sum_c / n;
-  st.entropy = sum_ent / n;
-  st.approx_kl = sum_kl / n;
-  st.clipfrac = sum_cf / n;
+  sums.write_means(st);
+  st.explained_variance = explained_variance(values_.data(), ret_.data(), T_ * N_);
+  start_next_rollout();
 
-  // Explained variance of the rollout's values against the returns.
-  double mr = 0, mres = 0;
-  for (int k = 0; k < B; ++k) {
-    mr += ret_[sz(k)];
-    mres += ret_[sz(k)] - values_[sz(k)];
-  }
-  mr /= B;
-  mres /= B;
-  double vr = 0, vres = 0;
-  for (int k = 0; k < B; ++k) {
-    vr += (ret_[sz(k)] - mr) * (ret_[sz(k)] - mr);
-    const double e = ret_[sz(k)] - values_[sz(k)] - mres;
-    vres += e * e;
-  }
-  st.explained_variance = vr > 0 ? 1.0 - vres / vr : 0.0;
+  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double samples = st.minibatches * static_cast<double>(cfg_.minibatch_size());
+  st.samples_per_second = st.seconds > 0 ? samples / st.seconds : 0.0;
+  return st;
+}
 
+// GAE of the reward and, for LPPO, of the cost, over the whole rollout.
+void Learner::compute_advantages() {
+  compute_gae(T_, N_, rew_.data(), values_.data(), final_values_.data(), term_.data(),
+              trunc_.data(), cfg_.gamma, cfg_.gae_lambda, adv_.data(), ret_.data());
+  if (cfg_.uses_cost())
+    compute_gae(T_, N_, cost_.data(), cvalues_.data(), final_cvalues_.data(), term_.data(),
+                trunc_.data(), cfg_.cost_gamma, cfg_.gae_lambda, cadv_.data(), cret_.data());
+}
+
+// Linear decay to 0 at total_steps, taken at the step this rollout started from.
+double Learner::annealed_learning_rate() const {
+  const std::int64_t rollout_start = global_step_ - T_ * N_;
+  double lr = cfg_.learning_rate;
+  if (cfg_.anneal_lr)
+    lr *= std::max(0.0, 1.0 - static_cast<double>(rollout_start) /
+                                  static_cast<double>(cfg_.total_steps));
+  return lr;
+}
+
+// Fisher-Yates with our own RNG, not std::shuffle: same bytes with every standard library.
+void Learner::shuffle_rollout() {
+  for (int i = T_ * N_ - 1; i > 0; --i) {
+    const auto j = static_cast<long long>(rng_.below(static_cast<std::uint64_t>(i) + 1));
+    std::swap(perm_[sz(i)], perm_[sz(j)]);
+  }
+}
+
+// Copies the rollout columns perm_[mb * M, mb * M + M) into the minibatch buffers.
+void Learner::gather_minibatch(int mb) {
+  const int M = cfg_.minibatch_size();
+  for (int j = 0; j < M; ++j) {
+    const auto k = static_cast<std::ptrdiff_t>(perm_[sz(static_cast<long long>(mb) * M + j)]);
+    const auto col = static_cast<std::ptrdiff_t>(j);
+    std::copy_n(obs_n_.data() + k * D_, D_, mb_obs_.data() + col * D_);
+    std::copy_n(act_u_.data() + k * A_, A_, mb_act_.data() + col * A_);
+    mb_logp_[sz(j)] = logp_[sz(k)];
+    mb_adv_[sz(j)] = adv_[sz(k)];
+    mb_ret_[sz(j)] = ret_[sz(k)];
+    mb_val_[sz(j)] = values_[sz(k)];
+    if (cfg_.uses_cost()) {
+      mb_cadv_[sz(j)] = cadv_[sz(k)];
+      mb_cret_[sz(j)] = cret_[sz(k)];
+      mb_cval_[sz(j)] = cvalues_[sz(k)];
+    }
+  }
+}
+
+// Per minibatch, as CleanRL; LPPO then folds in the cost advantage with the multiplier.
+void Learner::normalize_advantages(double lambda) {
+  const int M = cfg_.minibatch_size();
+  if (cfg_.norm_adv) standardize(mb_adv_.data(), M, true);
+  if (cfg_.uses_cost()) {
+    standardize(mb_cadv_.data(), M, cfg_.norm_cost_adv);
+    penalized_advantage(mb_adv_.data(), mb_cadv_.data(), M, lambda, mb_adv_.data());
+  }
+}
+
+// The critics read only the minibatch, so they train beside the actor on the helper thread:
+// same bytes either way.
+PolicyLossStats Learner::train_minibatch(double lr) {
+  mb_lr_ = lr;
+  HelperThread* helper = helper_.get();
+  assert((helper != nullptr) == (cfg_.update_threads == 2));
+  if (helper) helper->start(&Learner::critics_step_job, this);
+  const PolicyLossStats ps = actor_step(lr);
+  if (helper) helper->wait();
+  else critics_step();
+  return ps;
+}
+
+// Clipped surrogate + entropy bonus, then one Adam step on the clipped gradient.
+PolicyLossStats Learner::actor_step(double lr) {
+  const int M = cfg_.minibatch_size();
+  const auto mean = policy.net.forward(mb_obs_.data(), M);
+  float dlog_std[16];
+  assert(A_ <= 16);
+  const PolicyLossStats ps =
+      ppo_policy_loss(mean.data(), policy.log_std(), mb_act_.data(), mb_logp_.data(),
+                      mb_adv_.data(), A_, M, cfg_.clip_coef, cfg_.ent_coef, mb_dmean_.data(),
+                      dlog_std);
+  policy.net.zero_grad();
+  policy.net.backward(mb_dmean_.data());
+  float* ls_grad = policy.net.extra_grads().data();  // the MLP's backward leaves log-std alone
+  for (int k = 0; k < A_; ++k) ls_grad[k] += dlog_std[k];
+  clip_grad_norm<float>(policy.net.grads(), cfg_.max_grad_norm);
+  actor_opt.step(policy.net.params(), policy.net.grads(), lr);
+  return ps;
+}
+
+// One step of each critic (the cost critic for LPPO only). May run on the helper thread: it
+// touches only the critics, their optimisers and the minibatch buffers.
+void Learner::critics_step() {
+  const int M = cfg_.minibatch_size();
+  auto fit = [&](Mlp<float>& net, Adam<float>& opt, const std::vector<float>& old_v,
+                 const std::vector<float>& ret, std::vector<float>& dv) {
+    const auto v = net.forward(mb_obs_.data(), M);
+    const double loss = value_loss(v.data(), old_v.data(), ret.data(), M, cfg_.clip_vloss,
+                                   cfg_.clip_coef, dv.data());
+    net.zero_grad();
+    net.backward(dv.data());
+    clip_grad_norm<float>(net.grads(), cfg_.max_grad_norm);
+    opt.step(net.params(), net.grads(), mb_lr_);
+    return loss;
+  };
+  mb_v_loss_ = fit(critic, critic_opt, mb_val_, mb_ret_, mb_dv_);
+  mb_c_loss_ = cfg_.uses_cost() ? fit(cost_critic, cost_opt, mb_cval_, mb_cret_, mb_dcv_) : 0.0;
+}
+
+// The rollout is trained: the next one starts empty, on the next iteration's RNG stream.
+void Learner::start_next_rollout() {
   std::fill(step_.begin(), step_.end(), 0);
   std::fill(boot_.begin(), boot_.end(), 0);
   ++iteration_;
   seed_rng();
-  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  st.samples_per_second = st.seconds > 0 ? st.minibatches * static_cast<double>(M) / st.seconds : 0.0;
-  return st;
 }
 
 }  // namespace navenv::agent

@@ -112,6 +112,25 @@ void penalized_advantage(const T* adv_r, const T* adv_c, int B, double lambda, T
     out[b] = static_cast<T>((static_cast<double>(adv_r[b]) - lambda * static_cast<double>(adv_c[b])) * inv);
 }
 
+template <class T>
+double explained_variance(const T* v, const T* ret, int B) {
+  // The residual ret - v is taken in T, then accumulated in double.
+  double mr = 0, mres = 0;
+  for (int b = 0; b < B; ++b) {
+    mr += ret[b];
+    mres += ret[b] - v[b];
+  }
+  mr /= B;
+  mres /= B;
+  double vr = 0, vres = 0;
+  for (int b = 0; b < B; ++b) {
+    vr += (ret[b] - mr) * (ret[b] - mr);
+    const double e = ret[b] - v[b] - mres;
+    vres += e * e;
+  }
+  return vr > 0 ? 1.0 - vres / vr : 0.0;
+}
+
 #define NAVENV_INSTANTIATE(T)                                                                       \
   template T gaussian_log_prob<T>(const T*, const T*, const T*, int);                               \
   template double gaussian_entropy<T>(const T*, int);                                               \
@@ -123,5 +142,7 @@ void penalized_advantage(const T* adv_r, const T* adv_c, int B, double lambda, T
 NAVENV_INSTANTIATE(float)
 NAVENV_INSTANTIATE(double)
 #undef NAVENV_INSTANTIATE
+template double explained_variance<float>(const float*, const float*, int);
+template double explained_variance<double>(const double*, const double*, int);
 
 }  // namespace navenv::agent

@@ -128,3 +128,19 @@ TEST_CASE("penalised advantage and standardisation", "[losses]") {
   CHECK(y[0] == -2.0);
   CHECK(y[1] == 2.0);
 }
+
+TEST_CASE("explained variance: 1 - Var(ret - v) / Var(ret)", "[losses]") {
+  const double ret[4] = {1.0, 2.0, 3.0, 4.0};  // mean 2.5, population variance 1.25
+  const double exact[4] = {1.0, 2.0, 3.0, 4.0}, offset[4] = {-9.0, -8.0, -7.0, -6.0};
+  const double zero[4] = {0.0, 0.0, 0.0, 0.0}, near[4] = {2.0, 2.0, 3.0, 3.0};
+  const double reversed[4] = {4.0, 3.0, 2.0, 1.0};
+  CHECK(explained_variance(exact, ret, 4) == 1.0);
+  CHECK(explained_variance(offset, ret, 4) == 1.0);  // a constant bias is not penalised
+  CHECK(explained_variance(zero, ret, 4) == 0.0);
+  CHECK(explained_variance(near, ret, 4) == Approx(1.0 - 0.5 / 1.25));  // residual -1, 0, 0, 1
+  CHECK(explained_variance(reversed, ret, 4) == Approx(1.0 - 5.0 / 1.25));  // -3, -1, 1, 3
+  const double flat[3] = {2.0, 2.0, 2.0}, any[3] = {1.0, 2.0, 3.0};
+  CHECK(explained_variance(any, flat, 3) == 0.0);  // Var(ret) = 0
+  const float retf[4] = {1.f, 2.f, 3.f, 4.f}, nearf[4] = {2.f, 2.f, 3.f, 3.f};
+  CHECK(explained_variance(nearf, retf, 4) == Approx(0.6));
+}

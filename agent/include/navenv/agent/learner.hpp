@@ -42,6 +42,7 @@ struct UpdateStats {
 };
 
 class HelperThread;  // agent/src/helper_thread.hpp: the update's second thread
+struct PolicyLossStats;  // losses.hpp
 
 class Learner {
  public:
@@ -88,9 +89,17 @@ class Learner {
  private:
   void seed_rng();
   void values_of(Mlp<float>& net, const float* obs_n, int n, float* out);
-  // One minibatch step of both critics (on the helper thread when update_threads is 2).
-  void fit_critics();
-  static void fit_critics_job(void* self) { static_cast<Learner*>(self)->fit_critics(); }
+  // The steps of update(), in the order it runs them.
+  void compute_advantages();
+  double annealed_learning_rate() const;
+  void shuffle_rollout();
+  void gather_minibatch(int mb);
+  void normalize_advantages(double lambda);
+  PolicyLossStats train_minibatch(double lr);
+  PolicyLossStats actor_step(double lr);
+  void critics_step();
+  static void critics_step_job(void* self) { static_cast<Learner*>(self)->critics_step(); }
+  void start_next_rollout();
 
   AgentConfig cfg_;
   navenv::Rng rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
@@ -107,7 +116,7 @@ class Learner {
   std::vector<std::int32_t> perm_;
   std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_adv_, mb_cadv_, mb_ret_, mb_val_, mb_cret_,
       mb_cval_, mb_dmean_, mb_dv_, mb_dcv_;
-  double mb_lr_ = 0, mb_v_loss_ = 0, mb_c_loss_ = 0;  // fit_critics' input and outputs
+  double mb_lr_ = 0, mb_v_loss_ = 0, mb_c_loss_ = 0;  // critics_step's input and outputs
 
   // Owns the helper thread when update_threads is 2. The thread is not learned state: a copy
   // gets its own idle thread, an assignment keeps the target's.

@@ -1,7 +1,8 @@
 #pragma once
 /// @file losses.hpp
 /// The PPO losses as small pure functions over raw arrays, each returning its value and writing
-/// its gradient (checked against finite differences in tests/agent/losses.test.cpp).
+/// its gradient (checked against finite differences in tests/agent/losses.test.cpp), and the
+/// update's pure diagnostics (explained variance).
 /// Batches are column-major: sample b's action is actions[b * A .. b * A + A).
 
 namespace navenv::agent {
@@ -43,5 +44,10 @@ void standardize(T* x, int B, bool scale);
 /// The Lagrangian's penalised advantage (adv_r - lambda * adv_c) / (1 + lambda).
 template <class T>
 void penalized_advantage(const T* adv_r, const T* adv_c, int B, double lambda, T* out);
+
+/// How much of the returns' variance the values explain: 1 - Var(ret - v) / Var(ret) over B
+/// samples (population variances, as CleanRL's explained_var); 0 when Var(ret) is 0.
+template <class T>
+double explained_variance(const T* v, const T* ret, int B);
 
 }  // namespace navenv::agent
