@@ -131,7 +131,7 @@ nlohmann::json checkpoint_to_json(const Learner& l, const nlohmann::json& meta) 
   j["adam"] = {{"actor", adam_json(l.actor_opt)}, {"critic", adam_json(l.critic_opt)},
                {"cost_critic", adam_json(l.cost_opt)}};
   const Lagrange& g = l.lagrange;
-  j["lagrange"] = {{"lambda", g.lambda_}, {"adam_m", g.adam_m}, {"adam_v", g.adam_v}, {"adam_t", g.adam_t},
+  j["lagrange"] = {{"lambda", g.lambda}, {"adam_m", g.adam_m}, {"adam_v", g.adam_v}, {"adam_t", g.adam_t},
                    {"pid_i", g.pid_i}, {"delta_p", g.delta_p}, {"cost_d", g.cost_d}, {"cost_ds", g.cost_ds}};
   j["reward_scaler"] = {{"returns", encode<double>(l.reward_scaler.returns)}, {"rms", rms_json(l.reward_scaler.rms)}};
   return j;
@@ -189,7 +189,7 @@ void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src
     adam_load(tmp.critic_opt, j.at("adam").at("critic"), src + ": adam.critic");
     adam_load(tmp.cost_opt, j.at("adam").at("cost_critic"), src + ": adam.cost_critic");
     const auto& g = j.at("lagrange");
-    tmp.lagrange.lambda_ = g.at("lambda").get<double>();
+    tmp.lagrange.lambda = g.at("lambda").get<double>();
     tmp.lagrange.adam_m = g.at("adam_m").get<double>();
     tmp.lagrange.adam_v = g.at("adam_v").get<double>();
     tmp.lagrange.adam_t = g.at("adam_t").get<std::int64_t>();
@@ -199,8 +199,8 @@ void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src
     tmp.lagrange.cost_ds = g.at("cost_ds").get<std::vector<double>>();
     decode<double>(j.at("reward_scaler").at("returns"), tmp.reward_scaler.returns, src + ": reward_scaler.returns");
     rms_load(tmp.reward_scaler.rms, j.at("reward_scaler").at("rms"), src + ": reward_scaler.rms");
-    tmp.global_step_ = j.at("global_step").get<std::int64_t>();
-    tmp.iteration_ = j.at("iteration").get<std::int64_t>();
+    tmp.set_counters(j.at("global_step").get<std::int64_t>(),
+                     j.at("iteration").get<std::int64_t>());
     tmp.restart_rollout();
     l = std::move(tmp);
   } catch (const nlohmann::json::exception& e) {

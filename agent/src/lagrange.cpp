@@ -9,12 +9,12 @@ Lagrange::Lagrange(const AgentConfig& c)
     : rule(c.lagrangian == "gradient" ? Rule::gradient : c.lagrangian == "pid" ? Rule::pid : Rule::none),
       limit(c.cost_limit), lambda_max(c.lambda_max), lr(c.lambda_lr), kp(c.pid_kp), ki(c.pid_ki),
       kd(c.pid_kd), alpha_p(c.pid_delta_p_ema_alpha), alpha_d(c.pid_delta_d_ema_alpha),
-      d_delay(c.pid_d_delay), cost_ds(1, 0.0), lambda_(rule == Rule::none ? 0.0 : c.lambda_init) {}
+      d_delay(c.pid_d_delay), cost_ds(1, 0.0), lambda(rule == Rule::none ? 0.0 : c.lambda_init) {}
 
 double Lagrange::update(double jc) {
   switch (rule) {
     case Rule::none:
-      lambda_ = 0.0;
+      lambda = 0.0;
       break;
     case Rule::gradient: {
       // loss = -lambda * (J_c - d): its gradient is -(J_c - d); one Adam step (torch defaults).
@@ -25,8 +25,8 @@ double Lagrange::update(double jc) {
       adam_v = b2 * adam_v + (1 - b2) * g * g;
       const double mhat = adam_m / (1 - std::pow(b1, static_cast<double>(adam_t)));
       const double vhat = adam_v / (1 - std::pow(b2, static_cast<double>(adam_t)));
-      lambda_ -= lr * mhat / (std::sqrt(vhat) + eps);
-      lambda_ = std::clamp(lambda_, 0.0, lambda_max);
+      lambda -= lr * mhat / (std::sqrt(vhat) + eps);
+      lambda = std::clamp(lambda, 0.0, lambda_max);
       break;
     }
     case Rule::pid: {
@@ -35,13 +35,13 @@ double Lagrange::update(double jc) {
       delta_p = alpha_p * delta_p + (1 - alpha_p) * delta;
       cost_d = alpha_d * cost_d + (1 - alpha_d) * jc;
       const double pid_d = std::max(0.0, cost_d - cost_ds.front());
-      lambda_ = std::clamp(kp * delta_p + pid_i + kd * pid_d, 0.0, lambda_max);
+      lambda = std::clamp(kp * delta_p + pid_i + kd * pid_d, 0.0, lambda_max);
       cost_ds.push_back(cost_d);
       if (static_cast<int>(cost_ds.size()) > d_delay) cost_ds.erase(cost_ds.begin());
       break;
     }
   }
-  return lambda_;
+  return lambda;
 }
 
 }  // namespace navenv::agent

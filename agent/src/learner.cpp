@@ -109,6 +109,11 @@ void Learner::restart_rollout() {
   seed_rng();
 }
 
+void Learner::set_counters(std::int64_t global_step, std::int64_t iteration) {
+  global_step_ = global_step;
+  iteration_ = iteration;
+}
+
 std::int64_t Learner::pending_steps() const {
   std::int64_t n = 0;
   for (int s : step_) n += s;
@@ -199,7 +204,7 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
   const auto t0 = std::chrono::steady_clock::now();
   UpdateStats st;
   if (cfg_.uses_cost() && mean_episode_cost) lagrange.update(*mean_episode_cost);
-  st.lambda = lagrange.lambda();
+  st.lambda = lagrange.lambda;
   compute_advantages();
   st.learning_rate = annealed_learning_rate();
 

@@ -8,7 +8,7 @@ namespace navenv::agent {
 
 RunningMeanStd::RunningMeanStd(int d)
     : dim(d), mean(static_cast<std::size_t>(d), 0.0), var(static_cast<std::size_t>(d), 1.0),
-      scratch_mean_(static_cast<std::size_t>(d), 0.0), scratch_m2_(static_cast<std::size_t>(d), 0.0) {}
+      scratch_mean(static_cast<std::size_t>(d), 0.0), scratch_m2(static_cast<std::size_t>(d), 0.0) {}
 
 namespace {
 // Chan's merge of (count, mean, var) with a batch of n samples of moments (bmean, bm2).
@@ -24,19 +24,19 @@ void merge(RunningMeanStd& r, std::size_t k, double n, double bmean, double bm2)
 void RunningMeanStd::update(const float* x, int n, int stride) {
   if (n <= 0) return;
   const auto d = static_cast<std::size_t>(dim);
-  std::fill(scratch_mean_.begin(), scratch_mean_.end(), 0.0);
-  std::fill(scratch_m2_.begin(), scratch_m2_.end(), 0.0);
+  std::fill(scratch_mean.begin(), scratch_mean.end(), 0.0);
+  std::fill(scratch_m2.begin(), scratch_m2.end(), 0.0);
   for (int i = 0; i < n; ++i) {  // Welford over the batch
     const float* row = x + static_cast<std::ptrdiff_t>(i) * stride;
     const double inv = 1.0 / (i + 1);
     for (std::size_t k = 0; k < d; ++k) {
       const double v = row[k];
-      const double delta = v - scratch_mean_[k];
-      scratch_mean_[k] += delta * inv;
-      scratch_m2_[k] += delta * (v - scratch_mean_[k]);
+      const double delta = v - scratch_mean[k];
+      scratch_mean[k] += delta * inv;
+      scratch_m2[k] += delta * (v - scratch_mean[k]);
     }
   }
-  for (std::size_t k = 0; k < d; ++k) merge(*this, k, n, scratch_mean_[k], scratch_m2_[k]);
+  for (std::size_t k = 0; k < d; ++k) merge(*this, k, n, scratch_mean[k], scratch_m2[k]);
   count += n;
 }
 

@@ -14,7 +14,7 @@ TEST_CASE("lambda rises above the cost limit and decays below it", "[lagrange]")
   c.lambda_init = 0.0;
   Lagrange g(c);
   INFO("rule " << c.lagrangian);
-  double prev = g.lambda();
+  double prev = g.lambda;
   for (int i = 0; i < 50; ++i) {
     const double l = g.update(30.0);
     CHECK(l >= prev);
@@ -61,6 +61,6 @@ TEST_CASE("PPO: the multiplier is held at zero", "[lagrange]") {
   c.lagrangian = "none";
   c.lambda_init = 5.0;
   Lagrange g(c);
-  CHECK(g.lambda() == 0.0);
+  CHECK(g.lambda == 0.0);
   CHECK(g.update(1e6) == 0.0);
 }

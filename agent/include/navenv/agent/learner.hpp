@@ -76,7 +76,9 @@ class Learner {
 
   std::int64_t global_step() const { return global_step_; }
   std::int64_t iteration() const { return iteration_; }
-  double lambda() const { return lagrange.lambda(); }
+  /// Sets both counters (load_checkpoint does, then restart_rollout()).
+  void set_counters(std::int64_t global_step, std::int64_t iteration);
+  double lambda() const { return lagrange.lambda; }
 
   // The learned state; public for checkpoints and tests.
   Policy policy;
@@ -84,7 +86,6 @@ class Learner {
   Adam<float> actor_opt, critic_opt, cost_opt;
   Lagrange lagrange;
   RewardScaler reward_scaler;
-  std::int64_t global_step_ = 0, iteration_ = 0;
 
  private:
   void seed_rng();
@@ -101,6 +102,7 @@ class Learner {
   static void critics_step_job(void* self) { static_cast<Learner*>(self)->critics_step(); }
   void start_next_rollout();
 
+  std::int64_t global_step_ = 0, iteration_ = 0;
   AgentConfig cfg_;
   navenv::Rng rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
   int T_, N_, A_, D_;

@@ -22,7 +22,7 @@ struct RunningMeanStd {
   int dim = 0;
   double count = 1e-4;
   std::vector<double> mean, var;
-  std::vector<double> scratch_mean_, scratch_m2_;  // per-batch moments (no allocation in update)
+  std::vector<double> scratch_mean, scratch_m2;  // per-batch moments (no allocation in update)
 };
 
 /// Observation normaliser: clip((x - mean) / sqrt(var + 1e-8), +-clip).
