@@ -13,11 +13,9 @@
 /// while the other is being stepped). Rollout storage is time-major, column t * num_envs + env.
 /// act/record/bootstrap allocate nothing.
 
-#include <condition_variable>
 #include <cstdint>
-#include <mutex>
+#include <memory>
 #include <optional>
-#include <thread>
 #include <vector>
 
 #include "navenv/agent/config.hpp"
@@ -43,27 +41,8 @@ struct UpdateStats {
   double samples_per_second = 0;  ///< minibatches * minibatch_size / seconds
 };
 
-/// A second thread that runs one job at a time for its owner: start(), then wait(). The thread
-/// starts in the constructor (enabled), so it keeps the CPU mask its creator had then; a copy is
-/// a new idle helper (the thread is not part of the learned state).
-class HelperThread {
- public:
-  explicit HelperThread(bool enabled);
-  HelperThread(const HelperThread& o) : HelperThread(o.thread_.joinable()) {}
-  HelperThread& operator=(const HelperThread&) { return *this; }
-  ~HelperThread();
-  void start(void (*job)(void*), void* arg);
-  void wait();
-
- private:
-  void loop();
-  std::mutex m_;
-  std::condition_variable cv_;
-  void (*job_)(void*) = nullptr;
-  void* arg_ = nullptr;
-  bool busy_ = false, quit_ = false;
-  std::thread thread_;
-};
+class HelperThread;  // agent/src/helper_thread.hpp: the update's second thread
+struct PolicyLossStats;  // losses.hpp
 
 class Learner {
  public:
@@ -97,7 +76,9 @@ class Learner {
 
   std::int64_t global_step() const { return global_step_; }
   std::int64_t iteration() const { return iteration_; }
-  double lambda() const { return lagrange.lambda(); }
+  /// Sets both counters (load_checkpoint does, then restart_rollout()).
+  void set_counters(std::int64_t global_step, std::int64_t iteration);
+  double lambda() const { return lagrange.lambda; }
 
   // The learned state; public for checkpoints and tests.
   Policy policy;
@@ -105,15 +86,23 @@ class Learner {
   Adam<float> actor_opt, critic_opt, cost_opt;
   Lagrange lagrange;
   RewardScaler reward_scaler;
-  std::int64_t global_step_ = 0, iteration_ = 0;
 
  private:
   void seed_rng();
   void values_of(Mlp<float>& net, const float* obs_n, int n, float* out);
-  // One minibatch step of both critics (on the helper thread when update_threads is 2).
-  void fit_critics();
-  static void fit_critics_job(void* self) { static_cast<Learner*>(self)->fit_critics(); }
+  // The steps of update(), in the order it runs them.
+  void compute_advantages();
+  double annealed_learning_rate() const;
+  void shuffle_rollout();
+  void gather_minibatch(int mb);
+  void normalize_advantages(double lambda);
+  PolicyLossStats train_minibatch(double lr);
+  PolicyLossStats actor_step(double lr);
+  void critics_step();
+  static void critics_step_job(void* self) { static_cast<Learner*>(self)->critics_step(); }
+  void start_next_rollout();
 
+  std::int64_t global_step_ = 0, iteration_ = 0;
   AgentConfig cfg_;
   navenv::Rng rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
   int T_, N_, A_, D_;
@@ -129,8 +118,22 @@ class Learner {
   std::vector<std::int32_t> perm_;
   std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_adv_, mb_cadv_, mb_ret_, mb_val_, mb_cret_,
       mb_cval_, mb_dmean_, mb_dv_, mb_dcv_;
-  double mb_lr_ = 0, mb_v_loss_ = 0, mb_c_loss_ = 0;  // fit_critics' input and outputs
-  HelperThread helper_;
+  double mb_lr_ = 0, mb_v_loss_ = 0, mb_c_loss_ = 0;  // critics_step's input and outputs
+
+  // Owns the helper thread when update_threads is 2. The thread is not learned state: a copy
+  // gets its own idle thread, an assignment keeps the target's.
+  class HelperSlot {
+   public:
+    explicit HelperSlot(bool enabled);
+    HelperSlot(const HelperSlot& o);
+    HelperSlot& operator=(const HelperSlot&) { return *this; }
+    ~HelperSlot();
+    HelperThread* get() const { return thread_.get(); }
+
+   private:
+    std::unique_ptr<HelperThread> thread_;
+  };
+  HelperSlot helper_;
 };
 
 }  // namespace navenv::agent
