@@ -112,7 +112,7 @@ class Learner {
   std::vector<float> rew_, cost_, adv_, ret_, cadv_, cret_;
   std::vector<std::uint8_t> term_, trunc_;
   // Scratch (sized once).
-  std::vector<float> scratch_obs_, scratch_v_, scratch_done_f_;
+  std::vector<float> scratch_obs_, scratch_v_;
   std::vector<std::uint8_t> scratch_done_;
   std::vector<int> scratch_idx_;
   std::vector<std::int32_t> perm_;
