@@ -7,6 +7,14 @@ target_compile_definitions(navenv_catch_main PUBLIC
   NAVENV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   NAVENV_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 
+if(IS_DIRECTORY "${NAVENV_SHARED_DIR}/polamp")
+  set(NAVENV_HAVE_POLAMP_REF TRUE)
+else()
+  set(NAVENV_HAVE_POLAMP_REF FALSE)
+  message(STATUS "navenv: ${NAVENV_SHARED_DIR}/polamp not found; the reference-data tests "
+                 "(*.ref) are disabled")
+endif()
+
 # navenv_add_tests(FOLDER LIBS...): every tests/FOLDER/*.test.cpp becomes a test; callable from
 # the folder's own CMakeLists.txt. Sets NAVENV_TEST_TARGETS_<FOLDER> in the caller's scope.
 set(NAVENV_TESTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
@@ -19,7 +27,20 @@ function(navenv_add_tests folder)
     add_executable(${target} ${src})
     set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     target_link_libraries(${target} PRIVATE navenv_catch_main ${ARGN} navenv::options)
-    add_test(NAME ${folder}.${stem} COMMAND ${target})
+    # Test cases tagged [ref] read ../shared/polamp: they run as their own test, FOLDER.STEM.ref,
+    # which is DISABLED (reported as not run) when the folder is absent at configure time.
+    file(STRINGS ${src} ref_tags REGEX "\"\\[ref\\]\"")
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${src})
+    if(ref_tags)
+      add_test(NAME ${folder}.${stem} COMMAND ${target} "~[ref]")
+      add_test(NAME ${folder}.${stem}.ref COMMAND ${target} "[ref]")
+      set_tests_properties(${folder}.${stem}.ref PROPERTIES LABELS "${folder};reference" TIMEOUT 600)
+      if(NOT NAVENV_HAVE_POLAMP_REF)
+        set_tests_properties(${folder}.${stem}.ref PROPERTIES DISABLED TRUE)
+      endif()
+    else()
+      add_test(NAME ${folder}.${stem} COMMAND ${target})
+    endif()
     set_tests_properties(${folder}.${stem} PROPERTIES LABELS ${folder} TIMEOUT 600)
     list(APPEND targets ${target})
   endforeach()

@@ -144,10 +144,23 @@ std::string format_number(double v) {
 }  // namespace
 
 std::string describe_dropped(const DroppedTask& d) {
-  return d.file + ":" + std::to_string(d.line) + ": " + split_name(d.split) +
-         " task dropped, start (" + format_number(d.task.start.x) + ", " +
-         format_number(d.task.start.y) + ", " + format_number(d.task.start.theta) +
-         ") in collision";
+  const auto pose = [](const char* what, const CarState& c) {
+    return std::string(what) + " (" + format_number(c.x) + ", " + format_number(c.y) + ", " +
+           format_number(c.theta) + ")";
+  };
+  std::string where;
+  if (d.start_collides) where = pose("start", d.task.start);
+  if (d.start_collides && d.goal_collides) where += " and ";
+  if (d.goal_collides) where += pose("goal", d.task.goal);
+  return d.file + ":" + std::to_string(d.line) + ": " + split_name(d.split) + " task dropped, " +
+         where + " in collision";
+}
+
+CarState polamp_to_rear_axle(const CarState& front, const VehicleConfig& vehicle) {
+  CarState rear = front;
+  rear.x = front.x - vehicle.wheelbase * std::cos(front.theta);
+  rear.y = front.y - vehicle.wheelbase * std::sin(front.theta);
+  return rear;
 }
 
 PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
@@ -191,13 +204,18 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
       const Map& map = d.maps[static_cast<std::size_t>(i)];
       for (const Row& r : read_table(file, 10)) {
         const auto& v = r.values;
-        Task t;
-        t.map = static_cast<int>(i);
-        t.start = CarState{v[0], v[1], v[2], v[3], v[4]};
-        t.goal = CarState{v[5], v[6], v[7], v[8], v[9]};
+        Task read_task;  // the file's front-axle poses
+        read_task.map = static_cast<int>(i);
+        read_task.start = CarState{v[0], v[1], v[2], v[3], v[4]};
+        read_task.goal = CarState{v[5], v[6], v[7], v[8], v[9]};
         ++read;
-        if (car_collides(vehicle, map, t.start))
-          rep.dropped.push_back(DroppedTask{split, fname, r.line, t});
+        Task t = read_task;
+        t.start = polamp_to_rear_axle(read_task.start, vehicle);
+        t.goal = polamp_to_rear_axle(read_task.goal, vehicle);
+        const bool start_hit = car_collides(vehicle, map, t.start);
+        const bool goal_hit = car_collides(vehicle, map, t.goal);
+        if (start_hit || goal_hit)
+          rep.dropped.push_back(DroppedTask{split, fname, r.line, read_task, start_hit, goal_hit});
         else
           tasks.push_back(t);
       }
@@ -209,8 +227,9 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
   d.version = 1;
   std::ostringstream prov;
   prov << "navenv-dataset import-polamp " << dir_arg << " --name " << d.name << " (" << rep.maps
-       << " maps; " << rep.train_read << " train and " << rep.val_read << " val task lines read; "
-       << rep.dropped.size() << " dropped, start in collision";
+       << " maps; front-axle poses moved to the rear axle; " << rep.train_read << " train and "
+       << rep.val_read << " val task lines read; " << rep.dropped.size()
+       << " dropped, start or goal in collision";
   for (const DroppedTask& t : rep.dropped) prov << "; " << t.file << ":" << t.line;
   prov << ")";
   d.provenance = prov.str();

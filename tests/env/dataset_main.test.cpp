@@ -8,12 +8,14 @@
 
 #include "cli_util.hpp"
 #include "navenv/env/dataset.hpp"
+#include "navenv/env/polamp_import.hpp"
+#include "reference_data.hpp"
 
 using namespace navenv::test;
 namespace fs = std::filesystem;
 
 namespace {
-const std::string kShared = std::string(NAVENV_SHARED_DIR) + "/polamp";
+const std::string& kShared = kPolampRef;
 const std::string kSource = NAVENV_SOURCE_DIR;
 }  // namespace
 
@@ -59,17 +61,28 @@ TEST_CASE("navenv-dataset regenerates the shipped datasets byte for byte") {
   CHECK(read_file(tmp / "s.json") == read_file(kSource + "/datasets/safety.json"));
 }
 
-TEST_CASE("navenv-dataset import-polamp reports dropped tasks") {
+TEST_CASE("navenv-dataset import-polamp imports the reference maps, front axle converted",
+          "[ref]") {
+  if (!have_polamp_ref()) return;
   TempDir tmp("dataset-cli");
   const Run r = run("navenv-dataset import-polamp " + kShared + "/maps -o " + tmp / "m.json");
   INFO(r.out);
   REQUIRE(r.code == 0);
   CHECK_THAT(r.out, Catch::Contains("read 12 maps, 1200 train and 0 val task lines"));
-  CHECK_THAT(r.out, Catch::Contains("train_map4.txt:22: train task dropped"));
-  CHECK_THAT(r.out, Catch::Contains("train_map6.txt:99: train task dropped"));
-  CHECK_THAT(r.out, Catch::Contains("2 task(s) dropped"));
-  CHECK_THAT(r.out, Catch::Contains("maps: 12 maps, 26 obstacles, 1198 train and 0 val tasks"));
+  CHECK_THAT(r.out, Catch::Contains("0 task(s) dropped"));
+  CHECK_THAT(r.out, Catch::Contains("maps: 12 maps, 26 obstacles, 1200 train and 0 val tasks"));
   CHECK(run("navenv-dataset validate " + tmp / "m.json").code == 0);
+  // train_map0.txt line 2 is the first task; what the file has, moved 2.5 m back.
+  const navenv::Dataset d = navenv::load_dataset(tmp / "m.json");
+  std::ifstream in(kShared + "/maps/train_map0.txt");
+  std::string count;
+  std::getline(in, count);
+  double v[10];
+  for (double& x : v) REQUIRE(in >> x);
+  const navenv::CarState start = navenv::polamp_to_rear_axle({v[0], v[1], v[2], v[3], v[4]});
+  CHECK(d.train.at(0).start.x == Approx(start.x).margin(1e-12));
+  CHECK(d.train.at(0).start.y == Approx(start.y).margin(1e-12));
+  CHECK(d.train.at(0).start.x != v[0]);
 
   const Run named = run("navenv-dataset import-polamp " + kShared + "/safety --name ref-safety -o " +
                         tmp / "s.json");

@@ -15,6 +15,7 @@
 #include "navenv/env/generate.hpp"
 #include "navenv/env/polamp_import.hpp"
 #include "navenv/env/scenario.hpp"
+#include "reference_data.hpp"
 
 using namespace navenv;
 using Catch::Matchers::WithinAbs;
@@ -88,11 +89,13 @@ TEST_CASE("safety layout: four 14 x 10 rectangles leaving 6 m corridors") {
     CHECK((r.cx + r.half_length <= 15 || r.cx - r.half_length >= 21));
     CHECK((r.cy + r.half_width <= 14 || r.cy - r.half_width >= 20));
   }
-  SECTION("the same rectangles as the reference safety/ folder") {
-    const auto imp = import_polamp(std::string(NAVENV_SHARED_DIR) + "/polamp/safety");
-    REQUIRE(imp.dataset.maps.size() == 1);
-    require_same_obstacles(m, imp.dataset.maps[0]);
-  }
+}
+
+TEST_CASE("safety layout: the same rectangles as the reference safety/ folder", "[ref]") {
+  if (!navenv::test::have_polamp_ref()) return;
+  const auto imp = import_polamp(navenv::test::kPolampRef + "/safety");
+  REQUIRE(imp.dataset.maps.size() == 1);
+  require_same_obstacles(safety_map(), imp.dataset.maps[0]);
 }
 
 TEST_CASE("polamp12 layout: the twelve maps of the spec table") {
@@ -132,11 +135,14 @@ TEST_CASE("polamp12 layout: the twelve maps of the spec table") {
       CHECK(maps[m].bounds->ymax == 40);
     }
   }
-  SECTION("the same rectangles as the reference maps/ folder") {
-    const auto imp = import_polamp(std::string(NAVENV_SHARED_DIR) + "/polamp/maps");
-    REQUIRE(imp.dataset.maps.size() == 12);
-    for (std::size_t m = 0; m < 12; ++m) require_same_obstacles(maps[m], imp.dataset.maps[m]);
-  }
+}
+
+TEST_CASE("polamp12 layout: the same rectangles as the reference maps/ folder", "[ref]") {
+  if (!navenv::test::have_polamp_ref()) return;
+  const auto imp = import_polamp(navenv::test::kPolampRef + "/maps");
+  const std::vector<Map> maps = polamp12_maps(false);
+  REQUIRE(imp.dataset.maps.size() == 12);
+  for (std::size_t m = 0; m < 12; ++m) require_same_obstacles(maps[m], imp.dataset.maps[m]);
 }
 
 TEST_CASE("safety tasks: start row, seven goal types grouped in order, all clear") {

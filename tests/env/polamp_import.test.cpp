@@ -1,9 +1,10 @@
-// Tests of env/src/polamp_import.cpp on the reference data in ../shared/polamp (read in place)
-// and on small broken copies in a temporary folder.
+// Tests of env/src/polamp_import.cpp on small folders written by the tests and, where
+// ../shared/polamp is present (test cases tagged [ref]), on the reference data read in place.
 #include <catch2/catch.hpp>
 
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -12,13 +13,15 @@
 
 #include "navenv/env/polamp_import.hpp"
 #include "navenv/env/scenario.hpp"
+#include "reference_data.hpp"
 
 using namespace navenv;
+using navenv::test::have_polamp_ref;
 namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kShared = std::string(NAVENV_SHARED_DIR) + "/polamp";
+const std::string& kShared = navenv::test::kPolampRef;
 
 // The task lines of a POLAMP file parsed independently of the importer (istream >> double).
 std::vector<std::vector<double>> read_rows(const fs::path& file) {
@@ -38,19 +41,32 @@ std::vector<std::vector<double>> read_rows(const fs::path& file) {
   return rows;
 }
 
+constexpr double kL = 2.5;  // default wheelbase
+
+// A task imported from `row`: the file's (x, y) is the front axle, moved back by L along the
+// heading (spec v1.1 section 11); the other numbers are kept.
 void check_task(const Task& t, const std::vector<double>& row, int map) {
   REQUIRE(row.size() == 10);
   CHECK(t.map == map);
-  CHECK(t.start.x == row[0]);
-  CHECK(t.start.y == row[1]);
+  CHECK(t.start.x == Approx(row[0] - kL * std::cos(row[2])).margin(1e-12));
+  CHECK(t.start.y == Approx(row[1] - kL * std::sin(row[2])).margin(1e-12));
   CHECK(t.start.theta == row[2]);
   CHECK(t.start.v == row[3]);
   CHECK(t.start.gamma == row[4]);
-  CHECK(t.goal.x == row[5]);
-  CHECK(t.goal.y == row[6]);
+  CHECK(t.goal.x == Approx(row[5] - kL * std::cos(row[7])).margin(1e-12));
+  CHECK(t.goal.y == Approx(row[6] - kL * std::sin(row[7])).margin(1e-12));
   CHECK(t.goal.theta == row[7]);
   CHECK(t.goal.v == row[8]);
   CHECK(t.goal.gamma == row[9]);
+}
+
+// The task of `row` as v1 read it: the file's (x, y) taken as the rear axle.
+Task as_rear_axle(const std::vector<double>& row, int map) {
+  Task t;
+  t.map = map;
+  t.start = CarState{row[0], row[1], row[2], row[3], row[4]};
+  t.goal = CarState{row[5], row[6], row[7], row[8], row[9]};
+  return t;
 }
 
 // A fresh temporary folder, removed at the end of the test.
@@ -101,7 +117,94 @@ const char* kTwoTasks =
 
 }  // namespace
 
-TEST_CASE("import of the reference safety folder: one map, 70 tasks in file order") {
+TEST_CASE("the files' front-axle poses become rear-axle states, figures checked by hand") {
+  TempDir tmp;
+  // One small block far from the cars.
+  tmp.write("obstacle_map0.txt", "1\n60\t60\t0\t1\t1\t\n");
+  // Headings 0, atan2(3, 4) (cos 0.8, sin 0.6), pi and -pi/2; v and steering must not change.
+  tmp.write("train_map0.txt",
+            "2\n10\t20\t0\t0\t0.1\t20\t10\t0.6435011087932844\t1.5\t0\t\n"
+            "20\t5\t3.141592653589793\t0\t-0.05\t5\t30\t-1.5707963267948966\t0\t0\t\n");
+  tmp.write("val_map0.txt", "1\n30\t30\t0.6435011087932844\t0\t0\t40\t30\t0\t0\t0\t\n");
+  const PolampImport imp = import_polamp(tmp.path.string(), "hand");
+  CHECK(imp.report.dropped.empty());
+  REQUIRE(imp.dataset.train.size() == 2);
+  REQUIRE(imp.dataset.val.size() == 1);
+  const auto pose = [](const CarState& c, double x, double y, double theta) {
+    CHECK(c.x == Approx(x).margin(1e-12));
+    CHECK(c.y == Approx(y).margin(1e-12));
+    CHECK(c.theta == theta);
+  };
+  const Task& a = imp.dataset.train[0];
+  pose(a.start, 7.5, 20, 0);  // 2.5 m behind along +x
+  CHECK(a.start.v == 0);
+  CHECK(a.start.gamma == 0.1);
+  pose(a.goal, 18, 8.5, 0.6435011087932844);  // (20 - 2.5 * 0.8, 10 - 2.5 * 0.6)
+  CHECK(a.goal.v == 1.5);
+  const Task& b = imp.dataset.train[1];
+  pose(b.start, 22.5, 5, 3.141592653589793);  // facing -x: the rear axle is at larger x
+  CHECK(b.start.gamma == -0.05);
+  pose(b.goal, 5, 32.5, -1.5707963267948966);  // facing -y
+  pose(imp.dataset.val[0].start, 28, 28.5, 0.6435011087932844);
+  pose(imp.dataset.val[0].goal, 37.5, 30, 0);
+
+  // The body centre then sits L/2 = 1.25 m behind the file's point, where the reference env's
+  // shift_state puts it.
+  const VehicleConfig vc;
+  const double c = a.goal.x + vc.centre_offset() * std::cos(a.goal.theta);
+  CHECK(c == Approx(20 - 1.25 * 0.8).margin(1e-12));
+  CHECK(vc.centre_offset() == Approx(kL / 2));
+  // polamp_to_rear_axle is the same conversion, with the vehicle's wheelbase.
+  VehicleConfig longer;
+  longer.wheelbase = 3;
+  const CarState r = polamp_to_rear_axle(CarState{10, 20, 0, 1, 0.2}, longer);
+  CHECK(r.x == 7);
+  CHECK(r.y == 20);
+  CHECK(r.v == 1);
+  CHECK(r.gamma == 0.2);
+}
+
+TEST_CASE("collision checks of starts and goals use the converted poses") {
+  TempDir tmp;
+  // Block x in [2, 4], y in [-1, 1]. A car whose file point is x = 6 heading +x: read as the
+  // rear axle its body spans x in [5.35, 9.15] (clear); from the front axle, [2.85, 6.65] (hit).
+  tmp.write("obstacle_map0.txt", "1\n3\t0\t0\t1\t1\t\n");
+  tmp.write("train_map0.txt",
+            "3\n6\t0\t0\t0\t0\t20\t20\t0\t0\t0\t\n"   // start hits
+            "20\t20\t0\t0\t0\t6\t0\t0\t0\t0\t\n"       // goal hits
+            "20\t10\t0\t0\t0\t30\t10\t0\t0\t0\t\n");  // clear
+  const PolampImport imp = import_polamp(tmp.path.string(), "hits");
+  REQUIRE(imp.report.dropped.size() == 2);
+  const DroppedTask& s = imp.report.dropped[0];
+  CHECK(s.line == 2);
+  CHECK(s.start_collides);
+  CHECK_FALSE(s.goal_collides);
+  CHECK(s.task.start.x == 6);  // the report keeps the file's numbers
+  CHECK(describe_dropped(s) ==
+        "train_map0.txt:2: train task dropped, start (6, 0, 0) in collision");
+  const DroppedTask& g = imp.report.dropped[1];
+  CHECK(g.line == 3);
+  CHECK_FALSE(g.start_collides);
+  CHECK(g.goal_collides);
+  CHECK(describe_dropped(g) == "train_map0.txt:3: train task dropped, goal (6, 0, 0) in collision");
+  REQUIRE(imp.dataset.train.size() == 1);
+  CHECK(imp.dataset.train[0].start.x == 17.5);
+  CHECK(imp.dataset.provenance.find("train_map0.txt:2; train_map0.txt:3") != std::string::npos);
+
+  // The same poses read as rear axles would have been clear: the conversion is what hits.
+  const VehicleConfig vc;
+  const Map& m = imp.dataset.maps[0];
+  CHECK_FALSE(car_collides(vc, m, CarState{6, 0, 0, 0, 0}));
+  CHECK(car_collides(vc, m, polamp_to_rear_axle(CarState{6, 0, 0, 0, 0})));
+
+  DroppedTask both = s;
+  both.goal_collides = true;
+  CHECK(describe_dropped(both) ==
+        "train_map0.txt:2: train task dropped, start (6, 0, 0) and goal (20, 20, 0) in collision");
+}
+
+TEST_CASE("import of the reference safety folder: one map, 70 tasks in file order", "[ref]") {
+  if (!have_polamp_ref()) return;
   const PolampImport imp = import_polamp(kShared + "/safety");
   const Dataset& d = imp.dataset;
   CHECK(d.name == "safety");
@@ -129,52 +232,48 @@ TEST_CASE("import of the reference safety folder: one map, 70 tasks in file orde
   CHECK(d.provenance.find("import-polamp") != std::string::npos);
 }
 
-TEST_CASE("import of the reference maps folder: 12 maps, 1200 lines, task N is line N") {
+TEST_CASE("import of the reference maps folder: 12 maps, 1200 lines, task N is line N",
+          "[ref]") {
+  if (!have_polamp_ref()) return;
   const PolampImport imp = import_polamp(kShared + "/maps", "polamp-ref");
   const Dataset& d = imp.dataset;
   CHECK(d.name == "polamp-ref");
   REQUIRE(d.maps.size() == 12);
   CHECK(imp.report.train_read == 1200);
-  // Two reference starts overlap an obstacle with the default car (the reference env re-drew
-  // them): train_map4 line 22, (32, 28) at 160 deg, pokes 1.7 cm into the upper block; train_map6
-  // line 99, (8, 24) at -60 deg, 0.43 m into the lower-right block.
-  REQUIRE(imp.report.dropped.size() == 2);
-  CHECK(imp.report.dropped[0].file == "train_map4.txt");
-  CHECK(imp.report.dropped[0].line == 22);
-  CHECK(imp.report.dropped[0].split == Split::train);
-  CHECK(imp.report.dropped[0].task.start.x == 32);
-  CHECK(imp.report.dropped[1].file == "train_map6.txt");
-  CHECK(imp.report.dropped[1].line == 99);
-  CHECK(describe_dropped(imp.report.dropped[0]) ==
-        "train_map4.txt:22: train task dropped, start (32, 28, 2.79267) in collision");
-  CHECK(d.provenance.find("train_map4.txt:22") != std::string::npos);
-  REQUIRE(d.train.size() == 1198);
+  // From the front axle every start and goal is clear; nothing is dropped.
+  CHECK(imp.report.dropped.empty());
+  REQUIRE(d.train.size() == 1200);
+  CHECK(d.provenance.find("0 dropped") != std::string::npos);
 
-  // Walk the files in map order: every line not dropped is the next task.
+  const VehicleConfig vc;
+  int rear_start_hits = 0, rear_goal_hits = 0;
   std::size_t next = 0;
   for (int m = 0; m < 12; ++m) {
     const std::string file = "train_map" + std::to_string(m) + ".txt";
     const auto rows = read_rows(kShared + "/maps/" + file);
     CHECK(rows.size() == 100);
     for (std::size_t i = 0; i < rows.size(); ++i) {
-      const int line = static_cast<int>(i) + 2;
-      bool dropped = false;
-      for (const auto& t : imp.report.dropped) dropped |= t.file == file && t.line == line;
-      if (dropped) continue;
-      INFO(file << " line " << line);
+      INFO(file << " line " << i + 2);
       REQUIRE(next < d.train.size());
       check_task(d.train[next++], rows[i], m);
+      const Task v1 = as_rear_axle(rows[i], m);
+      rear_start_hits += car_collides(vc, d.maps[m], v1.start);
+      rear_goal_hits += car_collides(vc, d.maps[m], v1.goal);
     }
   }
   CHECK(next == d.train.size());
-
-  // Every kept start is clear, every dropped one is not.
-  const VehicleConfig vc;
-  for (const Task& t : d.train) CHECK_FALSE(car_collides(vc, d.maps[t.map], t.start));
-  for (const auto& t : imp.report.dropped) CHECK(car_collides(vc, d.maps[t.task.map], t.task.start));
+  for (const Task& t : d.train) {
+    CHECK_FALSE(car_collides(vc, d.maps[t.map], t.start));
+    CHECK_FALSE(car_collides(vc, d.maps[t.map], t.goal));
+  }
+  // Read as the rear axle (spec v1), 2 starts (train_map4 line 22, train_map6 line 99, which v1
+  // dropped) and 88 goals overlap an obstacle: the reference files hold the front axle.
+  CHECK(rear_start_hits == 2);
+  CHECK(rear_goal_hits == 88);
 }
 
-TEST_CASE("a start moved into an obstacle is dropped and reported") {
+TEST_CASE("a start moved into an obstacle is dropped and reported", "[ref]") {
+  if (!have_polamp_ref()) return;
   TempDir tmp;
   copy_folder(kShared + "/safety", tmp.path);
   auto lines = read_lines(tmp.path / "train_map0.txt");
@@ -202,7 +301,7 @@ TEST_CASE("a start moved into an obstacle is dropped and reported") {
   CHECK(imp.report.val_read == 2);
   REQUIRE(imp.dataset.train.size() == 69);
   REQUIRE(imp.dataset.val.size() == 1);
-  CHECK(imp.dataset.val[0].start.x == 6);
+  CHECK(imp.dataset.val[0].start.x == 3.5);  // front axle 6, heading 0
   // The tasks after the dropped one move up by one.
   const auto rows = read_rows(kShared + "/safety/train_map0.txt");
   check_task(imp.dataset.train[4], rows[4], 0);
@@ -210,7 +309,8 @@ TEST_CASE("a start moved into an obstacle is dropped and reported") {
   check_task(imp.dataset.train[68], rows[69], 0);
 }
 
-TEST_CASE("name defaults to the folder's name, also with a trailing slash") {
+TEST_CASE("name defaults to the folder's name, also with a trailing slash", "[ref]") {
+  if (!have_polamp_ref()) return;
   CHECK(import_polamp(kShared + "/safety/").dataset.name == "safety");
   CHECK(import_polamp(kShared + "/maps").dataset.name == "maps");
 }
