@@ -15,9 +15,9 @@ namespace navenv {
 /// A task line that was not imported because its start or goal pose collides.
 struct DroppedTask {
   Split split = Split::train;
-  std::string file;  ///< file name inside the folder, e.g. "train_map3.txt"
-  int line = 0;      ///< 1-based line number in that file (line 1 is the count)
-  Task task;         ///< the task as read: the file's front-axle numbers
+  std::string file;             ///< file name inside the folder, e.g. "train_map3.txt"
+  int line = 0;                 ///< 1-based line number in that file (line 1 is the count)
+  Task task;                    ///< the task as read: the file's front-axle numbers
   bool start_collides = false;  ///< the converted start collides
   bool goal_collides = false;   ///< the converted goal collides
 };
