@@ -3,7 +3,8 @@
 
 Both files are navenv dataset JSON (navenv-dataset generate / import-polamp), so both hold
 rear-axle states. Prints Markdown tables: clearance of the start and goal car bodies, positions
-(integer grid, ranges), start-goal distances between rear and between front axles, headings,
+(integer grid, ranges), start-goal distances between rear and between front axles, headings
+(offsets from the start-goal line between front axles, their joint distribution),
 and for the safety layout the goal regions per type.
 
   navenv-dataset import-polamp ../shared/polamp/safety -o /tmp/ref-safety.json
@@ -94,6 +95,11 @@ def stats(tasks, maps):
         s[which + "_clear"] = c
         s[which + "_grid"] = np.mean([on_grid(t[which]["x"]) and on_grid(t[which]["y"])
                                       for t in tasks])
+        fr = [front(t[which]) for t in tasks]
+        s[which + "_fgrid"] = np.mean([on_grid(x) and on_grid(y) for x, y in fr])
+        # The reference's goals favour the 5 m lattice {5, ..., 30}^2 (front axle).
+        s[which + "_lattice"] = np.mean([on_grid(x / 5) and on_grid(y / 5) and 5 <= round(x) <= 30
+                                         and 5 <= round(y) <= 30 for x, y in fr])
         s[which + "_xy"] = np.array([[t[which]["x"], t[which]["y"]] for t in tasks])
         inside = [np.all((car_corners(t[which]) >= 0) & (car_corners(t[which]) <= 40))
                   for t in tasks]
@@ -107,6 +113,7 @@ def stats(tasks, maps):
                        front(t["goal"])[0] - front(t["start"])[0]) for t in tasks]
     for which in ("start", "goal"):
         off = np.degrees([wrap(t[which]["theta"] - a) for t, a in zip(tasks, line)])
+        s[which + "_signed"] = off
         s[which + "_off"] = np.abs(off)
         s[which + "_off5"] = np.mean(np.abs(off - 5 * np.round(off / 5)) < 1e-6)
     s["goal_v"] = np.array([t["goal"]["v"] for t in tasks])
@@ -120,6 +127,27 @@ def q(a, fmt="{:.2f}"):
 
 def rng(a):
     return "[{:.2f}, {:.2f}]".format(a.min(), a.max())
+
+
+def pct(a):
+    return "{:.1%}".format(np.mean(a))
+
+
+def within50(s):
+    return (s["start_off"] <= 50 + 1e-6) & (s["goal_off"] <= 50 + 1e-6)
+
+
+def signs(s):
+    p = s["start_signed"] * s["goal_signed"]
+    return "{:.0%} / {:.0%}".format(np.mean(p < -1e-6), np.mean(p > 1e-6))
+
+
+def arc(s):
+    return np.abs(s["start_signed"] + s["goal_signed"]) <= 15 + 1e-6
+
+
+def change75(s):
+    return np.abs(s["goal_signed"] - s["start_signed"]) > 75 + 1e-6
 
 
 def table(gen, ref, names):
@@ -160,6 +188,19 @@ def table(gen, ref, names):
         ("those two offsets on whole multiples of 5 deg (start, goal)",
          "{:.0%}, {:.0%}".format(gen["start_off5"], gen["goal_off5"]),
          "{:.0%}, {:.0%}".format(ref["start_off5"], ref["goal_off5"])),
+        ("front axle on the integer grid (start, goal)",
+         "{:.0%}, {:.0%}".format(gen["start_fgrid"], gen["goal_fgrid"]),
+         "{:.0%}, {:.0%}".format(ref["start_fgrid"], ref["goal_fgrid"])),
+        ("front axle on the 5 m lattice {5, ..., 30}^2 (start, goal)",
+         "{:.1%}, {:.1%}".format(gen["start_lattice"], gen["goal_lattice"]),
+         "{:.1%}, {:.1%}".format(ref["start_lattice"], ref["goal_lattice"])),
+        ("both offsets within 50 deg of the line", pct(within50(gen)), pct(within50(ref))),
+        ("correlation of the signed start and goal offsets",
+         "{:.2f}".format(np.corrcoef(gen["start_signed"], gen["goal_signed"])[0, 1]),
+         "{:.2f}".format(np.corrcoef(ref["start_signed"], ref["goal_signed"])[0, 1])),
+        ("offsets of opposite sign / same sign (arc-like / S-like)", signs(gen), signs(ref)),
+        ("abs(start + goal offset) <= 15 deg", pct(arc(gen)), pct(arc(ref))),
+        ("abs(goal - start offset) > 75 deg", pct(change75(gen)), pct(change75(ref))),
         ("goal speed, m/s: mean", "{:.2f}".format(gen["goal_v"].mean()),
          "{:.2f}".format(ref["goal_v"].mean())),
     ]

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "navenv/env/env.hpp"
+#include "navenv/env/polamp_import.hpp"
 #include "navenv/env/rng.hpp"
 #include "navenv/env/scenario.hpp"
 
@@ -56,12 +58,14 @@ const std::vector<std::vector<Block>>& polamp12_blocks() {
   return blocks;
 }
 
-// Uniform heading in (-pi, pi].
-double uniform_heading(Rng& rng) { return kPi - 2.0 * kPi * rng.uniform(); }
+// Uniform integer in [lo, hi].
+int uniform_int_i(Rng& rng, int lo, int hi) {
+  return lo + static_cast<int>(rng.below(static_cast<std::uint64_t>(hi - lo + 1)));
+}
 
 // Uniform integer in [lo, hi] as a double.
 double uniform_int(Rng& rng, int lo, int hi) {
-  return static_cast<double>(lo + static_cast<int>(rng.below(static_cast<std::uint64_t>(hi - lo + 1))));
+  return static_cast<double>(uniform_int_i(rng, lo, hi));
 }
 
 bool clear(const VehicleConfig& vc, const Map& map, const CarState& s) {
@@ -101,6 +105,37 @@ std::vector<Task> safety_tasks(const Map& map, int n, Rng& rng, const char* spli
   return tasks;
 }
 
+// polamp12 draws as the reference maps/ files do (measured in docs/datasets.md): front-axle
+// points, headings a whole number of 5-degree steps off the start-goal line.
+constexpr double kHeadingStep = 5 * kPi / 180;
+constexpr int kMaxHeadingChange = 15;  // steps: goal - start heading within +-75 deg
+constexpr int kMaxOffsetSum = 20;      // steps: each offset within +-50 deg, so |sum| <= 100 deg
+constexpr int kArcOffsetSum = 3;       // steps: |start + goal offset| <= 15 deg, an arc-like task
+constexpr double kArcShare = 0.35;     // share of tasks drawn arc-like
+constexpr double kLatticeGoalShare = 0.45;  // goals drawn on the 5 m lattice {5, ..., 30}^2
+
+// Uniform integer in {-top, -top + 2, ..., top}.
+int uniform_same_parity(Rng& rng, int top) {
+  return -top + 2 * static_cast<int>(rng.below(static_cast<std::uint64_t>(top + 1)));
+}
+
+// Start and goal heading offsets from the line, in steps. The heading change d is uniform; the
+// offsets' sum a (same parity as d) is uniform over what keeps both within +-50 deg, or with
+// probability kArcShare within +-15 deg: the reference's excess of arc-like tasks.
+void draw_offsets(Rng& rng, int& start, int& goal) {
+  const int d = uniform_int_i(rng, -kMaxHeadingChange, kMaxHeadingChange);
+  const int top_all = kMaxOffsetSum - std::abs(d);  // same parity as d
+  const int top_arc = (top_all - kArcOffsetSum) % 2 == 0 ? kArcOffsetSum : kArcOffsetSum - 1;
+  const int a = uniform_same_parity(rng, rng.uniform() < kArcShare ? top_arc : top_all);
+  start = (a - d) / 2;
+  goal = (a + d) / 2;
+}
+
+// Integer front-axle coordinate of a goal: on the 5 m lattice or the 1 m grid of [3, 37].
+double goal_coordinate(Rng& rng, bool lattice) {
+  return lattice ? 5.0 * uniform_int(rng, 1, 6) : uniform_int(rng, 3, 37);
+}
+
 std::vector<Task> polamp12_tasks(const std::vector<Map>& maps, int n, Rng& rng,
                                  const char* split) {
   const VehicleConfig vc;
@@ -111,23 +146,26 @@ std::vector<Task> polamp12_tasks(const std::vector<Map>& maps, int n, Rng& rng,
     for (int i = 0; i < per_map[m]; ++i) {
       bool placed = false;
       for (int attempt = 0; attempt < kMaxAttempts && !placed; ++attempt) {
+        // Front-axle poses, as in the reference files; moved to the rear axle below.
+        CarState start{uniform_int(rng, 3, 37), uniform_int(rng, 3, 37), 0, 0, 0};
+        const bool lattice = rng.uniform() < kLatticeGoalShare;
+        CarState goal{goal_coordinate(rng, lattice), goal_coordinate(rng, lattice), 0, 0, 0};
+        // Squared distance of grid points is an exact integer: no rounding at 10 m and 37 m.
+        const double dx = goal.x - start.x, dy = goal.y - start.y;
+        const double d2 = dx * dx + dy * dy;
+        if (d2 < 10 * 10 || d2 > 37 * 37) continue;
+        const double line = std::atan2(dy, dx);
+        int start_steps = 0, goal_steps = 0;
+        draw_offsets(rng, start_steps, goal_steps);
+        start.theta = wrap_angle(line + start_steps * kHeadingStep);
+        goal.theta = wrap_angle(line + goal_steps * kHeadingStep);
+        start.gamma = uniform_int(rng, -10, 10) * kPi / 180.0;
+        goal.v = uniform_int(rng, 0, 10) / 3.6;  // km/h -> m/s
         Task t;
         t.map = static_cast<int>(m);
-        t.start.x = uniform_int(rng, 3, 37);
-        t.start.y = uniform_int(rng, 3, 37);
-        t.start.theta = uniform_heading(rng);
-        t.start.v = 0;
-        t.start.gamma = uniform_int(rng, -10, 10) * kPi / 180.0;
-        t.goal.x = uniform_int(rng, 3, 37);
-        t.goal.y = uniform_int(rng, 3, 37);
-        t.goal.theta = uniform_heading(rng);
-        t.goal.v = uniform_int(rng, 0, 10) / 3.6;  // km/h -> m/s
-        t.goal.gamma = 0;
-        // Squared distance of grid points is an exact integer: no rounding at 10 m and 37 m.
-        const double dx = t.goal.x - t.start.x, dy = t.goal.y - t.start.y;
-        const double d2 = dx * dx + dy * dy;
-        if (d2 >= 10 * 10 && d2 <= 37 * 37 && clear(vc, maps[m], t.start) &&
-            clear(vc, maps[m], t.goal)) {
+        t.start = polamp_to_rear_axle(start, vc);
+        t.goal = polamp_to_rear_axle(goal, vc);
+        if (clear(vc, maps[m], t.start) && clear(vc, maps[m], t.goal)) {
           tasks.push_back(t);
           placed = true;
         }
@@ -201,7 +239,8 @@ Dataset generate_dataset(GenerateOptions opt) {
 
   Dataset d;
   d.name = layout_name(opt.layout);
-  d.version = 1;
+  // polamp12 v2: the reference's heading rule and front-axle grid (v1 drew headings uniformly).
+  d.version = opt.layout == Layout::polamp12 ? 2 : 1;
   d.provenance = generate_command(opt);
   Rng train_rng(opt.seed, kTrainStream);
   Rng val_rng(opt.seed, kValStream);

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "navenv/env/env.hpp"
 #include "navenv/env/generate.hpp"
 #include "navenv/env/polamp_import.hpp"
 #include "navenv/env/scenario.hpp"
@@ -47,8 +48,6 @@ int safety_goal_type(const CarState& g) {
   }
   return -1;
 }
-
-bool is_integer(double v) { return v == std::round(v); }
 
 void require_same_obstacles(const Map& a, const Map& b) {
   REQUIRE(a.obstacles.size() == b.obstacles.size());
@@ -197,11 +196,12 @@ TEST_CASE("safety 70/35: ten and five tasks of each goal type") {
   CHECK(val == std::vector<int>(kSafetyGoalTypes, 5));
 }
 
-TEST_CASE("polamp12 tasks: grid, ranges, distances, even over maps, all clear") {
+TEST_CASE("polamp12 tasks: front-axle grid, headings off the line, even over maps, all clear") {
   const bool bounds = GENERATE(false, true);
   GenerateOptions opt{Layout::polamp12, 11, 1200, 240, bounds};
   const Dataset d = generate_dataset(opt);
   CHECK(d.name == "polamp12");
+  CHECK(d.version == 2);  // v1 drew uniform headings at the rear axle
   CHECK(d.provenance == std::string("navenv-dataset generate --layout polamp12 --seed 11 --train "
                                     "1200 --val 240") +
                             (bounds ? " --bounds" : ""));
@@ -209,7 +209,8 @@ TEST_CASE("polamp12 tasks: grid, ranges, distances, even over maps, all clear") 
   const VehicleConfig vc;
   std::set<long> steer_degrees, goal_kmh;
   std::vector<double> distances;
-  int negative_headings = 0;
+  int negative_headings = 0, lattice_goals = 0, arc_like = 0, tasks_seen = 0;
+  std::set<long> start_offsets, goal_offsets;
   for (const Split split : {Split::train, Split::val}) {
     const auto& tasks = d.tasks(split);
     std::vector<int> per_map(12, 0);
@@ -222,11 +223,34 @@ TEST_CASE("polamp12 tasks: grid, ranges, distances, even over maps, all clear") 
       CHECK(t.map >= previous_map);  // map 0's tasks first, in map order
       previous_map = t.map;
       ++per_map[static_cast<std::size_t>(t.map)];
-      for (const double c : {t.start.x, t.start.y, t.goal.x, t.goal.y}) {
-        CHECK(is_integer(c));
-        CHECK(c >= 3);
-        CHECK(c <= 37);
+      // The reference files' rule holds for the front axle, from which the tasks were moved.
+      const double L = vc.wheelbase;
+      const CarState fs{t.start.x + L * std::cos(t.start.theta),
+                        t.start.y + L * std::sin(t.start.theta), t.start.theta, 0, 0};
+      const CarState fg{t.goal.x + L * std::cos(t.goal.theta),
+                        t.goal.y + L * std::sin(t.goal.theta), t.goal.theta, 0, 0};
+      for (const double c : {fs.x, fs.y, fg.x, fg.y}) {
+        CHECK_THAT(c, WithinAbs(std::round(c), 1e-9));
+        CHECK(c >= 3 - 1e-9);
+        CHECK(c <= 37 + 1e-9);
       }
+      const double fgx = std::round(fg.x), fgy = std::round(fg.y);
+      lattice_goals += std::fmod(fgx, 5) == 0 && std::fmod(fgy, 5) == 0 && fgx <= 30 && fgy <= 30;
+      // Both headings a whole number of 5-degree steps within +-50 deg of the start-goal line.
+      const double line = std::atan2(std::round(fg.y) - std::round(fs.y),
+                                     std::round(fg.x) - std::round(fs.x));
+      long steps[2] = {0, 0};
+      for (int k = 0; k < 2; ++k) {
+        const double off = wrap_angle((k == 0 ? t.start.theta : t.goal.theta) - line) * 180 / kPi;
+        CHECK_THAT(off, WithinAbs(5 * std::round(off / 5), 1e-9));
+        CHECK(std::abs(off) <= 50 + 1e-9);
+        steps[k] = std::lround(off / 5);
+      }
+      CHECK(std::abs(steps[1] - steps[0]) <= 15);  // heading change within +-75 deg
+      start_offsets.insert(steps[0]);
+      goal_offsets.insert(steps[1]);
+      arc_like += std::abs(steps[0] + steps[1]) <= 3;
+      ++tasks_seen;
       for (const double h : {t.start.theta, t.goal.theta}) {
         CHECK(h > -kPi);
         CHECK(h <= kPi);
@@ -244,9 +268,9 @@ TEST_CASE("polamp12 tasks: grid, ranges, distances, even over maps, all clear") 
       CHECK(t.goal.v <= vc.v_max);
       goal_kmh.insert(std::lround(kmh));
       CHECK(t.goal.gamma == 0);
-      const double dist = std::hypot(t.goal.x - t.start.x, t.goal.y - t.start.y);
-      CHECK(dist >= 10);
-      CHECK(dist <= 37);
+      const double dist = std::hypot(fg.x - fs.x, fg.y - fs.y);  // front axles
+      CHECK(dist >= 10 - 1e-9);
+      CHECK(dist <= 37 + 1e-9);
       distances.push_back(dist);
       const Map& map = d.maps[static_cast<std::size_t>(t.map)];
       CHECK_FALSE(car_collides(vc, map, t.start));
@@ -259,6 +283,13 @@ TEST_CASE("polamp12 tasks: grid, ranges, distances, even over maps, all clear") 
   CHECK(goal_kmh.size() == 11);
   CHECK(negative_headings > 1000);
   CHECK(negative_headings < 1880);
+  CHECK(start_offsets.size() == 21);
+  CHECK(goal_offsets.size() == 21);
+  // Reference maps/: 42 % of the goals on the 5 m lattice, 55 % of the tasks arc-like.
+  CHECK(lattice_goals > 0.35 * tasks_seen);
+  CHECK(lattice_goals < 0.50 * tasks_seen);
+  CHECK(arc_like > 0.45 * tasks_seen);
+  CHECK(arc_like < 0.65 * tasks_seen);
   // Spec: reference start-goal distances have a median of about 20 m.
   std::nth_element(distances.begin(), distances.begin() + static_cast<long>(distances.size() / 2),
                    distances.end());
