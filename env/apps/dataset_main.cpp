@@ -45,7 +45,7 @@ int cmd_import(const std::string& dir, const std::string& out, const std::string
   std::cout << "read " << r.maps << " maps, " << r.train_read << " train and " << r.val_read
             << " val task lines from " << dir << "\n";
   for (const auto& t : r.dropped) std::cout << "  " << navenv::describe_dropped(t) << "\n";
-  std::cout << r.dropped.size() << " task(s) dropped (start in collision)\n";
+  std::cout << r.dropped.size() << " task(s) dropped (start or goal in collision)\n";
   navenv::save_dataset(imp.dataset, out);
   std::cout << "wrote " << out << ": ";
   print_summary(imp.dataset);
