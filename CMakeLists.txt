@@ -36,6 +36,8 @@ endif()
 # Where the shared reference data lives (tests read ../shared/polamp through the importer).
 set(NAVENV_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder beside the repo")
 
+# Dependency order: util <- env <- protocol <- agent.
+add_subdirectory(util)
 add_subdirectory(env)
 option(NAVENV_BUILD_PROTOCOL "Build protocol/ (server, client)" ON)
 option(NAVENV_BUILD_AGENT "Build agent/ (learner)" ON)

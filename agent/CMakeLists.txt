@@ -15,7 +15,8 @@ add_library(navenv::agent ALIAS navenv_agent)
 target_include_directories(navenv_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   # navenv/env/rng.hpp only: header-only, no link dependency on navenv::env.
   ${CMAKE_CURRENT_SOURCE_DIR}/../env/include)
-target_link_libraries(navenv_agent PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+# util is PUBLIC: checkpoint.hpp includes its json_file.hpp.
+target_link_libraries(navenv_agent PUBLIC navenv::util Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE navenv::options)
 # No fused multiply-add contraction: a sample's log-prob must be bit-identical whether computed
 # while acting or in the update (the PPO ratio is exactly 1 before the first step).

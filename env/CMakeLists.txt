@@ -12,7 +12,9 @@ add_library(navenv_env
 )
 add_library(navenv::env ALIAS navenv_env)
 target_include_directories(navenv_env PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(navenv_env PUBLIC nlohmann_json::nlohmann_json PRIVATE box2d::box2d navenv::options)
+# util is PUBLIC: the env tools include its headers too.
+target_link_libraries(navenv_env PUBLIC navenv::util nlohmann_json::nlohmann_json
+  PRIVATE box2d::box2d navenv::options)
 
 # Command-line tools.
 foreach(tool dataset replay render)

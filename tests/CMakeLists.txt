@@ -26,6 +26,7 @@ function(navenv_add_tests folder)
   set(NAVENV_TEST_TARGETS_${folder} ${targets} PARENT_SCOPE)
 endfunction()
 
+navenv_add_tests(util navenv::util)
 navenv_add_tests(env navenv::env box2d::box2d)
 # Tests that run the programs need them built first.
 add_dependencies(test_env_replay navenv-replay)

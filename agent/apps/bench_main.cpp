@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
   try {
     AgentConfig cfg;
     if (!config_path.empty()) {
-      auto j = read_json_file(config_path);
+      auto j = navenv::read_json_file(config_path);
       j.erase("env");
       cfg = agent_config_from_json(j, config_path);
     }

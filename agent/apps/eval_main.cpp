@@ -21,6 +21,7 @@
 #include "navenv/env/env.hpp"
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/trajectory.hpp"
+#include "navenv/util/atomic_file.hpp"
 
 #include "backend.hpp"
 

@@ -2,10 +2,7 @@
 
 #include <bit>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
-#include <unistd.h>
 
 namespace navenv::agent {
 
@@ -135,33 +132,6 @@ nlohmann::json checkpoint_to_json(const Learner& l, const nlohmann::json& meta) 
                    {"pid_i", g.pid_i}, {"delta_p", g.delta_p}, {"cost_d", g.cost_d}, {"cost_ds", g.cost_ds}};
   j["reward_scaler"] = {{"returns", encode<double>(l.reward_scaler.returns)}, {"rms", rms_json(l.reward_scaler.rms)}};
   return j;
-}
-
-void write_json_atomic(const nlohmann::json& j, const std::string& path) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw std::runtime_error(path + ": cannot write (" + tmp + ")");
-    f << j.dump() << '\n';
-    f.flush();
-    if (!f) throw std::runtime_error(path + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename " + tmp + " into place");
-  }
-}
-
-nlohmann::json read_json_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error(path + ": cannot open");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  try {
-    return nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(path + ": invalid JSON: " + e.what());
-  }
 }
 
 void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src) {

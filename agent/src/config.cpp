@@ -1,8 +1,10 @@
 #include "navenv/agent/config.hpp"
 
 #include <cmath>
-#include <set>
 #include <stdexcept>
+#include <string_view>
+
+#include "navenv/util/json_file.hpp"
 
 namespace navenv::agent {
 namespace {
@@ -18,37 +20,39 @@ namespace {
   X(lambda_lr) X(lambda_max) X(pid_kp) X(pid_ki) X(pid_kd) X(pid_d_delay)                   \
   X(pid_delta_p_ema_alpha) X(pid_delta_d_ema_alpha)
 
-[[noreturn]] void fail(const std::string& source, const std::string& field, const std::string& what) {
-  throw std::runtime_error(source + ": " + field + ": " + what);
-}
+#define X(name) #name,
+constexpr std::string_view kKeys[] = {NAVENV_AGENT_FIELDS(X)};
+#undef X
 
 void read(const nlohmann::json& v, double& out, const std::string& src, const char* key) {
-  if (!v.is_number()) fail(src, key, "expected a number");
+  if (!v.is_number()) json_fail(src, key, "expected a number");
   out = v.get<double>();
-  if (!std::isfinite(out)) fail(src, key, "expected a finite number");
+  if (!std::isfinite(out)) json_fail(src, key, "expected a finite number");
 }
 void read(const nlohmann::json& v, bool& out, const std::string& src, const char* key) {
-  if (!v.is_boolean()) fail(src, key, "expected true or false");
+  if (!v.is_boolean()) json_fail(src, key, "expected true or false");
   out = v.get<bool>();
 }
 void read(const nlohmann::json& v, std::string& out, const std::string& src, const char* key) {
-  if (!v.is_string()) fail(src, key, "expected a string");
+  if (!v.is_string()) json_fail(src, key, "expected a string");
   out = v.get<std::string>();
 }
 template <class I>
   requires std::is_integral_v<I>
 void read(const nlohmann::json& v, I& out, const std::string& src, const char* key) {
-  if (!v.is_number_integer() && !v.is_number_unsigned()) fail(src, key, "expected an integer");
+  if (!v.is_number_integer() && !v.is_number_unsigned()) json_fail(src, key, "expected an integer");
   if constexpr (std::is_unsigned_v<I>) {
-    if (v.is_number_integer() && v.get<std::int64_t>() < 0) fail(src, key, "expected a non-negative integer");
+    if (v.is_number_integer() && v.get<std::int64_t>() < 0)
+      json_fail(src, key, "expected a non-negative integer");
   }
   out = v.get<I>();
 }
 void read(const nlohmann::json& v, std::vector<int>& out, const std::string& src, const char* key) {
-  if (!v.is_array()) fail(src, key, "expected an array of layer sizes");
+  if (!v.is_array()) json_fail(src, key, "expected an array of layer sizes");
   out.clear();
   for (const auto& e : v) {
-    if (!e.is_number_integer() || e.get<int>() < 1) fail(src, key, "expected positive integers");
+    if (!e.is_number_integer() || e.get<int>() < 1)
+      json_fail(src, key, "expected positive integers");
     out.push_back(e.get<int>());
   }
 }
@@ -57,7 +61,7 @@ void read(const nlohmann::json& v, std::vector<int>& out, const std::string& src
 
 void validate(const AgentConfig& c, const std::string& src) {
   auto need = [&](bool ok, const char* key, const char* what) {
-    if (!ok) fail(src, key, what);
+    if (!ok) json_fail(src, key, what);
   };
   need(c.total_steps > 0, "total_steps", "must be > 0");
   need(c.num_envs >= 1, "num_envs", "must be >= 1");
@@ -92,14 +96,11 @@ void validate(const AgentConfig& c, const std::string& src) {
 AgentConfig agent_config_from_json(const nlohmann::json& j, const std::string& source) {
   if (!j.is_object()) throw std::runtime_error(source + ": expected a JSON object");
   AgentConfig c;
-  std::set<std::string> known;
-#define X(name)                                                   \
-  known.insert(#name);                                            \
+#define X(name) \
   if (j.contains(#name)) read(j.at(#name), c.name, source, #name);
   NAVENV_AGENT_FIELDS(X)
 #undef X
-  for (const auto& [key, value] : j.items())
-    if (!known.count(key)) fail(source, key, "unknown key");
+  check_keys(j, kKeys, source, "");  // after the fields, as before: a bad value is named first
   validate(c, source);
   return c;
 }

@@ -11,6 +11,7 @@
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/render.hpp"
 #include "navenv/env/scenario.hpp"
+#include "navenv/util/atomic_file.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"navenv-render: draw a task as SVG (obstacles, 0.5 m safety margin, start and goal "

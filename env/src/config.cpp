@@ -1,25 +1,23 @@
 #include "navenv/env/config.hpp"
 
-#include <fstream>
-#include <sstream>
+#include <nlohmann/json.hpp>
 
-#include "json_util.hpp"
+#include "navenv/util/json_file.hpp"
 
 namespace navenv {
 namespace {
 
-using detail::json_fail;
 using nlohmann::json;
 
 // Overrides `field` with obj[key] when present.
 void read_opt(const json& obj, const char* key, double& field, const std::string& src,
               const std::string& path) {
   if (auto it = obj.find(key); it != obj.end())
-    field = detail::as_number(*it, src, path + "." + key);
+    field = as_number(*it, src, path + "." + key);
 }
 void read_opt(const json& obj, const char* key, int& field, const std::string& src,
               const std::string& path) {
-  if (auto it = obj.find(key); it != obj.end()) field = detail::as_int(*it, src, path + "." + key);
+  if (auto it = obj.find(key); it != obj.end()) field = as_int(*it, src, path + "." + key);
 }
 void read_opt(const json& obj, const char* key, std::optional<double>& field,
               const std::string& src, const std::string& path) {
@@ -27,7 +25,7 @@ void read_opt(const json& obj, const char* key, std::optional<double>& field,
     if (it->is_null())
       field.reset();
     else
-      field = detail::as_number(*it, src, path + "." + key);
+      field = as_number(*it, src, path + "." + key);
   }
 }
 
@@ -63,10 +61,10 @@ void validate(const EnvConfig& c, const std::string& src) {
 
 EnvConfig env_config_from_json(const json& j, const std::string& src) {
   EnvConfig c;
-  detail::check_keys(j, {"vehicle", "lidar", "reward", "episode"}, src, "");
+  check_keys(j, {"vehicle", "lidar", "reward", "episode"}, src, "");
   if (auto it = j.find("vehicle"); it != j.end()) {
     const std::string p = "vehicle";
-    detail::check_keys(*it, {"length", "width", "wheelbase", "rear_overhang", "v_min", "v_max",
+    check_keys(*it, {"length", "width", "wheelbase", "rear_overhang", "v_min", "v_max",
                              "gamma_max", "a_max", "omega_max", "dt"}, src, p);
     auto& v = c.vehicle;
     read_opt(*it, "length", v.length, src, p);
@@ -81,13 +79,13 @@ EnvConfig env_config_from_json(const json& j, const std::string& src) {
     read_opt(*it, "dt", v.dt, src, p);
   }
   if (auto it = j.find("lidar"); it != j.end()) {
-    detail::check_keys(*it, {"n_rays", "range_max"}, src, "lidar");
+    check_keys(*it, {"n_rays", "range_max"}, src, "lidar");
     read_opt(*it, "n_rays", c.lidar.n_rays, src, "lidar");
     read_opt(*it, "range_max", c.lidar.range_max, src, "lidar");
   }
   if (auto it = j.find("reward"); it != j.end()) {
     const std::string p = "reward";
-    detail::check_keys(*it, {"w_collision", "w_goal", "w_time", "w_progress", "w_over_speed",
+    check_keys(*it, {"w_collision", "w_goal", "w_time", "w_progress", "w_over_speed",
                              "w_over_steer"}, src, p);
     auto& r = c.reward;
     read_opt(*it, "w_collision", r.w_collision, src, p);
@@ -99,7 +97,7 @@ EnvConfig env_config_from_json(const json& j, const std::string& src) {
   }
   if (auto it = j.find("episode"); it != j.end()) {
     const std::string p = "episode";
-    detail::check_keys(*it, {"goal_tolerance", "goal_heading_tolerance", "goal_speed_tolerance",
+    check_keys(*it, {"goal_tolerance", "goal_heading_tolerance", "goal_speed_tolerance",
                              "r_safety", "max_episode_steps", "frame_stack"}, src, p);
     auto& e = c.episode;
     read_opt(*it, "goal_tolerance", e.goal_tolerance, src, p);
@@ -114,15 +112,7 @@ EnvConfig env_config_from_json(const json& j, const std::string& src) {
 }
 
 EnvConfig load_env_config(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open env config");
-  json j;
-  try {
-    j = json::parse(in);
-  } catch (const json::exception& e) {
-    throw std::runtime_error(path + ": invalid JSON: " + e.what());
-  }
-  return env_config_from_json(j, path);
+  return env_config_from_json(read_json_file(path, "env config"), path);
 }
 
 json to_json(const EnvConfig& c) {

@@ -1,29 +1,24 @@
 #include "navenv/env/dataset.hpp"
 
-#include <unistd.h>
-
 #include <cstdio>
-#include <fstream>
 #include <sstream>
 
-#include "json_util.hpp"
+#include <nlohmann/json.hpp>
+
 #include "navenv/env/scenario.hpp"
+#include "navenv/util/atomic_file.hpp"
+#include "navenv/util/json_file.hpp"
 
 namespace navenv {
 namespace {
 
-using detail::as_int;
-using detail::as_number;
-using detail::as_string;
-using detail::json_fail;
-using detail::require;
 using nlohmann::json;
 using ojson = nlohmann::ordered_json;
 
 constexpr const char* kFormatName = "navenv-dataset";
 
 Rect parse_rect(const json& j, const std::string& src, const std::string& p) {
-  detail::check_keys(j, {"cx", "cy", "theta", "half_length", "half_width"}, src, p);
+  check_keys(j, {"cx", "cy", "theta", "half_length", "half_width"}, src, p);
   Rect r;
   r.cx = as_number(require(j, "cx", src, p), src, p + ".cx");
   r.cy = as_number(require(j, "cy", src, p), src, p + ".cy");
@@ -36,7 +31,7 @@ Rect parse_rect(const json& j, const std::string& src, const std::string& p) {
 }
 
 Bounds parse_bounds(const json& j, const std::string& src, const std::string& p) {
-  detail::check_keys(j, {"xmin", "ymin", "xmax", "ymax"}, src, p);
+  check_keys(j, {"xmin", "ymin", "xmax", "ymax"}, src, p);
   Bounds b;
   b.xmin = as_number(require(j, "xmin", src, p), src, p + ".xmin");
   b.ymin = as_number(require(j, "ymin", src, p), src, p + ".ymin");
@@ -48,7 +43,7 @@ Bounds parse_bounds(const json& j, const std::string& src, const std::string& p)
 }
 
 CarState parse_state(const json& j, const std::string& src, const std::string& p) {
-  detail::check_keys(j, {"x", "y", "theta", "v", "gamma"}, src, p);
+  check_keys(j, {"x", "y", "theta", "v", "gamma"}, src, p);
   CarState s;
   s.x = as_number(require(j, "x", src, p), src, p + ".x");
   s.y = as_number(require(j, "y", src, p), src, p + ".y");
@@ -68,7 +63,7 @@ std::vector<Task> parse_split(const json& splits, const char* name, const Datase
   for (std::size_t i = 0; i < arr.size(); ++i) {
     const std::string p = sp + "[" + std::to_string(i) + "]";
     const json& t = arr[i];
-    detail::check_keys(t, {"map", "start", "goal"}, src, p);
+    check_keys(t, {"map", "start", "goal"}, src, p);
     Task task;
     task.map = as_int(require(t, "map", src, p), src, p + ".map");
     if (task.map < 0 || task.map >= static_cast<int>(d.maps.size()))
@@ -104,7 +99,7 @@ Split parse_split(const std::string& s) {
 }
 
 Dataset dataset_from_json(const json& j, const std::string& src, const VehicleConfig& vehicle) {
-  detail::check_keys(j, {"format", "format_version", "name", "version", "provenance", "maps", "splits"},
+  check_keys(j, {"format", "format_version", "name", "version", "provenance", "maps", "splits"},
                      src, "");
   if (as_string(require(j, "format", src, ""), src, "format") != kFormatName)
     json_fail(src, "format", std::string("expected \"") + kFormatName + "\"");
@@ -123,7 +118,7 @@ Dataset dataset_from_json(const json& j, const std::string& src, const VehicleCo
   if (!maps.is_array() || maps.empty()) json_fail(src, "maps", "expected a non-empty array of maps");
   for (std::size_t m = 0; m < maps.size(); ++m) {
     const std::string p = "maps[" + std::to_string(m) + "]";
-    detail::check_keys(maps[m], {"obstacles", "bounds"}, src, p);
+    check_keys(maps[m], {"obstacles", "bounds"}, src, p);
     Map map;
     const json& obs = require(maps[m], "obstacles", src, p);
     if (!obs.is_array()) json_fail(src, p + ".obstacles", "expected an array of rectangles");
@@ -134,7 +129,7 @@ Dataset dataset_from_json(const json& j, const std::string& src, const VehicleCo
     d.maps.push_back(std::move(map));
   }
   const json& splits = require(j, "splits", src, "");
-  detail::check_keys(splits, {"train", "val"}, src, "splits");
+  check_keys(splits, {"train", "val"}, src, "splits");
   d.train = parse_split(splits, "train", d, vehicle, src);
   d.val = parse_split(splits, "val", d, vehicle, src);
   if (d.train.empty()) json_fail(src, "splits.train", "empty split: a dataset needs training tasks");
@@ -142,15 +137,7 @@ Dataset dataset_from_json(const json& j, const std::string& src, const VehicleCo
 }
 
 Dataset load_dataset(const std::string& path, const VehicleConfig& vehicle) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open dataset");
-  json j;
-  try {
-    j = json::parse(in);
-  } catch (const json::exception& e) {
-    throw std::runtime_error(path + ": invalid JSON: " + e.what());
-  }
-  return dataset_from_json(j, path, vehicle);
+  return dataset_from_json(read_json_file(path, "dataset"), path, vehicle);
 }
 
 std::string dataset_to_string(const Dataset& d) {
@@ -186,24 +173,6 @@ std::string dataset_to_string(const Dataset& d) {
   }
   o << "  }\n}\n";
   return o.str();
-}
-
-void write_file_atomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot write (temporary " + tmp + ")");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename the temporary file into place");
-  }
 }
 
 void save_dataset(const Dataset& d, const std::string& path) { write_file_atomic(path, dataset_to_string(d)); }

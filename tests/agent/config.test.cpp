@@ -7,6 +7,7 @@
 #include "navenv/agent/config.hpp"
 
 using namespace navenv::agent;
+using navenv::read_json_file;
 
 TEST_CASE("an empty object gives the defaults, and to_json round-trips", "[config]") {
   const auto c = agent_config_from_json(nlohmann::json::object(), "x.json");

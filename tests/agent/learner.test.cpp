@@ -9,6 +9,8 @@
 #include "synthetic.hpp"
 
 using namespace navenv::agent;
+using navenv::read_json_file;
+using navenv::write_json_atomic;
 
 namespace {
 Learner make(const AgentConfig& c) { return Learner(c, SyntheticEnv::obs_dim, {-2.0f}, {2.0f}); }

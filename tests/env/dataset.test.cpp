@@ -45,9 +45,9 @@ TEST_CASE("a valid dataset loads and round-trips through its canonical text") {
 
 TEST_CASE("each kind of bad field gives its message") {
   json j = base();
-  SECTION("missing field") {
+  SECTION("missing key") {
     j["splits"]["train"][2]["goal"].erase("theta");
-    CHECK(load_error(j) == "bad.json: splits.train[2].goal.theta: missing field");
+    CHECK(load_error(j) == "bad.json: splits.train[2].goal.theta: missing key");
   }
   SECTION("wrong type") {
     j["maps"][0]["obstacles"][1]["cx"] = "28";
@@ -69,9 +69,9 @@ TEST_CASE("each kind of bad field gives its message") {
     j["splits"]["train"][0]["map"] = 3;
     CHECK(load_error(j) == "bad.json: splits.train[0].map: unknown map index 3 (dataset has 1 maps)");
   }
-  SECTION("unknown field") {
+  SECTION("unknown key") {
     j["splits"]["train"][0]["speed"] = 1;
-    CHECK(load_error(j) == "bad.json: splits.train[0].speed: unknown field");
+    CHECK(load_error(j) == "bad.json: splits.train[0].speed: unknown key");
   }
   SECTION("bad extent") {
     j["maps"][0]["obstacles"][0]["half_width"] = 0;

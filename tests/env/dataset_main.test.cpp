@@ -85,7 +85,7 @@ TEST_CASE("navenv-dataset: bad input exits 1, usage errors exit 2, nothing half-
   const Run bad = run("navenv-dataset validate " + tmp / "bad.json");
   CHECK(bad.code == 1);
   CHECK_THAT(bad.out, Catch::Contains("navenv-dataset: error: " + tmp / "bad.json") &&
-                          Catch::Contains("name: missing field"));
+                          Catch::Contains("name: missing key"));
   CHECK(run("navenv-dataset info " + tmp / "missing.json").code == 1);
   CHECK(run("navenv-dataset import-polamp " + tmp.path.string() + " -o " + tmp / "x.json").code == 1);
   CHECK_FALSE(fs::exists(tmp / "x.json"));

@@ -5,7 +5,8 @@
 /// base64 of little-endian float32/float64 (exact and small). A full checkpoint also holds the
 /// critics, the Adam states, the multiplier state, the reward scaler and the step counters; a
 /// policy file (agent/policies/) holds the actor, log-std and observation normaliser only.
-/// Files are written to a temporary name and renamed: never half-written.
+/// Files are read and written with navenv/util/json_file.hpp (read_json_file,
+/// write_json_atomic: a temporary name renamed into place, never half-written).
 
 #include <memory>
 #include <string>
@@ -15,6 +16,7 @@
 #include "navenv/agent/config.hpp"
 #include "navenv/agent/learner.hpp"
 #include "navenv/agent/policy.hpp"
+#include "navenv/util/json_file.hpp"
 
 namespace navenv::agent {
 
@@ -26,9 +28,6 @@ inline constexpr const char* kCheckpointFormat = "navenv-agent-checkpoint";
 nlohmann::json checkpoint_to_json(const Learner& l, const nlohmann::json& meta = nlohmann::json::object());
 /// The policy only (enough for navenv-eval).
 nlohmann::json policy_to_json(const Learner& l, const nlohmann::json& meta = nlohmann::json::object());
-/// Writes JSON atomically (temp file + rename); throws std::runtime_error naming the path.
-void write_json_atomic(const nlohmann::json& j, const std::string& path);
-
 /// Restores a full checkpoint into `l` (built from the same config sizes and env). Throws
 /// std::runtime_error naming `source` and what does not match (format, version, sizes).
 void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& source);
@@ -43,7 +42,5 @@ struct LoadedPolicy {
 };
 /// Reads either kind of file; max_batch sizes the policy's workspace.
 LoadedPolicy load_policy(const std::string& path, int max_batch);
-/// Reads a JSON file; throws std::runtime_error naming the path on I/O or parse errors.
-nlohmann::json read_json_file(const std::string& path);
 
 }  // namespace navenv::agent

@@ -68,11 +68,8 @@ Dataset dataset_from_json(const nlohmann::json& j, const std::string& source,
 Dataset load_dataset(const std::string& path, const VehicleConfig& vehicle = {});
 /// The canonical text of a dataset: deterministic bytes, one task per line.
 std::string dataset_to_string(const Dataset& d);
-/// Writes dataset_to_string atomically (temp file + rename): no half-written file.
+/// Writes dataset_to_string with write_file_atomic (navenv/util/atomic_file.hpp).
 void save_dataset(const Dataset& d, const std::string& path);
-/// Writes `text` to `path` atomically (temporary file + rename); throws std::runtime_error
-/// naming the path. Used for every file the tools write.
-void write_file_atomic(const std::string& path, const std::string& text);
 /// FNV-1a 64 of dataset_to_string, as 16 hex digits (identifies a dataset in the protocol).
 std::string dataset_hash(const Dataset& d);
 

@@ -1,0 +1,84 @@
+// Strict JSON files: errors name the file and the field path, one wording for unknown and
+// missing keys; write_json_atomic writes dump() and a newline.
+#include <catch2/catch.hpp>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "navenv/util/json_file.hpp"
+
+namespace fs = std::filesystem;
+using namespace navenv;
+using nlohmann::json;
+
+namespace {
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+}  // namespace
+
+TEST_CASE("read_json_file and write_json_atomic") {
+  const fs::path dir =
+      fs::temp_directory_path() / ("navenv-test-json-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string p = (dir / "c.json").string();
+  const json j = {{"b", {1, 2.5, "x"}}, {"a", nullptr}};
+  write_json_atomic(j, p);
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  CHECK(ss.str() == j.dump() + "\n");
+  CHECK(read_json_file(p) == j);
+
+  const std::string missing = (dir / "none.json").string();
+  CHECK(error_of([&] { read_json_file(missing); }) == missing + ": cannot open");
+  CHECK(error_of([&] { read_json_file(missing, "dataset"); }) == missing + ": cannot open dataset");
+  std::ofstream(p) << "{ not json";
+  CHECK_THAT(error_of([&] { read_json_file(p); }), Catch::StartsWith(p + ": invalid JSON: "));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("unknown and missing keys name the file and the key path") {
+  const json j = json::parse(R"({"maps": [{"obstacles": [], "speed": 1}], "name": "n"})");
+  CHECK(error_of([&] { check_keys(j, {"maps"}, "f.json", ""); }) == "f.json: name: unknown key");
+  CHECK_NOTHROW(check_keys(j, {"maps", "name"}, "f.json", ""));
+  CHECK(error_of([&] { check_keys(j["maps"][0], {"obstacles"}, "f.json", "maps[0]"); }) ==
+        "f.json: maps[0].speed: unknown key");
+  static constexpr std::string_view kAllowed[] = {"maps"};
+  CHECK(error_of([&] { check_keys(j, kAllowed, "f.json", ""); }) == "f.json: name: unknown key");
+  CHECK(error_of([&] { check_keys(json::array(), {"a"}, "f.json", ""); }) ==
+        "f.json: (top level): expected an object");
+
+  CHECK(&require(j, "name", "f.json", "") == &j["name"]);
+  CHECK(error_of([&] { require(j, "splits", "f.json", ""); }) == "f.json: splits: missing key");
+  CHECK(error_of([&] { require(j["maps"][0], "bounds", "f.json", "maps[0]"); }) ==
+        "f.json: maps[0].bounds: missing key");
+  CHECK(error_of([&] { require(j["maps"], "x", "f.json", "maps"); }) ==
+        "f.json: maps: expected an object");
+}
+
+TEST_CASE("typed values") {
+  CHECK(as_number(json(2.5), "s", "p") == 2.5);
+  CHECK(as_number(json(3), "s", "p") == 3.0);
+  CHECK(error_of([] { as_number(json("2"), "s", "a.b"); }) ==
+        "s: a.b: expected a number, got string");
+  CHECK(as_int(json(-7), "s", "p") == -7);
+  CHECK(error_of([] { as_int(json(1.5), "s", "p"); }) == "s: p: expected an integer, got number");
+  CHECK(error_of([] { as_int(json(1LL << 40), "s", "p"); }) == "s: p: integer out of range");
+  CHECK(as_string(json("x"), "s", "p") == "x");
+  CHECK(error_of([] { as_string(json(1), "s", "p"); }) == "s: p: expected a string, got number");
+  CHECK(error_of([] { json_fail("s", "p", "what"); }) == "s: p: what");
+}

@@ -1,0 +1,42 @@
+#pragma once
+/// @file json_file.hpp
+/// Strict JSON at the edge: reading and atomically writing JSON files, and the helpers that
+/// parse fields with errors of one form, "<source>: <field path>: <what>", e.g.
+/// "c.json: reward.w_gaol: unknown key" or "d.json: splits.train[2].goal.theta: missing key".
+
+#include <initializer_list>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace navenv {
+
+/// Reads and parses a JSON file. Throws std::runtime_error "<path>: cannot open[ <what>]" or
+/// "<path>: invalid JSON: ..."; `what` says what the file was meant to be ("dataset").
+nlohmann::json read_json_file(const std::string& path, const std::string& what = "");
+/// Writes j.dump() and a newline with write_file_atomic (navenv/util/atomic_file.hpp).
+void write_json_atomic(const nlohmann::json& j, const std::string& path);
+
+/// Throws std::runtime_error "<source>: <path>: <what>".
+[[noreturn]] void json_fail(const std::string& source, const std::string& path,
+                            const std::string& what);
+/// obj[key]; "missing key" when absent, "expected an object" when `obj` is not one. `path` is
+/// the field path of `obj` ("" at the top level).
+const nlohmann::json& require(const nlohmann::json& obj, const char* key,
+                              const std::string& source, const std::string& path);
+/// Refuses keys outside `allowed` ("unknown key"): a typo must not silently fall back to a
+/// default. Also throws when `obj` is not an object.
+void check_keys(const nlohmann::json& obj, std::span<const std::string_view> allowed,
+                const std::string& source, const std::string& path);
+void check_keys(const nlohmann::json& obj, std::initializer_list<std::string_view> allowed,
+                const std::string& source, const std::string& path);
+
+/// A finite number; `path` is the value's own field path.
+double as_number(const nlohmann::json& v, const std::string& source, const std::string& path);
+/// An integer that fits an int.
+int as_int(const nlohmann::json& v, const std::string& source, const std::string& path);
+std::string as_string(const nlohmann::json& v, const std::string& source, const std::string& path);
+
+}  // namespace navenv
