@@ -11,7 +11,7 @@ add_library(navenv::protocol ALIAS navenv_protocol)
 target_include_directories(navenv_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navenv_protocol
   PUBLIC nlohmann_json::nlohmann_json Boost::headers Threads::Threads
-  PRIVATE navenv::options)
+  PRIVATE navenv::util navenv::options)
 # Boost.Interprocess uses shm_open (librt on older glibc).
 find_library(NAVENV_LIBRT rt)
 if(NAVENV_LIBRT)

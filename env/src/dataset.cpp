@@ -7,6 +7,7 @@
 
 #include "navenv/env/scenario.hpp"
 #include "navenv/util/atomic_file.hpp"
+#include "navenv/util/fnv1a.hpp"
 #include "navenv/util/json_file.hpp"
 
 namespace navenv {
@@ -178,11 +179,7 @@ std::string dataset_to_string(const Dataset& d) {
 void save_dataset(const Dataset& d, const std::string& path) { write_file_atomic(path, dataset_to_string(d)); }
 
 std::string dataset_hash(const Dataset& d) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : dataset_to_string(d)) {
-    h ^= c;
-    h *= 0x100000001b3ULL;
-  }
+  const std::uint64_t h = fnv1a64(dataset_to_string(d));
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
   return buf;

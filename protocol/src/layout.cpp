@@ -4,6 +4,7 @@
 #include <string>
 
 #include "navenv/protocol/slots.hpp"
+#include "navenv/util/fnv1a.hpp"
 
 namespace navenv::protocol {
 
@@ -18,24 +19,12 @@ const char* field_type_name(FieldType t) {
 
 namespace {
 
-struct Fnv {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  void bytes(const void* p, std::size_t n) {
-    const auto* c = static_cast<const unsigned char*>(p);
-    for (std::size_t i = 0; i < n; ++i) {
-      h ^= c[i];
-      h *= 0x100000001b3ULL;
-    }
-  }
-  void num(std::uint64_t v) { bytes(&v, sizeof v); }
-};
-
 std::uint64_t align_up(std::uint64_t v) { return (v + kCacheLine - 1) / kCacheLine * kCacheLine; }
 
 }  // namespace
 
 std::uint64_t layout_hash() {
-  Fnv f;
+  Fnv1a f;
   for (std::uint64_t v :
        {std::uint64_t(sizeof(StablePrefix)), std::uint64_t(sizeof(Header)),
         std::uint64_t(offsetof(Header, total_bytes)), std::uint64_t(offsetof(Header, spec_offset)),

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "navenv/env/vector_env.hpp"
+#include "navenv/util/fnv1a.hpp"
 #include "scenes.hpp"
 
 using namespace navenv;
@@ -27,12 +28,8 @@ std::vector<float> action_table(int steps, int envs) {
   return a;
 }
 
-struct Hasher {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  void add(const void* p, std::size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 0x100000001b3ULL;
-  }
+struct Hasher : Fnv1a {
+  void add(const void* p, std::size_t n) { bytes(p, n); }
   template <class T>
   void add(const std::vector<T>& v, std::size_t first, std::size_t count, std::size_t width = 1) {
     add(v.data() + first * width, count * width * sizeof(T));
