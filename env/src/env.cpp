@@ -6,6 +6,8 @@
 #include <cstring>
 #include <limits>
 
+#include "navenv/util/angle.hpp"
+
 namespace navenv {
 namespace {
 
@@ -65,13 +67,6 @@ const char* outcome_name(Outcome o) {
     case Outcome::none: break;
   }
   return "none";
-}
-
-double wrap_angle(double a) {
-  if (a > -kPi && a <= kPi) return a;
-  double r = std::fmod(a + kPi, 2.0 * kPi);
-  if (r <= 0.0) r += 2.0 * kPi;
-  return r - kPi;
 }
 
 CarState integrate(const VehicleConfig& v, const CarState& s, double a_raw, double omega_raw,

@@ -8,6 +8,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "navenv/util/angle.hpp"
+
 namespace navenv {
 
 struct Obstacle {
@@ -76,12 +78,6 @@ double cull_atan2(double y, double x) {
   if (ay > ax) r = 0.5 * kPi - r;
   if (x < 0.0) r = kPi - r;
   return y < 0.0 ? -r : r;
-}
-
-double wrap_pi(double a) {
-  while (a > kPi) a -= 2.0 * kPi;
-  while (a <= -kPi) a += 2.0 * kPi;
-  return a;
 }
 
 bool outside_bounds(const Bounds& b, const b2AABB& car) {
@@ -254,11 +250,13 @@ double Scenario::cast_lidar(int map, const BodyPose& pose, float* ranges, int* s
       const double base = cull_atan2(o.cy - pose.cy, o.cx - pose.cx);
       double lo = 0.0, hi = 0.0;
       for (int q = 0; q < 4; ++q) {
-        const double rel = wrap_pi(cull_atan2(o.corner_y[q] - pose.cy, o.corner_x[q] - pose.cx) - base);
+        const double rel =
+            wrap_angle_near(cull_atan2(o.corner_y[q] - pose.cy, o.corner_x[q] - pose.cx) - base);
         lo = std::min(lo, rel);
         hi = std::max(hi, rel);
       }
-      const double a0 = wrap_pi(base - pose.theta) + lo, a1 = wrap_pi(base - pose.theta) + hi;
+      const double a0 = wrap_angle_near(base - pose.theta) + lo,
+                   a1 = wrap_angle_near(base - pose.theta) + hi;
       k_first = static_cast<int>(std::floor(a0 / ray_step)) - 1;
       count = std::min(n, static_cast<int>(std::ceil(a1 / ray_step)) + 1 - k_first + 1);
     }

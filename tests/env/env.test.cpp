@@ -68,10 +68,6 @@ TEST_CASE("kinematic bicycle: hand-computed steps") {
     const CarState n = integrate(v, s, 0.0, 0.0, &a, &w, &os, &ost);
     const double raw = kPi - 1e-4 + 2.0 / 2.5 * std::tan(0.5) * 0.1;
     CHECK_THAT(n.theta, WithinAbs(raw - 2 * kPi, 1e-12));
-    CHECK(wrap_angle(kPi) == kPi);
-    CHECK(wrap_angle(-kPi) == kPi);
-    CHECK_THAT(wrap_angle(3 * kPi + 0.5), WithinAbs(-kPi + 0.5, 1e-12));
-    CHECK_THAT(wrap_angle(-0.5 - 4 * kPi), WithinAbs(-0.5, 1e-12));
   }
 }
 

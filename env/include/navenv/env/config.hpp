@@ -9,9 +9,9 @@
 
 #include <nlohmann/json_fwd.hpp>
 
-namespace navenv {
+#include "navenv/util/angle.hpp"
 
-inline constexpr double kPi = 3.14159265358979323846;
+namespace navenv {
 
 /// Kinematic bicycle (spec section 1).
 struct VehicleConfig {

@@ -43,9 +43,6 @@ struct StepResult {
 CarState integrate(const VehicleConfig& v, const CarState& s, double a_raw, double omega_raw,
                    double* a_clipped, double* omega_clipped, bool* over_speed, bool* over_steer);
 
-/// Wraps an angle to (-pi, pi].
-double wrap_angle(double a);
-
 /// Places the car at `task` of `split`, clears the episode and writes the first observation
 /// (obs_dim floats) to `obs`. Returns min_clearance at the start pose.
 double reset_env(const Scenario& sc, EnvState& st, Split split, int task, float* obs);
