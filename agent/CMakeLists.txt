@@ -1,5 +1,5 @@
 # navenv::agent - the learner (PPO / Lagrangian PPO on Eigen). It depends on neither env/ nor
-# protocol/ (only the header-only navenv::Rng is shared); the apps below link those.
+# protocol/, only on navenv::util (Rng, JSON files); the apps below link those.
 add_library(navenv_agent
   src/config.cpp
   src/mlp.cpp
@@ -12,10 +12,9 @@ add_library(navenv_agent
   src/checkpoint.cpp
 )
 add_library(navenv::agent ALIAS navenv_agent)
-target_include_directories(navenv_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-  # navenv/env/rng.hpp only: header-only, no link dependency on navenv::env.
-  ${CMAKE_CURRENT_SOURCE_DIR}/../env/include)
-# util is PUBLIC: checkpoint.hpp includes its json_file.hpp.
+target_include_directories(navenv_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# util is PUBLIC: our headers include its rng.hpp (mlp.hpp, learner.hpp) and json_file.hpp
+# (checkpoint.hpp).
 target_link_libraries(navenv_agent PUBLIC navenv::util Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE navenv::options)
 # No fused multiply-add contraction: a sample's log-prob must be bit-identical whether computed

@@ -12,7 +12,7 @@ add_library(navenv_env
 )
 add_library(navenv::env ALIAS navenv_env)
 target_include_directories(navenv_env PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-# util is PUBLIC: the env tools include its headers too.
+# util is PUBLIC: config.hpp (kPi) and vector_env.hpp (Rng) include its headers.
 target_link_libraries(navenv_env PUBLIC navenv::util nlohmann_json::nlohmann_json
   PRIVATE box2d::box2d navenv::options)
 

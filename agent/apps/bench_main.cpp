@@ -13,7 +13,7 @@
 
 #include "navenv/agent/checkpoint.hpp"
 #include "navenv/agent/learner.hpp"
-#include "navenv/env/rng.hpp"
+#include "navenv/util/rng.hpp"
 
 using namespace navenv::agent;
 using Clock = std::chrono::steady_clock;

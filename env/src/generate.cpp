@@ -5,8 +5,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "navenv/env/rng.hpp"
 #include "navenv/env/scenario.hpp"
+#include "navenv/util/rng.hpp"
 
 namespace navenv {
 

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "navenv/agent/losses.hpp"
-#include "navenv/env/rng.hpp"
+#include "navenv/util/rng.hpp"
 
 using namespace navenv::agent;
 

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "navenv/agent/learner.hpp"
-#include "navenv/env/rng.hpp"
+#include "navenv/util/rng.hpp"
 
 struct SyntheticEnv {
   static constexpr int obs_dim = 3, episode = 5;

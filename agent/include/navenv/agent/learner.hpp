@@ -25,7 +25,7 @@
 #include "navenv/agent/mlp.hpp"
 #include "navenv/agent/normalizer.hpp"
 #include "navenv/agent/policy.hpp"
-#include "navenv/env/rng.hpp"
+#include "navenv/util/rng.hpp"
 
 namespace navenv::agent {
 

@@ -12,7 +12,7 @@
 
 #include <Eigen/Core>
 
-#include "navenv/env/rng.hpp"
+#include "navenv/util/rng.hpp"
 
 namespace navenv::agent {
 

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "navenv/env/env.hpp"
-#include "navenv/env/rng.hpp"
+#include "navenv/util/rng.hpp"
 
 namespace navenv {
 
