@@ -213,8 +213,6 @@ Scenario::Scenario(Dataset dataset, EnvConfig config)
 
 Scenario::~Scenario() = default;
 
-const b2World& Scenario::world(int map) const { return *maps_.at(map)->world; }
-
 double Scenario::cast_lidar(int map, const BodyPose& pose, float* ranges, int* scratch) const {
   const MapGeometry& g = *maps_[static_cast<std::size_t>(map)];
   const int n = config_.lidar.n_rays;

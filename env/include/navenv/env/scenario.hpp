@@ -11,9 +11,6 @@
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
 
-class b2World;
-class b2Fixture;
-
 namespace navenv {
 
 /// A pose of the car body: centre of the rectangle and heading.
@@ -58,9 +55,6 @@ class Scenario {
   /// True when the car rectangle at `pose` overlaps an obstacle of `map` (b2TestOverlap) or
   /// leaves the map's bounds.
   bool collides(int map, const BodyPose& pose, int* scratch) const;
-
-  /// The Box2D world of a map (read-only; for tools and tests).
-  const b2World& world(int map) const;
 
  private:
   Dataset dataset_;
