@@ -6,12 +6,12 @@ import sys
 
 
 def tool(build, name):
-    """A program of the build: build/bin (the top-level layout) or its subdirectory."""
-    for d in ("bin", "agent", "env", "protocol", ""):
-        path = os.path.join(build, d, name)
-        if os.path.isfile(path) and os.access(path, os.X_OK):
-            return path
-    sys.exit(f"{os.path.basename(sys.argv[0])}: {name} not found under {build} (build it first)")
+    """A program of the build: every program is in <build>/bin."""
+    path = os.path.join(build, "bin", name)
+    if os.path.isfile(path) and os.access(path, os.X_OK):
+        return path
+    sys.exit(f"{os.path.basename(sys.argv[0])}: {name} not found in {os.path.dirname(path)} "
+             "(build it first)")
 
 
 def evaluate(build, policy, dataset, split="val"):

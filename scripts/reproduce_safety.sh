@@ -9,7 +9,6 @@ case "${1:-}" in -h|--help) sed -n '2,5p' "$0"; exit 0 ;; esac
 build=${1:-build/release}
 runs=${2:-runs}
 bin=$build/bin
-[ -x "$bin/navenv-train" ] || bin=$build/agent
 for p in navenv-train navenv-eval; do
   [ -x "$bin/$p" ] || { echo "reproduce_safety.sh: $p not found in $build/bin (cmake --preset release && cmake --build --preset release)" >&2; exit 1; }
 done

@@ -17,7 +17,7 @@ test "$(wc -l < "$tmp/a/metrics.csv")" -eq 4  # header + 3 iterations
 for f in config.json env_config.json checkpoint.json policy.json checkpoints/iter_000003.json; do
   test -s "$tmp/a/$f" || { echo "missing $f"; exit 1; }
 done
-if [ -x "$bin/navenv-server" ] || [ -x "$bin/../protocol/navenv-server" ]; then
+if [ -x "$bin/navenv-server" ]; then
   "$bin/navenv-train" --config "$tmp/tiny.json" --spawn-server --dataset "$src/datasets/safety.json" --out "$tmp/b" --quiet
   # All but the timing columns (wall time, steps/s, rollout/update seconds, update samples/s).
   cols=1,2,8-25
