@@ -36,14 +36,15 @@ endif()
 # Where the shared reference data lives (tests read ../shared/polamp through the importer).
 set(NAVENV_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder beside the repo")
 
+# Dependency order: util <- env <- protocol <- agent.
 add_subdirectory(util)
 add_subdirectory(env)
 option(NAVENV_BUILD_PROTOCOL "Build protocol/ (server, client)" ON)
 option(NAVENV_BUILD_AGENT "Build agent/ (learner)" ON)
-if(NAVENV_BUILD_PROTOCOL AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/protocol/CMakeLists.txt)
+if(NAVENV_BUILD_PROTOCOL)
   add_subdirectory(protocol)
 endif()
-if(NAVENV_BUILD_AGENT AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/agent/CMakeLists.txt)
+if(NAVENV_BUILD_AGENT)
   add_subdirectory(agent)
 endif()
 

@@ -119,7 +119,7 @@ void prepare_run_folder(const fs::path& out, const EnvConfig& env_cfg) {
 struct EnvSource {
   std::string mode;  // "in-process", "server" or "spawn-server"
   std::unique_ptr<Scenario> scenario;
-  util::ChildProcess server;
+  ChildProcess server;
   std::unique_ptr<apps::EnvStepper> stepper;
 
   void close() {
@@ -142,7 +142,7 @@ std::string find_server_binary(const std::string& given) {
 }
 
 /// Connects to the spawned server, retrying while it starts and failing fast if it died.
-std::unique_ptr<apps::EnvStepper> connect_child(util::ChildProcess& child, const std::string& name,
+std::unique_ptr<apps::EnvStepper> connect_child(ChildProcess& child, const std::string& name,
                                              const fs::path& log) {
   const auto t0 = Clock::now();
   while (true) {
@@ -190,10 +190,10 @@ void spawn_server(const Options& o, const AgentConfig& cfg, const fs::path& out,
     const int ncpu = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
     args.insert(args.end(), {"--cpu", std::to_string((o.cpu + 1) % ncpu)});
   }
-  util::SpawnOptions so;
+  SpawnOptions so;
   so.log_file = (out / "server.log").string();
   so.own_process_group = true;  // the terminal's Ctrl-C reaches only us; we stop the server
-  s.server = util::ChildProcess::spawn(bin, args, so);
+  s.server = ChildProcess::spawn(bin, args, so);
   s.stepper = connect_child(s.server, name, out / "server.log");
 }
 

@@ -7,8 +7,8 @@
 
 #include "navenv/env/env.hpp"
 #include "navenv/env/polamp_import.hpp"
-#include "navenv/env/rng.hpp"
 #include "navenv/env/scenario.hpp"
+#include "navenv/util/rng.hpp"
 
 namespace navenv {
 

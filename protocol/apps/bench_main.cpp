@@ -171,20 +171,20 @@ class ServerProcess {
  public:
   ServerProcess(const std::string& name, std::vector<std::string> args)
       : name_(name),
-        child_(navenv::util::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()})) {}
+        child_(navenv::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()})) {}
   ~ServerProcess() {
     if (child_.running()) stop();
   }
   int pid() const { return static_cast<int>(child_.pid()); }
   int stop() {
-    const navenv::util::ExitStatus s = child_.stop(std::chrono::seconds(5));
+    const navenv::ExitStatus s = child_.stop(std::chrono::seconds(5));
     if (s.signaled() && s.signal() == SIGKILL) proto::Segment::remove(name_);  // it could not
     return s.code();
   }
 
  private:
   std::string name_;
-  navenv::util::ChildProcess child_;
+  navenv::ChildProcess child_;
 };
 
 int run_shm_bench(const ShmBenchOptions& o) {

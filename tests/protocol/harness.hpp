@@ -29,7 +29,7 @@ inline bool shm_exists(const std::string& name) {
 
 /// A pid that surely belongs to no process any more: a child that exited and was reaped.
 inline int dead_pid() {
-  navenv::util::ChildProcess child = navenv::util::ChildProcess::spawn("/bin/true", {});
+  navenv::ChildProcess child = navenv::ChildProcess::spawn("/bin/true", {});
   child.wait();
   return static_cast<int>(child.pid());
 }

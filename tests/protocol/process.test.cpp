@@ -39,10 +39,10 @@ class Proc {
   explicit Proc(std::vector<std::string> args) {
     static int counter = 0;
     log_ = "/tmp/navenv-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".log";
-    navenv::util::SpawnOptions so;
+    navenv::SpawnOptions so;
     so.log_file = log_;
     so.truncate_log = true;
-    child_ = navenv::util::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()}, so);
+    child_ = navenv::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()}, so);
   }
   ~Proc() { std::remove(log_.c_str()); }
   int pid() const { return static_cast<int>(child_.pid()); }
@@ -70,7 +70,7 @@ class Proc {
 
  private:
   std::string log_;
-  navenv::util::ChildProcess child_;
+  navenv::ChildProcess child_;
 };
 
 /// Removes the segment whatever happens (a killed server cannot).

@@ -90,7 +90,7 @@ TEST_CASE("process liveness uses the start time against pid reuse", "[wait]") {
 }
 
 TEST_CASE("a killed child that is not yet reaped counts as dead", "[wait]") {
-  navenv::util::ChildProcess child = navenv::util::ChildProcess::spawn("/bin/sleep", {"100"});
+  navenv::ChildProcess child = navenv::ChildProcess::spawn("/bin/sleep", {"100"});
   const pid_t pid = child.pid();
   const std::uint64_t start = process_start_time(pid);
   CHECK(process_alive(pid, start));

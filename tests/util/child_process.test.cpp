@@ -15,9 +15,9 @@
 
 #include "navenv/util/child_process.hpp"
 
-using navenv::util::ChildProcess;
-using navenv::util::ExitStatus;
-using navenv::util::SpawnOptions;
+using navenv::ChildProcess;
+using navenv::ExitStatus;
+using navenv::SpawnOptions;
 using namespace std::chrono_literals;
 
 namespace {

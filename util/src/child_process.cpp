@@ -12,7 +12,7 @@
 #include <system_error>
 #include <thread>
 
-namespace navenv::util {
+namespace navenv {
 
 bool ExitStatus::exited() const { return WIFEXITED(wait_status); }
 int ExitStatus::exit_status() const { return WEXITSTATUS(wait_status); }
@@ -164,4 +164,4 @@ ExitStatus ChildProcess::stop(std::chrono::milliseconds timeout) {
   return wait();
 }
 
-}  // namespace navenv::util
+}  // namespace navenv

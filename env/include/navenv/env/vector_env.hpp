@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "navenv/env/env.hpp"
-#include "navenv/env/rng.hpp"
 #include "navenv/env/step_fields.hpp"
+#include "navenv/util/rng.hpp"
 
 namespace navenv {
 

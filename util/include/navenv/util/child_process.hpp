@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace navenv::util {
+namespace navenv {
 
 /// How a child ended: the status waitpid() reported.
 struct ExitStatus {
@@ -82,4 +82,4 @@ class ChildProcess {
   std::optional<ExitStatus> status_;  // set once reaped
 };
 
-}  // namespace navenv::util
+}  // namespace navenv
