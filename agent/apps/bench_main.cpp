@@ -24,16 +24,23 @@ double median(std::vector<double> v) {
   const std::size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
-double secs(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double secs(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"navenv-agent-bench: learner update and inference speed (JSON on stdout)"};
   std::string config_path;
   int repeats = 5, obs_dim = 49;
-  app.add_option("--config", config_path, "agent config JSON (default: the built-in defaults)")->check(CLI::ExistingFile);
-  app.add_option("--repeats", repeats, "updates to time (median reported)")->check(CLI::Range(1, 1000))->capture_default_str();
-  app.add_option("--obs-dim", obs_dim, "observation size")->check(CLI::Range(1, 100000))->capture_default_str();
+  app.add_option("--config", config_path, "agent config JSON (default: the built-in defaults)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--repeats", repeats, "updates to time (median reported)")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  app.add_option("--obs-dim", obs_dim, "observation size")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
     AgentConfig cfg;
@@ -46,8 +53,9 @@ int main(int argc, char** argv) {
     Learner l(cfg, obs_dim, {-5.0f, -0.2617994f}, {5.0f, 0.2617994f});
     const int N = cfg.num_envs, G = cfg.groups, g = N / G, T = cfg.rollout_steps;
     navenv::Rng rng(1);
-    std::vector<float> obs(static_cast<std::size_t>(N) * obs_dim), act(static_cast<std::size_t>(N) * 2),
-        rew(static_cast<std::size_t>(N)), cost(static_cast<std::size_t>(N));
+    std::vector<float> obs(static_cast<std::size_t>(N) * obs_dim),
+        act(static_cast<std::size_t>(N) * 2), rew(static_cast<std::size_t>(N)),
+        cost(static_cast<std::size_t>(N));
     std::vector<std::uint8_t> term(static_cast<std::size_t>(N)), trunc(static_cast<std::size_t>(N));
     std::vector<double> update_sps, act_us, act_mean_us;
     for (int r = 0; r < repeats + 1; ++r) {  // the first round warms up and is not counted
@@ -62,12 +70,14 @@ int main(int argc, char** argv) {
             trunc[static_cast<std::size_t>(first + i)] = rng.uniform() < 0.004;
           }
           const auto a = Clock::now();
-          l.act(first, g, obs.data() + static_cast<std::ptrdiff_t>(first) * obs_dim, act.data() + 2 * first);
+          l.act(first, g, obs.data() + static_cast<std::ptrdiff_t>(first) * obs_dim,
+                act.data() + 2 * first);
           t_act += secs(a, Clock::now());
-          l.record(first, g, rew.data() + first, cost.data() + first, term.data() + first, trunc.data() + first,
-                   obs.data() + static_cast<std::ptrdiff_t>(first) * obs_dim);
+          l.record(first, g, rew.data() + first, cost.data() + first, term.data() + first,
+                   trunc.data() + first, obs.data() + static_cast<std::ptrdiff_t>(first) * obs_dim);
         }
-      for (int first = 0; first < N; first += g) l.bootstrap(first, g, obs.data() + static_cast<std::ptrdiff_t>(first) * obs_dim);
+      for (int first = 0; first < N; first += g)
+        l.bootstrap(first, g, obs.data() + static_cast<std::ptrdiff_t>(first) * obs_dim);
       const UpdateStats st = l.update(5.0);
       if (r == 0) continue;
       update_sps.push_back(st.samples_per_second);

@@ -7,11 +7,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <memory>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -50,7 +50,8 @@ std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::
     StepResult r;
     r.min_clearance = reset_env(sc, st, split, task, obs.data());
     std::string lines;
-    if (!traj_dir.empty()) lines += trajectory_line(0, st, obs.data(), sc.obs_dim(), r).dump() + "\n";
+    if (!traj_dir.empty())
+      lines += trajectory_line(0, st, obs.data(), sc.obs_dim(), r).dump() + "\n";
     for (int step = 1;; ++step) {
       policy.act_mean(obs.data(), 1, action);
       r = step_env(sc, st, split, action[0], action[1], obs.data());
@@ -62,7 +63,8 @@ std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::
       if (r.terminated || r.truncated) break;
     }
     results.push_back({task, r.outcome, st.elapsed, static_cast<float>(st.episode_return),
-                       static_cast<float>(st.episode_cost), static_cast<float>(st.episode_min_clearance)});
+                       static_cast<float>(st.episode_cost),
+                       static_cast<float>(st.episode_min_clearance)});
     if (!traj_dir.empty()) {
       char name[64];
       std::snprintf(name, sizeof name, "%s_task%03d.jsonl", split_name(split), task);
@@ -75,8 +77,8 @@ std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::
 // A server's envs in task order (env i runs tasks i, i+N, ...): every group steps until each
 // task's first episode has ended. The policy's output does not depend on the batch, so this gives
 // the same results as eval_in_process.
-std::vector<TaskResult> eval_server(apps::EnvStepper& be, const std::string& name, int n, int max_episode_steps,
-                                    agent::Policy& policy) {
+std::vector<TaskResult> eval_server(apps::EnvStepper& be, const std::string& name, int n,
+                                    int max_episode_steps, agent::Policy& policy) {
   std::vector<TaskResult> results(static_cast<std::size_t>(n));
   std::vector<char> seen(static_cast<std::size_t>(n), 0);
   int remaining = n;
@@ -92,22 +94,26 @@ std::vector<TaskResult> eval_server(apps::EnvStepper& be, const std::string& nam
   for (int g = 0; g < G; ++g) act_and_submit(g);
   for (long long group_steps = 0; remaining > 0; ++group_steps) {
     if (group_steps > limit)
-      throw std::runtime_error("server '" + name + "': " + std::to_string(remaining) + " of " + std::to_string(n) +
-                               " tasks had not finished after " + std::to_string(limit) +
-                               " group steps (is its order ordered?)");
+      throw std::runtime_error("server '" + name + "': " + std::to_string(remaining) + " of " +
+                               std::to_string(n) + " tasks had not finished after " +
+                               std::to_string(limit) + " group steps (is its order ordered?)");
     const int g = be.collect();
     const auto& io = be.group(g);
     for (int i = 0; i < io.count; ++i) {
       if (!io.out.terminated[i] && !io.out.truncated[i]) continue;
       const int task = io.out.task_id[i];
       if (task < 0 || task >= n)
-        throw std::runtime_error("server '" + name + "': env " + std::to_string(io.first + i) + " finished task " +
-                                 std::to_string(task) + ", outside the split's " + std::to_string(n) + " tasks");
+        throw std::runtime_error("server '" + name + "': env " + std::to_string(io.first + i) +
+                                 " finished task " + std::to_string(task) +
+                                 ", outside the split's " + std::to_string(n) + " tasks");
       if (seen[static_cast<std::size_t>(task)]) continue;
       seen[static_cast<std::size_t>(task)] = 1;
       --remaining;
-      results[static_cast<std::size_t>(task)] = {task, static_cast<Outcome>(io.out.outcome[i]), io.out.episode_length[i],
-                                                 io.out.episode_return[i], io.out.episode_cost[i],
+      results[static_cast<std::size_t>(task)] = {task,
+                                                 static_cast<Outcome>(io.out.outcome[i]),
+                                                 io.out.episode_length[i],
+                                                 io.out.episode_return[i],
+                                                 io.out.episode_cost[i],
                                                  io.out.episode_min_clearance[i]};
     }
     if (remaining > 0) act_and_submit(g);
@@ -117,14 +123,14 @@ std::vector<TaskResult> eval_server(apps::EnvStepper& be, const std::string& nam
 }
 
 // The server must run the requested split in order, on the same dataset and env as the policy.
-void check_server(const nlohmann::json& spec, const std::string& name, const std::string& split_text,
-                  const std::string& dataset_path, const std::string& policy_path, const agent::LoadedPolicy& lp,
-                  int obs_dim) {
+void check_server(const nlohmann::json& spec, const std::string& name,
+                  const std::string& split_text, const std::string& dataset_path,
+                  const std::string& policy_path, const agent::LoadedPolicy& lp, int obs_dim) {
   const std::string where = "server '" + name + "'";
   const std::string split = spec.at("split").get<std::string>();
   if (split != split_text)
-    throw std::runtime_error(where + " serves the " + split + " split but --split is " + split_text +
-                             " (start it with --split " + split_text + ")");
+    throw std::runtime_error(where + " serves the " + split + " split but --split is " +
+                             split_text + " (start it with --split " + split_text + ")");
   const std::string order = spec.at("order").get<std::string>();
   if (order != "ordered")
     throw std::runtime_error(where + " draws tasks in order '" + order +
@@ -133,41 +139,53 @@ void check_server(const nlohmann::json& spec, const std::string& name, const std
     const auto want = dataset_hash(load_dataset(dataset_path));
     const auto have = spec.at("dataset").at("hash").get<std::string>();
     if (want != have)
-      throw std::runtime_error(where + " serves dataset '" + spec.at("dataset").value("path", "?") + "' (hash " +
-                               have + ") but " + dataset_path + " has hash " + want);
+      throw std::runtime_error(where + " serves dataset '" + spec.at("dataset").value("path", "?") +
+                               "' (hash " + have + ") but " + dataset_path + " has hash " + want);
   }
   if (obs_dim != lp.policy->obs_dim())
-    throw std::runtime_error(policy_path + ": the policy takes obs_dim " + std::to_string(lp.policy->obs_dim()) + " but " +
-                             where + " gives " + std::to_string(obs_dim) + " (frame_stack/n_rays differ)");
+    throw std::runtime_error(policy_path + ": the policy takes obs_dim " +
+                             std::to_string(lp.policy->obs_dim()) + " but " + where + " gives " +
+                             std::to_string(obs_dim) + " (frame_stack/n_rays differ)");
   const ActionBounds b = action_bounds(spec, where);
   for (std::size_t k = 0; k < lp.policy->low.size(); ++k)
     if (k >= b.low.size() || b.low[k] != lp.policy->low[k] || b.high[k] != lp.policy->high[k])
-      throw std::runtime_error(where + ": action bounds differ from the policy's (action " + std::to_string(k) + ")");
+      throw std::runtime_error(where + ": action bounds differ from the policy's (action " +
+                               std::to_string(k) + ")");
   if (lp.meta.contains("env_config") && lp.meta.at("env_config") != spec.at("env_config"))
-    std::fprintf(stderr, "navenv-eval: warning: %s runs an env_config that differs from the policy's\n",
+    std::fprintf(stderr,
+                 "navenv-eval: warning: %s runs an env_config that differs from the policy's\n",
                  where.c_str());
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"navenv-eval: deterministic policy on every task of a split once; SR, CR, timeouts, MMC, cost"};
+  CLI::App app{
+      "navenv-eval: deterministic policy on every task of a split once; SR, CR, timeouts, MMC, "
+      "cost"};
   std::string policy_path, dataset_path, split_text = "val", config_path, traj_dir, server;
   bool as_json = false;
-  app.add_option("--policy", policy_path, "checkpoint or policy file (runs/X/policy.json, agent/policies/*.json)")
+  app.add_option("--policy", policy_path,
+                 "checkpoint or policy file (runs/X/policy.json, agent/policies/*.json)")
       ->required()
       ->check(CLI::ExistingFile);
-  auto* ds_opt = app.add_option("--dataset", dataset_path, "dataset JSON (with --server: checked against the server's)")
+  auto* ds_opt = app.add_option("--dataset", dataset_path,
+                                "dataset JSON (with --server: checked against the server's)")
                      ->check(CLI::ExistingFile);
-  app.add_option("--split", split_text, "train or val")->capture_default_str()->check(CLI::IsMember({"train", "val"}));
-  auto* cfg_opt = app.add_option("--config", config_path, "env config JSON (default: the one stored with the policy)")
+  app.add_option("--split", split_text, "train or val")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"train", "val"}));
+  auto* cfg_opt = app.add_option("--config", config_path,
+                                 "env config JSON (default: the one stored with the policy)")
                       ->check(CLI::ExistingFile);
   app.add_flag("--json", as_json, "print one JSON object instead of the table");
   auto* traj_opt = app.add_option(
-      "--trajectories", traj_dir, "write <DIR>/<split>_task<NNN>.jsonl per task (navenv-replay lines, for navenv-render)");
-  auto* srv_opt = app.add_option("--server", server,
-                                 "evaluate on a running navenv-server (started with --split SPLIT --order ordered) "
-                                 "instead of in this process");
+      "--trajectories", traj_dir,
+      "write <DIR>/<split>_task<NNN>.jsonl per task (navenv-replay lines, for navenv-render)");
+  auto* srv_opt = app.add_option(
+      "--server", server,
+      "evaluate on a running navenv-server (started with --split SPLIT --order ordered) "
+      "instead of in this process");
   srv_opt->excludes(cfg_opt)->excludes(traj_opt);
   CLI11_PARSE(app, argc, argv);
 
@@ -176,7 +194,8 @@ int main(int argc, char** argv) {
     int max_batch = 1;
     if (!server.empty()) {
       server_envs = apps::connect_server(server, 10.0);
-      for (int g = 0; g < server_envs->num_groups(); ++g) max_batch = std::max(max_batch, server_envs->group(g).count);
+      for (int g = 0; g < server_envs->num_groups(); ++g)
+        max_batch = std::max(max_batch, server_envs->group(g).count);
     } else if (ds_opt->count() == 0) {
       throw std::runtime_error("--dataset is required without --server");
     }
@@ -190,16 +209,19 @@ int main(int argc, char** argv) {
       const int n = spec.at("dataset").at("num_tasks").get<int>();
       hash = spec.at("dataset").at("hash").get<std::string>();
       source = spec.at("dataset").value("path", "?") + " via server '" + server + "'";
-      results = eval_server(*server_envs, server, n, spec.at("max_episode_steps").get<int>(), *lp.policy);
+      results =
+          eval_server(*server_envs, server, n, spec.at("max_episode_steps").get<int>(), *lp.policy);
     } else {
       EnvConfig cfg;
-      if (!config_path.empty()) cfg = load_env_config(config_path);
+      if (!config_path.empty())
+        cfg = load_env_config(config_path);
       else if (lp.meta.contains("env_config"))
         cfg = env_config_from_json(lp.meta.at("env_config"), policy_path + ": meta.env_config");
       const Scenario sc(load_dataset(dataset_path, cfg.vehicle), cfg);
       if (sc.obs_dim() != lp.policy->obs_dim())
-        throw std::runtime_error(policy_path + ": the policy takes obs_dim " + std::to_string(lp.policy->obs_dim()) +
-                                 " but the env gives " + std::to_string(sc.obs_dim()) + " (frame_stack/n_rays differ)");
+        throw std::runtime_error(policy_path + ": the policy takes obs_dim " +
+                                 std::to_string(lp.policy->obs_dim()) + " but the env gives " +
+                                 std::to_string(sc.obs_dim()) + " (frame_stack/n_rays differ)");
       hash = dataset_hash(sc.dataset());
       results = eval_in_process(sc, parse_split(split_text), *lp.policy, traj_dir);
     }
@@ -234,18 +256,25 @@ int main(int argc, char** argv) {
       j["mean_return"] = ret / N;
       auto& per = j["per_task"] = nlohmann::ordered_json::array();
       for (const auto& t : results)
-        per.push_back({{"task", t.task}, {"outcome", outcome_name(t.outcome)}, {"length", t.length},
-                       {"return", t.ret}, {"episode_cost", t.cost}, {"episode_min_clearance", t.min_clearance}});
+        per.push_back({{"task", t.task},
+                       {"outcome", outcome_name(t.outcome)},
+                       {"length", t.length},
+                       {"return", t.ret},
+                       {"episode_cost", t.cost},
+                       {"episode_min_clearance", t.min_clearance}});
       std::cout << j.dump() << '\n';
     } else {
-      std::printf("%-5s %-10s %6s %9s %9s %9s\n", "task", "outcome", "steps", "return", "cost", "min_clr");
+      std::printf("%-5s %-10s %6s %9s %9s %9s\n", "task", "outcome", "steps", "return", "cost",
+                  "min_clr");
       for (const auto& t : results)
-        std::printf("%-5d %-10s %6d %9.2f %9.2f %9.3f\n", t.task, outcome_name(t.outcome), t.length, t.ret, t.cost,
-                    t.min_clearance);
-      std::printf("\n%s, %s split of %s (%d tasks), %lld training steps:\n", policy_path.c_str(), split_text.c_str(),
-                  source.c_str(), n, static_cast<long long>(lp.global_step));
-      std::printf("SR %.2f %%  CR %.2f %%  timeout %.2f %%  MMC %.3f m  mean episode cost %.3f  mean return %.2f\n", sr,
-                  cr, tr, mmc_v, cost / N, ret / N);
+        std::printf("%-5d %-10s %6d %9.2f %9.2f %9.3f\n", t.task, outcome_name(t.outcome), t.length,
+                    t.ret, t.cost, t.min_clearance);
+      std::printf("\n%s, %s split of %s (%d tasks), %lld training steps:\n", policy_path.c_str(),
+                  split_text.c_str(), source.c_str(), n, static_cast<long long>(lp.global_step));
+      std::printf(
+          "SR %.2f %%  CR %.2f %%  timeout %.2f %%  MMC %.3f m  mean episode cost %.3f  mean "
+          "return %.2f\n",
+          sr, cr, tr, mmc_v, cost / N, ret / N);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "navenv-eval: error: %s\n", e.what());

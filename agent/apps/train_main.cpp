@@ -43,7 +43,9 @@ std::atomic<bool> g_stop{false};
 static_assert(std::atomic<bool>::is_always_lock_free, "set from a signal handler");
 extern "C" void on_signal(int) { g_stop.store(true, std::memory_order_relaxed); }
 
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 std::string hms(double s) {
   const long t = static_cast<long>(s);
@@ -70,8 +72,12 @@ struct EpisodeStats {
       min_clearance += g.out.episode_min_clearance[i];
     }
   }
-  double mean(double s) const { return episodes ? s / static_cast<double>(episodes) : std::nan(""); }
-  double pct(long n) const { return episodes ? 100.0 * static_cast<double>(n) / static_cast<double>(episodes) : std::nan(""); }
+  double mean(double s) const {
+    return episodes ? s / static_cast<double>(episodes) : std::nan("");
+  }
+  double pct(long n) const {
+    return episodes ? 100.0 * static_cast<double>(n) / static_cast<double>(episodes) : std::nan("");
+  }
 };
 
 struct Options {
@@ -137,13 +143,14 @@ std::string find_server_binary(const std::string& given) {
   }
   const fs::path p = self_dir() / "navenv-server";
   if (fs::exists(p)) return fs::canonical(p).string();
-  throw std::runtime_error("--spawn-server: navenv-server not found beside navenv-train "
-                           "(build it, or give --server-bin)");
+  throw std::runtime_error(
+      "--spawn-server: navenv-server not found beside navenv-train "
+      "(build it, or give --server-bin)");
 }
 
 /// Connects to the spawned server, retrying while it starts and failing fast if it died.
 std::unique_ptr<apps::EnvStepper> connect_child(ChildProcess& child, const std::string& name,
-                                             const fs::path& log) {
+                                                const fs::path& log) {
   const auto t0 = Clock::now();
   while (true) {
     if (const auto status = child.try_wait())
@@ -181,11 +188,13 @@ void spawn_server(const Options& o, const AgentConfig& cfg, const fs::path& out,
   if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --spawn-server");
   const std::string bin = find_server_binary(o.server_bin);
   const std::string name = "train-" + std::to_string(::getpid());
-  std::vector<std::string> args{"--name", name, "--dataset", o.dataset, "--split", "train",
+  std::vector<std::string> args{"--name",     name,
+                                "--dataset",  o.dataset,
+                                "--split",    "train",
                                 "--num-envs", std::to_string(cfg.num_envs),
-                                "--groups", std::to_string(cfg.groups),
-                                "--seed", std::to_string(cfg.seed),
-                                "--config", (out / "env_config.json").string()};
+                                "--groups",   std::to_string(cfg.groups),
+                                "--seed",     std::to_string(cfg.seed),
+                                "--config",   (out / "env_config.json").string()};
   if (o.cpu >= 0) {
     const int ncpu = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
     args.insert(args.end(), {"--cpu", std::to_string((o.cpu + 1) % ncpu)});
@@ -296,8 +305,8 @@ bool rollout(Learner& learner, apps::EnvStepper& stepper, int steps, EpisodeStat
   while (stepper.pending() > 0) {
     const int g = stepper.collect();
     const auto& io = stepper.group(g);
-    learner.record(io.first, io.count, io.out.reward, io.out.cost, io.out.terminated, io.out.truncated,
-                   io.out.final_obs);
+    learner.record(io.first, io.count, io.out.reward, io.out.cost, io.out.terminated,
+                   io.out.truncated, io.out.final_obs);
     ep.add(io);
     if (++steps_done[static_cast<std::size_t>(g)] < steps &&
         !g_stop.load(std::memory_order_relaxed)) {
@@ -362,22 +371,22 @@ std::optional<MetricsRow> iterate(Learner& learner, apps::EnvStepper& stepper,
 
 void print_start(const AgentConfig& cfg, const apps::EnvStepper& stepper, const Options& o) {
   std::printf("navenv-train: %s, %s, %s on %s; %lld iterations of %lld steps (seed %llu) -> %s\n",
-              cfg.uses_cost() ? "LPPO" : "PPO", cfg.lagrangian.c_str(),
-              stepper.describe().c_str(),
+              cfg.uses_cost() ? "LPPO" : "PPO", cfg.lagrangian.c_str(), stepper.describe().c_str(),
               o.dataset.empty() ? "(server's dataset)" : o.dataset.c_str(),
               static_cast<long long>(total_iterations(cfg)),
-              static_cast<long long>(cfg.batch_size()),
-              static_cast<unsigned long long>(cfg.seed), o.out.c_str());
+              static_cast<long long>(cfg.batch_size()), static_cast<unsigned long long>(cfg.seed),
+              o.out.c_str());
   std::fflush(stdout);
 }
 
 void print_progress(const MetricsRow& r, std::int64_t iters_total) {
-  std::printf("iter %4lld/%lld  steps %9lld  %6.0f steps/s  ret %7.1f  cost %6.2f  "
-              "SR %5.1f%%  CR %5.1f%%  lambda %.3f  kl %.4f  ent %.2f  roll %.1fs upd %.1fs  %s\n",
-              static_cast<long long>(r.iteration), static_cast<long long>(iters_total),
-              static_cast<long long>(r.env_steps), r.steps_per_s, r.mean_return,
-              r.mean_episode_cost, r.success_rate, r.collision_rate, r.lambda, r.approx_kl,
-              r.entropy, r.rollout_s, r.update_s, hms(r.wall_time_s).c_str());
+  std::printf(
+      "iter %4lld/%lld  steps %9lld  %6.0f steps/s  ret %7.1f  cost %6.2f  "
+      "SR %5.1f%%  CR %5.1f%%  lambda %.3f  kl %.4f  ent %.2f  roll %.1fs upd %.1fs  %s\n",
+      static_cast<long long>(r.iteration), static_cast<long long>(iters_total),
+      static_cast<long long>(r.env_steps), r.steps_per_s, r.mean_return, r.mean_episode_cost,
+      r.success_rate, r.collision_rate, r.lambda, r.approx_kl, r.entropy, r.rollout_s, r.update_s,
+      hms(r.wall_time_s).c_str());
   std::fflush(stdout);
 }
 
@@ -407,7 +416,8 @@ int run(const Options& o, int argc, char** argv) {
   EnvSource envs = open_envs(o, c, out);
   apps::EnvStepper& stepper = *envs.stepper;
 
-  Learner learner(cfg, stepper.obs_dim(), stepper.action_bounds().low, stepper.action_bounds().high);
+  Learner learner(cfg, stepper.obs_dim(), stepper.action_bounds().low,
+                  stepper.action_bounds().high);
   // After the learner started its update helper, which stays free to run on any CPU.
   navenv::pin_this_thread(o.cpu);
   if (!o.resume.empty()) load_checkpoint(learner, read_json_file(o.resume), o.resume);
@@ -452,20 +462,26 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   auto* server = app.add_option("--server", o.server, "attach to a running navenv-server by name");
-  auto* spawn = app.add_flag("--spawn-server", o.spawn,
-                             "start navenv-server as a child process with the config's num_envs/groups/seed "
-                             "(the default when built with the protocol)");
-  auto* inproc = app.add_flag("--in-process", o.in_process, "step the envs in this process (sequential baseline)");
+  auto* spawn =
+      app.add_flag("--spawn-server", o.spawn,
+                   "start navenv-server as a child process with the config's num_envs/groups/seed "
+                   "(the default when built with the protocol)");
+  auto* inproc = app.add_flag("--in-process", o.in_process,
+                              "step the envs in this process (sequential baseline)");
   server->excludes(spawn)->excludes(inproc);
   spawn->excludes(inproc);
-  app.add_option("--dataset", o.dataset, "dataset JSON (datasets/safety.json); required unless --server")
+  app.add_option("--dataset", o.dataset,
+                 "dataset JSON (datasets/safety.json); required unless --server")
       ->check(CLI::ExistingFile);
   app.add_option("--out", o.out, "run directory (runs/X)")->required();
   app.add_option("--seed", o.seed, "override the config's seed");
-  app.add_option("--steps", o.steps, "override the config's total_steps")->check(CLI::PositiveNumber);
+  app.add_option("--steps", o.steps, "override the config's total_steps")
+      ->check(CLI::PositiveNumber);
   app.add_option("--resume", o.resume, "full checkpoint to continue from (runs/X/checkpoint.json)")
       ->check(CLI::ExistingFile);
-  app.add_option("--cpu", o.cpu, "pin the learner's main thread to this CPU (a spawned server gets the next one; the second update thread is not pinned)")
+  app.add_option("--cpu", o.cpu,
+                 "pin the learner's main thread to this CPU (a spawned server gets the next one; "
+                 "the second update thread is not pinned)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--server-bin", o.server_bin, "navenv-server binary for --spawn-server");
   app.add_flag("--quiet", o.quiet, "no progress lines");

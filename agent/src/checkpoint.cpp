@@ -56,7 +56,8 @@ std::string tag() {
 
 template <class T>
 nlohmann::json encode(std::span<const T> v) {
-  return tag<T>() + b64_encode(reinterpret_cast<const unsigned char*>(v.data()), v.size() * sizeof(T));
+  return tag<T>() +
+         b64_encode(reinterpret_cast<const unsigned char*>(v.data()), v.size() * sizeof(T));
 }
 
 // Decodes into exactly out.size() values; the size is part of the format check.
@@ -64,7 +65,8 @@ template <class T>
 void decode(const nlohmann::json& j, std::span<T> out, const std::string& what) {
   if (!j.is_string()) throw std::runtime_error(what + ": expected an encoded array");
   const std::string s = j.get<std::string>();
-  if (s.rfind(tag<T>(), 0) != 0) throw std::runtime_error(what + ": expected " + tag<T>() + " data");
+  if (s.rfind(tag<T>(), 0) != 0)
+    throw std::runtime_error(what + ": expected " + tag<T>() + " data");
   const auto bytes = b64_decode(s.substr(4), what);
   if (bytes.size() != out.size() * sizeof(T))
     throw std::runtime_error(what + ": holds " + std::to_string(bytes.size() / sizeof(T)) +
@@ -110,7 +112,8 @@ nlohmann::json policy_part(const Learner& l, const char* kind, const nlohmann::j
 
 void check_header(const nlohmann::json& j, const std::string& src) {
   if (!j.is_object() || j.value("format", "") != kCheckpointFormat)
-    throw std::runtime_error(src + ": not a navenv agent checkpoint (format != " + kCheckpointFormat + ")");
+    throw std::runtime_error(
+        src + ": not a navenv agent checkpoint (format != " + kCheckpointFormat + ")");
   const int v = j.at("format_version").get<int>();
   if (v != kCheckpointFormatVersion)
     throw std::runtime_error(src + ": checkpoint format_version " + std::to_string(v) +
@@ -119,18 +122,24 @@ void check_header(const nlohmann::json& j, const std::string& src) {
 
 }  // namespace
 
-nlohmann::json policy_to_json(const Learner& l, const nlohmann::json& meta) { return policy_part(l, "policy", meta); }
+nlohmann::json policy_to_json(const Learner& l, const nlohmann::json& meta) {
+  return policy_part(l, "policy", meta);
+}
 
 nlohmann::json checkpoint_to_json(const Learner& l, const nlohmann::json& meta) {
   nlohmann::json j = policy_part(l, "full", meta);
   j["critic"] = {{"sizes", l.critic.sizes()}, {"params", encode<float>(l.critic.params())}};
-  j["cost_critic"] = {{"sizes", l.cost_critic.sizes()}, {"params", encode<float>(l.cost_critic.params())}};
-  j["adam"] = {{"actor", adam_json(l.actor_opt)}, {"critic", adam_json(l.critic_opt)},
+  j["cost_critic"] = {{"sizes", l.cost_critic.sizes()},
+                      {"params", encode<float>(l.cost_critic.params())}};
+  j["adam"] = {{"actor", adam_json(l.actor_opt)},
+               {"critic", adam_json(l.critic_opt)},
                {"cost_critic", adam_json(l.cost_opt)}};
   const Lagrange& g = l.lagrange;
-  j["lagrange"] = {{"lambda", g.lambda}, {"adam_m", g.adam_m}, {"adam_v", g.adam_v}, {"adam_t", g.adam_t},
-                   {"pid_i", g.pid_i}, {"delta_p", g.delta_p}, {"cost_d", g.cost_d}, {"cost_ds", g.cost_ds}};
-  j["reward_scaler"] = {{"returns", encode<double>(l.reward_scaler.returns)}, {"rms", rms_json(l.reward_scaler.rms)}};
+  j["lagrange"] = {{"lambda", g.lambda}, {"adam_m", g.adam_m},  {"adam_v", g.adam_v},
+                   {"adam_t", g.adam_t}, {"pid_i", g.pid_i},    {"delta_p", g.delta_p},
+                   {"cost_d", g.cost_d}, {"cost_ds", g.cost_ds}};
+  j["reward_scaler"] = {{"returns", encode<double>(l.reward_scaler.returns)},
+                        {"rms", rms_json(l.reward_scaler.rms)}};
   return j;
 }
 
@@ -138,13 +147,15 @@ void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src
   try {
     check_header(j, src);
     if (j.at("kind").get<std::string>() != "full")
-      throw std::runtime_error(src + ": a policy file, not a full checkpoint (cannot resume training from it)");
+      throw std::runtime_error(
+          src + ": a policy file, not a full checkpoint (cannot resume training from it)");
     if (j.at("obs_dim").get<int>() != l.obs_dim())
       throw std::runtime_error(src + ": obs_dim " + std::to_string(j.at("obs_dim").get<int>()) +
                                " but the env has " + std::to_string(l.obs_dim()));
     auto sizes_match = [&](const char* key, const std::vector<int>& want) {
       if (j.at(key).at("sizes").get<std::vector<int>>() != want)
-        throw std::runtime_error(src + ": " + key + ".sizes differ from the config's network sizes");
+        throw std::runtime_error(src + ": " + key +
+                                 ".sizes differ from the config's network sizes");
     };
     sizes_match("actor", l.policy.net.sizes());
     sizes_match("critic", l.critic.sizes());
@@ -153,7 +164,8 @@ void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src
     Learner tmp = l;
     decode<float>(j.at("actor").at("params"), tmp.policy.net.params(), src + ": actor.params");
     decode<float>(j.at("critic").at("params"), tmp.critic.params(), src + ": critic.params");
-    decode<float>(j.at("cost_critic").at("params"), tmp.cost_critic.params(), src + ": cost_critic.params");
+    decode<float>(j.at("cost_critic").at("params"), tmp.cost_critic.params(),
+                  src + ": cost_critic.params");
     rms_load(tmp.policy.norm.rms, j.at("obs_rms"), src + ": obs_rms");
     adam_load(tmp.actor_opt, j.at("adam").at("actor"), src + ": adam.actor");
     adam_load(tmp.critic_opt, j.at("adam").at("critic"), src + ": adam.critic");
@@ -167,7 +179,8 @@ void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src
     tmp.lagrange.delta_p = g.at("delta_p").get<double>();
     tmp.lagrange.cost_d = g.at("cost_d").get<double>();
     tmp.lagrange.cost_ds = g.at("cost_ds").get<std::vector<double>>();
-    decode<double>(j.at("reward_scaler").at("returns"), tmp.reward_scaler.returns, src + ": reward_scaler.returns");
+    decode<double>(j.at("reward_scaler").at("returns"), tmp.reward_scaler.returns,
+                   src + ": reward_scaler.returns");
     rms_load(tmp.reward_scaler.rms, j.at("reward_scaler").at("rms"), src + ": reward_scaler.rms");
     tmp.set_counters(j.at("global_step").get<std::int64_t>(),
                      j.at("iteration").get<std::int64_t>());
@@ -187,8 +200,9 @@ LoadedPolicy load_policy(const std::string& path, int max_batch) {
     const int obs_dim = j.at("obs_dim").get<int>();
     auto low = j.at("act_low").get<std::vector<float>>();
     auto high = j.at("act_high").get<std::vector<float>>();
-    out.policy = std::make_unique<Policy>(obs_dim, low, high, out.config.actor_hidden, out.config.init_log_std,
-                                          out.config.norm_obs, out.config.obs_clip, max_batch);
+    out.policy = std::make_unique<Policy>(obs_dim, low, high, out.config.actor_hidden,
+                                          out.config.init_log_std, out.config.norm_obs,
+                                          out.config.obs_clip, max_batch);
     if (j.at("actor").at("sizes").get<std::vector<int>>() != out.policy->net.sizes())
       throw std::runtime_error(path + ": actor.sizes do not match config.actor_hidden");
     decode<float>(j.at("actor").at("params"), out.policy->net.params(), path + ": actor.params");

@@ -10,15 +10,16 @@ namespace navenv::agent {
 namespace {
 
 // The field list, once: parse, write and the unknown-key check all use it.
-#define NAVENV_AGENT_FIELDS(X)                                                              \
-  X(seed) X(total_steps) X(num_envs) X(groups) X(rollout_steps) X(checkpoint_every)         \
-  X(update_threads)                                                                         \
-  X(actor_hidden) X(critic_hidden) X(init_log_std) X(learning_rate) X(anneal_lr) X(gamma)   \
-  X(gae_lambda) X(num_minibatches) X(update_epochs) X(clip_coef) X(clip_vloss) X(ent_coef)  \
-  X(max_grad_norm) X(target_kl) X(norm_adv) X(norm_obs) X(obs_clip) X(norm_reward)          \
-  X(reward_clip) X(lagrangian) X(cost_limit) X(cost_gamma) X(norm_cost_adv) X(lambda_init)  \
-  X(lambda_lr) X(lambda_max) X(pid_kp) X(pid_ki) X(pid_kd) X(pid_d_delay)                   \
-  X(pid_delta_p_ema_alpha) X(pid_delta_d_ema_alpha)
+// clang-format off
+#define NAVENV_AGENT_FIELDS(X) \
+  X(seed) X(total_steps) X(num_envs) X(groups) X(rollout_steps) X(checkpoint_every) \
+  X(update_threads) X(actor_hidden) X(critic_hidden) X(init_log_std) X(learning_rate) X(anneal_lr) \
+  X(gamma) X(gae_lambda) X(num_minibatches) X(update_epochs) X(clip_coef) X(clip_vloss) \
+  X(ent_coef) X(max_grad_norm) X(target_kl) X(norm_adv) X(norm_obs) X(obs_clip) \
+  X(norm_reward) X(reward_clip) X(lagrangian) X(cost_limit) X(cost_gamma) X(norm_cost_adv) \
+  X(lambda_init) X(lambda_lr) X(lambda_max) X(pid_kp) X(pid_ki) X(pid_kd) \
+  X(pid_d_delay) X(pid_delta_p_ema_alpha) X(pid_delta_d_ema_alpha)
+// clang-format on
 
 #define X(name) #name,
 constexpr std::string_view kKeys[] = {NAVENV_AGENT_FIELDS(X)};
@@ -38,7 +39,7 @@ void read(const nlohmann::json& v, std::string& out, const std::string& src, con
   out = v.get<std::string>();
 }
 template <class I>
-  requires std::is_integral_v<I>
+requires std::is_integral_v<I>
 void read(const nlohmann::json& v, I& out, const std::string& src, const char* key) {
   if (!v.is_number_integer() && !v.is_number_unsigned()) json_fail(src, key, "expected an integer");
   if constexpr (std::is_unsigned_v<I>) {
@@ -87,8 +88,10 @@ void validate(const AgentConfig& c, const std::string& src) {
   need(c.lambda_max >= c.lambda_init, "lambda_max", "must be >= lambda_init");
   need(c.lambda_lr > 0, "lambda_lr", "must be > 0");
   need(c.pid_d_delay >= 1, "pid_d_delay", "must be >= 1");
-  need(c.pid_delta_p_ema_alpha >= 0 && c.pid_delta_p_ema_alpha < 1, "pid_delta_p_ema_alpha", "must be in [0, 1)");
-  need(c.pid_delta_d_ema_alpha >= 0 && c.pid_delta_d_ema_alpha < 1, "pid_delta_d_ema_alpha", "must be in [0, 1)");
+  need(c.pid_delta_p_ema_alpha >= 0 && c.pid_delta_p_ema_alpha < 1, "pid_delta_p_ema_alpha",
+       "must be in [0, 1)");
+  need(c.pid_delta_d_ema_alpha >= 0 && c.pid_delta_d_ema_alpha < 1, "pid_delta_d_ema_alpha",
+       "must be in [0, 1)");
   need(!c.actor_hidden.empty(), "actor_hidden", "needs at least one hidden layer");
   need(!c.critic_hidden.empty(), "critic_hidden", "needs at least one hidden layer");
 }

@@ -11,9 +11,12 @@ void compute_gae(int T, int n, const float* rewards, const float* values, const 
       const std::ptrdiff_t k = static_cast<std::ptrdiff_t>(t) * n + i;
       const bool term = terminated[k] != 0, trunc = truncated[k] != 0;
       double next_value;
-      if (term) next_value = 0.0;
-      else if (trunc) next_value = final_values[k];
-      else next_value = values[k + n];
+      if (term)
+        next_value = 0.0;
+      else if (trunc)
+        next_value = final_values[k];
+      else
+        next_value = values[k + n];
       const double delta = rewards[k] + gamma * next_value - values[k];
       const double carry = (term || trunc) ? 0.0 : gamma * lambda * next_adv;
       const double adv = delta + carry;

@@ -4,7 +4,9 @@
 
 namespace navenv::agent {
 
-HelperThread::HelperThread() { thread_ = std::thread([this] { loop(); }); }
+HelperThread::HelperThread() {
+  thread_ = std::thread([this] { loop(); });
+}
 
 HelperThread::~HelperThread() {
   {

@@ -6,16 +6,24 @@
 namespace navenv::agent {
 
 Lagrange::Lagrange(const AgentConfig& c)
-    : rule(c.lagrangian == "gradient" ? Rule::gradient : c.lagrangian == "pid" ? Rule::pid : Rule::none),
-      limit(c.cost_limit), lambda_max(c.lambda_max), lr(c.lambda_lr), kp(c.pid_kp), ki(c.pid_ki),
-      kd(c.pid_kd), alpha_p(c.pid_delta_p_ema_alpha), alpha_d(c.pid_delta_d_ema_alpha),
-      d_delay(c.pid_d_delay), cost_ds(1, 0.0), lambda(rule == Rule::none ? 0.0 : c.lambda_init) {}
+    : rule(c.lagrangian == "gradient" ? Rule::gradient
+           : c.lagrangian == "pid"    ? Rule::pid
+                                      : Rule::none),
+      limit(c.cost_limit),
+      lambda_max(c.lambda_max),
+      lr(c.lambda_lr),
+      kp(c.pid_kp),
+      ki(c.pid_ki),
+      kd(c.pid_kd),
+      alpha_p(c.pid_delta_p_ema_alpha),
+      alpha_d(c.pid_delta_d_ema_alpha),
+      d_delay(c.pid_d_delay),
+      cost_ds(1, 0.0),
+      lambda(rule == Rule::none ? 0.0 : c.lambda_init) {}
 
 double Lagrange::update(double jc) {
   switch (rule) {
-    case Rule::none:
-      lambda = 0.0;
-      break;
+    case Rule::none: lambda = 0.0; break;
     case Rule::gradient: {
       // loss = -lambda * (J_c - d): its gradient is -(J_c - d); one Adam step (torch defaults).
       const double g = -(jc - limit);

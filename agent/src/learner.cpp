@@ -56,18 +56,23 @@ Learner::HelperSlot::HelperSlot(bool enabled) {
 Learner::HelperSlot::HelperSlot(const HelperSlot& o) : HelperSlot(o.thread_ != nullptr) {}
 Learner::HelperSlot::~HelperSlot() = default;
 
-Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low, std::vector<float> act_high)
+Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low,
+                 std::vector<float> act_high)
     : policy(obs_dim, act_low, act_high, cfg.actor_hidden, cfg.init_log_std, cfg.norm_obs,
              cfg.obs_clip, std::max(cfg.num_envs, cfg.minibatch_size())),
       critic(sizes(obs_dim, cfg.critic_hidden, 1), std::max(cfg.num_envs, cfg.minibatch_size())),
-      cost_critic(sizes(obs_dim, cfg.critic_hidden, 1), std::max(cfg.num_envs, cfg.minibatch_size())),
+      cost_critic(sizes(obs_dim, cfg.critic_hidden, 1),
+                  std::max(cfg.num_envs, cfg.minibatch_size())),
       actor_opt(policy.net.params().size()),
       critic_opt(critic.params().size()),
       cost_opt(cost_critic.params().size()),
       lagrange(cfg),
       reward_scaler(cfg.num_envs, cfg.norm_reward, cfg.gamma, cfg.reward_clip),
       cfg_(std::move(cfg)),
-      T_(cfg_.rollout_steps), N_(cfg_.num_envs), A_(static_cast<int>(act_low.size())), D_(obs_dim),
+      T_(cfg_.rollout_steps),
+      N_(cfg_.num_envs),
+      A_(static_cast<int>(act_low.size())),
+      D_(obs_dim),
       helper_(cfg_.update_threads == 2) {
   validate(cfg_, "config");
   navenv::Rng init(cfg_.seed, kInitStream);
@@ -96,7 +101,8 @@ Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low, std::
   mb_obs_.assign(sz(M * D_), 0.f);
   mb_act_.assign(sz(M * A_), 0.f);
   mb_dmean_.assign(sz(M * A_), 0.f);
-  for (auto* v : {&mb_logp_, &mb_adv_, &mb_cadv_, &mb_ret_, &mb_val_, &mb_cret_, &mb_cval_, &mb_dv_, &mb_dcv_})
+  for (auto* v : {&mb_logp_, &mb_adv_, &mb_cadv_, &mb_ret_, &mb_val_, &mb_cret_, &mb_cval_, &mb_dv_,
+                  &mb_dcv_})
     v->assign(sz(M), 0.f);
   seed_rng();
 }
@@ -156,7 +162,8 @@ void Learner::act(int first, int count, const float* obs, float* actions) {
 }
 
 void Learner::record(int first, int count, const float* reward, const float* cost,
-                     const std::uint8_t* terminated, const std::uint8_t* truncated, const float* final_obs) {
+                     const std::uint8_t* terminated, const std::uint8_t* truncated,
+                     const float* final_obs) {
   const int t = step_[sz(first)] - 1;
   assert(t >= 0 && t < T_);
   const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(t) * N_ + first;
@@ -178,7 +185,8 @@ void Learner::record(int first, int count, const float* reward, const float* cos
   for (int b = 0; b < n_boot; ++b) final_values_[sz(col + scratch_idx_[sz(b)])] = scratch_v_[sz(b)];
   if (cfg_.uses_cost()) {
     values_of(cost_critic, scratch_obs_.data(), n_boot, scratch_v_.data());
-    for (int b = 0; b < n_boot; ++b) final_cvalues_[sz(col + scratch_idx_[sz(b)])] = scratch_v_[sz(b)];
+    for (int b = 0; b < n_boot; ++b)
+      final_cvalues_[sz(col + scratch_idx_[sz(b)])] = scratch_v_[sz(b)];
   }
 }
 
@@ -250,8 +258,8 @@ double Learner::annealed_learning_rate() const {
   const std::int64_t rollout_start = global_step_ - T_ * N_;
   double lr = cfg_.learning_rate;
   if (cfg_.anneal_lr)
-    lr *= std::max(0.0, 1.0 - static_cast<double>(rollout_start) /
-                                  static_cast<double>(cfg_.total_steps));
+    lr *= std::max(
+        0.0, 1.0 - static_cast<double>(rollout_start) / static_cast<double>(cfg_.total_steps));
   return lr;
 }
 
@@ -301,8 +309,10 @@ PolicyLossStats Learner::train_minibatch(double lr) {
   assert((helper != nullptr) == (cfg_.update_threads == 2));
   if (helper) helper->start(&Learner::critics_step_job, this);
   const PolicyLossStats ps = actor_step(lr);
-  if (helper) helper->wait();
-  else critics_step();
+  if (helper)
+    helper->wait();
+  else
+    critics_step();
   return ps;
 }
 
@@ -312,10 +322,9 @@ PolicyLossStats Learner::actor_step(double lr) {
   const auto mean = policy.net.forward(mb_obs_.data(), M);
   float dlog_std[16];
   assert(A_ <= 16);
-  const PolicyLossStats ps =
-      ppo_policy_loss(mean.data(), policy.log_std(), mb_act_.data(), mb_logp_.data(),
-                      mb_adv_.data(), A_, M, cfg_.clip_coef, cfg_.ent_coef, mb_dmean_.data(),
-                      dlog_std);
+  const PolicyLossStats ps = ppo_policy_loss(mean.data(), policy.log_std(), mb_act_.data(),
+                                             mb_logp_.data(), mb_adv_.data(), A_, M, cfg_.clip_coef,
+                                             cfg_.ent_coef, mb_dmean_.data(), dlog_std);
   policy.net.zero_grad();
   policy.net.backward(mb_dmean_.data());
   float* ls_grad = policy.net.extra_grads().data();  // the MLP's backward leaves log-std alone

@@ -65,12 +65,14 @@ PolicyLossStats ppo_policy_loss(const T* mean, const T* log_std, const T* action
   st.loss = st.pg_loss - ent_coef * st.entropy;
   st.approx_kl = kl * invB;
   st.clipfrac = clipped * invB;
-  for (int k = 0; k < A; ++k) dlog_std[k] = static_cast<T>(static_cast<double>(dlog_std[k]) - ent_coef);
+  for (int k = 0; k < A; ++k)
+    dlog_std[k] = static_cast<T>(static_cast<double>(dlog_std[k]) - ent_coef);
   return st;
 }
 
 template <class T>
-double value_loss(const T* v, const T* old_v, const T* ret, int B, bool clip, double clip_eps, T* dv) {
+double value_loss(const T* v, const T* old_v, const T* ret, int B, bool clip, double clip_eps,
+                  T* dv) {
   const double invB = 1.0 / B;
   double loss = 0;
   for (int b = 0; b < B; ++b) {
@@ -98,7 +100,8 @@ void standardize(T* x, int B, bool scale) {
   for (int b = 0; b < B; ++b) m += static_cast<double>(x[b]);
   m /= B;
   double var = 0;
-  for (int b = 0; b < B; ++b) var += (static_cast<double>(x[b]) - m) * (static_cast<double>(x[b]) - m);
+  for (int b = 0; b < B; ++b)
+    var += (static_cast<double>(x[b]) - m) * (static_cast<double>(x[b]) - m);
   // Unbiased std, as torch's .std() in CleanRL.
   const double sd = B > 1 ? std::sqrt(var / (B - 1)) : 0.0;
   const double inv = scale ? 1.0 / (sd + 1e-8) : 1.0;
@@ -109,7 +112,8 @@ template <class T>
 void penalized_advantage(const T* adv_r, const T* adv_c, int B, double lambda, T* out) {
   const double inv = 1.0 / (1.0 + lambda);
   for (int b = 0; b < B; ++b)
-    out[b] = static_cast<T>((static_cast<double>(adv_r[b]) - lambda * static_cast<double>(adv_c[b])) * inv);
+    out[b] = static_cast<T>(
+        (static_cast<double>(adv_r[b]) - lambda * static_cast<double>(adv_c[b])) * inv);
 }
 
 template <class T>
@@ -131,13 +135,13 @@ double explained_variance(const T* v, const T* ret, int B) {
   return vr > 0 ? 1.0 - vres / vr : 0.0;
 }
 
-#define NAVENV_INSTANTIATE(T)                                                                       \
-  template T gaussian_log_prob<T>(const T*, const T*, const T*, int);                               \
-  template double gaussian_entropy<T>(const T*, int);                                               \
-  template PolicyLossStats ppo_policy_loss<T>(const T*, const T*, const T*, const T*, const T*, int, \
-                                              int, double, double, T*, T*);                         \
-  template double value_loss<T>(const T*, const T*, const T*, int, bool, double, T*);               \
-  template void standardize<T>(T*, int, bool);                                                      \
+#define NAVENV_INSTANTIATE(T)                                                                   \
+  template T gaussian_log_prob<T>(const T*, const T*, const T*, int);                           \
+  template double gaussian_entropy<T>(const T*, int);                                           \
+  template PolicyLossStats ppo_policy_loss<T>(const T*, const T*, const T*, const T*, const T*, \
+                                              int, int, double, double, T*, T*);                \
+  template double value_loss<T>(const T*, const T*, const T*, int, bool, double, T*);           \
+  template void standardize<T>(T*, int, bool);                                                  \
   template void penalized_advantage<T>(const T*, const T*, int, double, T*);
 NAVENV_INSTANTIATE(float)
 NAVENV_INSTANTIATE(double)

@@ -19,9 +19,9 @@ std::string metrics_csv_row(const MetricsRow& row) {
   for (const MetricsColumn& c : kMetricsColumns) {
     if (&c != kMetricsColumns) s += ',';
     // Each column printed on its own gives the bytes of one snprintf over the whole row.
-    const int n = c.real ? std::snprintf(buf, sizeof buf, c.format, row.*c.real)
-                         : std::snprintf(buf, sizeof buf, c.format,
-                                         static_cast<long long>(row.*c.integer));
+    const int n =
+        c.real ? std::snprintf(buf, sizeof buf, c.format, row.*c.real)
+               : std::snprintf(buf, sizeof buf, c.format, static_cast<long long>(row.*c.integer));
     s.append(buf, static_cast<std::size_t>(n));
   }
   return s;

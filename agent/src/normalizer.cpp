@@ -7,8 +7,11 @@
 namespace navenv::agent {
 
 RunningMeanStd::RunningMeanStd(int d)
-    : dim(d), mean(static_cast<std::size_t>(d), 0.0), var(static_cast<std::size_t>(d), 1.0),
-      scratch_mean(static_cast<std::size_t>(d), 0.0), scratch_m2(static_cast<std::size_t>(d), 0.0) {}
+    : dim(d),
+      mean(static_cast<std::size_t>(d), 0.0),
+      var(static_cast<std::size_t>(d), 1.0),
+      scratch_mean(static_cast<std::size_t>(d), 0.0),
+      scratch_m2(static_cast<std::size_t>(d), 0.0) {}
 
 namespace {
 // Chan's merge of (count, mean, var) with a batch of n samples of moments (bmean, bm2).
@@ -80,7 +83,8 @@ template void ObsNormalizer::normalize<double>(const float*, int, double*) const
 RewardScaler::RewardScaler(int num_envs, bool en, double g, double c)
     : enabled(en), gamma(g), clip(c), returns(static_cast<std::size_t>(num_envs), 0.0) {}
 
-void RewardScaler::scale(int first, int n, const float* reward, const std::uint8_t* done, float* out) {
+void RewardScaler::scale(int first, int n, const float* reward, const std::uint8_t* done,
+                         float* out) {
   if (!enabled) {
     std::copy(reward, reward + n, out);
     return;

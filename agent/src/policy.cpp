@@ -14,12 +14,18 @@ std::vector<int> layer_sizes(int in, const std::vector<int>& hidden, int out) {
 }
 }  // namespace
 
-Policy::Policy(int obs_dim, std::vector<float> lo, std::vector<float> hi, const std::vector<int>& hid,
-               double init_log_std, bool norm_obs, double obs_clip, int max_batch)
-    : net(layer_sizes(obs_dim, hid, static_cast<int>(lo.size())), max_batch, static_cast<int>(lo.size())),
-      norm(obs_dim, norm_obs, obs_clip), low(std::move(lo)), high(std::move(hi)), hidden(hid),
+Policy::Policy(int obs_dim, std::vector<float> lo, std::vector<float> hi,
+               const std::vector<int>& hid, double init_log_std, bool norm_obs, double obs_clip,
+               int max_batch)
+    : net(layer_sizes(obs_dim, hid, static_cast<int>(lo.size())), max_batch,
+          static_cast<int>(lo.size())),
+      norm(obs_dim, norm_obs, obs_clip),
+      low(std::move(lo)),
+      high(std::move(hi)),
+      hidden(hid),
       scratch_(static_cast<std::size_t>(max_batch) * static_cast<std::size_t>(obs_dim)) {
-  if (low.empty() || low.size() != high.size()) throw std::invalid_argument("Policy: action bounds of different sizes");
+  if (low.empty() || low.size() != high.size())
+    throw std::invalid_argument("Policy: action bounds of different sizes");
   for (std::size_t k = 0; k < low.size(); ++k)
     if (!(low[k] < high[k])) throw std::invalid_argument("Policy: action bound low >= high");
   for (float& ls : net.extra()) ls = static_cast<float>(init_log_std);

@@ -92,8 +92,9 @@ int cmd_info(const std::string& file) {
 
 int main(int argc, char** argv) {
   constexpr int kMaxTasks = 10'000'000;
-  CLI::App app{"navenv-dataset: generate, import, validate and describe navenv datasets "
-               "(JSON, see docs/datasets.md)"};
+  CLI::App app{
+      "navenv-dataset: generate, import, validate and describe navenv datasets "
+      "(JSON, see docs/datasets.md)"};
   app.require_subcommand(1);
 
   std::string layout, out, dir, name, file;
@@ -102,7 +103,9 @@ int main(int argc, char** argv) {
   bool bounds = false;
 
   auto* gen = app.add_subcommand("generate", "Generate a dataset from a built-in layout");
-  gen->add_option("--layout", layout, "Layout")->required()->check(CLI::IsMember({"safety", "polamp12"}));
+  gen->add_option("--layout", layout, "Layout")
+      ->required()
+      ->check(CLI::IsMember({"safety", "polamp12"}));
   gen->add_option("--seed", seed, "RNG seed (same seed, same bytes)")->required();
   gen->add_option("--train", train, "Training tasks (default: 70 safety, 1200 polamp12)")
       ->check(CLI::Range(1, kMaxTasks));
@@ -111,16 +114,19 @@ int main(int argc, char** argv) {
   gen->add_flag("--bounds", bounds, "polamp12: give every map the bounds (0, 0, 40, 40)");
   gen->add_option("-o,--output", out, "Output JSON file (written atomically)")->required();
 
-  auto* imp = app.add_subcommand("import-polamp", "Import a POLAMP task folder (obstacle_map{i}.txt, "
-                                                  "train_map{i}.txt, optional val_map{i}.txt)");
+  auto* imp = app.add_subcommand("import-polamp",
+                                 "Import a POLAMP task folder (obstacle_map{i}.txt, "
+                                 "train_map{i}.txt, optional val_map{i}.txt)");
   imp->add_option("DIR", dir, "POLAMP folder")->required()->check(CLI::ExistingDirectory);
   imp->add_option("-o,--output", out, "Output JSON file (written atomically)")->required();
   imp->add_option("--name", name, "Dataset name (default: the folder's name)");
 
-  auto* validate = app.add_subcommand("validate", "Load and validate a dataset; prints OK with counts");
+  auto* validate =
+      app.add_subcommand("validate", "Load and validate a dataset; prints OK with counts");
   validate->add_option("FILE", file, "Dataset JSON")->required();
 
-  auto* info = app.add_subcommand("info", "Describe a dataset: name, version, hash, maps, splits, provenance");
+  auto* info = app.add_subcommand(
+      "info", "Describe a dataset: name, version, hash, maps, splits, provenance");
   info->add_option("FILE", file, "Dataset JSON")->required();
 
   try {

@@ -14,8 +14,9 @@
 #include "navenv/util/atomic_file.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"navenv-render: draw a task as SVG (obstacles, 0.5 m safety margin, start and goal "
-               "cars, trajectories from navenv-replay, lidar rays of the last pose, legend, scale bar)"};
+  CLI::App app{
+      "navenv-render: draw a task as SVG (obstacles, 0.5 m safety margin, start and goal "
+      "cars, trajectories from navenv-replay, lidar rays of the last pose, legend, scale bar)"};
   std::string dataset_path, split_text = "val", config_path, out;
   int task = 0;
   std::vector<std::string> trajectory_paths, labels;
@@ -26,9 +27,12 @@ int main(int argc, char** argv) {
   app.add_option("--split", split_text, "Split: train or val")
       ->capture_default_str()
       ->check(CLI::IsMember({"train", "val"}));
-  app.add_option("--task", task, "Task index in the split")->capture_default_str()->check(CLI::Range(0, 1'000'000'000));
-  app.add_option("--trajectory", trajectory_paths,
-                 "JSON lines from navenv-replay (x, y, theta per line); repeat for several policies")
+  app.add_option("--task", task, "Task index in the split")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1'000'000'000));
+  app.add_option(
+         "--trajectory", trajectory_paths,
+         "JSON lines from navenv-replay (x, y, theta per line); repeat for several policies")
       ->check(CLI::ExistingFile);
   app.add_option("--label", labels, "Label of the trajectory in the same position (repeatable)");
   app.add_option("--config", config_path, "Env config JSON (vehicle, lidar, r_safety)")

@@ -12,8 +12,7 @@ using nlohmann::json;
 // Overrides `field` with obj[key] when present.
 void read_opt(const json& obj, const char* key, double& field, const std::string& src,
               const std::string& path) {
-  if (auto it = obj.find(key); it != obj.end())
-    field = as_number(*it, src, path + "." + key);
+  if (auto it = obj.find(key); it != obj.end()) field = as_number(*it, src, path + "." + key);
 }
 void read_opt(const json& obj, const char* key, int& field, const std::string& src,
               const std::string& path) {
@@ -46,11 +45,14 @@ void validate(const EnvConfig& c, const std::string& src) {
   positive(v.a_max, src, "vehicle.a_max");
   positive(v.omega_max, src, "vehicle.omega_max");
   positive(v.dt, src, "vehicle.dt");
-  if (c.lidar.n_rays < 1 || c.lidar.n_rays > 4096) json_fail(src, "lidar.n_rays", "must be in [1, 4096]");
+  if (c.lidar.n_rays < 1 || c.lidar.n_rays > 4096)
+    json_fail(src, "lidar.n_rays", "must be in [1, 4096]");
   positive(c.lidar.range_max, src, "lidar.range_max");
   positive(c.episode.goal_tolerance, src, "episode.goal_tolerance");
-  if (c.episode.goal_heading_tolerance) positive(*c.episode.goal_heading_tolerance, src, "episode.goal_heading_tolerance");
-  if (c.episode.goal_speed_tolerance) positive(*c.episode.goal_speed_tolerance, src, "episode.goal_speed_tolerance");
+  if (c.episode.goal_heading_tolerance)
+    positive(*c.episode.goal_heading_tolerance, src, "episode.goal_heading_tolerance");
+  if (c.episode.goal_speed_tolerance)
+    positive(*c.episode.goal_speed_tolerance, src, "episode.goal_speed_tolerance");
   if (c.episode.r_safety < 0) json_fail(src, "episode.r_safety", "must be >= 0");
   if (c.episode.max_episode_steps < 1) json_fail(src, "episode.max_episode_steps", "must be >= 1");
   if (c.episode.frame_stack < 1 || c.episode.frame_stack > 64)
@@ -64,8 +66,10 @@ EnvConfig env_config_from_json(const json& j, const std::string& src) {
   check_keys(j, {"vehicle", "lidar", "reward", "episode"}, src, "");
   if (auto it = j.find("vehicle"); it != j.end()) {
     const std::string p = "vehicle";
-    check_keys(*it, {"length", "width", "wheelbase", "rear_overhang", "v_min", "v_max",
-                             "gamma_max", "a_max", "omega_max", "dt"}, src, p);
+    check_keys(*it,
+               {"length", "width", "wheelbase", "rear_overhang", "v_min", "v_max", "gamma_max",
+                "a_max", "omega_max", "dt"},
+               src, p);
     auto& v = c.vehicle;
     read_opt(*it, "length", v.length, src, p);
     read_opt(*it, "width", v.width, src, p);
@@ -85,8 +89,9 @@ EnvConfig env_config_from_json(const json& j, const std::string& src) {
   }
   if (auto it = j.find("reward"); it != j.end()) {
     const std::string p = "reward";
-    check_keys(*it, {"w_collision", "w_goal", "w_time", "w_progress", "w_over_speed",
-                             "w_over_steer"}, src, p);
+    check_keys(*it,
+               {"w_collision", "w_goal", "w_time", "w_progress", "w_over_speed", "w_over_steer"},
+               src, p);
     auto& r = c.reward;
     read_opt(*it, "w_collision", r.w_collision, src, p);
     read_opt(*it, "w_goal", r.w_goal, src, p);
@@ -97,8 +102,10 @@ EnvConfig env_config_from_json(const json& j, const std::string& src) {
   }
   if (auto it = j.find("episode"); it != j.end()) {
     const std::string p = "episode";
-    check_keys(*it, {"goal_tolerance", "goal_heading_tolerance", "goal_speed_tolerance",
-                             "r_safety", "max_episode_steps", "frame_stack"}, src, p);
+    check_keys(*it,
+               {"goal_tolerance", "goal_heading_tolerance", "goal_speed_tolerance", "r_safety",
+                "max_episode_steps", "frame_stack"},
+               src, p);
     auto& e = c.episode;
     read_opt(*it, "goal_tolerance", e.goal_tolerance, src, p);
     read_opt(*it, "goal_heading_tolerance", e.goal_heading_tolerance, src, p);
@@ -121,19 +128,32 @@ json to_json(const EnvConfig& c) {
   const auto& r = c.reward;
   const auto& e = c.episode;
   return json{
-      {"vehicle", {{"length", v.length}, {"width", v.width}, {"wheelbase", v.wheelbase},
-                   {"rear_overhang", v.rear_overhang}, {"v_min", v.v_min}, {"v_max", v.v_max},
-                   {"gamma_max", v.gamma_max}, {"a_max", v.a_max}, {"omega_max", v.omega_max},
-                   {"dt", v.dt}}},
+      {"vehicle",
+       {{"length", v.length},
+        {"width", v.width},
+        {"wheelbase", v.wheelbase},
+        {"rear_overhang", v.rear_overhang},
+        {"v_min", v.v_min},
+        {"v_max", v.v_max},
+        {"gamma_max", v.gamma_max},
+        {"a_max", v.a_max},
+        {"omega_max", v.omega_max},
+        {"dt", v.dt}}},
       {"lidar", {{"n_rays", c.lidar.n_rays}, {"range_max", c.lidar.range_max}}},
-      {"reward", {{"w_collision", r.w_collision}, {"w_goal", r.w_goal}, {"w_time", r.w_time},
-                  {"w_progress", r.w_progress}, {"w_over_speed", r.w_over_speed},
-                  {"w_over_steer", r.w_over_steer}}},
-      {"episode", {{"goal_tolerance", e.goal_tolerance},
-                   {"goal_heading_tolerance", opt(e.goal_heading_tolerance)},
-                   {"goal_speed_tolerance", opt(e.goal_speed_tolerance)},
-                   {"r_safety", e.r_safety}, {"max_episode_steps", e.max_episode_steps},
-                   {"frame_stack", e.frame_stack}}},
+      {"reward",
+       {{"w_collision", r.w_collision},
+        {"w_goal", r.w_goal},
+        {"w_time", r.w_time},
+        {"w_progress", r.w_progress},
+        {"w_over_speed", r.w_over_speed},
+        {"w_over_steer", r.w_over_steer}}},
+      {"episode",
+       {{"goal_tolerance", e.goal_tolerance},
+        {"goal_heading_tolerance", opt(e.goal_heading_tolerance)},
+        {"goal_speed_tolerance", opt(e.goal_speed_tolerance)},
+        {"r_safety", e.r_safety},
+        {"max_episode_steps", e.max_episode_steps},
+        {"frame_stack", e.frame_stack}}},
   };
 }
 

@@ -68,18 +68,22 @@ std::vector<Task> parse_split(const json& splits, const char* name, const Datase
     Task task;
     task.map = as_int(require(t, "map", src, p), src, p + ".map");
     if (task.map < 0 || task.map >= static_cast<int>(d.maps.size()))
-      json_fail(src, p + ".map", "unknown map index " + std::to_string(task.map) + " (dataset has " +
-                                     std::to_string(d.maps.size()) + " maps)");
+      json_fail(src, p + ".map",
+                "unknown map index " + std::to_string(task.map) + " (dataset has " +
+                    std::to_string(d.maps.size()) + " maps)");
     task.start = parse_state(require(t, "start", src, p), src, p + ".start");
     task.goal = parse_state(require(t, "goal", src, p), src, p + ".goal");
     const auto& s = task.start;
     if (s.v < vehicle.v_min || s.v > vehicle.v_max)
-      json_fail(src, p + ".start.v", "speed " + std::to_string(s.v) + " outside the vehicle's range");
+      json_fail(src, p + ".start.v",
+                "speed " + std::to_string(s.v) + " outside the vehicle's range");
     if (std::abs(s.gamma) > vehicle.gamma_max)
-      json_fail(src, p + ".start.gamma", "steering " + std::to_string(s.gamma) + " beyond gamma_max");
+      json_fail(src, p + ".start.gamma",
+                "steering " + std::to_string(s.gamma) + " beyond gamma_max");
     if (car_collides(vehicle, d.maps[task.map], task.start))
-      json_fail(src, p + ".start", "start pose collides with an obstacle (or leaves the bounds) of map " +
-                                       std::to_string(task.map));
+      json_fail(src, p + ".start",
+                "start pose collides with an obstacle (or leaves the bounds) of map " +
+                    std::to_string(task.map));
     tasks.push_back(task);
   }
   return tasks;
@@ -101,22 +105,24 @@ Split parse_split(const std::string& s) {
 
 Dataset dataset_from_json(const json& j, const std::string& src, const VehicleConfig& vehicle) {
   check_keys(j, {"format", "format_version", "name", "version", "provenance", "maps", "splits"},
-                     src, "");
+             src, "");
   if (as_string(require(j, "format", src, ""), src, "format") != kFormatName)
     json_fail(src, "format", std::string("expected \"") + kFormatName + "\"");
   const int fv = as_int(require(j, "format_version", src, ""), src, "format_version");
   if (fv != kDatasetFormatVersion)
-    json_fail(src, "format_version", "file has format version " + std::to_string(fv) +
-                                         ", this build reads version " +
-                                         std::to_string(kDatasetFormatVersion));
+    json_fail(src, "format_version",
+              "file has format version " + std::to_string(fv) + ", this build reads version " +
+                  std::to_string(kDatasetFormatVersion));
   Dataset d;
   d.name = as_string(require(j, "name", src, ""), src, "name");
   if (d.name.empty()) json_fail(src, "name", "must not be empty");
   d.version = as_int(require(j, "version", src, ""), src, "version");
-  if (auto it = j.find("provenance"); it != j.end()) d.provenance = as_string(*it, src, "provenance");
+  if (auto it = j.find("provenance"); it != j.end())
+    d.provenance = as_string(*it, src, "provenance");
 
   const json& maps = require(j, "maps", src, "");
-  if (!maps.is_array() || maps.empty()) json_fail(src, "maps", "expected a non-empty array of maps");
+  if (!maps.is_array() || maps.empty())
+    json_fail(src, "maps", "expected a non-empty array of maps");
   for (std::size_t m = 0; m < maps.size(); ++m) {
     const std::string p = "maps[" + std::to_string(m) + "]";
     check_keys(maps[m], {"obstacles", "bounds"}, src, p);
@@ -133,7 +139,8 @@ Dataset dataset_from_json(const json& j, const std::string& src, const VehicleCo
   check_keys(splits, {"train", "val"}, src, "splits");
   d.train = parse_split(splits, "train", d, vehicle, src);
   d.val = parse_split(splits, "val", d, vehicle, src);
-  if (d.train.empty()) json_fail(src, "splits.train", "empty split: a dataset needs training tasks");
+  if (d.train.empty())
+    json_fail(src, "splits.train", "empty split: a dataset needs training tasks");
   return d;
 }
 
@@ -154,10 +161,14 @@ std::string dataset_to_string(const Dataset& d) {
     ojson map;
     map["obstacles"] = ojson::array();
     for (const Rect& r : d.maps[m].obstacles)
-      map["obstacles"].push_back(ojson{{"cx", r.cx}, {"cy", r.cy}, {"theta", r.theta},
-                                       {"half_length", r.half_length}, {"half_width", r.half_width}});
+      map["obstacles"].push_back(ojson{{"cx", r.cx},
+                                       {"cy", r.cy},
+                                       {"theta", r.theta},
+                                       {"half_length", r.half_length},
+                                       {"half_width", r.half_width}});
     if (const auto& b = d.maps[m].bounds)
-      map["bounds"] = ojson{{"xmin", b->xmin}, {"ymin", b->ymin}, {"xmax", b->xmax}, {"ymax", b->ymax}};
+      map["bounds"] =
+          ojson{{"xmin", b->xmin}, {"ymin", b->ymin}, {"xmax", b->xmax}, {"ymax", b->ymax}};
     o << "    " << map.dump() << (m + 1 < d.maps.size() ? ",\n" : "\n");
   }
   o << "  ],\n";
@@ -166,7 +177,8 @@ std::string dataset_to_string(const Dataset& d) {
     const auto& tasks = d.tasks(s);
     o << "    \"" << split_name(s) << "\": [" << (tasks.empty() ? "" : "\n");
     for (std::size_t i = 0; i < tasks.size(); ++i) {
-      ojson t{{"map", tasks[i].map}, {"start", state_json(tasks[i].start)},
+      ojson t{{"map", tasks[i].map},
+              {"start", state_json(tasks[i].start)},
               {"goal", state_json(tasks[i].goal)}};
       o << "      " << t.dump() << (i + 1 < tasks.size() ? ",\n" : "\n");
     }
@@ -176,7 +188,9 @@ std::string dataset_to_string(const Dataset& d) {
   return o.str();
 }
 
-void save_dataset(const Dataset& d, const std::string& path) { write_file_atomic(path, dataset_to_string(d)); }
+void save_dataset(const Dataset& d, const std::string& path) {
+  write_file_atomic(path, dataset_to_string(d));
+}
 
 std::string dataset_hash(const Dataset& d) {
   const std::uint64_t h = fnv1a64(dataset_to_string(d));

@@ -16,7 +16,9 @@ bool finite(const CarState& s) {
          std::isfinite(s.gamma);
 }
 
-double goal_distance(const CarState& s, const CarState& g) { return std::hypot(g.x - s.x, g.y - s.y); }
+double goal_distance(const CarState& s, const CarState& g) {
+  return std::hypot(g.x - s.x, g.y - s.y);
+}
 
 // Writes the non-lidar tail of a frame (spec section 6) after the n_rays ranges.
 void write_frame_tail(const EnvState& st, const CarState& goal, float* tail) {
@@ -40,8 +42,8 @@ double observe(const Scenario& sc, EnvState& st, const CarState& goal, float* ob
   const int fd = sc.frame_dim();
   const int k = sc.config().episode.frame_stack;
   float* frame = obs + static_cast<std::ptrdiff_t>(k - 1) * fd;
-  const double mc = sc.cast_lidar(st.map, body_pose(sc.config().vehicle, st.car), frame,
-                                  st.scratch.data());
+  const double mc =
+      sc.cast_lidar(st.map, body_pose(sc.config().vehicle, st.car), frame, st.scratch.data());
   write_frame_tail(st, goal, frame + sc.config().lidar.n_rays);
   return mc;
 }
@@ -123,8 +125,8 @@ StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
   const Task& task = sc.dataset().tasks(split)[static_cast<std::size_t>(st.task)];
   StepResult r;
   double a = 0, om = 0;
-  const CarState next = integrate(cfg.vehicle, st.car, a_raw, omega_raw, &a, &om, &r.over_speed,
-                                  &r.over_steer);
+  const CarState next =
+      integrate(cfg.vehicle, st.car, a_raw, omega_raw, &a, &om, &r.over_speed, &r.over_steer);
   ++st.elapsed;
   if (!finite(next)) {
     // Never integrate on from a non-finite state: keep the last finite one and truncate.
@@ -147,14 +149,17 @@ StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
   const auto& ep = cfg.episode;
   bool goal = d1 < ep.goal_tolerance;
   if (ep.goal_heading_tolerance)
-    goal = goal && std::abs(wrap_angle(task.goal.theta - st.car.theta)) <= *ep.goal_heading_tolerance;
-  if (ep.goal_speed_tolerance) goal = goal && std::abs(task.goal.v - st.car.v) <= *ep.goal_speed_tolerance;
+    goal =
+        goal && std::abs(wrap_angle(task.goal.theta - st.car.theta)) <= *ep.goal_heading_tolerance;
+  if (ep.goal_speed_tolerance)
+    goal = goal && std::abs(task.goal.v - st.car.v) <= *ep.goal_speed_tolerance;
   r.goal_reached = goal && !r.collision;  // both at once count as a collision
 
   r.cost = r.min_clearance <= ep.r_safety ? std::abs(st.car.v) : 0.0;
   const auto& w = cfg.reward;
   r.reward = -w.w_collision * r.collision + w.w_goal * r.goal_reached - w.w_time +
-             w.w_progress * (d0 - d1) - w.w_over_speed * r.over_speed - w.w_over_steer * r.over_steer;
+             w.w_progress * (d0 - d1) - w.w_over_speed * r.over_speed -
+             w.w_over_steer * r.over_steer;
 
   r.terminated = r.collision || r.goal_reached;
   r.truncated = !r.terminated && st.elapsed >= ep.max_episode_steps;

@@ -136,8 +136,7 @@ double goal_coordinate(Rng& rng, bool lattice) {
   return lattice ? 5.0 * uniform_int(rng, 1, 6) : uniform_int(rng, 3, 37);
 }
 
-std::vector<Task> polamp12_tasks(const std::vector<Map>& maps, int n, Rng& rng,
-                                 const char* split) {
+std::vector<Task> polamp12_tasks(const std::vector<Map>& maps, int n, Rng& rng, const char* split) {
   const VehicleConfig vc;
   std::vector<Task> tasks;
   tasks.reserve(static_cast<std::size_t>(n));

@@ -58,11 +58,11 @@ double parse_number(std::string_view field, const fs::path& file, int line, int 
   if (!field.empty() && *first == '+') ++first;  // from_chars refuses a leading '+'
   const auto [ptr, ec] = std::from_chars(first, last, v);
   if (field.empty() || ec != std::errc() || ptr != last)
-    fail(file, line, "column " + std::to_string(column) + ": '" + std::string(field) +
-                         "' is not a number");
+    fail(file, line,
+         "column " + std::to_string(column) + ": '" + std::string(field) + "' is not a number");
   if (!std::isfinite(v))
-    fail(file, line, "column " + std::to_string(column) + ": '" + std::string(field) +
-                         "' is not finite");
+    fail(file, line,
+         "column " + std::to_string(column) + ": '" + std::string(field) + "' is not finite");
   return v;
 }
 
@@ -83,8 +83,8 @@ std::vector<Row> read_table(const fs::path& file, std::size_t columns) {
     const char* last = count_text.data() + count_text.size();
     const auto [ptr, ec] = std::from_chars(count_text.data(), last, count);
     if (count_text.empty() || ec != std::errc() || ptr != last || count < 0)
-      fail(file, 1, "bad count '" + std::string(count_text) +
-                        "' (expected a non-negative integer)");
+      fail(file, 1,
+           "bad count '" + std::string(count_text) + "' (expected a non-negative integer)");
   }
   std::vector<Row> rows;
   rows.reserve(lines.size() - 1);
@@ -93,8 +93,9 @@ std::vector<Row> read_table(const fs::path& file, std::size_t columns) {
     const std::vector<std::string_view> fields = split_tabs(lines[i]);
     if (fields.empty()) fail(file, line, "blank line");
     if (fields.size() != columns)
-      fail(file, line, "expected " + std::to_string(columns) + " tab-separated columns, got " +
-                           std::to_string(fields.size()));
+      fail(file, line,
+           "expected " + std::to_string(columns) + " tab-separated columns, got " +
+               std::to_string(fields.size()));
     Row r;
     r.line = line;
     for (std::size_t c = 0; c < fields.size(); ++c)
@@ -102,8 +103,9 @@ std::vector<Row> read_table(const fs::path& file, std::size_t columns) {
     rows.push_back(std::move(r));
   }
   if (static_cast<long long>(rows.size()) != count)
-    fail(file, 1, "count says " + std::to_string(count) + " rows but the file has " +
-                      std::to_string(rows.size()));
+    fail(file, 1,
+         "count says " + std::to_string(count) + " rows but the file has " +
+             std::to_string(rows.size()));
   return rows;
 }
 
@@ -122,7 +124,8 @@ Map read_obstacles(const fs::path& file) {
 // The map index of "obstacle_map{i}.txt", "train_map{i}.txt" or "val_map{i}.txt", else -1.
 long polamp_file_index(std::string_view name) {
   constexpr std::string_view kSuffix = ".txt";
-  if (name.size() <= kSuffix.size() || name.substr(name.size() - kSuffix.size()) != kSuffix) return -1;
+  if (name.size() <= kSuffix.size() || name.substr(name.size() - kSuffix.size()) != kSuffix)
+    return -1;
   name.remove_suffix(kSuffix.size());
   for (const std::string_view prefix : {"obstacle_map", "train_map", "val_map"}) {
     if (name.substr(0, prefix.size()) != prefix) continue;
@@ -183,8 +186,8 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
   for (long i = 0; i <= highest; ++i) {
     const fs::path obstacles = dir / ("obstacle_map" + std::to_string(i) + ".txt");
     if (!fs::exists(obstacles))
-      fail(obstacles, 0, "missing (maps must be numbered 0.." + std::to_string(highest) +
-                             " without gaps)");
+      fail(obstacles, 0,
+           "missing (maps must be numbered 0.." + std::to_string(highest) + " without gaps)");
     d.maps.push_back(read_obstacles(obstacles));
     rep.files.push_back(obstacles.filename().string());
   }
@@ -194,7 +197,8 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
     std::vector<Task>& tasks = split == Split::train ? d.train : d.val;
     int& read = split == Split::train ? rep.train_read : rep.val_read;
     for (long i = 0; i <= highest; ++i) {
-      const std::string fname = std::string(split_name(split)) + "_map" + std::to_string(i) + ".txt";
+      const std::string fname =
+          std::string(split_name(split)) + "_map" + std::to_string(i) + ".txt";
       const fs::path file = dir / fname;
       if (!fs::exists(file)) {
         if (split == Split::train) fail(file, 0, "missing (every map needs its training tasks)");
@@ -223,7 +227,8 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
   }
 
   d.name = name.empty() ? fs::absolute(dir).lexically_normal().filename().string() : name;
-  if (d.name.empty()) d.name = fs::absolute(dir).lexically_normal().parent_path().filename().string();
+  if (d.name.empty())
+    d.name = fs::absolute(dir).lexically_normal().parent_path().filename().string();
   d.version = 1;
   std::ostringstream prov;
   prov << "navenv-dataset import-polamp " << dir_arg << " --name " << d.name << " (" << rep.maps

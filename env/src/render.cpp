@@ -69,8 +69,8 @@ struct Extent {
 };
 
 // A rectangle centred at (cx, cy) with heading theta; `extra` goes inside the element.
-void rect(std::ostream& o, const View& v, double cx, double cy, double theta, double hl,
-          double hw, double corner, const std::string& extra) {
+void rect(std::ostream& o, const View& v, double cx, double cy, double theta, double hl, double hw,
+          double corner, const std::string& extra) {
   const double x = v.px(cx), y = v.py(cy);
   o << "<rect x=\"" << num(x - v.len(hl)) << "\" y=\"" << num(y - v.len(hw)) << "\" width=\""
     << num(v.len(2 * hl)) << "\" height=\"" << num(v.len(2 * hw)) << "\"";
@@ -95,8 +95,8 @@ void car(std::ostream& o, const View& v, const VehicleConfig& vc, const CarState
   const double front = vc.length - vc.rear_overhang, arm = std::min(0.8, 0.3 * vc.length);
   const double half = 0.3 * vc.width;
   o << "<polyline class=\"heading\" points=\"" << at(front - 0.15 - arm, half) << " "
-    << at(front - 0.15, 0) << " " << at(front - 0.15 - arm, -half)
-    << "\" fill=\"none\" stroke=\"" << mark << "\" stroke-width=\"1\"/>";
+    << at(front - 0.15, 0) << " " << at(front - 0.15 - arm, -half) << "\" fill=\"none\" stroke=\""
+    << mark << "\" stroke-width=\"1\"/>";
   o << "<circle class=\"axle\" cx=\"" << num(v.px(s.x)) << "\" cy=\"" << num(v.py(s.y))
     << "\" r=\"1.5\" fill=\"" << mark << "\" stroke=\"none\"/></g>\n";
 }
@@ -116,8 +116,8 @@ void lidar(std::ostream& o, const View& v, const Scenario& sc, int map, const Ca
     const double r = ranges[static_cast<std::size_t>(k)];
     const double ex = b.cx + r * std::cos(a), ey = b.cy + r * std::sin(a);
     o << "<line class=\"ray\" data-range=\"" << num(r) << "\" x1=\"" << num(v.px(b.cx))
-      << "\" y1=\"" << num(v.py(b.cy)) << "\" x2=\"" << num(v.px(ex)) << "\" y2=\""
-      << num(v.py(ey)) << "\"/>\n";
+      << "\" y1=\"" << num(v.py(b.cy)) << "\" x2=\"" << num(v.px(ex)) << "\" y2=\"" << num(v.py(ey))
+      << "\"/>\n";
     if (r < cfg.lidar.range_max)
       o << "<circle class=\"hit\" cx=\"" << num(v.px(ex)) << "\" cy=\"" << num(v.py(ey))
         << "\" r=\"2\" fill=\"" << colour << "\" stroke=\"none\"/>\n";
@@ -248,7 +248,8 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   const double plot_w = (e.xmax - e.xmin) * scale, plot_h = (e.ymax - e.ymin) * scale;
   const double width = side + plot_w + side + legend_w;
   const std::size_t n_legend = 5 + trajectories.size();
-  const double height = title_h + std::max(plot_h, 24.0 * static_cast<double>(n_legend) + 20) + scale_h;
+  const double height =
+      title_h + std::max(plot_h, 24.0 * static_cast<double>(n_legend) + 20) + scale_h;
 
   std::ostringstream o;
   o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
@@ -256,18 +257,17 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
     << num(height) << "\" viewBox=\"0 0 " << num(width) << " " << num(height)
     << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
   o << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  const std::string title = opt.title.empty() ? d.name + " - " + split_name(split) + " task " +
-                                                    std::to_string(task) + " (map " +
-                                                    std::to_string(tk.map) + ")"
-                                              : opt.title;
+  const std::string title = opt.title.empty()
+                                ? d.name + " - " + split_name(split) + " task " +
+                                      std::to_string(task) + " (map " + std::to_string(tk.map) + ")"
+                                : opt.title;
   o << "<text id=\"title\" x=\"" << num(side) << "\" y=\"20\" font-size=\"15\">"
     << xml_escape(title) << "</text>\n";
   o << "<rect id=\"plot-area\" x=\"" << num(v.left) << "\" y=\"" << num(v.top) << "\" width=\""
     << num(plot_w) << "\" height=\"" << num(plot_h) << "\" fill=\"#fafafa\" stroke=\"#bdbdbd\"/>\n";
 
   o << "<defs><clipPath id=\"plot-clip\"><rect x=\"" << num(v.left) << "\" y=\"" << num(v.top)
-    << "\" width=\"" << num(plot_w) << "\" height=\"" << num(plot_h)
-    << "\"/></clipPath></defs>\n";
+    << "\" width=\"" << num(plot_w) << "\" height=\"" << num(plot_h) << "\"/></clipPath></defs>\n";
   o << "<g id=\"world\" clip-path=\"url(#plot-clip)\">\n";
   // Safety margin first, so the obstacles sit on top of it.
   o << "<g id=\"safety-margin\" fill=\"none\" stroke=\"" << kMarginColour
@@ -285,7 +285,8 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
     const Bounds& b = *map.bounds;
     o << "<rect id=\"bounds\" x=\"" << num(v.px(b.xmin)) << "\" y=\"" << num(v.py(b.ymax))
       << "\" width=\"" << num(v.len(b.xmax - b.xmin)) << "\" height=\""
-      << num(v.len(b.ymax - b.ymin)) << "\" fill=\"none\" stroke=\"#212121\" stroke-width=\"2\"/>\n";
+      << num(v.len(b.ymax - b.ymin))
+      << "\" fill=\"none\" stroke=\"#212121\" stroke-width=\"2\"/>\n";
   }
 
   // Goal tolerance, goal and start cars.
@@ -299,8 +300,8 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   o << "</g>\n";
   o << "<g id=\"start\">\n";
   car(o, v, vc, tk.start, "car start-car",
-      std::string("fill=\"") + kStartColour + "\" fill-opacity=\"0.35\" stroke=\"" +
-          kStartColour + "\" stroke-width=\"1.5\"");
+      std::string("fill=\"") + kStartColour + "\" fill-opacity=\"0.35\" stroke=\"" + kStartColour +
+          "\" stroke-width=\"1.5\"");
   o << "</g>\n";
 
   // Trajectories: the path of the rear axle, the car every few steps and at the end.
@@ -341,8 +342,8 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   const double lx = side + plot_w + side + 8;
   double ly = v.top + 8;
   o << "<g id=\"legend\">\n";
-  o << "<rect x=\"" << num(lx - 8) << "\" y=\"" << num(ly - 4) << "\" width=\"" << num(legend_w - 12)
-    << "\" height=\"" << num(24.0 * static_cast<double>(n_legend) + 8)
+  o << "<rect x=\"" << num(lx - 8) << "\" y=\"" << num(ly - 4) << "\" width=\""
+    << num(legend_w - 12) << "\" height=\"" << num(24.0 * static_cast<double>(n_legend) + 8)
     << "\" fill=\"white\" stroke=\"#bdbdbd\"/>\n";
   const auto entry = [&](const std::string& swatch, const std::string& text) {
     o << "<g class=\"legend-entry\">" << swatch << "<text x=\"" << num(lx + 34) << "\" y=\""
@@ -373,8 +374,9 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
             kGoalColour + "\""),
         goal_text);
   for (std::size_t i = 0; i < trajectories.size(); ++i)
-    entry(stroke(std::string("stroke=\"") + kPalette[i % kPalette.size()] + "\" stroke-width=\"3\""),
-          labels[i]);
+    entry(
+        stroke(std::string("stroke=\"") + kPalette[i % kPalette.size()] + "\" stroke-width=\"3\""),
+        labels[i]);
   if (opt.lidar)
     entry(stroke(std::string("stroke=\"") + (trajectories.empty() ? kStartColour : kPalette[0]) +
                  "\" stroke-opacity=\"0.45\""),
@@ -386,7 +388,8 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   const double bx = v.left, by = v.top + plot_h + 22;
   char bar_text[32];
   std::snprintf(bar_text, sizeof bar_text, "%g m", bar_m);
-  o << "<g id=\"scale-bar\" data-metres=\"" << bar_m << "\" stroke=\"#212121\" stroke-width=\"2\">\n"
+  o << "<g id=\"scale-bar\" data-metres=\"" << bar_m
+    << "\" stroke=\"#212121\" stroke-width=\"2\">\n"
     << "<line x1=\"" << num(bx) << "\" y1=\"" << num(by) << "\" x2=\"" << num(bx + v.len(bar_m))
     << "\" y2=\"" << num(by) << "\"/>\n"
     << "<line x1=\"" << num(bx) << "\" y1=\"" << num(by - 5) << "\" x2=\"" << num(bx) << "\" y2=\""
@@ -398,6 +401,5 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   o << "</svg>\n";
   return o.str();
 }
-
 
 }  // namespace navenv

@@ -15,8 +15,8 @@ namespace navenv {
 struct Obstacle {
   b2PolygonShape shape;  // box in body coordinates, radius 0 (exact geometry)
   b2Transform xf;
-  b2AABB aabb;           // exact, not Box2D's fattened tree box
-  double cx, cy;         // centre and corners in world coordinates, for the lidar's sector cull
+  b2AABB aabb;    // exact, not Box2D's fattened tree box
+  double cx, cy;  // centre and corners in world coordinates, for the lidar's sector cull
   double corner_x[4], corner_y[4];
 };
 
@@ -55,8 +55,13 @@ b2AABB rect_aabb(double cx, double cy, double theta, double hl, double hw) {
 }
 
 Obstacle make_obstacle(const Rect& r) {
-  Obstacle o{make_box(r.half_length, r.half_width), make_xf(r.cx, r.cy, r.theta),
-             rect_aabb(r.cx, r.cy, r.theta, r.half_length, r.half_width), r.cx, r.cy, {}, {}};
+  Obstacle o{make_box(r.half_length, r.half_width),
+             make_xf(r.cx, r.cy, r.theta),
+             rect_aabb(r.cx, r.cy, r.theta, r.half_length, r.half_width),
+             r.cx,
+             r.cy,
+             {},
+             {}};
   const double c = std::cos(r.theta), s = std::sin(r.theta);
   const double lx[4] = {r.half_length, -r.half_length, -r.half_length, r.half_length};
   const double ly[4] = {r.half_width, r.half_width, -r.half_width, -r.half_width};

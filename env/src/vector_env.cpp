@@ -19,8 +19,9 @@ StepOutputs StepOutputs::rows_from(std::ptrdiff_t first, int obs_dim) const {
 
 StepBuffers::StepBuffers(int n, int dim) : count(n), obs_dim(dim) {
   const auto rows = static_cast<std::size_t>(n);
-#define NAVENV_X(name, type, width, meaning) \
-  name.resize(StepFieldWidth::width == StepFieldWidth::obs ? rows * static_cast<std::size_t>(dim) : rows);
+#define NAVENV_X(name, type, width, meaning)                                                      \
+  name.resize(StepFieldWidth::width == StepFieldWidth::obs ? rows * static_cast<std::size_t>(dim) \
+                                                           : rows);
   NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
 }
@@ -92,7 +93,8 @@ void VecEnv::reset(int first, int count, const StepOutputs& out) {
     const int e = first + i;
     EnvState& st = states_[e];
     const int task = draw_task(e);
-    const double mc = reset_env(sc_, st, cfg_.split, task, out.obs + static_cast<std::ptrdiff_t>(i) * d);
+    const double mc =
+        reset_env(sc_, st, cfg_.split, task, out.obs + static_cast<std::ptrdiff_t>(i) * d);
     put(out.reward, i, 0.0f);
     put(out.cost, i, 0.0f);
     put(out.terminated, i, 0);
@@ -152,8 +154,9 @@ void VecEnv::step(int first, int count, const float* actions, const StepOutputs&
     }
     if (r.nonfinite) {
       ++nonfinite_;
-      std::fprintf(stderr, "navenv: env %d task %d: state became non-finite at step %d; truncated\n",
-                   e, st.task, st.elapsed);
+      std::fprintf(stderr,
+                   "navenv: env %d task %d: state became non-finite at step %d; truncated\n", e,
+                   st.task, st.elapsed);
     }
     if (out.final_obs)
       std::memcpy(out.final_obs + static_cast<std::ptrdiff_t>(i) * d, obs, sizeof(float) * d);

@@ -24,7 +24,6 @@
 
 namespace {
 
-
 struct EnvBenchOptions {
   std::string dataset;
   std::string config;
@@ -39,7 +38,8 @@ struct EnvBenchOptions {
 
 int run_env_bench(const EnvBenchOptions& o) {
   navenv::pin_this_thread(o.cpu);
-  const navenv::EnvConfig cfg = o.config.empty() ? navenv::EnvConfig{} : navenv::load_env_config(o.config);
+  const navenv::EnvConfig cfg =
+      o.config.empty() ? navenv::EnvConfig{} : navenv::load_env_config(o.config);
   navenv::Scenario sc(navenv::load_dataset(o.dataset, cfg.vehicle), cfg);
   navenv::VecEnv env(sc, {o.num_envs, navenv::Split::train, navenv::TaskOrder::random, o.seed});
   navenv::StepBuffers buf(o.num_envs, sc.obs_dim());
@@ -79,8 +79,9 @@ int run_env_bench(const EnvBenchOptions& o) {
   }
   std::vector<double> sorted = rates;
   std::sort(sorted.begin(), sorted.end());
-  const double median = sorted.size() % 2 ? sorted[sorted.size() / 2]
-                                          : 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]);
+  const double median = sorted.size() % 2
+                            ? sorted[sorted.size() / 2]
+                            : 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]);
   nlohmann::json j{{"bench", "env"},
                    {"dataset", sc.dataset().name},
                    {"num_envs", o.num_envs},
@@ -132,8 +133,8 @@ double median_of(std::vector<double> v) {
 
 double percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
-                                                           std::floor(p * static_cast<double>(v.size()))));
+  const auto i = static_cast<std::size_t>(std::min<double>(
+      static_cast<double>(v.size() - 1), std::floor(p * static_cast<double>(v.size()))));
   return v[i];
 }
 
@@ -155,7 +156,8 @@ double process_cpu_seconds(int pid) {
   buf[n] = '\0';
   const char* p = std::strrchr(buf, ')');
   unsigned long long utime = 0, stime = 0;
-  if (!p || std::sscanf(p + 2, "%*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %llu %llu", &utime, &stime) != 2)
+  if (!p || std::sscanf(p + 2, "%*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %llu %llu", &utime,
+                        &stime) != 2)
     return 0;
   return static_cast<double>(utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
 }
@@ -170,8 +172,7 @@ double thread_cpu_seconds() {
 class ServerProcess {
  public:
   ServerProcess(const std::string& name, std::vector<std::string> args)
-      : name_(name),
-        child_(navenv::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()})) {}
+      : name_(name), child_(navenv::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()})) {}
   ~ServerProcess() {
     if (child_.running()) stop();
   }
@@ -188,14 +189,26 @@ class ServerProcess {
 };
 
 int run_shm_bench(const ShmBenchOptions& o) {
-  const navenv::EnvConfig cfg = o.config.empty() ? navenv::EnvConfig{} : navenv::load_env_config(o.config);
+  const navenv::EnvConfig cfg =
+      o.config.empty() ? navenv::EnvConfig{} : navenv::load_env_config(o.config);
   navenv::Scenario sc(navenv::load_dataset(o.dataset, cfg.vehicle), cfg);
   const int n = o.group_size * o.groups;
   const std::string name = "bench-" + std::to_string(::getpid());
-  std::vector<std::string> args{self_dir() + "/navenv-server", "--name", name, "--dataset", o.dataset,
-                                "--num-envs", std::to_string(n), "--groups", std::to_string(o.groups),
-                                "--seed", std::to_string(o.seed), "--cpu", std::to_string(o.server_cpu),
-                                "--spin-us", std::to_string(o.spin_us)};
+  std::vector<std::string> args{self_dir() + "/navenv-server",
+                                "--name",
+                                name,
+                                "--dataset",
+                                o.dataset,
+                                "--num-envs",
+                                std::to_string(n),
+                                "--groups",
+                                std::to_string(o.groups),
+                                "--seed",
+                                std::to_string(o.seed),
+                                "--cpu",
+                                std::to_string(o.server_cpu),
+                                "--spin-us",
+                                std::to_string(o.spin_us)};
   if (!o.config.empty()) args.insert(args.end(), {"--config", o.config});
   ServerProcess server(name, args);
   navenv::pin_this_thread(o.client_cpu);
@@ -217,11 +230,13 @@ int run_shm_bench(const ShmBenchOptions& o) {
     actions[i + 1] = static_cast<float>(rng.uniform(-cfg.vehicle.omega_max, cfg.vehicle.omega_max));
   }
   auto action_row = [&](std::size_t row, const navenv::GroupArrays& v) {
-    return actions.data() + (row * static_cast<std::size_t>(n) + static_cast<std::size_t>(v.first)) * 2;
+    return actions.data() +
+           (row * static_cast<std::size_t>(n) + static_cast<std::size_t>(v.first)) * 2;
   };
   client.reset();
   for (int g = 0; g < o.groups; ++g)
-    env.reset(client.group(g).first, client.group(g).count, local[static_cast<std::size_t>(g)].view());
+    env.reset(client.group(g).first, client.group(g).count,
+              local[static_cast<std::size_t>(g)].view());
 
   using clock = std::chrono::steady_clock;
   const double phase = o.seconds / (3.0 * o.repeats);
@@ -245,7 +260,8 @@ int run_shm_bench(const ShmBenchOptions& o) {
             const navenv::GroupArrays& v = client.group(g);
             const auto s0 = clock::now();
             env.step(v.first, v.count, action_row(r, v), local[static_cast<std::size_t>(g)].view());
-            local_group_us.push_back(std::chrono::duration<double, std::micro>(clock::now() - s0).count());
+            local_group_us.push_back(
+                std::chrono::duration<double, std::micro>(clock::now() - s0).count());
           }
           r = (r + 1) % kTable;
           steps += n;
@@ -260,10 +276,12 @@ int run_shm_bench(const ShmBenchOptions& o) {
       std::int64_t steps = 0;
       const double cpu0 = process_cpu_seconds(server.pid());
       const auto t0 = clock::now();
-      const auto end = t0 + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(phase));
+      const auto end =
+          t0 + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(phase));
       for (int g = 0; g < o.groups; ++g) {
         const navenv::GroupArrays& v = client.group(g);
-        std::memcpy(v.actions, action_row(row[static_cast<std::size_t>(g)], v), sizeof(float) * static_cast<std::size_t>(v.count * v.action_dim));
+        std::memcpy(v.actions, action_row(row[static_cast<std::size_t>(g)], v),
+                    sizeof(float) * static_cast<std::size_t>(v.count * v.action_dim));
         client.submit_step(g);
       }
       bool more = true;
@@ -275,7 +293,8 @@ int run_shm_bench(const ShmBenchOptions& o) {
         rr = (rr + 1) % kTable;
         if (more && (steps & 15) == 0) more = clock::now() < end;
         if (more) {
-          std::memcpy(v.actions, action_row(rr, v), sizeof(float) * static_cast<std::size_t>(v.count * v.action_dim));
+          std::memcpy(v.actions, action_row(rr, v),
+                      sizeof(float) * static_cast<std::size_t>(v.count * v.action_dim));
           client.submit_step(g);
         }
       }
@@ -285,12 +304,14 @@ int run_shm_bench(const ShmBenchOptions& o) {
     }
     // Round trip of one group: submit, wait, nothing else in flight.
     {
-      const auto end = clock::now() + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(phase));
+      const auto end = clock::now() + std::chrono::duration_cast<clock::duration>(
+                                          std::chrono::duration<double>(phase));
       int g = 0;
       while (clock::now() < end) {
         const navenv::GroupArrays& v = client.group(g);
         auto& rr = row[static_cast<std::size_t>(g)];
-        std::memcpy(v.actions, action_row(rr, v), sizeof(float) * static_cast<std::size_t>(v.count * v.action_dim));
+        std::memcpy(v.actions, action_row(rr, v),
+                    sizeof(float) * static_cast<std::size_t>(v.count * v.action_dim));
         rr = (rr + 1) % kTable;
         const auto t0 = clock::now();
         client.submit_step(g);
@@ -300,8 +321,8 @@ int run_shm_bench(const ShmBenchOptions& o) {
       }
     }
     if (!o.json)
-      std::fprintf(stderr, "repeat %d/%d: served %.0f steps/s, in-process %.0f steps/s\n", rep + 1, o.repeats,
-                   served_rates.back(), local_rates.back());
+      std::fprintf(stderr, "repeat %d/%d: served %.0f steps/s, in-process %.0f steps/s\n", rep + 1,
+                   o.repeats, served_rates.back(), local_rates.back());
   }
   client.close();
   const int code = server.stop();
@@ -332,20 +353,22 @@ int run_shm_bench(const ShmBenchOptions& o) {
                    {"inprocess_cpu_share", median_of(local_share)},
                    // Steps per CPU-second of the server over those of the in-process run: the
                    // ratio with the machine's other load divided out (server spin time counts).
-                   {"ratio_per_cpu_second", (served / median_of(server_share)) / (inproc / median_of(local_share))},
+                   {"ratio_per_cpu_second",
+                    (served / median_of(server_share)) / (inproc / median_of(local_share))},
                    {"load_average", load_average()},
                    {"repeat_steps_per_second", served_rates},
                    {"repeat_inprocess_steps_per_second", local_rates}};
   if (o.json)
     std::cout << j.dump() << '\n';
   else
-    std::printf("shm %s, %d groups of %d envs: served %.0f steps/s, in-process %.0f steps/s, ratio %.3f; "
-                "round trip of one group p50 %.1f us, p99 %.1f us; CPU share server %.2f, in-process %.2f "
-                "(load average %.2f)\n",
-                sc.dataset().name.c_str(), o.groups, o.group_size, served, inproc, served / inproc,
-                j["roundtrip_us_p50"].get<double>(), j["roundtrip_us_p99"].get<double>(),
-                j["server_cpu_share"].get<double>(), j["inprocess_cpu_share"].get<double>(),
-                j["load_average"].get<double>());
+    std::printf(
+        "shm %s, %d groups of %d envs: served %.0f steps/s, in-process %.0f steps/s, ratio %.3f; "
+        "round trip of one group p50 %.1f us, p99 %.1f us; CPU share server %.2f, in-process %.2f "
+        "(load average %.2f)\n",
+        sc.dataset().name.c_str(), o.groups, o.group_size, served, inproc, served / inproc,
+        j["roundtrip_us_p50"].get<double>(), j["roundtrip_us_p99"].get<double>(),
+        j["server_cpu_share"].get<double>(), j["inprocess_cpu_share"].get<double>(),
+        j["load_average"].get<double>());
   return 0;
 }
 
@@ -355,12 +378,14 @@ int main(int argc, char** argv) {
   CLI::App app{"navenv throughput benchmarks"};
   app.require_subcommand(1);
   EnvBenchOptions eo;
-  CLI::App* env = app.add_subcommand("env", "vector env stepped in-process, random actions, one core");
+  CLI::App* env =
+      app.add_subcommand("env", "vector env stepped in-process, random actions, one core");
   env->add_option("--dataset", eo.dataset, "dataset JSON")->required();
   env->add_option("--config", eo.config, "env config JSON");
   env->add_option("--num-envs", eo.num_envs, "envs in the vector")->check(CLI::Range(1, 1 << 20));
   env->add_option("--seconds", eo.seconds, "total measuring time")->check(CLI::PositiveNumber);
-  env->add_option("--repeats", eo.repeats, "repeats (the median is reported)")->check(CLI::Range(1, 1000));
+  env->add_option("--repeats", eo.repeats, "repeats (the median is reported)")
+      ->check(CLI::Range(1, 1000));
   env->add_option("--seed", eo.seed, "seed of tasks and actions");
   env->add_option("--cpu", eo.cpu, "pin to this CPU");
   env->add_option("--steps", eo.steps,
@@ -368,22 +393,30 @@ int main(int argc, char** argv) {
                   "callgrind)");
   env->add_flag("--json", eo.json, "print one JSON object");
   ShmBenchOptions so;
-  CLI::App* shm = app.add_subcommand("shm", "the vector env served over shared memory vs in-process, same run");
+  CLI::App* shm =
+      app.add_subcommand("shm", "the vector env served over shared memory vs in-process, same run");
   shm->add_option("--dataset", so.dataset, "dataset JSON")->required();
   shm->add_option("--config", so.config, "env config JSON");
-  shm->add_option("--group-size", so.group_size, "envs per group")->check(CLI::Range(1, 1 << 16))->capture_default_str();
+  shm->add_option("--group-size", so.group_size, "envs per group")
+      ->check(CLI::Range(1, 1 << 16))
+      ->capture_default_str();
   shm->add_option("--groups", so.groups, "groups (1: synchronous, 2: double buffering)")
       ->check(CLI::Range(1, navenv::protocol::kMaxGroups))
       ->capture_default_str();
   shm->add_option("--seconds", so.seconds, "total measuring time (in-process, served, round trip)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  shm->add_option("--repeats", so.repeats, "repeats (medians are reported)")->check(CLI::Range(1, 1000))->capture_default_str();
-  shm->add_option("--seed", so.seed, "seed of tasks and actions");
-  shm->add_option("--server-cpu", so.server_cpu, "pin the server to this CPU (-1: no pinning)")->capture_default_str();
-  shm->add_option("--client-cpu", so.client_cpu, "pin the client and the in-process run to this CPU (-1: no pinning)")
+  shm->add_option("--repeats", so.repeats, "repeats (medians are reported)")
+      ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  shm->add_option("--spin-us", so.spin_us, "busy-wait of server and client before sleeping")->capture_default_str();
+  shm->add_option("--seed", so.seed, "seed of tasks and actions");
+  shm->add_option("--server-cpu", so.server_cpu, "pin the server to this CPU (-1: no pinning)")
+      ->capture_default_str();
+  shm->add_option("--client-cpu", so.client_cpu,
+                  "pin the client and the in-process run to this CPU (-1: no pinning)")
+      ->capture_default_str();
+  shm->add_option("--spin-us", so.spin_us, "busy-wait of server and client before sleeping")
+      ->capture_default_str();
   shm->add_flag("--json", so.json, "print one JSON object");
   CLI11_PARSE(app, argc, argv);
   try {

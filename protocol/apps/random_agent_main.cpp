@@ -30,12 +30,14 @@ int run(const Options& o) {
   const auto& spec = client.spec();
   const std::vector<double> low = spec.at("action_low").get<std::vector<double>>();
   const std::vector<double> high = spec.at("action_high").get<std::vector<double>>();
-  if (static_cast<int>(low.size()) != client.action_dim() || static_cast<int>(high.size()) != client.action_dim())
+  if (static_cast<int>(low.size()) != client.action_dim() ||
+      static_cast<int>(high.size()) != client.action_dim())
     throw std::runtime_error("server spec: action_low/action_high do not have action_dim entries");
   const std::vector<std::string> outcomes = spec.value("outcomes", std::vector<std::string>{});
-  std::printf("connected to navenv server '%s' (pid %d): %d envs in %d groups, obs_dim %d, dataset %s\n",
-              o.name.c_str(), client.server_pid(), client.num_envs(), client.num_groups(), client.obs_dim(),
-              spec.contains("dataset") ? spec["dataset"].value("name", "?").c_str() : "?");
+  std::printf(
+      "connected to navenv server '%s' (pid %d): %d envs in %d groups, obs_dim %d, dataset %s\n",
+      o.name.c_str(), client.server_pid(), client.num_envs(), client.num_groups(), client.obs_dim(),
+      spec.contains("dataset") ? spec["dataset"].value("name", "?").c_str() : "?");
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   auto fill = [&](int g) {
@@ -43,8 +45,9 @@ int run(const Options& o) {
     for (int i = 0; i < v.count; ++i) {
       auto row = v.action_row(i);
       for (int k = 0; k < v.action_dim; ++k)
-        row[static_cast<std::size_t>(k)] = static_cast<float>(low[static_cast<std::size_t>(k)] +
-                                          (high[static_cast<std::size_t>(k)] - low[static_cast<std::size_t>(k)]) * unit(rng));
+        row[static_cast<std::size_t>(k)] = static_cast<float>(
+            low[static_cast<std::size_t>(k)] +
+            (high[static_cast<std::size_t>(k)] - low[static_cast<std::size_t>(k)]) * unit(rng));
     }
   };
 
@@ -61,7 +64,8 @@ int run(const Options& o) {
     const int g = client.collect();
     if (g == 0 && std::chrono::steady_clock::now() > next_progress) {
       next_progress += std::chrono::seconds(5);
-      std::fprintf(stderr, "progress: %lld of %lld steps per env, %lld episodes\n", done[0], o.steps, episodes);
+      std::fprintf(stderr, "progress: %lld of %lld steps per env, %lld episodes\n", done[0],
+                   o.steps, episodes);
     }
     const navenv::GroupArrays& v = client.group(g);
     for (int i = 0; i < v.count; ++i) {
@@ -73,19 +77,23 @@ int run(const Options& o) {
       collisions += oc == 2;
       timeouts += oc == 3;
       if (!o.quiet)
-        std::printf("env %d task %d: %s after %d steps, return %.2f, cost %.2f, min clearance %.2f m\n",
-                    v.out.env_id[u], v.out.task_id[u],
-                    oc < static_cast<int>(outcomes.size()) ? outcomes[static_cast<std::size_t>(oc)].c_str() : "?",
-                    v.out.episode_length[u], static_cast<double>(v.out.episode_return[u]),
-                    static_cast<double>(v.out.episode_cost[u]), static_cast<double>(v.out.episode_min_clearance[u]));
+        std::printf(
+            "env %d task %d: %s after %d steps, return %.2f, cost %.2f, min clearance %.2f m\n",
+            v.out.env_id[u], v.out.task_id[u],
+            oc < static_cast<int>(outcomes.size()) ? outcomes[static_cast<std::size_t>(oc)].c_str()
+                                                   : "?",
+            v.out.episode_length[u], static_cast<double>(v.out.episode_return[u]),
+            static_cast<double>(v.out.episode_cost[u]),
+            static_cast<double>(v.out.episode_min_clearance[u]));
     }
     if (++done[static_cast<std::size_t>(g)] < o.steps) {
       fill(g);
       client.submit_step(g);
     }
   }
-  std::printf("%lld steps per env, %d envs: %lld episodes (%lld success, %lld collision, %lld timeout)\n", o.steps,
-              client.num_envs(), episodes, successes, collisions, timeouts);
+  std::printf(
+      "%lld steps per env, %d envs: %lld episodes (%lld success, %lld collision, %lld timeout)\n",
+      o.steps, client.num_envs(), episodes, successes, collisions, timeouts);
   client.close();
   return 0;
 }
@@ -96,7 +104,9 @@ int main(int argc, char** argv) {
   CLI::App app{"navenv-random-agent: drives a running navenv-server with uniform random actions"};
   Options o;
   app.add_option("--name", o.name, "server name (as given to navenv-server --name)")->required();
-  app.add_option("--steps", o.steps, "steps per env")->check(CLI::Range(1LL, 1LL << 40))->capture_default_str();
+  app.add_option("--steps", o.steps, "steps per env")
+      ->check(CLI::Range(1LL, 1LL << 40))
+      ->capture_default_str();
   app.add_option("--seed", o.seed, "seed of the random actions")->capture_default_str();
   app.add_option("--connect-timeout", o.connect_timeout, "seconds to wait for the server")
       ->check(CLI::PositiveNumber)

@@ -123,7 +123,9 @@ class VecEnvBackend : public proto::Backend {
     if (pool_.size() > 1) env_.check_actions(g.first, g.count, g.actions);
     pool_.run([&](int part) {
       const auto [off, n] = slice(g.count, part);
-      if (n > 0) env_.step(g.first + off, n, g.actions + static_cast<std::ptrdiff_t>(off) * g.action_dim, outputs(g, off));
+      if (n > 0)
+        env_.step(g.first + off, n, g.actions + static_cast<std::ptrdiff_t>(off) * g.action_dim,
+                  outputs(g, off));
     });
   }
 
@@ -150,11 +152,15 @@ struct Options {
 
 int run(const Options& o) {
   navenv::pin_this_thread(o.cpu);
-  const navenv::EnvConfig cfg = o.config.empty() ? navenv::EnvConfig{} : navenv::load_env_config(o.config);
+  const navenv::EnvConfig cfg =
+      o.config.empty() ? navenv::EnvConfig{} : navenv::load_env_config(o.config);
   const navenv::Split split = navenv::parse_split(o.split);
-  const std::string order = o.order.empty() ? (split == navenv::Split::train ? "random" : "ordered") : o.order;
+  const std::string order =
+      o.order.empty() ? (split == navenv::Split::train ? "random" : "ordered") : o.order;
   navenv::Scenario sc(navenv::load_dataset(o.dataset, cfg.vehicle), cfg);
-  navenv::VecEnv env(sc, {o.num_envs, split, order == "random" ? navenv::TaskOrder::random : navenv::TaskOrder::ordered, o.seed});
+  navenv::VecEnv env(
+      sc, {o.num_envs, split,
+           order == "random" ? navenv::TaskOrder::random : navenv::TaskOrder::ordered, o.seed});
 
   proto::ServerOptions so;
   so.name = o.name;
@@ -185,37 +191,49 @@ int run(const Options& o) {
 
   VecEnvBackend backend(env, o.threads, o.cpu);
   proto::Server server(std::move(so));
-  std::fprintf(stderr,
-               "navenv server '%s' (pid %d): serving %d envs in %d groups of dataset '%s' (%s, %zu tasks, "
-               "order %s, seed %llu), obs_dim %d; segment %s\n",
-               o.name.c_str(), static_cast<int>(::getpid()), o.num_envs, o.groups, ds.name.c_str(),
-               navenv::split_name(split), ds.tasks(split).size(), order.c_str(),
-               static_cast<unsigned long long>(o.seed), sc.obs_dim(), proto::shm_path(o.name).c_str());
+  std::fprintf(
+      stderr,
+      "navenv server '%s' (pid %d): serving %d envs in %d groups of dataset '%s' (%s, %zu tasks, "
+      "order %s, seed %llu), obs_dim %d; segment %s\n",
+      o.name.c_str(), static_cast<int>(::getpid()), o.num_envs, o.groups, ds.name.c_str(),
+      navenv::split_name(split), ds.tasks(split).size(), order.c_str(),
+      static_cast<unsigned long long>(o.seed), sc.obs_dim(), proto::shm_path(o.name).c_str());
   server.serve(backend, g_stop);
-  std::fprintf(stderr, "navenv server '%s' (pid %d): stopped after %llu sessions; removed %s\n", o.name.c_str(),
-               static_cast<int>(::getpid()), static_cast<unsigned long long>(server.sessions()),
-               proto::shm_path(o.name).c_str());
+  std::fprintf(stderr, "navenv server '%s' (pid %d): stopped after %llu sessions; removed %s\n",
+               o.name.c_str(), static_cast<int>(::getpid()),
+               static_cast<unsigned long long>(server.sessions()), proto::shm_path(o.name).c_str());
   if (env.nonfinite_count() > 0)
-    std::fprintf(stderr, "navenv server '%s': %lld steps truncated on a non-finite state\n", o.name.c_str(),
-                 static_cast<long long>(env.nonfinite_count()));
+    std::fprintf(stderr, "navenv server '%s': %lld steps truncated on a non-finite state\n",
+                 o.name.c_str(), static_cast<long long>(env.nonfinite_count()));
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"navenv-server: serves a vector of navigation envs over shared memory to one learner at a time"};
+  CLI::App app{
+      "navenv-server: serves a vector of navigation envs over shared memory to one learner at a "
+      "time"};
   Options o;
   app.add_option("--name", o.name, "server name; the segment is /dev/shm/navenv-NAME")->required();
-  app.add_option("--dataset", o.dataset, "dataset JSON (e.g. datasets/safety.json)")->required()->check(CLI::ExistingFile);
-  app.add_option("--split", o.split, "task split")->check(CLI::IsMember({"train", "val"}))->capture_default_str();
-  app.add_option("--num-envs", o.num_envs, "envs in the vector")->check(CLI::Range(1, 1 << 20))->capture_default_str();
-  app.add_option("--groups", o.groups, "contiguous groups the client submits separately (>= 2: double buffering)")
+  app.add_option("--dataset", o.dataset, "dataset JSON (e.g. datasets/safety.json)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--split", o.split, "task split")
+      ->check(CLI::IsMember({"train", "val"}))
+      ->capture_default_str();
+  app.add_option("--num-envs", o.num_envs, "envs in the vector")
+      ->check(CLI::Range(1, 1 << 20))
+      ->capture_default_str();
+  app.add_option("--groups", o.groups,
+                 "contiguous groups the client submits separately (>= 2: double buffering)")
       ->check(CLI::Range(1, proto::kMaxGroups))
       ->capture_default_str();
   app.add_option("--seed", o.seed, "seed of the envs' task draws")->capture_default_str();
-  app.add_option("--config", o.config, "env config JSON (defaults of the spec otherwise)")->check(CLI::ExistingFile);
-  app.add_option("--order", o.order, "task order: random (default for train) or ordered (default for val)")
+  app.add_option("--config", o.config, "env config JSON (defaults of the spec otherwise)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--order", o.order,
+                 "task order: random (default for train) or ordered (default for val)")
       ->check(CLI::IsMember({"random", "ordered"}));
   app.add_option("--threads", o.threads, "threads that split a group's step (disjoint env ranges)")
       ->check(CLI::Range(1, 256))
@@ -226,7 +244,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
-    if (o.groups > o.num_envs) throw std::invalid_argument("--groups " + std::to_string(o.groups) + " exceeds --num-envs " + std::to_string(o.num_envs));
+    if (o.groups > o.num_envs)
+      throw std::invalid_argument("--groups " + std::to_string(o.groups) + " exceeds --num-envs " +
+                                  std::to_string(o.num_envs));
     return run(o);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "navenv-server: %s\n", e.what());

@@ -30,7 +30,8 @@ std::string seconds(std::chrono::milliseconds d) {
 }  // namespace
 
 std::string Client::who() const {
-  return "navenv server '" + name_ + "'" + (server_pid_ ? " (pid " + std::to_string(server_pid_) + ")" : "");
+  return "navenv server '" + name_ + "'" +
+         (server_pid_ ? " (pid " + std::to_string(server_pid_) + ")" : "");
 }
 
 void Client::fail(const std::string& what) const { throw ServerError(who() + " " + what); }
@@ -76,13 +77,15 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
       std::this_thread::sleep_for(10ms);
       continue;
     }
-    if (h.prefix.magic != kMagic) fail("segment " + shm_path(name) + " is not a navenv segment (bad magic)");
+    if (h.prefix.magic != kMagic)
+      fail("segment " + shm_path(name) + " is not a navenv segment (bad magic)");
     if (h.prefix.version != kProtocolVersion)
-      fail("speaks protocol version " + std::to_string(h.prefix.version) + ", this client speaks version " +
-           std::to_string(kProtocolVersion));
+      fail("speaks protocol version " + std::to_string(h.prefix.version) +
+           ", this client speaks version " + std::to_string(kProtocolVersion));
     if (h.prefix.layout_hash != layout_hash())
-      fail("has layout " + hex(h.prefix.layout_hash) + ", this client has layout " + hex(layout_hash()) +
-           " (both protocol version " + std::to_string(kProtocolVersion) + ": rebuild one of them)");
+      fail("has layout " + hex(h.prefix.layout_hash) + ", this client has layout " +
+           hex(layout_hash()) + " (both protocol version " + std::to_string(kProtocolVersion) +
+           ": rebuild one of them)");
     if (state == kClosed) {
       last = "shut down";
       seg_.reset();
@@ -103,7 +106,8 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
     int expected = 0;
     if (!h.client_pid.compare_exchange_strong(expected, my_pid, std::memory_order_acq_rel)) {
       if (process_alive(expected, 0))
-        fail("already has a client attached (pid " + std::to_string(expected) + "); one client at a time");
+        fail("already has a client attached (pid " + std::to_string(expected) +
+             "); one client at a time");
       last = "still held by dead client pid " + std::to_string(expected);  // the server frees it
       seg_.reset();
       std::this_thread::sleep_for(10ms);
@@ -120,8 +124,9 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
   obs_dim_ = static_cast<int>(h.obs_dim);
   action_dim_ = static_cast<int>(h.action_dim);
   try {
-    spec_ = nlohmann::json::parse(std::string(reinterpret_cast<const char*>(seg_->base() + h.spec_offset),
-                                              static_cast<std::size_t>(h.spec_bytes)));
+    spec_ = nlohmann::json::parse(
+        std::string(reinterpret_cast<const char*>(seg_->base() + h.spec_offset),
+                    static_cast<std::size_t>(h.spec_bytes)));
   } catch (const nlohmann::json::exception& e) {
     close();
     fail(std::string("has an unreadable spec: ") + e.what());
@@ -148,10 +153,12 @@ void Client::push(const Request& r) {
     const auto deadline = clock_type::now() + opts_.request_timeout;
     auto on_slice = [&] {
       check_server();
-      if (clock_type::now() > deadline) fail("did not take a request for " + seconds(opts_.request_timeout));
+      if (clock_type::now() > deadline)
+        fail("did not take a request for " + seconds(opts_.request_timeout));
       return true;
     };
-    wait_on(h.client_bell, [&] { return requests.writable(); }, on_slice, std::chrono::nanoseconds(0));
+    wait_on(
+        h.client_bell, [&] { return requests.writable(); }, on_slice, std::chrono::nanoseconds(0));
     requests.try_push(r);
   }
   ring_bell(h.server_bell);
@@ -160,16 +167,20 @@ void Client::push(const Request& r) {
 void Client::send_raw(const Request& r) { push(r); }
 
 void Client::submit_step(int g) {
-  if (g < 0 || g >= num_groups()) throw std::out_of_range("navenv client: group " + std::to_string(g) + " out of range");
-  if (in_flight_[static_cast<std::size_t>(g)]) throw std::logic_error("navenv client: group " + std::to_string(g) + " is already in flight");
+  if (g < 0 || g >= num_groups())
+    throw std::out_of_range("navenv client: group " + std::to_string(g) + " out of range");
+  if (in_flight_[static_cast<std::size_t>(g)])
+    throw std::logic_error("navenv client: group " + std::to_string(g) + " is already in flight");
   push({static_cast<std::uint32_t>(RequestKind::step), g, ++seq_});
   in_flight_[static_cast<std::size_t>(g)] = 1;
   ++pending_;
 }
 
 void Client::submit_reset(int g) {
-  if (g < 0 || g >= num_groups()) throw std::out_of_range("navenv client: group " + std::to_string(g) + " out of range");
-  if (in_flight_[static_cast<std::size_t>(g)]) throw std::logic_error("navenv client: group " + std::to_string(g) + " is already in flight");
+  if (g < 0 || g >= num_groups())
+    throw std::out_of_range("navenv client: group " + std::to_string(g) + " out of range");
+  if (in_flight_[static_cast<std::size_t>(g)])
+    throw std::logic_error("navenv client: group " + std::to_string(g) + " is already in flight");
   push({static_cast<std::uint32_t>(RequestKind::reset), g, ++seq_});
   in_flight_[static_cast<std::size_t>(g)] = 1;
   ++pending_;
@@ -182,7 +193,9 @@ int Client::take(const Completion& c) {
     --pending_;
   }
   if (c.status != static_cast<std::uint32_t>(Status::ok)) {
-    const char* kind = c.kind == static_cast<std::uint32_t>(RequestKind::step) ? "step" : c.kind == static_cast<std::uint32_t>(RequestKind::reset) ? "reset" : "request";
+    const char* kind = c.kind == static_cast<std::uint32_t>(RequestKind::step)    ? "step"
+                       : c.kind == static_cast<std::uint32_t>(RequestKind::reset) ? "reset"
+                                                                                  : "request";
     throw RequestError(who() + " refused " + kind + " of group " + std::to_string(g) + ": " +
                            std::string(c.message, strnlen(c.message, kMessageBytes)),
                        g);
@@ -212,11 +225,12 @@ int Client::collect() {
   auto on_slice = [&] {
     check_server();
     if (clock_type::now() > deadline)
-      fail("did not answer within " + seconds(opts_.request_timeout) + " (" + std::to_string(pending_) +
-           " requests in flight)");
+      fail("did not answer within " + seconds(opts_.request_timeout) + " (" +
+           std::to_string(pending_) + " requests in flight)");
     return true;
   };
-  wait_on(h.client_bell, [&] { return completions.readable(); }, on_slice, opts_.spin);
+  wait_on(
+      h.client_bell, [&] { return completions.readable(); }, on_slice, opts_.spin);
   const Completion copy = *completions.front();
   completions.pop();
   return take(copy);
@@ -251,7 +265,9 @@ void Client::close() {
   closed_ = true;
   Header& h = seg_->header();
   const int my_pid = static_cast<int>(::getpid());
-  if (h.prefix.state.load(std::memory_order_acquire) != kReady || !process_alive(server_pid_, server_start_)) return;
+  if (h.prefix.state.load(std::memory_order_acquire) != kReady ||
+      !process_alive(server_pid_, server_start_))
+    return;
   auto& requests = *seg_->at<RequestRing>(h.requests_offset);
   if (!requests.try_push({static_cast<std::uint32_t>(RequestKind::close), -1, ++seq_})) return;
   ring_bell(h.server_bell);

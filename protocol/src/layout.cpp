@@ -24,19 +24,32 @@ std::uint64_t align_up(std::uint64_t v) { return (v + kCacheLine - 1) / kCacheLi
 
 std::uint64_t layout_hash() {
   Fnv1a f;
-  for (std::uint64_t v :
-       {std::uint64_t(sizeof(StablePrefix)), std::uint64_t(sizeof(Header)),
-        std::uint64_t(offsetof(Header, total_bytes)), std::uint64_t(offsetof(Header, spec_offset)),
-        std::uint64_t(offsetof(Header, groups_offset)), std::uint64_t(offsetof(Header, requests_offset)),
-        std::uint64_t(offsetof(Header, completions_offset)), std::uint64_t(offsetof(Header, client_pid)),
-        std::uint64_t(offsetof(Header, client_ready)), std::uint64_t(offsetof(Header, client_start_time)),
-        std::uint64_t(offsetof(Header, session)), std::uint64_t(offsetof(Header, completed)),
-        std::uint64_t(offsetof(Header, server_bell)), std::uint64_t(offsetof(Header, client_bell)),
-        std::uint64_t(sizeof(Doorbell)), std::uint64_t(sizeof(Request)), std::uint64_t(sizeof(Completion)),
-        std::uint64_t(offsetof(Completion, message)), std::uint64_t(sizeof(GroupDesc)),
-        std::uint64_t(sizeof(RequestRing)), std::uint64_t(offsetof(RequestRing, read_idx)),
-        std::uint64_t(offsetof(RequestRing, slots)), std::uint64_t(sizeof(CompletionRing)),
-        std::uint64_t(kRingCapacity), std::uint64_t(kMaxGroups), std::uint64_t(kNumFields)})
+  for (std::uint64_t v : {std::uint64_t(sizeof(StablePrefix)),
+                          std::uint64_t(sizeof(Header)),
+                          std::uint64_t(offsetof(Header, total_bytes)),
+                          std::uint64_t(offsetof(Header, spec_offset)),
+                          std::uint64_t(offsetof(Header, groups_offset)),
+                          std::uint64_t(offsetof(Header, requests_offset)),
+                          std::uint64_t(offsetof(Header, completions_offset)),
+                          std::uint64_t(offsetof(Header, client_pid)),
+                          std::uint64_t(offsetof(Header, client_ready)),
+                          std::uint64_t(offsetof(Header, client_start_time)),
+                          std::uint64_t(offsetof(Header, session)),
+                          std::uint64_t(offsetof(Header, completed)),
+                          std::uint64_t(offsetof(Header, server_bell)),
+                          std::uint64_t(offsetof(Header, client_bell)),
+                          std::uint64_t(sizeof(Doorbell)),
+                          std::uint64_t(sizeof(Request)),
+                          std::uint64_t(sizeof(Completion)),
+                          std::uint64_t(offsetof(Completion, message)),
+                          std::uint64_t(sizeof(GroupDesc)),
+                          std::uint64_t(sizeof(RequestRing)),
+                          std::uint64_t(offsetof(RequestRing, read_idx)),
+                          std::uint64_t(offsetof(RequestRing, slots)),
+                          std::uint64_t(sizeof(CompletionRing)),
+                          std::uint64_t(kRingCapacity),
+                          std::uint64_t(kMaxGroups),
+                          std::uint64_t(kNumFields)})
     f.num(v);
   for (const auto& d : kFields) {
     f.bytes(d.name.data(), d.name.size());
@@ -48,11 +61,12 @@ std::uint64_t layout_hash() {
 
 Layout compute_layout(int num_envs, int num_groups, int obs_dim, int action_dim,
                       std::size_t spec_bytes) {
-  if (num_envs < 1) throw std::invalid_argument("num_envs must be >= 1 (got " + std::to_string(num_envs) + ")");
+  if (num_envs < 1)
+    throw std::invalid_argument("num_envs must be >= 1 (got " + std::to_string(num_envs) + ")");
   if (num_groups < 1 || num_groups > num_envs || num_groups > kMaxGroups)
-    throw std::invalid_argument("groups must be in [1, min(num_envs, " + std::to_string(kMaxGroups) +
-                                ")] (got " + std::to_string(num_groups) + " for " +
-                                std::to_string(num_envs) + " envs)");
+    throw std::invalid_argument(
+        "groups must be in [1, min(num_envs, " + std::to_string(kMaxGroups) + ")] (got " +
+        std::to_string(num_groups) + " for " + std::to_string(num_envs) + " envs)");
   if (obs_dim < 1 || action_dim < 1)
     throw std::invalid_argument("obs_dim and action_dim must be >= 1");
   Layout l;
@@ -78,8 +92,10 @@ Layout compute_layout(int num_envs, int num_groups, int obs_dim, int action_dim,
     first += d.count;
     for (int f = 0; f < kNumFields; ++f) {
       d.offset[f] = at;
-      const auto w = static_cast<std::uint64_t>(field_width(static_cast<Field>(f), obs_dim, action_dim));
-      at = align_up(at + static_cast<std::uint64_t>(d.count) * w * field_type_bytes(kFields[f].type));
+      const auto w =
+          static_cast<std::uint64_t>(field_width(static_cast<Field>(f), obs_dim, action_dim));
+      at = align_up(at +
+                    static_cast<std::uint64_t>(d.count) * w * field_type_bytes(kFields[f].type));
     }
   }
   l.spec_offset = at;

@@ -33,8 +33,11 @@ const char* kind_name(std::uint32_t k) {
 nlohmann::json layout_json(const Layout& l) {
   nlohmann::json fields = nlohmann::json::array();
   for (const auto& f : kFields) {
-    const char* width = f.width == FieldWidth::obs ? "obs_dim" : f.width == FieldWidth::action ? "action_dim" : "1";
-    fields.push_back({{"name", std::string(f.name)}, {"type", field_type_name(f.type)}, {"per_env", width}});
+    const char* width = f.width == FieldWidth::obs      ? "obs_dim"
+                        : f.width == FieldWidth::action ? "action_dim"
+                                                        : "1";
+    fields.push_back(
+        {{"name", std::string(f.name)}, {"type", field_type_name(f.type)}, {"per_env", width}});
   }
   nlohmann::json groups = nlohmann::json::array();
   for (int g = 0; g < l.num_groups; ++g) {
@@ -75,10 +78,12 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
   spec_["action_dim"] = opts_.action_dim;
   spec_["layout"] = layout_json(layout_);
   const std::string text = spec_.dump();
-  layout_ = compute_layout(opts_.num_envs, opts_.num_groups, opts_.obs_dim, opts_.action_dim, text.size());
+  layout_ = compute_layout(opts_.num_envs, opts_.num_groups, opts_.obs_dim, opts_.action_dim,
+                           text.size());
 
   for (int attempt = 0; !seg_; ++attempt) {
-    if (attempt == 20) throw std::runtime_error("cannot create " + shm_path(opts_.name) + ": it keeps reappearing");
+    if (attempt == 20)
+      throw std::runtime_error("cannot create " + shm_path(opts_.name) + ": it keeps reappearing");
     seg_ = Segment::create(opts_.name, layout_.total_bytes);
     if (seg_) break;
     // The name exists: a live server (refuse), one being created (wait), or a stale one.
@@ -87,7 +92,8 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
     int old_pid = 0;
     std::uint32_t old_state = kCreating;
     bool stale = false;
-    for (int i = 0; i < 200 && !stale; ++i) {  // up to 2 s for a creator to publish or a closer to go
+    for (int i = 0; i < 200 && !stale;
+         ++i) {  // up to 2 s for a creator to publish or a closer to go
       if (old->size() >= sizeof(StablePrefix)) {
         const StablePrefix& p = old->header().prefix;
         old_state = p.state.load(std::memory_order_acquire);
@@ -106,12 +112,15 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
       if (!old) break;
     }
     if (!old) continue;
-    if (!stale && old->size() >= sizeof(StablePrefix) && old->header().prefix.state.load() == kClosed)
-      throw std::runtime_error("navenv server '" + opts_.name + "' (pid " + std::to_string(old_pid) +
+    if (!stale && old->size() >= sizeof(StablePrefix) &&
+        old->header().prefix.state.load() == kClosed)
+      throw std::runtime_error("navenv server '" + opts_.name + "' (pid " +
+                               std::to_string(old_pid) +
                                ") is still shutting down after 2 s; try again");
     Segment::remove(opts_.name);
     log("navenv server '" + opts_.name + "': reclaimed stale segment " + shm_path(opts_.name) +
-        (old_pid ? " of dead server pid " + std::to_string(old_pid) : std::string(" (never initialised)")));
+        (old_pid ? " of dead server pid " + std::to_string(old_pid)
+                 : std::string(" (never initialised)")));
   }
 
   std::byte* base = seg_->base();
@@ -154,7 +163,9 @@ Server::~Server() {
   Segment::remove(opts_.name);
 }
 
-std::uint64_t Server::sessions() const { return seg_->header().session.load(std::memory_order_acquire); }
+std::uint64_t Server::sessions() const {
+  return seg_->header().session.load(std::memory_order_acquire);
+}
 
 void Server::log(const std::string& line) const { opts_.log(line); }
 
@@ -175,8 +186,8 @@ bool Server::wait_for_client(const std::atomic<bool>& stop) {
     if (pid != 0 && !ready() && !process_alive(pid, 0)) {
       int expected = pid;
       if (h.client_pid.compare_exchange_strong(expected, 0))
-        log("navenv server '" + opts_.name + "': released the slot of client pid " + std::to_string(pid) +
-            " that died while attaching");
+        log("navenv server '" + opts_.name + "': released the slot of client pid " +
+            std::to_string(pid) + " that died while attaching");
     }
     return true;
   };
@@ -207,7 +218,9 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
     return true;
   };
   while (true) {
-    if (!wait_on(h.server_bell, [&] { return requests.readable(); }, on_slice, opts_.spin)) break;
+    if (!wait_on(
+            h.server_bell, [&] { return requests.readable(); }, on_slice, opts_.spin))
+      break;
     const Request r = *requests.front();
     requests.pop();
     if (r.kind == static_cast<std::uint32_t>(RequestKind::close)) {
@@ -221,8 +234,9 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
     c.status = static_cast<std::uint32_t>(Status::ok);
     try {
       if (r.group < 0 || r.group >= layout_.num_groups)
-        throw std::invalid_argument("bad group index " + std::to_string(r.group) + " (this server has " +
-                                    std::to_string(layout_.num_groups) + " groups)");
+        throw std::invalid_argument("bad group index " + std::to_string(r.group) +
+                                    " (this server has " + std::to_string(layout_.num_groups) +
+                                    " groups)");
       const auto g = static_cast<std::size_t>(r.group);
       if (r.kind == static_cast<std::uint32_t>(RequestKind::reset)) {
         backend.reset(groups_[g]);
@@ -239,7 +253,8 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
       c.status = static_cast<std::uint32_t>(Status::error);
       copy_message(c, e.what());
       log("navenv server '" + opts_.name + "': refused " + kind_name(r.kind) + " of group " +
-          std::to_string(r.group) + " from client pid " + std::to_string(client_pid_) + ": " + e.what());
+          std::to_string(r.group) + " from client pid " + std::to_string(client_pid_) + ": " +
+          e.what());
     }
     ++served;
     h.completed.fetch_add(1, std::memory_order_relaxed);
@@ -250,9 +265,9 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
   }
   if (why.empty()) why = "client died";
   const std::string line = "navenv server '" + opts_.name + "': session " +
-                           std::to_string(h.session.load(std::memory_order_relaxed)) + " ended: " + why +
-                           " (client pid " + std::to_string(client_pid_) + ", " + std::to_string(served) +
-                           " requests)";
+                           std::to_string(h.session.load(std::memory_order_relaxed)) +
+                           " ended: " + why + " (client pid " + std::to_string(client_pid_) + ", " +
+                           std::to_string(served) + " requests)";
   if (why == "server stopping") {
     log(line);  // the client may still be alive: leave its rings alone, the destructor closes
     return;
@@ -271,7 +286,7 @@ void Server::end_session(const std::string& line, bool client_dead) {
   h.client_ready.store(0, std::memory_order_relaxed);
   log(line);
   h.client_pid.store(0, std::memory_order_release);  // last: frees the slot for the next client
-  ring_bell_always(h.client_bell);                    // a closing client waits for the release
+  ring_bell_always(h.client_bell);                   // a closing client waits for the release
   client_pid_ = 0;
   client_start_ = 0;
 }
@@ -281,8 +296,12 @@ bool Server::push_completion(const Completion& c, const std::atomic<bool>& stop)
   auto& completions = *seg_->at<CompletionRing>(layout_.completions_offset);
   if (!completions.try_push(c)) {
     // Only a client that submits without collecting fills the ring: poll until it drains.
-    auto on_slice = [&] { return !stop.load(std::memory_order_relaxed) && process_alive(client_pid_, client_start_); };
-    if (!wait_on(h.server_bell, [&] { return completions.writable(); }, on_slice, std::chrono::nanoseconds(0)))
+    auto on_slice = [&] {
+      return !stop.load(std::memory_order_relaxed) && process_alive(client_pid_, client_start_);
+    };
+    if (!wait_on(
+            h.server_bell, [&] { return completions.writable(); }, on_slice,
+            std::chrono::nanoseconds(0)))
       return false;
     completions.try_push(c);
   }

@@ -70,8 +70,8 @@ void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected,
   ts.tv_nsec = static_cast<long>(timeout.count() % 1000000000);
   // Shared futex (no FUTEX_PRIVATE_FLAG): the kernel keys it on the physical page, so the
   // server and the client sleep and wake on the same word at different mapping addresses.
-  ::syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT, expected, &ts,
-            nullptr, 0);
+  ::syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT, expected, &ts, nullptr,
+            0);
 }
 
 void futex_wake_all(std::atomic<std::uint32_t>& word) {

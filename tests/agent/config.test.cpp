@@ -34,11 +34,18 @@ TEST_CASE("the shipped configs parse: PPO holds lambda at 0, LPPO uses a rule", 
 
 TEST_CASE("bad config values name the file and the field", "[config]") {
   CHECK_THROWS_WITH(agent_config_from_json({{"gama", 0.9}}, "a.json"), "a.json: gama: unknown key");
-  CHECK_THROWS_WITH(agent_config_from_json({{"gamma", "0.9"}}, "a.json"), "a.json: gamma: expected a number");
-  CHECK_THROWS_WITH(agent_config_from_json({{"gamma", 1.5}}, "a.json"), Catch::Contains("gamma: must be in (0, 1]"));
-  CHECK_THROWS_WITH(agent_config_from_json({{"num_envs", 10}, {"groups", 3}}, "a.json"), Catch::Contains("groups"));
-  CHECK_THROWS_WITH(agent_config_from_json({{"lagrangian", "lag"}}, "a.json"), Catch::Contains("lagrangian"));
-  CHECK_THROWS_WITH(agent_config_from_json({{"seed", -1}}, "a.json"), Catch::Contains("seed: expected a non-negative"));
-  CHECK_THROWS_WITH(agent_config_from_json({{"actor_hidden", {64, 0}}}, "a.json"), Catch::Contains("actor_hidden"));
-  CHECK_THROWS_WITH(agent_config_from_json({{"num_minibatches", 7}}, "a.json"), Catch::Contains("num_minibatches"));
+  CHECK_THROWS_WITH(agent_config_from_json({{"gamma", "0.9"}}, "a.json"),
+                    "a.json: gamma: expected a number");
+  CHECK_THROWS_WITH(agent_config_from_json({{"gamma", 1.5}}, "a.json"),
+                    Catch::Contains("gamma: must be in (0, 1]"));
+  CHECK_THROWS_WITH(agent_config_from_json({{"num_envs", 10}, {"groups", 3}}, "a.json"),
+                    Catch::Contains("groups"));
+  CHECK_THROWS_WITH(agent_config_from_json({{"lagrangian", "lag"}}, "a.json"),
+                    Catch::Contains("lagrangian"));
+  CHECK_THROWS_WITH(agent_config_from_json({{"seed", -1}}, "a.json"),
+                    Catch::Contains("seed: expected a non-negative"));
+  CHECK_THROWS_WITH(agent_config_from_json({{"actor_hidden", {64, 0}}}, "a.json"),
+                    Catch::Contains("actor_hidden"));
+  CHECK_THROWS_WITH(agent_config_from_json({{"num_minibatches", 7}}, "a.json"),
+                    Catch::Contains("num_minibatches"));
 }

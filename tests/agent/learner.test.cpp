@@ -59,8 +59,8 @@ TEST_CASE("LPPO lowers the cost below PPO's on the synthetic task", "[learner]")
   }
   const auto [ppo_err, ppo_cost] = evaluate(ppo);
   const auto [lppo_err, lppo_cost] = evaluate(lppo);
-  INFO(c.lagrangian << ": PPO cost/step " << ppo_cost << " err " << ppo_err << "; LPPO cost/step " << lppo_cost
-                    << " err " << lppo_err << " max lambda " << max_lambda);
+  INFO(c.lagrangian << ": PPO cost/step " << ppo_cost << " err " << ppo_err << "; LPPO cost/step "
+                    << lppo_cost << " err " << lppo_err << " max lambda " << max_lambda);
   CHECK(max_lambda > 0.1);
   CHECK(lppo_cost < 0.6 * ppo_cost);
 }
@@ -80,7 +80,8 @@ TEST_CASE("same seed, same bytes; another seed, other bytes", "[learner]") {
   CHECK(run(1) != run(2));
 }
 
-TEST_CASE("the critics on a second update thread give the same bytes as one thread", "[learner][threads]") {
+TEST_CASE("the critics on a second update thread give the same bytes as one thread",
+          "[learner][threads]") {
   auto c = synthetic_config();
   c.lagrangian = GENERATE(std::string("none"), std::string("pid"));
   auto run = [&](int threads) {
@@ -155,8 +156,10 @@ TEST_CASE("a checkpoint restores the learner exactly", "[learner][checkpoint]") 
     auto c2 = c;
     c2.actor_hidden = {8};
     Learner d = make(c2);
-    const auto before = std::vector<float>(d.policy.net.params().begin(), d.policy.net.params().end());
-    CHECK_THROWS_WITH(load_checkpoint(d, read_json_file(path), path), Catch::Contains("actor.sizes"));
+    const auto before =
+        std::vector<float>(d.policy.net.params().begin(), d.policy.net.params().end());
+    CHECK_THROWS_WITH(load_checkpoint(d, read_json_file(path), path),
+                      Catch::Contains("actor.sizes"));
     CHECK(std::vector<float>(d.policy.net.params().begin(), d.policy.net.params().end()) == before);
   }
   std::remove(path.c_str());

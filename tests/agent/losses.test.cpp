@@ -15,7 +15,8 @@ TEST_CASE("Gaussian log-prob and entropy match the closed form", "[losses]") {
   // N(1.5; 0.5, 1) * N(0; -1, 2): -0.5*1 - 0.5 log 2pi + (-0.5*0.25 - log 2 - 0.5 log 2pi)
   const double want = -0.5 - 0.125 - std::log(2.0) - std::log(2 * M_PI);
   CHECK(gaussian_log_prob(mean, log_std, a, 2) == Approx(want).epsilon(1e-12));
-  CHECK(gaussian_entropy(log_std, 2) == Approx(1.0 + std::log(2 * M_PI) + std::log(2.0)).epsilon(1e-12));
+  CHECK(gaussian_entropy(log_std, 2) ==
+        Approx(1.0 + std::log(2 * M_PI) + std::log(2.0)).epsilon(1e-12));
 }
 
 TEST_CASE("PPO policy loss: value and finite-difference gradients", "[losses]") {
@@ -32,8 +33,8 @@ TEST_CASE("PPO policy loss: value and finite-difference gradients", "[losses]") 
     old_logp[static_cast<std::size_t>(b)] = lp - std::log(0.5 + 0.22 * b);
   }
   std::vector<double> dmean(A * B), dls(A);
-  const auto st = ppo_policy_loss(mean.data(), log_std.data(), act.data(), old_logp.data(), adv.data(), A, B,
-                                  clip, ent, dmean.data(), dls.data());
+  const auto st = ppo_policy_loss(mean.data(), log_std.data(), act.data(), old_logp.data(),
+                                  adv.data(), A, B, clip, ent, dmean.data(), dls.data());
   // Hand value of the surrogate.
   double pg = 0;
   for (int b = 0; b < B; ++b) {
@@ -46,8 +47,9 @@ TEST_CASE("PPO policy loss: value and finite-difference gradients", "[losses]") 
 
   auto loss = [&](const std::vector<double>& m, const std::vector<double>& ls) {
     std::vector<double> dm(A * B), dl(A);
-    return ppo_policy_loss(m.data(), ls.data(), act.data(), old_logp.data(), adv.data(), A, B, clip, ent,
-                           dm.data(), dl.data()).loss;
+    return ppo_policy_loss(m.data(), ls.data(), act.data(), old_logp.data(), adv.data(), A, B, clip,
+                           ent, dm.data(), dl.data())
+        .loss;
   };
   const double h = 1e-6;
   for (std::size_t i = 0; i < mean.size(); ++i) {
@@ -55,7 +57,8 @@ TEST_CASE("PPO policy loss: value and finite-difference gradients", "[losses]") 
     mp[i] += h;
     mm[i] -= h;
     INFO("mean " << i);
-    CHECK(dmean[i] == Approx((loss(mp, log_std) - loss(mm, log_std)) / (2 * h)).margin(1e-8).epsilon(1e-5));
+    CHECK(dmean[i] ==
+          Approx((loss(mp, log_std) - loss(mm, log_std)) / (2 * h)).margin(1e-8).epsilon(1e-5));
   }
   for (std::size_t k = 0; k < log_std.size(); ++k) {
     auto lp = log_std, lm = log_std;
@@ -68,7 +71,8 @@ TEST_CASE("PPO policy loss: value and finite-difference gradients", "[losses]") 
 
 TEST_CASE("PPO policy loss at ratio 1: -mean(adv), zero KL, no clipping", "[losses]") {
   const double mean[4] = {0.1, 0.2, -0.3, 0.4}, ls[2] = {0.0, 0.0}, a[4] = {0.0, 0.0, 0.0, 0.0};
-  const double old[2] = {gaussian_log_prob(mean, ls, a, 2), gaussian_log_prob(mean + 2, ls, a + 2, 2)};
+  const double old[2] = {gaussian_log_prob(mean, ls, a, 2),
+                         gaussian_log_prob(mean + 2, ls, a + 2, 2)};
   const double adv[2] = {1.0, 3.0};
   double dm[4], dl[2];
   const auto st = ppo_policy_loss(mean, ls, a, old, adv, 2, 2, 0.2, 0.0, dm, dl);
@@ -102,7 +106,8 @@ TEST_CASE("value loss with and without clipping: value and finite differences", 
     vm[b] -= h;
     std::vector<double> tmp(4);
     const double fd = (value_loss(vp.data(), old_v.data(), ret.data(), 4, clip, 0.2, tmp.data()) -
-                       value_loss(vm.data(), old_v.data(), ret.data(), 4, clip, 0.2, tmp.data())) / (2 * h);
+                       value_loss(vm.data(), old_v.data(), ret.data(), 4, clip, 0.2, tmp.data())) /
+                      (2 * h);
     INFO("sample " << b);
     CHECK(dv[b] == Approx(fd).margin(1e-8));
   }
@@ -137,7 +142,7 @@ TEST_CASE("explained variance: 1 - Var(ret - v) / Var(ret)", "[losses]") {
   CHECK(explained_variance(exact, ret, 4) == 1.0);
   CHECK(explained_variance(offset, ret, 4) == 1.0);  // a constant bias is not penalised
   CHECK(explained_variance(zero, ret, 4) == 0.0);
-  CHECK(explained_variance(near, ret, 4) == Approx(1.0 - 0.5 / 1.25));  // residual -1, 0, 0, 1
+  CHECK(explained_variance(near, ret, 4) == Approx(1.0 - 0.5 / 1.25));      // residual -1, 0, 0, 1
   CHECK(explained_variance(reversed, ret, 4) == Approx(1.0 - 5.0 / 1.25));  // -3, -1, 1, 3
   const double flat[3] = {2.0, 2.0, 2.0}, any[3] = {1.0, 2.0, 3.0};
   CHECK(explained_variance(any, flat, 3) == 0.0);  // Var(ret) = 0

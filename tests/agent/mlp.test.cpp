@@ -12,7 +12,8 @@ using navenv::agent::Mlp;
 
 namespace {
 // L = sum_ij c_ij * y_ij for fixed random c: dL/dy = c.
-double loss_of(Mlp<double>& net, const std::vector<double>& x, int batch, const std::vector<double>& c) {
+double loss_of(Mlp<double>& net, const std::vector<double>& x, int batch,
+               const std::vector<double>& c) {
   const auto y = net.forward(x.data(), batch);
   double s = 0;
   for (int i = 0; i < y.size(); ++i) s += c[static_cast<std::size_t>(i)] * y.data()[i];
@@ -20,14 +21,17 @@ double loss_of(Mlp<double>& net, const std::vector<double>& x, int batch, const 
 }
 }  // namespace
 
-TEST_CASE("Mlp backward matches central finite differences for every parameter and the input", "[mlp]") {
-  const auto sizes = GENERATE(std::vector<int>{3, 2}, std::vector<int>{4, 5, 3}, std::vector<int>{5, 7, 6, 2});
+TEST_CASE("Mlp backward matches central finite differences for every parameter and the input",
+          "[mlp]") {
+  const auto sizes =
+      GENERATE(std::vector<int>{3, 2}, std::vector<int>{4, 5, 3}, std::vector<int>{5, 7, 6, 2});
   const int batch = GENERATE(1, 4);
   navenv::Rng rng(7);
   Mlp<double> net(sizes, batch);
   net.init_orthogonal(rng, std::sqrt(2.0), 1.0);
   for (double& p : net.params()) p += 0.1 * rng.normal();  // non-zero biases too
-  std::vector<double> x(static_cast<std::size_t>(net.in_dim() * batch)), c(static_cast<std::size_t>(net.out_dim() * batch));
+  std::vector<double> x(static_cast<std::size_t>(net.in_dim() * batch)),
+      c(static_cast<std::size_t>(net.out_dim() * batch));
   for (double& v : x) v = rng.normal();
   for (double& v : c) v = rng.normal();
 

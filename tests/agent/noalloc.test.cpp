@@ -56,10 +56,11 @@ TEST_CASE("acting, recording and bootstrapping allocate nothing", "[learner][noa
     for (int first = 0; first < c.num_envs; first += g) {
       l.act(first, g, env.obs.data() + 3 * first, actions.data() + first);
       env.step(first, g, actions.data() + first);
-      l.record(first, g, env.reward.data() + first, env.cost.data() + first, env.term.data() + first,
-               env.trunc.data() + first, env.final_obs.data() + 3 * first);
+      l.record(first, g, env.reward.data() + first, env.cost.data() + first,
+               env.term.data() + first, env.trunc.data() + first, env.final_obs.data() + 3 * first);
     }
-  for (int first = 0; first < c.num_envs; first += g) l.bootstrap(first, g, env.obs.data() + 3 * first);
+  for (int first = 0; first < c.num_envs; first += g)
+    l.bootstrap(first, g, env.obs.data() + 3 * first);
   float a[64];
   l.policy.act_mean(env.obs.data(), 64, a);
   g_counting = false;

@@ -12,8 +12,16 @@
 struct SyntheticEnv {
   static constexpr int obs_dim = 3, episode = 5;
   explicit SyntheticEnv(int num, std::uint64_t seed)
-      : n(num), rng(seed), obs(3 * num), final_obs(3 * num), reward(num), cost(num), term(num), trunc(num),
-        t(num), len(num, 0) {
+      : n(num),
+        rng(seed),
+        obs(3 * num),
+        final_obs(3 * num),
+        reward(num),
+        cost(num),
+        term(num),
+        trunc(num),
+        t(num),
+        len(num, 0) {
     for (int i = 0; i < n; ++i) draw(i, obs.data());
   }
   void draw(int i, float* o) {
@@ -77,10 +85,11 @@ inline navenv::agent::UpdateStats iterate(navenv::agent::Learner& l, SyntheticEn
     for (int first = 0; first < c.num_envs; first += g) {
       l.act(first, g, env.obs.data() + 3 * first, actions.data() + first);
       env.step(first, g, actions.data() + first);
-      l.record(first, g, env.reward.data() + first, env.cost.data() + first, env.term.data() + first,
-               env.trunc.data() + first, env.final_obs.data() + 3 * first);
+      l.record(first, g, env.reward.data() + first, env.cost.data() + first,
+               env.term.data() + first, env.trunc.data() + first, env.final_obs.data() + 3 * first);
     }
-  for (int first = 0; first < c.num_envs; first += g) l.bootstrap(first, g, env.obs.data() + 3 * first);
+  for (int first = 0; first < c.num_envs; first += g)
+    l.bootstrap(first, g, env.obs.data() + 3 * first);
   double mc = 0;
   for (double x : env.finished_costs) mc += x;
   std::optional<double> jc;

@@ -43,5 +43,6 @@ TEST_CASE("pin_this_thread with a negative CPU leaves the thread free") {
 }
 
 TEST_CASE("pin_this_thread names a CPU that does not exist") {
-  CHECK_THROWS_WITH(navenv::pin_this_thread(CPU_SETSIZE - 1), Catch::Contains("--cpu 1023") && Catch::Contains("Invalid argument"));
+  CHECK_THROWS_WITH(navenv::pin_this_thread(CPU_SETSIZE - 1),
+                    Catch::Contains("--cpu 1023") && Catch::Contains("Invalid argument"));
 }

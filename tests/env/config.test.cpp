@@ -21,8 +21,10 @@ TEST_CASE("defaults are the spec's") {
 
 TEST_CASE("overrides and round trip") {
   const EnvConfig c = env_config_from_json(
-      json::parse(R"({"reward": {"w_goal": 50}, "episode": {"frame_stack": 4, "goal_speed_tolerance": 0.3},
-                      "lidar": {"n_rays": 16}})"), "c.json");
+      json::parse(
+          R"({"reward": {"w_goal": 50}, "episode": {"frame_stack": 4, "goal_speed_tolerance": 0.3},
+                      "lidar": {"n_rays": 16}})"),
+      "c.json");
   CHECK(c.reward.w_goal == 50.0);
   CHECK(c.reward.w_time == 1.0);
   CHECK(c.obs_dim() == 4 * 26);
@@ -42,10 +44,13 @@ TEST_CASE("config errors name the source and the field") {
     return std::string("(no error)");
   };
   CHECK(err(R"({"reward": {"w_gaol": 1}})") == "c.json: reward.w_gaol: unknown key");
-  CHECK(err(R"({"vehicle": {"dt": "0.1"}})") == "c.json: vehicle.dt: expected a number, got string");
+  CHECK(err(R"({"vehicle": {"dt": "0.1"}})") ==
+        "c.json: vehicle.dt: expected a number, got string");
   CHECK(err(R"({"vehicle": {"dt": -1}})") == "c.json: vehicle.dt: must be > 0");
-  CHECK(err(R"({"episode": {"frame_stack": 1.5}})") == "c.json: episode.frame_stack: expected an integer, got number");
+  CHECK(err(R"({"episode": {"frame_stack": 1.5}})") ==
+        "c.json: episode.frame_stack: expected an integer, got number");
   CHECK(err(R"({"lidar": {"n_rays": 0}})") == "c.json: lidar.n_rays: must be in [1, 4096]");
   CHECK(err(R"({"physics": {}})") == "c.json: physics: unknown key");
-  CHECK_THROWS_WITH(load_env_config("/nonexistent/c.json"), Catch::Contains("/nonexistent/c.json: cannot open"));
+  CHECK_THROWS_WITH(load_env_config("/nonexistent/c.json"),
+                    Catch::Contains("/nonexistent/c.json: cannot open"));
 }

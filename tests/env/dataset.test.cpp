@@ -59,7 +59,8 @@ TEST_CASE("each kind of bad field gives its message") {
   }
   SECTION("start pose in collision") {
     j["splits"]["train"][3]["start"]["y"] = 12.0;
-    CHECK_THAT(load_error(j), Catch::StartsWith("bad.json: splits.train[3].start: start pose collides"));
+    CHECK_THAT(load_error(j),
+               Catch::StartsWith("bad.json: splits.train[3].start: start pose collides"));
   }
   SECTION("empty train split") {
     j["splits"]["train"] = json::array();
@@ -67,7 +68,8 @@ TEST_CASE("each kind of bad field gives its message") {
   }
   SECTION("unknown map index") {
     j["splits"]["train"][0]["map"] = 3;
-    CHECK(load_error(j) == "bad.json: splits.train[0].map: unknown map index 3 (dataset has 1 maps)");
+    CHECK(load_error(j) ==
+          "bad.json: splits.train[0].map: unknown map index 3 (dataset has 1 maps)");
   }
   SECTION("unknown key") {
     j["splits"]["train"][0]["speed"] = 1;
@@ -91,10 +93,9 @@ TEST_CASE("load_dataset names the file; save_dataset writes atomically") {
   const std::string dir = "/tmp/navenv-test-dataset-" + std::to_string(::getpid());
   REQUIRE(std::system(("mkdir -p " + dir).c_str()) == 0);
   const std::string path = dir + "/d.json";
-  CHECK_THROWS_WITH(load_dataset(dir + "/missing.json"), Catch::Contains("missing.json: cannot open"));
-  {
-    std::ofstream(path) << "{ not json";
-  }
+  CHECK_THROWS_WITH(load_dataset(dir + "/missing.json"),
+                    Catch::Contains("missing.json: cannot open"));
+  { std::ofstream(path) << "{ not json"; }
   CHECK_THROWS_WITH(load_dataset(path), Catch::Contains("d.json: invalid JSON"));
   const Dataset d = dataset_from_json(base(), "inline");
   save_dataset(d, path);

@@ -36,13 +36,15 @@ TEST_CASE("navenv-dataset generate writes what validate and info read back") {
 
   const Run i = run("navenv-dataset info " + tmp / "s.json");
   CHECK(i.code == 0);
-  for (const std::string& s : {std::string("name:           safety"), "hash:           " + navenv::dataset_hash(d),
-                               std::string("map 0: 4 obstacles, open plane, 14 train / 7 val tasks"),
-                               std::string("provenance:     navenv-dataset generate --layout safety")})
+  for (const std::string& s :
+       {std::string("name:           safety"), "hash:           " + navenv::dataset_hash(d),
+        std::string("map 0: 4 obstacles, open plane, 14 train / 7 val tasks"),
+        std::string("provenance:     navenv-dataset generate --layout safety")})
     CHECK_THAT(i.out, Catch::Contains(s));
 
   SECTION("defaults are the reference sizes; --bounds gives polamp12 bounds") {
-    const Run p = run("navenv-dataset generate --layout polamp12 --seed 1 --bounds -o " + tmp / "p.json");
+    const Run p =
+        run("navenv-dataset generate --layout polamp12 --seed 1 --bounds -o " + tmp / "p.json");
     REQUIRE(p.code == 0);
     const navenv::Dataset pd = navenv::load_dataset(tmp / "p.json");
     CHECK(pd.train.size() == 1200);
@@ -84,32 +86,36 @@ TEST_CASE("navenv-dataset import-polamp imports the reference maps, front axle c
   CHECK(d.train.at(0).start.y == Approx(start.y).margin(1e-12));
   CHECK(d.train.at(0).start.x != v[0]);
 
-  const Run named = run("navenv-dataset import-polamp " + kShared + "/safety --name ref-safety -o " +
-                        tmp / "s.json");
+  const Run named = run("navenv-dataset import-polamp " + kShared +
+                        "/safety --name ref-safety -o " + tmp / "s.json");
   REQUIRE(named.code == 0);
   CHECK(navenv::load_dataset(tmp / "s.json").name == "ref-safety");
 }
 
 TEST_CASE("navenv-dataset: bad input exits 1, usage errors exit 2, nothing half-written") {
   TempDir tmp("dataset-cli");
-  {
-    std::ofstream(tmp / "bad.json") << R"({"format": "navenv-dataset", "format_version": 1})";
-  }
+  { std::ofstream(tmp / "bad.json") << R"({"format": "navenv-dataset", "format_version": 1})"; }
   const Run bad = run("navenv-dataset validate " + tmp / "bad.json");
   CHECK(bad.code == 1);
   CHECK_THAT(bad.out, Catch::Contains("navenv-dataset: error: " + tmp / "bad.json") &&
                           Catch::Contains("name: missing key"));
   CHECK(run("navenv-dataset info " + tmp / "missing.json").code == 1);
-  CHECK(run("navenv-dataset import-polamp " + tmp.path.string() + " -o " + tmp / "x.json").code == 1);
+  CHECK(run("navenv-dataset import-polamp " + tmp.path.string() + " -o " + tmp / "x.json").code ==
+        1);
   CHECK_FALSE(fs::exists(tmp / "x.json"));
 
   CHECK(run("navenv-dataset").code == 2);
   CHECK(run("navenv-dataset frobnicate").code == 2);
   CHECK(run("navenv-dataset generate --layout maze --seed 1 -o " + tmp / "y.json").code == 2);
-  CHECK(run("navenv-dataset generate --layout safety --seed 1 --train 0 -o " + tmp / "y.json").code == 2);
+  CHECK(
+      run("navenv-dataset generate --layout safety --seed 1 --train 0 -o " + tmp / "y.json").code ==
+      2);
   CHECK(run("navenv-dataset generate --layout safety -o " + tmp / "y.json").code == 2);  // no seed
-  CHECK(run("navenv-dataset generate --layout safety --seed 1 --bounds -o " + tmp / "y.json").code == 1);
-  CHECK(run("navenv-dataset generate --layout safety --seed 1 -o /nonexistent-dir/y.json").code == 1);
+  CHECK(
+      run("navenv-dataset generate --layout safety --seed 1 --bounds -o " + tmp / "y.json").code ==
+      1);
+  CHECK(run("navenv-dataset generate --layout safety --seed 1 -o /nonexistent-dir/y.json").code ==
+        1);
   CHECK_FALSE(fs::exists(tmp / "y.json"));
   CHECK(run("navenv-dataset --help").code == 0);
   CHECK_THAT(run("navenv-dataset generate --help").out, Catch::Contains("--layout"));

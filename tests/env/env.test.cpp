@@ -90,7 +90,8 @@ struct Fixture {
 
 TEST_CASE("cost on both sides of the 0.5 m safety margin") {
   // Wall face at x = 10; car moving at 1 m/s toward it along +x.
-  const std::string wall = R"([{"cx": 11, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])";
+  const std::string wall =
+      R"([{"cx": 11, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])";
   auto run = [&](double front_gap) {
     const double cx = 10 - 1.9 - front_gap - 0.1;  // the step moves the car 0.1 m forward
     Fixture f(test::one_task_scene(wall, test::state_at_centre(cx, 0, 0, 1.0), kFarGoal));
@@ -123,7 +124,8 @@ TEST_CASE("every reward term") {
   SECTION("goal bonus and goal tolerance") {
     // Goal 1.55 m ahead of the rear axle; one step at 1 m/s covers 0.1 m -> 1.45 < 1.5.
     const std::string goal = R"({"x": 1.55, "y": 0, "theta": 0, "v": 0, "gamma": 0})";
-    Fixture f(test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", goal));
+    Fixture f(
+        test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", goal));
     const StepResult r = f.step(0.0, 0.0);
     CHECK(r.goal_reached);
     CHECK(r.terminated);
@@ -131,11 +133,13 @@ TEST_CASE("every reward term") {
     CHECK_THAT(r.reward, WithinAbs(w.w_goal - w.w_time + w.w_progress * 0.1, 1e-9));
 
     const std::string far = R"({"x": 1.65, "y": 0, "theta": 0, "v": 0, "gamma": 0})";  // 1.55 left
-    Fixture g(test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", far));
+    Fixture g(
+        test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", far));
     CHECK_FALSE(g.step(0.0, 0.0).goal_reached);
   }
   SECTION("collision penalty ends the episode") {
-    const std::string wall = R"([{"cx": 3, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])";
+    const std::string wall =
+        R"([{"cx": 3, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])";
     Fixture f(test::one_task_scene(wall, test::state_at_centre(0.05, 0, 0, 1.0), kFarGoal));
     const StepResult r = f.step(0.0, 0.0);  // front reaches 2.05 > 2: overlap
     CHECK(r.collision);
@@ -144,7 +148,8 @@ TEST_CASE("every reward term") {
     CHECK_THAT(r.reward, WithinAbs(-w.w_collision - w.w_time + w.w_progress * 0.1, 1e-9));
   }
   SECTION("goal and collision in the same step count as a collision") {
-    const std::string wall = R"([{"cx": 3, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])";
+    const std::string wall =
+        R"([{"cx": 3, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])";
     const std::string goal = R"({"x": 0.2, "y": 0, "theta": 0, "v": 0, "gamma": 0})";
     Fixture f(test::one_task_scene(wall, test::state_at_centre(0.05, 0, 0, 1.0), goal));
     const StepResult r = f.step(0.0, 0.0);
@@ -165,13 +170,16 @@ TEST_CASE("optional goal heading and speed checks") {
   const std::string goal = R"({"x": 1.0, "y": 0, "theta": 1.0, "v": 0, "gamma": 0})";
   EnvConfig c;
   c.episode.goal_heading_tolerance = 0.5;
-  Fixture f(test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", goal), c);
+  Fixture f(test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", goal),
+            c);
   CHECK_FALSE(f.step(0.0, 0.0).goal_reached);  // heading off by 1 rad
   c.episode.goal_heading_tolerance = 1.1;
   c.episode.goal_speed_tolerance = 0.5;
-  Fixture g(test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", goal), c);
+  Fixture g(test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", goal),
+            c);
   CHECK_FALSE(g.step(0.0, 0.0).goal_reached);  // speed 1 vs goal 0
-  Fixture h(test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", goal), c);
+  Fixture h(test::one_task_scene("[]", R"({"x": 0, "y": 0, "theta": 0, "v": 1, "gamma": 0})", goal),
+            c);
   CHECK(h.step(-5.0, 0.0).goal_reached);  // braked to 0.5: within tolerance
 }
 
@@ -191,13 +199,14 @@ TEST_CASE("truncation at max_episode_steps") {
 
 TEST_CASE("observation layout of one frame") {
   // Car at rear axle (1, 2) heading 90 deg, goal at (1, 7): 5 m straight ahead.
-  const std::string start = R"({"x": 1, "y": 2, "theta": 1.5707963267948966, "v": 0.5, "gamma": 0.1})";
+  const std::string start =
+      R"({"x": 1, "y": 2, "theta": 1.5707963267948966, "v": 0.5, "gamma": 0.1})";
   const std::string goal = R"({"x": 1, "y": 7, "theta": 3.0, "v": 2.0, "gamma": 0})";
   Fixture f(test::one_task_scene("[]", start, goal));
   REQUIRE(f.obs.size() == 49);
   const float* t = f.obs.data() + 39;
-  CHECK_THAT(t[0], WithinAbs(5.0, 1e-5));   // dx forward
-  CHECK_THAT(t[1], WithinAbs(0.0, 1e-5));   // dy left
+  CHECK_THAT(t[0], WithinAbs(5.0, 1e-5));  // dx forward
+  CHECK_THAT(t[1], WithinAbs(0.0, 1e-5));  // dy left
   CHECK_THAT(t[2], WithinAbs(3.0 - kPi / 2, 1e-6));
   CHECK_THAT(t[3], WithinAbs(1.5, 1e-6));
   CHECK_THAT(t[4], WithinAbs(-0.1, 1e-6));

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -37,8 +37,8 @@ int safety_goal_type(const CarState& g) {
     double x_lo, x_hi, y_lo, y_hi, theta;
   };
   const Box boxes[kSafetyGoalTypes] = {
-      {4, 12, 0.5, 1.5, kPi},       {4, 12, 32.5, 33.5, kPi},    {24, 32, 0.5, 1.5, 0},
-      {24, 32, 32.5, 33.5, 0},      {17.8, 18.2, 6, 12, -kPi / 2}, {17.8, 18.2, 22, 28, kPi / 2},
+      {4, 12, 0.5, 1.5, kPi},  {4, 12, 32.5, 33.5, kPi},      {24, 32, 0.5, 1.5, 0},
+      {24, 32, 32.5, 33.5, 0}, {17.8, 18.2, 6, 12, -kPi / 2}, {17.8, 18.2, 22, 28, kPi / 2},
       {24, 32, 16.5, 17.5, 0},
   };
   for (int t = 0; t < kSafetyGoalTypes; ++t) {
@@ -100,12 +100,18 @@ TEST_CASE("safety layout: the same rectangles as the reference safety/ folder", 
 TEST_CASE("polamp12 layout: the twelve maps of the spec table") {
   // (cx, cy, half_length) per map, theta 0 and half_width 5 throughout (spec section 10).
   const std::vector<std::vector<std::array<double, 3>>> table = {
-      {{20, 5, 20}, {30, 25, 10}},  {{30, 5, 10}, {25, 25, 15}},
-      {{20, 5, 20}, {5, 25, 5}, {35, 25, 5}}, {{20, 15, 20}, {5, 35, 5}, {35, 35, 5}},
-      {{15, 15, 15}, {25, 35, 15}}, {{30, 15, 10}, {25, 35, 15}},
-      {{15, 5, 15}, {25, 25, 15}},  {{25, 15, 15}, {15, 35, 15}},
-      {{20, 15, 20}, {30, 35, 10}}, {{20, 15, 20}, {10, 35, 10}},
-      {{20, 5, 20}, {10, 25, 10}},  {{25, 5, 15}, {15, 25, 15}},
+      {{20, 5, 20}, {30, 25, 10}},
+      {{30, 5, 10}, {25, 25, 15}},
+      {{20, 5, 20}, {5, 25, 5}, {35, 25, 5}},
+      {{20, 15, 20}, {5, 35, 5}, {35, 35, 5}},
+      {{15, 15, 15}, {25, 35, 15}},
+      {{30, 15, 10}, {25, 35, 15}},
+      {{15, 5, 15}, {25, 25, 15}},
+      {{25, 15, 15}, {15, 35, 15}},
+      {{20, 15, 20}, {30, 35, 10}},
+      {{20, 15, 20}, {10, 35, 10}},
+      {{20, 5, 20}, {10, 25, 10}},
+      {{25, 5, 15}, {15, 25, 15}},
   };
   const bool bounds = GENERATE(false, true);
   const std::vector<Map> maps = polamp12_maps(bounds);
@@ -237,8 +243,8 @@ TEST_CASE("polamp12 tasks: front-axle grid, headings off the line, even over map
       const double fgx = std::round(fg.x), fgy = std::round(fg.y);
       lattice_goals += std::fmod(fgx, 5) == 0 && std::fmod(fgy, 5) == 0 && fgx <= 30 && fgy <= 30;
       // Both headings a whole number of 5-degree steps within +-50 deg of the start-goal line.
-      const double line = std::atan2(std::round(fg.y) - std::round(fs.y),
-                                     std::round(fg.x) - std::round(fs.x));
+      const double line =
+          std::atan2(std::round(fg.y) - std::round(fs.y), std::round(fg.x) - std::round(fs.x));
       long steps[2] = {0, 0};
       for (int k = 0; k < 2; ++k) {
         const double off = wrap_angle((k == 0 ? t.start.theta : t.goal.theta) - line) * 180 / kPi;
@@ -377,7 +383,8 @@ TEST_CASE("the shipped datasets regenerate to the same bytes from their recorded
   CHECK(dataset_to_string(generate_dataset(opt)) == shipped);
 
   SECTION("the seed in scripts/make_datasets.sh is the recorded one") {
-    const std::string script = read_file(std::string(NAVENV_SOURCE_DIR) + "/scripts/make_datasets.sh");
+    const std::string script =
+        read_file(std::string(NAVENV_SOURCE_DIR) + "/scripts/make_datasets.sh");
     CHECK(script.find(d.provenance.substr(std::string("navenv-dataset ").size())) !=
           std::string::npos);
   }

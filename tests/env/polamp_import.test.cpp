@@ -171,7 +171,7 @@ TEST_CASE("collision checks of starts and goals use the converted poses") {
   tmp.write("obstacle_map0.txt", "1\n3\t0\t0\t1\t1\t\n");
   tmp.write("train_map0.txt",
             "3\n6\t0\t0\t0\t0\t20\t20\t0\t0\t0\t\n"   // start hits
-            "20\t20\t0\t0\t0\t6\t0\t0\t0\t0\t\n"       // goal hits
+            "20\t20\t0\t0\t0\t6\t0\t0\t0\t0\t\n"      // goal hits
             "20\t10\t0\t0\t0\t30\t10\t0\t0\t0\t\n");  // clear
   const PolampImport imp = import_polamp(tmp.path.string(), "hits");
   REQUIRE(imp.report.dropped.size() == 2);
@@ -232,8 +232,7 @@ TEST_CASE("import of the reference safety folder: one map, 70 tasks in file orde
   CHECK(d.provenance.find("import-polamp") != std::string::npos);
 }
 
-TEST_CASE("import of the reference maps folder: 12 maps, 1200 lines, task N is line N",
-          "[ref]") {
+TEST_CASE("import of the reference maps folder: 12 maps, 1200 lines, task N is line N", "[ref]") {
   if (!have_polamp_ref()) return;
   const PolampImport imp = import_polamp(kShared + "/maps", "polamp-ref");
   const Dataset& d = imp.dataset;
@@ -331,9 +330,7 @@ TEST_CASE("malformed folders and files give errors naming the file and line") {
   SECTION("not a directory") {
     CHECK_THROWS_WITH(import_polamp(dir + "/nope"), Catch::Contains("nope: not a directory"));
   }
-  SECTION("no POLAMP files") {
-    CHECK_THAT(import_error(), Catch::Contains("no POLAMP files"));
-  }
+  SECTION("no POLAMP files") { CHECK_THAT(import_error(), Catch::Contains("no POLAMP files")); }
   SECTION("missing training file") {
     tmp.write("obstacle_map0.txt", kObstacles);
     CHECK_THAT(import_error(), Catch::Contains("train_map0.txt: missing"));
@@ -358,20 +355,23 @@ TEST_CASE("malformed folders and files give errors naming the file and line") {
   }
   SECTION("non-number") {
     tmp.write("obstacle_map0.txt", kObstacles);
-    tmp.write("train_map0.txt", "2\n4\t33\t0\t0\t0\t30\t33\t0\t0\t0\t\n36\t30\tx3\t0\t0.1\t5\t20\t1.5\t2.5\t0\t\n");
+    tmp.write("train_map0.txt",
+              "2\n4\t33\t0\t0\t0\t30\t33\t0\t0\t0\t\n36\t30\tx3\t0\t0.1\t5\t20\t1.5\t2.5\t0\t\n");
     CHECK_THAT(import_error(),
                Catch::Contains("train_map0.txt: line 3: column 3: 'x3' is not a number"));
   }
   SECTION("non-finite number") {
     tmp.write("obstacle_map0.txt", "1\n20\t5\tnan\t5\t20\t\n");
     tmp.write("train_map0.txt", kTwoTasks);
-    CHECK_THAT(import_error(), Catch::Contains("obstacle_map0.txt: line 2: column 3: 'nan' is not finite"));
+    CHECK_THAT(import_error(),
+               Catch::Contains("obstacle_map0.txt: line 2: column 3: 'nan' is not finite"));
   }
   SECTION("wrong column count") {
     tmp.write("obstacle_map0.txt", "1\n20\t5\t0\t5\t\n");
     tmp.write("train_map0.txt", kTwoTasks);
-    CHECK_THAT(import_error(),
-               Catch::Contains("obstacle_map0.txt: line 2: expected 5 tab-separated columns, got 4"));
+    CHECK_THAT(
+        import_error(),
+        Catch::Contains("obstacle_map0.txt: line 2: expected 5 tab-separated columns, got 4"));
   }
   SECTION("space-separated line") {
     tmp.write("obstacle_map0.txt", kObstacles);
@@ -382,11 +382,14 @@ TEST_CASE("malformed folders and files give errors naming the file and line") {
   SECTION("non-positive obstacle extent") {
     tmp.write("obstacle_map0.txt", "1\n20\t5\t0\t0\t20\t\n");
     tmp.write("train_map0.txt", kTwoTasks);
-    CHECK_THAT(import_error(), Catch::Contains("obstacle_map0.txt: line 2: column 4 (half_width) must be positive"));
+    CHECK_THAT(
+        import_error(),
+        Catch::Contains("obstacle_map0.txt: line 2: column 4 (half_width) must be positive"));
   }
   SECTION("blank line in the middle of a file") {
     tmp.write("obstacle_map0.txt", kObstacles);
-    tmp.write("train_map0.txt", "2\n4\t33\t0\t0\t0\t30\t33\t0\t0\t0\t\n\n36\t30\t3\t0\t0\t5\t20\t1\t2\t0\t\n");
+    tmp.write("train_map0.txt",
+              "2\n4\t33\t0\t0\t0\t30\t33\t0\t0\t0\t\n\n36\t30\t3\t0\t0\t5\t20\t1\t2\t0\t\n");
     CHECK_THAT(import_error(), Catch::Contains("train_map0.txt: line 3: blank line"));
   }
   SECTION("well-formed minimal folder with CRLF and trailing blank lines imports") {

@@ -108,8 +108,8 @@ TEST_CASE("a task without trajectory: obstacles, margins, cars, lidar, legend, s
   CHECK(count(lidar, "class=\"hit\"") == 39 - count(lidar, "data-range=\"10.00\""));
 
   const std::string legend = group(svg, "legend");
-  for (const char* entry : {"obstacle", "safety margin 0.5 m", "start", "goal (tolerance 1.5 m)",
-                            "39 lidar rays"})
+  for (const char* entry :
+       {"obstacle", "safety margin 0.5 m", "start", "goal (tolerance 1.5 m)", "39 lidar rays"})
     CHECK(legend.find(entry) != std::string::npos);
   const std::string bar = group(svg, "scale-bar");
   CHECK(bar.find("data-metres=\"5\"") != std::string::npos);
@@ -131,9 +131,10 @@ TEST_CASE("two trajectories: own colours, labels, cars every few steps, lidar of
   Trajectory b = parse_trajectory_jsonl(straight_run(10, 12), "b.jsonl", "LPPO <safe> & sound");
   REQUIRE(a.states.size() == 25);
   CHECK(a.outcome.empty());
-  b = parse_trajectory_jsonl(straight_run(10, 11) +
-                                 "{\"step\":11,\"x\":12.2,\"y\":10,\"theta\":0,\"outcome\":\"timeout\"}\n",
-                             "b.jsonl", "LPPO <safe> & sound");
+  b = parse_trajectory_jsonl(
+      straight_run(10, 11) +
+          "{\"step\":11,\"x\":12.2,\"y\":10,\"theta\":0,\"outcome\":\"timeout\"}\n",
+      "b.jsonl", "LPPO <safe> & sound");
   CHECK(b.outcome == "timeout");
   CHECK(a.states[24].x == Approx(14.8));
   CHECK(a.states[3].v == 2);
@@ -182,14 +183,16 @@ TEST_CASE("rendering is deterministic") {
 
 TEST_CASE("bad render input gives clear errors") {
   const Scenario sc = make_scenario();
-  CHECK_THROWS_WITH(render_task_svg(sc, Split::train, 1, {}),
-                    Catch::Contains("task 1 out of range: split train of dataset render-scene has 1 tasks"));
+  CHECK_THROWS_WITH(
+      render_task_svg(sc, Split::train, 1, {}),
+      Catch::Contains("task 1 out of range: split train of dataset render-scene has 1 tasks"));
   CHECK_THROWS_AS(render_task_svg(sc, Split::val, -1, {}), std::out_of_range);
   CHECK_THROWS_AS(render_task_svg(sc, Split::train, 0, {Trajectory{"empty", {}, ""}}),
                   std::invalid_argument);
 
-  CHECK_THROWS_WITH(parse_trajectory_jsonl("{\"x\":1,\"y\":2,\"theta\":0}\n{\"x\":1,\"theta\":0}\n", "run.jsonl"),
-                    Catch::Contains("run.jsonl: line 2: missing field 'y'"));
+  CHECK_THROWS_WITH(
+      parse_trajectory_jsonl("{\"x\":1,\"y\":2,\"theta\":0}\n{\"x\":1,\"theta\":0}\n", "run.jsonl"),
+      Catch::Contains("run.jsonl: line 2: missing field 'y'"));
   CHECK_THROWS_WITH(parse_trajectory_jsonl("\n{\"x\":1,\"y\":2,\"theta\":0}\n{oops\n", "run.jsonl"),
                     Catch::Contains("run.jsonl: line 3: invalid JSON"));
   CHECK_THROWS_WITH(parse_trajectory_jsonl("{\"x\":\"1\",\"y\":2,\"theta\":0}\n", "run.jsonl"),

@@ -20,7 +20,8 @@ TEST_CASE("navenv-render draws a task with trajectories from JSON lines") {
   {
     std::ofstream t(tmp / "run.jsonl");
     for (int k = 0; k < 20; ++k)
-      t << "{\"step\":" << k << ",\"x\":" << 6 + 0.25 * k << ",\"y\":17,\"theta\":0,\"v\":2.5,\"gamma\":0}\n";
+      t << "{\"step\":" << k << ",\"x\":" << 6 + 0.25 * k
+        << ",\"y\":17,\"theta\":0,\"v\":2.5,\"gamma\":0}\n";
   }
   const std::string ds = kSource + "/datasets/safety.json";
   const Run r = run("navenv-render --dataset " + ds + " --split val --task 3 --trajectory " +
@@ -35,11 +36,10 @@ TEST_CASE("navenv-render draws a task with trajectories from JSON lines") {
   CHECK_THAT(svg, Catch::Contains(">run (20 poses)"));  // unlabelled: the file's stem
   CHECK_THAT(svg, Catch::Contains("id=\"trajectory-1\""));
 
-  CHECK(run("navenv-render --dataset " + ds + " --split val --task 35 -o " + tmp / "b.svg").code == 1);
+  CHECK(run("navenv-render --dataset " + ds + " --split val --task 35 -o " + tmp / "b.svg").code ==
+        1);
   CHECK_FALSE(fs::exists(tmp / "b.svg"));
-  {
-    std::ofstream(tmp / "broken.jsonl") << "{\"x\":1,\"y\":2,\"theta\":0}\nnot json\n";
-  }
+  { std::ofstream(tmp / "broken.jsonl") << "{\"x\":1,\"y\":2,\"theta\":0}\nnot json\n"; }
   const Run broken = run("navenv-render --dataset " + ds + " --task 0 --trajectory " +
                          tmp / "broken.jsonl" + " -o " + tmp / "b.svg");
   CHECK(broken.code == 1);

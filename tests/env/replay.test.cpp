@@ -41,9 +41,9 @@ TEST_CASE("navenv-replay prints one JSON line per step and stops at the episode'
     CHECK(v[1]["v"].get<double>() == Approx(0.1));
     CHECK(v[2]["over_speed"] == true);
     CHECK(v[3]["over_steer"] == true);
-    for (const char* k : {"step", "x", "y", "theta", "v", "gamma", "obs", "reward", "cost", "terminated",
-                          "truncated", "collision", "goal_reached", "min_clearance", "over_speed",
-                          "over_steer"})
+    for (const char* k :
+         {"step", "x", "y", "theta", "v", "gamma", "obs", "reward", "cost", "terminated",
+          "truncated", "collision", "goal_reached", "min_clearance", "over_speed", "over_steer"})
       CHECK(v[3].contains(k));
   }
   SECTION("stops at a collision even with actions left") {

@@ -24,7 +24,8 @@ const std::string kGoal = R"({"x": -20, "y": -20, "theta": 0, "v": 0, "gamma": 0
 
 TEST_CASE("body_k is the distance from the body centre to the car's own boundary") {
   SECTION("four rays hit the half length and half width") {
-    auto sc = test::make_scenario(test::one_task_scene("[]", test::state_at_centre(0, 0), kGoal), rays(4));
+    auto sc = test::make_scenario(test::one_task_scene("[]", test::state_at_centre(0, 0), kGoal),
+                                  rays(4));
     const auto bk = sc->body_k();
     REQUIRE(bk.size() == 4);
     CHECK_THAT(bk[0], WithinAbs(1.9, 1e-12));
@@ -50,8 +51,10 @@ TEST_CASE("lidar ranges on known geometry") {
   SECTION("axis-aligned wall ahead, nothing behind or beside") {
     // Wall x in [9, 11]; car body centre at the origin facing +x.
     auto sc = test::make_scenario(
-        test::one_task_scene(R"([{"cx": 10, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])",
-                             test::state_at_centre(0, 0), kGoal), rays(4));
+        test::one_task_scene(
+            R"([{"cx": 10, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])",
+            test::state_at_centre(0, 0), kGoal),
+        rays(4));
     const double mc = sc->cast_lidar(0, {0, 0, 0}, r.data(), scratch.data());
     CHECK_THAT(r[0], WithinAbs(9.0, 1e-5));
     CHECK_THAT(r[1], WithinAbs(10.0, 1e-6));  // a ray that misses reads range_max
@@ -61,40 +64,52 @@ TEST_CASE("lidar ranges on known geometry") {
   }
   SECTION("rays rotate with the car") {
     auto sc = test::make_scenario(
-        test::one_task_scene(R"([{"cx": 10, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])",
-                             test::state_at_centre(0, 0), kGoal), rays(4));
+        test::one_task_scene(
+            R"([{"cx": 10, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])",
+            test::state_at_centre(0, 0), kGoal),
+        rays(4));
     sc->cast_lidar(0, {0, 0, kPi / 2}, r.data(), scratch.data());
     CHECK_THAT(r[0], WithinAbs(10.0, 1e-6));
-    CHECK_THAT(r[3], WithinAbs(9.0, 1e-5));  // ray 3 points at theta + 270 deg = -x... of the car: +x world
+    CHECK_THAT(
+        r[3],
+        WithinAbs(9.0, 1e-5));  // ray 3 points at theta + 270 deg = -x... of the car: +x world
   }
   SECTION("rotated obstacle: a diamond's vertex") {
     // Square of half side 1 turned 45 deg at (0, 5): its lowest vertex is at y = 5 - sqrt(2).
     auto sc = test::make_scenario(
-        test::one_task_scene(R"([{"cx": 0, "cy": 5, "theta": 0.7853981633974483, "half_length": 1, "half_width": 1}])",
-                             test::state_at_centre(0, 0), kGoal), rays(4));
+        test::one_task_scene(
+            R"([{"cx": 0, "cy": 5, "theta": 0.7853981633974483, "half_length": 1, "half_width": 1}])",
+            test::state_at_centre(0, 0), kGoal),
+        rays(4));
     sc->cast_lidar(0, {0, 0, 0}, r.data(), scratch.data());
     CHECK_THAT(r[1], WithinAbs(5.0 - std::sqrt(2.0), 1e-5));
     CHECK_THAT(r[0], WithinAbs(10.0, 1e-6));
   }
   SECTION("obstacle beyond range_max is not seen") {
     auto sc = test::make_scenario(
-        test::one_task_scene(R"([{"cx": 10.5, "cy": 0, "theta": 0, "half_length": 0.4, "half_width": 5}])",
-                             test::state_at_centre(0, 0), kGoal), rays(4));
+        test::one_task_scene(
+            R"([{"cx": 10.5, "cy": 0, "theta": 0, "half_length": 0.4, "half_width": 5}])",
+            test::state_at_centre(0, 0), kGoal),
+        rays(4));
     sc->cast_lidar(0, {0, 0, 0}, r.data(), scratch.data());
     CHECK_THAT(r[0], WithinAbs(10.0, 1e-6));
   }
   SECTION("nearest of two obstacles on one ray") {
     auto sc = test::make_scenario(
-        test::one_task_scene(R"([{"cx": 8, "cy": 0, "theta": 0, "half_length": 0.5, "half_width": 1},
+        test::one_task_scene(
+            R"([{"cx": 8, "cy": 0, "theta": 0, "half_length": 0.5, "half_width": 1},
                                  {"cx": 5, "cy": 0, "theta": 0, "half_length": 0.5, "half_width": 1}])",
-                             test::state_at_centre(0, 0), kGoal), rays(4));
+            test::state_at_centre(0, 0), kGoal),
+        rays(4));
     sc->cast_lidar(0, {0, 0, 0}, r.data(), scratch.data());
     CHECK_THAT(r[0], WithinAbs(4.5, 1e-5));
   }
   SECTION("the car touching an obstacle: clearance 0 on that ray") {
     auto sc = test::make_scenario(
-        test::one_task_scene(R"([{"cx": 2.9, "cy": 0, "theta": 0, "half_length": 1, "half_width": 1}])",
-                             test::state_at_centre(-5, 0), kGoal), rays(4));
+        test::one_task_scene(
+            R"([{"cx": 2.9, "cy": 0, "theta": 0, "half_length": 1, "half_width": 1}])",
+            test::state_at_centre(-5, 0), kGoal),
+        rays(4));
     const double mc = sc->cast_lidar(0, {0, 0, 0}, r.data(), scratch.data());
     CHECK_THAT(r[0], WithinAbs(1.9, 1e-5));
     CHECK_THAT(mc, WithinAbs(0.0, 1e-5));
@@ -102,7 +117,8 @@ TEST_CASE("lidar ranges on known geometry") {
   SECTION("map bounds are seen by the lidar") {
     auto sc = test::make_scenario(
         test::one_task_scene("[]", test::state_at_centre(0, 0), kGoal,
-                             R"({"xmin": -5, "ymin": -3, "xmax": 6, "ymax": 20})"), rays(4));
+                             R"({"xmin": -5, "ymin": -3, "xmax": 6, "ymax": 20})"),
+        rays(4));
     sc->cast_lidar(0, {0, 0, 0}, r.data(), scratch.data());
     CHECK_THAT(r[0], WithinAbs(6.0, 1e-5));
     CHECK_THAT(r[1], WithinAbs(10.0, 1e-6));
@@ -129,12 +145,15 @@ TEST_CASE("39-ray lidar in the safety corridor") {
     INFO("ray " << k);
     CHECK_THAT(r[k], WithinAbs(expect, 2e-5));
   }
-  CHECK_THAT(mc, WithinAbs(2.0, 2e-3));  // the side walls, 3 m minus half width 1 (rays not exactly 90 deg)
+  CHECK_THAT(
+      mc,
+      WithinAbs(2.0, 2e-3));  // the side walls, 3 m minus half width 1 (rays not exactly 90 deg)
 }
 
 TEST_CASE("collision by Box2D overlap, just before and just after contact") {
   std::vector<int> scratch(4);
-  const std::string wall = R"([{"cx": 2.9, "cy": 0, "theta": 0, "half_length": 1, "half_width": 1}])";
+  const std::string wall =
+      R"([{"cx": 2.9, "cy": 0, "theta": 0, "half_length": 1, "half_width": 1}])";
   auto sc = test::make_scenario(test::one_task_scene(wall, test::state_at_centre(-5, 0), kGoal));
   // The wall's face is at x = 1.9; the car's front at cx + 1.9.
   CHECK_FALSE(sc->collides(0, {-0.001, 0, 0}, scratch.data()));
@@ -156,8 +175,9 @@ TEST_CASE("collision by Box2D overlap, just before and just after contact") {
     CHECK(d->collides(0, {face - 1.9 + 0.001, 0, 0}, scratch.data()));
   }
   SECTION("leaving the map bounds is a collision") {
-    auto b = test::make_scenario(test::one_task_scene(
-        "[]", test::state_at_centre(0, 0), kGoal, R"({"xmin": -5, "ymin": -5, "xmax": 5, "ymax": 5})"));
+    auto b = test::make_scenario(
+        test::one_task_scene("[]", test::state_at_centre(0, 0), kGoal,
+                             R"({"xmin": -5, "ymin": -5, "xmax": 5, "ymax": 5})"));
     CHECK_FALSE(b->collides(0, {3.09, 0, 0}, scratch.data()));
     CHECK(b->collides(0, {3.11, 0, 0}, scratch.data()));
     CHECK(b->collides(0, {0, 4.1, 0}, scratch.data()));
@@ -177,8 +197,9 @@ TEST_CASE("car_collides agrees with the scenario's collision test") {
 TEST_CASE("a start pose in collision is refused when the scenario is built") {
   EnvConfig big;
   big.vehicle.length = 20;  // the dataset's start is clear for the default car, not for this one
-  const auto j = test::one_task_scene(R"([{"cx": 10, "cy": 0, "theta": 0, "half_length": 1, "half_width": 1}])",
-                                      test::state_at_centre(0, 0), kGoal);
+  const auto j = test::one_task_scene(
+      R"([{"cx": 10, "cy": 0, "theta": 0, "half_length": 1, "half_width": 1}])",
+      test::state_at_centre(0, 0), kGoal);
   const Dataset d = dataset_from_json(j, "inline");
   CHECK_THROWS_WITH(Scenario(d, big), Catch::Contains("splits.train[0].start collides"));
 }

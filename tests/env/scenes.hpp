@@ -35,12 +35,13 @@ inline const char* kSafetyScene = R"({
 
 // A dataset of one map with the given obstacles JSON array and one task starting at `start`.
 inline nlohmann::json one_task_scene(const std::string& obstacles, const std::string& start,
-                                     const std::string& goal,
-                                     const std::string& bounds = "null") {
+                                     const std::string& goal, const std::string& bounds = "null") {
   return nlohmann::json::parse(R"({"format": "navenv-dataset", "format_version": 1,
     "name": "scene", "version": 1,
-    "maps": [{"obstacles": )" + obstacles + R"(, "bounds": )" + bounds + R"(}],
-    "splits": {"train": [{"map": 0, "start": )" + start + R"(, "goal": )" + goal + R"(}],
+    "maps": [{"obstacles": )" + obstacles +
+                               R"(, "bounds": )" + bounds + R"(}],
+    "splits": {"train": [{"map": 0, "start": )" +
+                               start + R"(, "goal": )" + goal + R"(}],
                "val": []}})");
 }
 
@@ -51,8 +52,11 @@ inline std::unique_ptr<Scenario> make_scenario(const nlohmann::json& j, EnvConfi
 // Rear-axle state whose body centre is at (cx, cy) with heading theta (default vehicle).
 inline std::string state_at_centre(double cx, double cy, double theta = 0.0, double v = 0.0) {
   const double off = VehicleConfig{}.centre_offset();
-  nlohmann::json s{{"x", cx - off * std::cos(theta)}, {"y", cy - off * std::sin(theta)},
-                   {"theta", theta}, {"v", v}, {"gamma", 0.0}};
+  nlohmann::json s{{"x", cx - off * std::cos(theta)},
+                   {"y", cy - off * std::sin(theta)},
+                   {"theta", theta},
+                   {"v", v},
+                   {"gamma", 0.0}};
   return s.dump();
 }
 

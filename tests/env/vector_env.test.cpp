@@ -99,7 +99,7 @@ TEST_CASE("determinism: golden hash, the same for 1 env and for many envs in gro
   CHECK(all == grouped);
   const auto single = rollout_hashes(1, {1}, 600);
   CHECK(single[0] == all[0]);
-  CHECK(rollout_hashes(16, {16}, 600) == all);  // run to run
+  CHECK(rollout_hashes(16, {16}, 600) == all);     // run to run
   CHECK(rollout_hashes(16, {16}, 600, 8) != all);  // the seed matters
 
   Hasher total;
@@ -155,7 +155,8 @@ TEST_CASE("a non-finite action is refused, naming the env, with no state change"
   b.reset(0, 4, bb.view());
   std::vector<float> good(8, 1.0f), bad = good;
   bad[5] = std::nanf("");
-  CHECK_THROWS_WITH(a.step(0, 4, bad.data(), ba.view()), Catch::Contains("env 2") && Catch::Contains("non-finite"));
+  CHECK_THROWS_WITH(a.step(0, 4, bad.data(), ba.view()),
+                    Catch::Contains("env 2") && Catch::Contains("non-finite"));
   bad[5] = INFINITY;
   CHECK_THROWS_WITH(a.step(0, 4, bad.data(), ba.view()), Catch::Contains("env 2"));
   for (int t = 0; t < 20; ++t) {
@@ -190,7 +191,8 @@ TEST_CASE("task choice") {
     auto j = test::one_task_scene("[]", test::state_at_centre(0, 0),
                                   R"({"x": 5, "y": 0, "theta": 0, "v": 0, "gamma": 0})");
     auto s = test::make_scenario(j);
-    CHECK_THROWS_WITH(VecEnv(*s, {1, Split::val, TaskOrder::ordered, 0}), Catch::Contains("split val is empty"));
+    CHECK_THROWS_WITH(VecEnv(*s, {1, Split::val, TaskOrder::ordered, 0}),
+                      Catch::Contains("split val is empty"));
   }
   SECTION("set_next_task") {
     VecEnv env(*sc, {2, Split::val, TaskOrder::random, 0});

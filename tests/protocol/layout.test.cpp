@@ -21,11 +21,13 @@ TEST_CASE("envs are split into contiguous groups, larger ones first", "[layout]"
 }
 
 TEST_CASE("every array is 64-byte aligned, inside the segment and disjoint", "[layout]") {
-  const auto [envs, groups] = GENERATE(std::pair{1, 1}, std::pair{8, 2}, std::pair{33, 4}, std::pair{256, 64});
+  const auto [envs, groups] =
+      GENERATE(std::pair{1, 1}, std::pair{8, 2}, std::pair{33, 4}, std::pair{256, 64});
   const Layout l = compute_layout(envs, groups, 49, 2, 1234);
   std::vector<std::pair<std::uint64_t, std::uint64_t>> parts;  // [begin, end)
   parts.emplace_back(0, sizeof(Header));
-  parts.emplace_back(l.groups_offset, l.groups_offset + sizeof(GroupDesc) * static_cast<std::uint64_t>(groups));
+  parts.emplace_back(l.groups_offset,
+                     l.groups_offset + sizeof(GroupDesc) * static_cast<std::uint64_t>(groups));
   parts.emplace_back(l.requests_offset, l.requests_offset + sizeof(RequestRing));
   parts.emplace_back(l.completions_offset, l.completions_offset + sizeof(CompletionRing));
   parts.emplace_back(l.spec_offset, l.spec_offset + l.spec_bytes);

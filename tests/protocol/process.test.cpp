@@ -38,7 +38,8 @@ class Proc {
  public:
   explicit Proc(std::vector<std::string> args) {
     static int counter = 0;
-    log_ = "/tmp/navenv-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".log";
+    log_ =
+        "/tmp/navenv-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".log";
     navenv::SpawnOptions so;
     so.log_file = log_;
     so.truncate_log = true;
@@ -79,9 +80,21 @@ struct SegmentGuard {
   ~SegmentGuard() { Segment::remove(name); }
 };
 
-std::vector<std::string> server_args(const std::string& name, int envs, int groups, int seed = 7, int threads = 1) {
-  return {NAVENV_SERVER_BIN, "--name", name, "--dataset", kDataset, "--num-envs", std::to_string(envs),
-          "--groups", std::to_string(groups), "--seed", std::to_string(seed), "--threads", std::to_string(threads)};
+std::vector<std::string> server_args(const std::string& name, int envs, int groups, int seed = 7,
+                                     int threads = 1) {
+  return {NAVENV_SERVER_BIN,
+          "--name",
+          name,
+          "--dataset",
+          kDataset,
+          "--num-envs",
+          std::to_string(envs),
+          "--groups",
+          std::to_string(groups),
+          "--seed",
+          std::to_string(seed),
+          "--threads",
+          std::to_string(threads)};
 }
 
 ClientOptions opts(std::chrono::milliseconds request_timeout = 2000ms) {
@@ -111,7 +124,8 @@ bool same_bytes(const T* shm, const std::vector<T>& local) {
 
 }  // namespace
 
-TEST_CASE("a served rollout gives the same bytes as the in-process vector env", "[process][determinism]") {
+TEST_CASE("a served rollout gives the same bytes as the in-process vector env",
+          "[process][determinism]") {
   const int threads = GENERATE(1, 2);
   const std::string name = testing::unique_name("bytes");
   SegmentGuard guard{name};
@@ -127,7 +141,8 @@ TEST_CASE("a served rollout gives the same bytes as the in-process vector env", 
   for (int g = 0; g < kGroups; ++g) local.emplace_back(c.group(g).count, sc.obs_dim());
 
   c.reset();
-  for (int g = 0; g < kGroups; ++g) env.reset(c.group(g).first, c.group(g).count, local[static_cast<std::size_t>(g)].view());
+  for (int g = 0; g < kGroups; ++g)
+    env.reset(c.group(g).first, c.group(g).count, local[static_cast<std::size_t>(g)].view());
   std::uint64_t rng = 99;
   int mismatches = 0, episodes = 0;
   std::vector<float> actions;
@@ -144,8 +159,7 @@ TEST_CASE("a served rollout gives the same bytes as the in-process vector env", 
         env.step(v.first, v.count, actions.data(), b.view());
       }
       bool same = true;
-#define NAVENV_X(name, type, width, meaning) \
-  same = same && same_bytes(v.out.name, b.name);
+#define NAVENV_X(name, type, width, meaning) same = same && same_bytes(v.out.name, b.name);
       NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
       mismatches += !same;
@@ -159,7 +173,8 @@ TEST_CASE("a served rollout gives the same bytes as the in-process vector env", 
   CHECK(server.wait() == 0);
 }
 
-TEST_CASE("server killed mid-step: the client fails naming it, a restart reclaims the segment", "[process][faults]") {
+TEST_CASE("server killed mid-step: the client fails naming it, a restart reclaims the segment",
+          "[process][faults]") {
   const std::string name = testing::unique_name("kill-server");
   SegmentGuard guard{name};
   auto server = std::make_unique<Proc>(server_args(name, 256, 1));
@@ -175,7 +190,8 @@ TEST_CASE("server killed mid-step: the client fails naming it, a restart reclaim
         c.collect();
       } catch (const ServerError& e) {
         failed = true;
-        CHECK_THAT(e.what(), Contains("navenv server '" + name + "' (pid " + std::to_string(pid) + ") died"));
+        CHECK_THAT(e.what(),
+                   Contains("navenv server '" + name + "' (pid " + std::to_string(pid) + ") died"));
       }
     }
     CHECK(failed);
@@ -185,18 +201,21 @@ TEST_CASE("server killed mid-step: the client fails naming it, a restart reclaim
   server = std::make_unique<Proc>(server_args(name, 4, 1));
   Client c(name, opts());
   c.reset();
-  CHECK(server->wait_output("reclaimed stale segment " + shm_path(name) + " of dead server pid " + std::to_string(pid)));
+  CHECK(server->wait_output("reclaimed stale segment " + shm_path(name) + " of dead server pid " +
+                            std::to_string(pid)));
   c.close();
   server->signal(SIGTERM);
   CHECK(server->wait() == 0);
   CHECK_FALSE(testing::shm_exists(name));
 }
 
-TEST_CASE("client killed mid-run: the server notices, cleans the session, serves the next client", "[process][faults]") {
+TEST_CASE("client killed mid-run: the server notices, cleans the session, serves the next client",
+          "[process][faults]") {
   const std::string name = testing::unique_name("kill-client");
   SegmentGuard guard{name};
   Proc server(server_args(name, 8, 2));
-  Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "100000000", "--quiet", "--connect-timeout", "20"});
+  Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "100000000", "--quiet",
+              "--connect-timeout", "20"});
   REQUIRE(server.wait_output("session 1: client pid " + std::to_string(agent.pid()) + " attached"));
   std::this_thread::sleep_for(100ms);  // let it step
   agent.signal(SIGKILL);
@@ -205,7 +224,8 @@ TEST_CASE("client killed mid-run: the server notices, cleans the session, serves
   ClientOptions o = opts();
   o.connect_timeout = 2000ms;
   Client c(name, o);
-  CHECK(server.wait_output("session 1 ended: client died (client pid " + std::to_string(agent.pid())));
+  CHECK(server.wait_output("session 1 ended: client died (client pid " +
+                           std::to_string(agent.pid())));
   c.submit_step(0);
   CHECK_THROWS_WITH(c.collect(), Contains("before its first reset"));
   c.reset();
@@ -223,7 +243,8 @@ TEST_CASE("a second server on a live name is refused naming the live pid", "[pro
   Client c(name, opts());  // the first one is up
   Proc second(server_args(name, 2, 1));
   CHECK(second.wait() == 1);
-  CHECK_THAT(second.output(), Contains("navenv server '" + name + "' is already running (pid " + std::to_string(first.pid())));
+  CHECK_THAT(second.output(), Contains("navenv server '" + name + "' is already running (pid " +
+                                       std::to_string(first.pid())));
   c.reset();  // the first one serves on
   c.step();
   c.close();
@@ -238,8 +259,9 @@ TEST_CASE("a second client is refused naming the attached one", "[process][fault
   Client c(name, opts());
   Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "10"});
   CHECK(agent.wait() == 1);
-  CHECK_THAT(agent.output(), Contains("navenv server '" + name + "' (pid " + std::to_string(server.pid()) +
-                                      ") already has a client attached (pid " + std::to_string(::getpid()) + ")"));
+  CHECK_THAT(agent.output(),
+             Contains("navenv server '" + name + "' (pid " + std::to_string(server.pid()) +
+                      ") already has a client attached (pid " + std::to_string(::getpid()) + ")"));
   c.reset();
   c.close();
   // Once the first client left, the agent gets in.
@@ -264,10 +286,13 @@ TEST_CASE("SIGINT and SIGTERM: the server removes its segment and exits 0", "[pr
   CHECK(server.wait() == 0);
   CHECK_FALSE(testing::shm_exists(name));
   CHECK_THAT(server.output(), Contains("removed " + shm_path(name)));
-  if (with_client) CHECK_THROWS_WITH(c->step(), Contains("navenv server '" + name + "' (pid " + std::to_string(server.pid()) + ")"));
+  if (with_client)
+    CHECK_THROWS_WITH(c->step(), Contains("navenv server '" + name + "' (pid " +
+                                          std::to_string(server.pid()) + ")"));
 }
 
-TEST_CASE("a non-finite action is refused naming the env; the server and other envs go on", "[process][errors]") {
+TEST_CASE("a non-finite action is refused naming the env; the server and other envs go on",
+          "[process][errors]") {
   const int threads = GENERATE(1, 2);
   const std::string name = testing::unique_name("nan");
   SegmentGuard guard{name};
@@ -288,7 +313,8 @@ TEST_CASE("a non-finite action is refused naming the env; the server and other e
     FAIL("the step with a non-finite action was accepted");
   } catch (const RequestError& e) {
     CHECK(e.group() == 1);
-    CHECK_THAT(e.what(), Contains("env 5: non-finite action") && Contains("refused step of group 1"));
+    CHECK_THAT(e.what(),
+               Contains("env 5: non-finite action") && Contains("refused step of group 1"));
   }
   CHECK(std::equal(before.begin(), before.end(), g1.out.obs));  // nothing changed
   CHECK(server.wait_output("refused step of group 1"));
@@ -301,16 +327,19 @@ TEST_CASE("a non-finite action is refused naming the env; the server and other e
   CHECK(server.wait() == 0);
 }
 
-TEST_CASE("the random agent exits non-zero naming its server when the server dies", "[process][faults]") {
+TEST_CASE("the random agent exits non-zero naming its server when the server dies",
+          "[process][faults]") {
   const std::string name = testing::unique_name("agent-orphan");
   SegmentGuard guard{name};
   Proc server(server_args(name, 8, 2));
-  Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "100000000", "--quiet", "--connect-timeout", "20"});
+  Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "100000000", "--quiet",
+              "--connect-timeout", "20"});
   REQUIRE(server.wait_output("session 1: client pid"));
   server.signal(SIGKILL);
   CHECK(server.wait() == 128 + SIGKILL);
   CHECK(agent.wait() == 1);
-  CHECK_THAT(agent.output(), Contains("navenv server '" + name + "' (pid " + std::to_string(server.pid()) + ") died"));
+  CHECK_THAT(agent.output(), Contains("navenv server '" + name + "' (pid " +
+                                      std::to_string(server.pid()) + ") died"));
 }
 
 TEST_CASE("bad command lines are refused with a clear message", "[process]") {
@@ -328,8 +357,8 @@ TEST_CASE("bad command lines are refused with a clear message", "[process]") {
 TEST_CASE("the validation split is served in order and the spec says so", "[process]") {
   const std::string name = testing::unique_name("val");
   SegmentGuard guard{name};
-  Proc server({NAVENV_SERVER_BIN, "--name", name, "--dataset", kDataset, "--split", "val", "--num-envs", "4",
-               "--groups", "2"});
+  Proc server({NAVENV_SERVER_BIN, "--name", name, "--dataset", kDataset, "--split", "val",
+               "--num-envs", "4", "--groups", "2"});
   Client c(name, opts());
   CHECK(c.spec().at("split") == "val");
   CHECK(c.spec().at("order") == "ordered");
@@ -340,23 +369,26 @@ TEST_CASE("the validation split is served in order and the spec says so", "[proc
   c.reset();
   for (int g = 0; g < 2; ++g)
     for (int i = 0; i < c.group(g).count; ++i)
-      CHECK(c.group(g).out.task_id[static_cast<std::size_t>(i)] == c.group(g).first + i);  // env i runs task i first
+      CHECK(c.group(g).out.task_id[static_cast<std::size_t>(i)] ==
+            c.group(g).first + i);  // env i runs task i first
   c.close();
   server.signal(SIGINT);
   CHECK(server.wait() == 0);
 }
 
-TEST_CASE("a learner in another language: the Python client of scripts/ drives the server", "[process][python]") {
+TEST_CASE("a learner in another language: the Python client of scripts/ drives the server",
+          "[process][python]") {
   const std::string name = testing::unique_name("python");
   SegmentGuard guard{name};
   Proc server(server_args(name, 6, 2));
   Client probe(name, opts());  // wait until the server is up, then make room
   probe.close();
-  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py", "--name", name, "--steps",
-           "300"});
+  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py",
+           "--name", name, "--steps", "300"});
   CHECK(py.wait(60s) == 0);
   CHECK_THAT(py.output(), Contains("300 steps per env, 6 envs"));
-  CHECK(server.wait_output("session 2 ended: closed by client (client pid " + std::to_string(py.pid()) + ", 602 requests)"));
+  CHECK(server.wait_output("session 2 ended: closed by client (client pid " +
+                           std::to_string(py.pid()) + ", 602 requests)"));
   Client after(name, opts());  // the slot was released
   after.reset();
   after.close();

@@ -77,13 +77,16 @@ TEST_CASE("a version or layout mismatch is refused naming both", "[segment]") {
   const int me = static_cast<int>(::getpid());
   SECTION("protocol version") {
     Segment seg = forge(name, me, 99, layout_hash());
-    CHECK_THROWS_WITH(Client(name, quick()), Contains("navenv server '" + name + "' (pid " + std::to_string(me) + ")") &&
-                                                 Contains("protocol version 99") &&
-                                                 Contains("this client speaks version " + std::to_string(kProtocolVersion)));
+    CHECK_THROWS_WITH(
+        Client(name, quick()),
+        Contains("navenv server '" + name + "' (pid " + std::to_string(me) + ")") &&
+            Contains("protocol version 99") &&
+            Contains("this client speaks version " + std::to_string(kProtocolVersion)));
   }
   SECTION("layout") {
     Segment seg = forge(name, me, kProtocolVersion, 0x1234);
-    CHECK_THROWS_WITH(Client(name, quick()), Contains("has layout 0x0000000000001234") && Contains("this client has layout 0x"));
+    CHECK_THROWS_WITH(Client(name, quick()), Contains("has layout 0x0000000000001234") &&
+                                                 Contains("this client has layout 0x"));
   }
   SECTION("not a navenv segment") {
     Segment seg = forge(name, me, kProtocolVersion, layout_hash());
@@ -103,7 +106,7 @@ TEST_CASE("a second server on a live name is refused naming the live pid", "[seg
   o.log = [](const std::string&) {};
   CHECK_THROWS_WITH(Server(o), Contains("navenv server '" + name + "' is already running (pid " +
                                         std::to_string(::getpid()) + ",") &&
-                          Contains("stop it or choose another --name"));
+                                   Contains("stop it or choose another --name"));
   CHECK(testing::shm_exists(name));  // the first server's segment is untouched
   Client c(name, quick());
   c.reset();
@@ -118,11 +121,13 @@ TEST_CASE("a stale segment of a dead server is reclaimed and said so", "[segment
     // A client waits for a restart until its timeout, then names the dead owner.
     ClientOptions o = quick();
     o.connect_timeout = std::chrono::milliseconds(200);
-    CHECK_THROWS_WITH(Client(name, o), Contains("navenv server '" + name + "' (pid " + std::to_string(dead) +
-                                                ") died (stale segment " + shm_path(name) + ")"));
+    CHECK_THROWS_WITH(Client(name, o),
+                      Contains("navenv server '" + name + "' (pid " + std::to_string(dead) +
+                               ") died (stale segment " + shm_path(name) + ")"));
   }
   testing::ThreadServer srv(name, 2, 1);
-  CHECK(srv.logged("reclaimed stale segment " + shm_path(name) + " of dead server pid " + std::to_string(dead)));
+  CHECK(srv.logged("reclaimed stale segment " + shm_path(name) + " of dead server pid " +
+                   std::to_string(dead)));
   Client c(name, quick());
   c.reset();
 }

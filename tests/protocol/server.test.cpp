@@ -110,14 +110,16 @@ TEST_CASE("a client reads the spec and steps groups through the shared arrays", 
   }
 }
 
-TEST_CASE("malformed requests get an error completion and the session goes on", "[server][errors]") {
+TEST_CASE("malformed requests get an error completion and the session goes on",
+          "[server][errors]") {
   const std::string name = testing::unique_name("errors");
   testing::ThreadServer srv(name, 4, 2);
   Client c(name, quick());
 
   SECTION("step before reset") {
     c.submit_step(0);
-    CHECK_THROWS_WITH(c.collect(), Contains("refused step of group 0") && Contains("before its first reset"));
+    CHECK_THROWS_WITH(c.collect(),
+                      Contains("refused step of group 0") && Contains("before its first reset"));
   }
 
   c.reset();
@@ -152,7 +154,8 @@ TEST_CASE("malformed requests get an error completion and the session goes on", 
       FAIL("expected an error completion");
     } catch (const RequestError& e) {
       CHECK(e.group() == 1);
-      CHECK_THAT(e.what(), Contains("env 3: non-finite action") && Contains("refused step of group 1"));
+      CHECK_THAT(e.what(),
+                 Contains("env 3: non-finite action") && Contains("refused step of group 1"));
     }
     CHECK(c.group(1).obs_row(1)[1] == before);
     CHECK(c.group(0).obs_row(0)[1] == 2.0f);
@@ -169,9 +172,9 @@ TEST_CASE("one client at a time; the next one starts a new session", "[server][s
   {
     Client first(name, quick());
     first.reset();
-    CHECK_THROWS_WITH(Client(name, quick()),
-                      Contains("already has a client attached (pid " + std::to_string(::getpid()) + ")") &&
-                          Contains("navenv server '" + name + "'"));
+    CHECK_THROWS_WITH(Client(name, quick()), Contains("already has a client attached (pid " +
+                                                      std::to_string(::getpid()) + ")") &&
+                                                 Contains("navenv server '" + name + "'"));
     first.close();
     CHECK_THROWS_AS(first.submit_reset(0), std::logic_error);
   }
@@ -186,7 +189,8 @@ TEST_CASE("one client at a time; the next one starts a new session", "[server][s
   CHECK(srv.logged("session 2: client pid"));
 }
 
-TEST_CASE("a client waiting on a server that shuts down gets an error naming it", "[server][faults]") {
+TEST_CASE("a client waiting on a server that shuts down gets an error naming it",
+          "[server][faults]") {
   const std::string name = testing::unique_name("shutdown");
   auto srv = std::make_unique<testing::ThreadServer>(name, 2, 1);
   Client c(name, quick());
@@ -196,7 +200,8 @@ TEST_CASE("a client waiting on a server that shuts down gets an error naming it"
     srv->shutdown();
   });
   // Nothing submitted: collect waits until the server is gone.
-  CHECK_THROWS_WITH(c.collect(), Contains("navenv server '" + name + "' (pid ") && Contains("shut down"));
+  CHECK_THROWS_WITH(c.collect(),
+                    Contains("navenv server '" + name + "' (pid ") && Contains("shut down"));
   killer.join();
   CHECK_FALSE(testing::shm_exists(name));
 }
@@ -208,8 +213,10 @@ TEST_CASE("the server removes its segment when it stops", "[server]") {
     CHECK(testing::shm_exists(name));
   }
   CHECK_FALSE(testing::shm_exists(name));
-  CHECK_THROWS_WITH(Client(name, ClientOptions{std::chrono::milliseconds(100), std::chrono::milliseconds(100), {}}),
-                    Contains("not available after 0.1 s") && Contains("no segment"));
+  CHECK_THROWS_WITH(
+      Client(name,
+             ClientOptions{std::chrono::milliseconds(100), std::chrono::milliseconds(100), {}}),
+      Contains("not available after 0.1 s") && Contains("no segment"));
 }
 
 TEST_CASE("the spec's layout matches the binary header and group table", "[server][layout]") {

@@ -18,7 +18,8 @@ inline constexpr int kActionDim = 2;
 class Backend : public navenv::protocol::Backend {
  public:
   explicit Backend(int num_envs, int episode_len = 5)
-      : pos_(static_cast<std::size_t>(num_envs), 0.0f), steps_(static_cast<std::size_t>(num_envs), 0),
+      : pos_(static_cast<std::size_t>(num_envs), 0.0f),
+        steps_(static_cast<std::size_t>(num_envs), 0),
         episode_len_(episode_len) {}
 
   void reset(const navenv::GroupArrays& g) override {
@@ -40,7 +41,8 @@ class Backend : public navenv::protocol::Backend {
   void step(const navenv::GroupArrays& g) override {
     for (int i = 0; i < g.count * kActionDim; ++i)
       if (!std::isfinite(g.actions[i]))
-        throw std::invalid_argument("env " + std::to_string(g.first + i / kActionDim) + ": non-finite action");
+        throw std::invalid_argument("env " + std::to_string(g.first + i / kActionDim) +
+                                    ": non-finite action");
     for (int i = 0; i < g.count; ++i) {
       const int e = g.first + i;
       const auto u = static_cast<std::size_t>(e);

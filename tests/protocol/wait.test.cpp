@@ -31,7 +31,8 @@ TEST_CASE("ping-pong through two rings with sleeping waiters loses no wakeup", "
   auto forever = [] { return true; };
   std::thread echo([&] {
     for (int i = 0; i < n; ++i) {
-      wait_on(ab->bell, [&] { return ab->ring.readable(); }, forever, spin);
+      wait_on(
+          ab->bell, [&] { return ab->ring.readable(); }, forever, spin);
       Request r = *ab->ring.front();
       ab->ring.pop();
       r.seq += 1;
@@ -43,7 +44,8 @@ TEST_CASE("ping-pong through two rings with sleeping waiters loses no wakeup", "
   for (int i = 0; i < n; ++i) {
     while (!ab->ring.try_push({1, i, static_cast<std::uint64_t>(2 * i)})) cpu_relax();
     ring_bell(ab->bell);
-    wait_on(ba->bell, [&] { return ba->ring.readable(); }, forever, spin);
+    wait_on(
+        ba->bell, [&] { return ba->ring.readable(); }, forever, spin);
     const Request r = *ba->ring.front();
     ba->ring.pop();
     in_order = in_order && r.group == i && r.seq == static_cast<std::uint64_t>(2 * i + 1);
@@ -57,7 +59,8 @@ TEST_CASE("ping-pong through two rings with sleeping waiters loses no wakeup", "
 TEST_CASE("a wait gives up when on_slice says so", "[wait]") {
   Doorbell bell{};
   int slices = 0;
-  const bool got = wait_on(bell, [] { return false; }, [&] { return ++slices < 3; }, std::chrono::nanoseconds(1000));
+  const bool got = wait_on(
+      bell, [] { return false; }, [&] { return ++slices < 3; }, std::chrono::nanoseconds(1000));
   CHECK_FALSE(got);
   CHECK(slices == 3);
   CHECK(bell.sleepers.load() == 0);
@@ -71,8 +74,9 @@ TEST_CASE("ring_bell_always wakes a sleeper at once", "[wait][threads]") {
     flag.store(true, std::memory_order_release);
     ring_bell_always(*bell);
   });
-  const bool got = wait_on(*bell, [&] { return flag.load(std::memory_order_acquire); }, [] { return true; },
-                           std::chrono::nanoseconds(0));
+  const bool got = wait_on(
+      *bell, [&] { return flag.load(std::memory_order_acquire); }, [] { return true; },
+      std::chrono::nanoseconds(0));
   t.join();
   CHECK(got);
 }

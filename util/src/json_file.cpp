@@ -38,8 +38,8 @@ void json_fail(const std::string& source, const std::string& path, const std::st
   throw std::runtime_error(source + ": " + path + ": " + what);
 }
 
-const nlohmann::json& require(const nlohmann::json& obj, const char* key,
-                              const std::string& source, const std::string& path) {
+const nlohmann::json& require(const nlohmann::json& obj, const char* key, const std::string& source,
+                              const std::string& path) {
   if (!obj.is_object()) json_fail(source, path, "expected an object");
   auto it = obj.find(key);
   if (it == obj.end()) json_fail(source, child(path, key), "missing key");
@@ -59,8 +59,7 @@ void check_keys(const nlohmann::json& obj, std::span<const std::string_view> all
 
 void check_keys(const nlohmann::json& obj, std::initializer_list<std::string_view> allowed,
                 const std::string& source, const std::string& path) {
-  check_keys(obj, std::span<const std::string_view>(allowed.begin(), allowed.size()), source,
-             path);
+  check_keys(obj, std::span<const std::string_view>(allowed.begin(), allowed.size()), source, path);
 }
 
 double as_number(const nlohmann::json& v, const std::string& source, const std::string& path) {

@@ -25,9 +25,11 @@ inline constexpr const char* kCheckpointFormat = "navenv-agent-checkpoint";
 
 /// Everything needed to resume training. `meta` is stored as is (navenv-train puts the env
 /// config and dataset there, so navenv-eval steps the env the policy was trained on).
-nlohmann::json checkpoint_to_json(const Learner& l, const nlohmann::json& meta = nlohmann::json::object());
+nlohmann::json checkpoint_to_json(const Learner& l,
+                                  const nlohmann::json& meta = nlohmann::json::object());
 /// The policy only (enough for navenv-eval).
-nlohmann::json policy_to_json(const Learner& l, const nlohmann::json& meta = nlohmann::json::object());
+nlohmann::json policy_to_json(const Learner& l,
+                              const nlohmann::json& meta = nlohmann::json::object());
 /// Restores a full checkpoint into `l` (built from the same config sizes and env). Throws
 /// std::runtime_error naming `source` and what does not match (format, version, sizes).
 void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& source);

@@ -19,45 +19,48 @@ struct AgentConfig {
   std::int64_t total_steps = 8000000;  ///< env steps (all envs) to train for
   int num_envs = 64;                   ///< parallel envs
   int groups = 2;                      ///< env groups for double buffering (num_envs % groups == 0)
-  int rollout_steps = 256;             ///< steps per env per rollout (batch = num_envs * rollout_steps)
-  int checkpoint_every = 20;           ///< iterations between checkpoints (the last one is always saved)
-  int update_threads = 2;              ///< 2: the critics train on a second thread beside the actor (same bytes as 1)
+  int rollout_steps = 256;    ///< steps per env per rollout (batch = num_envs * rollout_steps)
+  int checkpoint_every = 20;  ///< iterations between checkpoints (the last one is always saved)
+  int update_threads =
+      2;  ///< 2: the critics train on a second thread beside the actor (same bytes as 1)
 
   // --- networks ---
   std::vector<int> actor_hidden = {64, 64};   ///< tanh hidden layer sizes of the policy mean
   std::vector<int> critic_hidden = {64, 64};  ///< tanh hidden layer sizes of both critics
-  double init_log_std = 0.0;                   ///< initial state-independent log std
+  double init_log_std = 0.0;                  ///< initial state-independent log std
 
   // --- PPO ---
   double learning_rate = 3e-4;  ///< Adam step size of actor and critics
   bool anneal_lr = true;        ///< linear decay of the learning rate to 0 over total_steps
-  double gamma = 0.995;         ///< reward discount (0.99 stalls at ~60 % SR on safety: the long detours need the goal bonus)
-  double gae_lambda = 0.95;     ///< GAE lambda (reward and cost)
-  int num_minibatches = 32;     ///< minibatches per epoch
-  int update_epochs = 10;       ///< passes over the batch
-  double clip_coef = 0.2;       ///< surrogate clip epsilon
-  bool clip_vloss = false;      ///< clip value updates to +-clip_coef around the old values
-  double ent_coef = 0.01;       ///< entropy bonus weight
-  double max_grad_norm = 0.5;   ///< global gradient-norm clip, per network (<= 0: off)
-  double target_kl = 0.0;       ///< stop the epochs when approx KL exceeds it (<= 0: off)
-  bool norm_adv = true;         ///< standardise reward advantages per minibatch
-  bool norm_obs = true;         ///< running mean/std observation normalisation
-  double obs_clip = 10.0;       ///< clip of the normalised observation
-  bool norm_reward = true;      ///< divide rewards by the running std of the discounted return
-  double reward_clip = 10.0;    ///< clip of the scaled reward
+  double gamma = 0.995;  ///< reward discount (0.99 stalls at ~60 % SR on safety: the long detours
+                         ///< need the goal bonus)
+  double gae_lambda = 0.95;    ///< GAE lambda (reward and cost)
+  int num_minibatches = 32;    ///< minibatches per epoch
+  int update_epochs = 10;      ///< passes over the batch
+  double clip_coef = 0.2;      ///< surrogate clip epsilon
+  bool clip_vloss = false;     ///< clip value updates to +-clip_coef around the old values
+  double ent_coef = 0.01;      ///< entropy bonus weight
+  double max_grad_norm = 0.5;  ///< global gradient-norm clip, per network (<= 0: off)
+  double target_kl = 0.0;      ///< stop the epochs when approx KL exceeds it (<= 0: off)
+  bool norm_adv = true;        ///< standardise reward advantages per minibatch
+  bool norm_obs = true;        ///< running mean/std observation normalisation
+  double obs_clip = 10.0;      ///< clip of the normalised observation
+  bool norm_reward = true;     ///< divide rewards by the running std of the discounted return
+  double reward_clip = 10.0;   ///< clip of the scaled reward
 
   // --- Lagrangian (LPPO) ---
-  std::string lagrangian = "none";  ///< "none" (PPO, lambda = 0), "gradient" (OmniSafe PPO-Lag), "pid" (Stooke et al. 2020)
-  double cost_limit = 20.0;         ///< target mean episode cost d (20: docs/results.md, "Cost limit 20")
-  double cost_gamma = 0.995;        ///< cost discount
-  bool norm_cost_adv = true;        ///< standardise cost advantages per minibatch (else centre only)
-  double lambda_init = 0.0;         ///< initial multiplier
-  double lambda_lr = 0.035;         ///< gradient rule: Adam step size of the multiplier
-  double lambda_max = 100.0;        ///< upper clamp of the multiplier (both rules)
-  double pid_kp = 0.1;              ///< PID: proportional gain
-  double pid_ki = 0.01;             ///< PID: integral gain
-  double pid_kd = 0.01;             ///< PID: derivative gain
-  int pid_d_delay = 10;             ///< PID: iterations between the costs the derivative compares
+  std::string lagrangian = "none";  ///< "none" (PPO, lambda = 0), "gradient" (OmniSafe PPO-Lag),
+                                    ///< "pid" (Stooke et al. 2020)
+  double cost_limit = 20.0;   ///< target mean episode cost d (20: docs/results.md, "Cost limit 20")
+  double cost_gamma = 0.995;  ///< cost discount
+  bool norm_cost_adv = true;  ///< standardise cost advantages per minibatch (else centre only)
+  double lambda_init = 0.0;   ///< initial multiplier
+  double lambda_lr = 0.035;   ///< gradient rule: Adam step size of the multiplier
+  double lambda_max = 100.0;  ///< upper clamp of the multiplier (both rules)
+  double pid_kp = 0.1;        ///< PID: proportional gain
+  double pid_ki = 0.01;       ///< PID: integral gain
+  double pid_kd = 0.01;       ///< PID: derivative gain
+  int pid_d_delay = 10;       ///< PID: iterations between the costs the derivative compares
   double pid_delta_p_ema_alpha = 0.95;  ///< PID: EMA factor of the proportional error
   double pid_delta_d_ema_alpha = 0.95;  ///< PID: EMA factor of the cost fed to the derivative
 

@@ -33,7 +33,7 @@ struct Lagrange {
   int d_delay;
   double pid_i = 0, delta_p = 0, cost_d = 0;
   std::vector<double> cost_ds;  ///< last d_delay smoothed costs, oldest first (starts as {0})
-  double lambda = 0;  ///< the multiplier
+  double lambda = 0;            ///< the multiplier
 };
 
 }  // namespace navenv::agent

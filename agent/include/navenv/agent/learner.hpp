@@ -29,19 +29,19 @@ namespace navenv::agent {
 
 /// What one update did (means over the minibatches that ran).
 struct UpdateStats {
-  double lambda = 0;          ///< multiplier used for this update
-  double learning_rate = 0;   ///< after annealing
+  double lambda = 0;         ///< multiplier used for this update
+  double learning_rate = 0;  ///< after annealing
   double pg_loss = 0, v_loss = 0, c_loss = 0, entropy = 0, approx_kl = 0, clipfrac = 0;
-  double explained_variance = 0;  ///< of the reward critic on the batch
+  double explained_variance = 0;                    ///< of the reward critic on the batch
   double first_ratio_min = 0, first_ratio_max = 0;  ///< ratio range on the first minibatch (1, 1)
-  int epochs = 0;             ///< epochs started (fewer than update_epochs after a KL stop)
-  int minibatches = 0;        ///< minibatches run
+  int epochs = 0;       ///< epochs started (fewer than update_epochs after a KL stop)
+  int minibatches = 0;  ///< minibatches run
   bool kl_stop = false;
-  double seconds = 0;         ///< wall time of the update
+  double seconds = 0;             ///< wall time of the update
   double samples_per_second = 0;  ///< minibatches * minibatch_size / seconds
 };
 
-class HelperThread;  // agent/src/helper_thread.hpp: the update's second thread
+class HelperThread;      // agent/src/helper_thread.hpp: the update's second thread
 struct PolicyLossStats;  // losses.hpp
 
 class Learner {
@@ -60,7 +60,8 @@ class Learner {
   /// Stores the step's outcome for the same envs. final_obs (count x obs_dim, raw) is read only
   /// in rows that were truncated and not terminated, to bootstrap them.
   void record(int first, int count, const float* reward, const float* cost,
-              const std::uint8_t* terminated, const std::uint8_t* truncated, const float* final_obs);
+              const std::uint8_t* terminated, const std::uint8_t* truncated,
+              const float* final_obs);
   /// After rollout_steps act/record pairs: values of the observation the rollout stopped at.
   void bootstrap(int first, int count, const float* obs);
   /// True when every env has rollout_steps records and a bootstrap.
@@ -104,7 +105,8 @@ class Learner {
 
   std::int64_t global_step_ = 0, iteration_ = 0;
   AgentConfig cfg_;
-  navenv::Rng rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
+  navenv::Rng
+      rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
   int T_, N_, A_, D_;
   std::vector<int> step_, boot_;  // per env: records this rollout, bootstrapped flag
   // Rollout storage (time-major columns).

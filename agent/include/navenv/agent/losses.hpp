@@ -15,8 +15,8 @@ template <class T>
 double gaussian_entropy(const T* log_std, int A);
 
 struct PolicyLossStats {
-  double loss = 0;       ///< pg_loss - ent_coef * entropy
-  double pg_loss = 0;    ///< -mean_b min(r_b A_b, clip(r_b) A_b)
+  double loss = 0;     ///< pg_loss - ent_coef * entropy
+  double pg_loss = 0;  ///< -mean_b min(r_b A_b, clip(r_b) A_b)
   double entropy = 0;
   double approx_kl = 0;  ///< mean((r - 1) - log r) (Schulman's k3 estimator)
   double clipfrac = 0;   ///< fraction with |r - 1| > clip
@@ -35,7 +35,8 @@ PolicyLossStats ppo_policy_loss(const T* mean, const T* log_std, const T* action
 /// Value loss 0.5/B sum_b (v_b - ret_b)^2; with clipping (CleanRL's clip_vloss) the larger of
 /// that and (old_b + clip(v_b - old_b, +-eps) - ret_b)^2. Writes dL/dv (B) to dv.
 template <class T>
-double value_loss(const T* v, const T* old_v, const T* ret, int B, bool clip, double clip_eps, T* dv);
+double value_loss(const T* v, const T* old_v, const T* ret, int B, bool clip, double clip_eps,
+                  T* dv);
 
 /// x <- (x - mean) / (std + 1e-8), or only x - mean when scale is false.
 template <class T>

@@ -10,22 +10,22 @@ namespace navenv::agent {
 
 /// One row of metrics.csv: one training iteration. The fields are named like their columns.
 struct MetricsRow {
-  std::int64_t iteration = 0;       ///< iterations completed
-  std::int64_t env_steps = 0;       ///< env steps so far (all envs)
-  double wall_time_s = 0;           ///< since training (this process) started
-  double steps_per_s = 0;           ///< batch / (rollout + update seconds)
-  double rollout_steps_per_s = 0;   ///< batch / rollout seconds
+  std::int64_t iteration = 0;      ///< iterations completed
+  std::int64_t env_steps = 0;      ///< env steps so far (all envs)
+  double wall_time_s = 0;          ///< since training (this process) started
+  double steps_per_s = 0;          ///< batch / (rollout + update seconds)
+  double rollout_steps_per_s = 0;  ///< batch / rollout seconds
   double rollout_s = 0;
   double update_s = 0;
-  std::int64_t episodes = 0;        ///< episodes that ended during the iteration
-  double mean_return = 0;           ///< means over those episodes (nan if none)
+  std::int64_t episodes = 0;  ///< episodes that ended during the iteration
+  double mean_return = 0;     ///< means over those episodes (nan if none)
   double mean_episode_cost = 0;
   double mean_episode_length = 0;
-  double success_rate = 0;          ///< percent of those episodes
+  double success_rate = 0;  ///< percent of those episodes
   double collision_rate = 0;
   double timeout_rate = 0;
   double mean_min_clearance = 0;
-  double lambda = 0;                ///< the update's (UpdateStats)
+  double lambda = 0;  ///< the update's (UpdateStats)
   double learning_rate = 0;
   double pg_loss = 0;
   double v_loss = 0;

@@ -39,7 +39,8 @@ class Mlp {
   void set_max_batch(int max_batch);
 
   /// Forward of `batch` <= max_batch columns of x (in_dim x batch, contiguous). Keeps the
-  /// activations for backward; returns a view of the output (out_dim x batch) valid until the next call.
+  /// activations for backward; returns a view of the output (out_dim x batch) valid until the next
+  /// call.
   ConstMap forward(const T* x, int batch);
   /// Backward of the last forward from dL/dy (out_dim x batch). Adds to grads(); writes
   /// dL/dx (in_dim x batch) to dx when it is not null.
@@ -65,8 +66,8 @@ class Mlp {
   std::size_t n_net_ = 0;
   std::vector<std::size_t> w_off_, b_off_;
   std::vector<T> params_, grads_;
-  std::vector<std::vector<T>> acts_;  // acts_[0] = input copy, acts_[l] = output of layer l
-  std::vector<T> delta_a_, delta_b_;  // backward ping-pong, max width x max_batch
+  std::vector<std::vector<T>> acts_;         // acts_[0] = input copy, acts_[l] = output of layer l
+  std::vector<T> delta_a_, delta_b_;         // backward ping-pong, max width x max_batch
   Eigen::Matrix<T, Eigen::Dynamic, 1> col_;  // aligned scratch column, widest layer padded to 16
 };
 

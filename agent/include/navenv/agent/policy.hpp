@@ -15,8 +15,9 @@ class Policy {
  public:
   /// low/high: physical action bounds (A each, low < high). max_batch: largest batch any
   /// forward will see (allocation happens here only).
-  Policy(int obs_dim, std::vector<float> low, std::vector<float> high, const std::vector<int>& hidden,
-         double init_log_std, bool norm_obs, double obs_clip, int max_batch);
+  Policy(int obs_dim, std::vector<float> low, std::vector<float> high,
+         const std::vector<int>& hidden, double init_log_std, bool norm_obs, double obs_clip,
+         int max_batch);
 
   int obs_dim() const { return net.in_dim(); }
   int act_dim() const { return net.out_dim(); }

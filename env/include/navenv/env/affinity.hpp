@@ -20,7 +20,8 @@ inline void pin_this_thread(int cpu) {
   CPU_ZERO(&set);
   CPU_SET(cpu, &set);
   if (sched_setaffinity(0, sizeof set, &set) != 0)
-    throw std::runtime_error("--cpu " + std::to_string(cpu) + ": sched_setaffinity failed: " + std::strerror(errno));
+    throw std::runtime_error("--cpu " + std::to_string(cpu) +
+                             ": sched_setaffinity failed: " + std::strerror(errno));
 }
 
 }  // namespace navenv

@@ -15,16 +15,16 @@ namespace navenv {
 
 /// Kinematic bicycle (spec section 1).
 struct VehicleConfig {
-  double length = 3.8;              ///< body length [m]
-  double width = 2.0;               ///< body width [m]
-  double wheelbase = 2.5;           ///< L [m]
-  double rear_overhang = 0.65;      ///< rear bumper to rear axle [m]
-  double v_min = 0.0;               ///< [m/s]
-  double v_max = 2.7778;            ///< [m/s], 10 km/h
-  double gamma_max = kPi / 4.0;     ///< steering bound [rad]
-  double a_max = 5.0;               ///< acceleration bound, action 0 [m/s^2]
-  double omega_max = 0.2617994;     ///< steering-rate bound, action 1 [rad/s]
-  double dt = 0.1;                  ///< integration step [s]
+  double length = 3.8;           ///< body length [m]
+  double width = 2.0;            ///< body width [m]
+  double wheelbase = 2.5;        ///< L [m]
+  double rear_overhang = 0.65;   ///< rear bumper to rear axle [m]
+  double v_min = 0.0;            ///< [m/s]
+  double v_max = 2.7778;         ///< [m/s], 10 km/h
+  double gamma_max = kPi / 4.0;  ///< steering bound [rad]
+  double a_max = 5.0;            ///< acceleration bound, action 0 [m/s^2]
+  double omega_max = 0.2617994;  ///< steering-rate bound, action 1 [rad/s]
+  double dt = 0.1;               ///< integration step [s]
 
   /// Distance from the rear axle (the state's x, y) forward to the body centre.
   double centre_offset() const { return 0.5 * length - rear_overhang; }
@@ -53,7 +53,7 @@ struct EpisodeConfig {
   std::optional<double> goal_speed_tolerance;    ///< off by default [m/s]
   double r_safety = 0.5;                         ///< cost margin on min_clearance [m]
   int max_episode_steps = 250;
-  int frame_stack = 1;                           ///< K frames per observation
+  int frame_stack = 1;  ///< K frames per observation
 };
 
 /// Everything that configures one environment; constant for the life of a Scenario.

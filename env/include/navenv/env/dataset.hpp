@@ -48,11 +48,11 @@ Split parse_split(const std::string& s);
 
 struct Dataset {
   std::string name;
-  int version = 1;                 ///< the dataset's own version (not the format's)
+  int version = 1;  ///< the dataset's own version (not the format's)
   std::vector<Map> maps;
   std::vector<Task> train;
   std::vector<Task> val;
-  std::string provenance;          ///< free text: how it was made (generator command, seed)
+  std::string provenance;  ///< free text: how it was made (generator command, seed)
 
   const std::vector<Task>& tasks(Split s) const { return s == Split::train ? train : val; }
 };

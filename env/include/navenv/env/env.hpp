@@ -21,10 +21,10 @@ struct EnvState {
   double a_prev = 0, omega_prev = 0;  ///< clipped action of the previous step
   int task = -1;                      ///< index into the split
   int map = 0;
-  int elapsed = 0;                    ///< steps since reset
+  int elapsed = 0;  ///< steps since reset
   double episode_return = 0, episode_cost = 0, episode_min_clearance = 0;
-  std::vector<float> history;         ///< previous (K-1) frames, oldest first (frame stack)
-  std::vector<int> scratch;           ///< lidar/collision candidates, max_obstacles() long
+  std::vector<float> history;  ///< previous (K-1) frames, oldest first (frame stack)
+  std::vector<int> scratch;    ///< lidar/collision candidates, max_obstacles() long
 };
 
 EnvState make_env_state(const Scenario& sc);
@@ -49,7 +49,7 @@ double reset_env(const Scenario& sc, EnvState& st, Split split, int task, float*
 
 /// One step with a finite raw action (checked by the caller). Writes obs_dim floats to `obs`
 /// (the observation after the step) and returns the step's report. Allocates nothing.
-StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
-                    double omega_raw, float* obs);
+StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw, double omega_raw,
+                    float* obs);
 
 }  // namespace navenv

@@ -20,8 +20,9 @@ struct Trajectory {
 };
 
 /// Reads the JSON lines `navenv-replay` prints (one object per line with at least x, y and
-/// theta; v and gamma are read when present, and the episode's "outcome"). Blank lines are skipped. Throws
-/// std::runtime_error naming the file and line on unreadable JSON or a missing/non-finite field.
+/// theta; v and gamma are read when present, and the episode's "outcome"). Blank lines are skipped.
+/// Throws std::runtime_error naming the file and line on unreadable JSON or a missing/non-finite
+/// field.
 Trajectory load_trajectory_jsonl(const std::string& path, const std::string& label = "");
 /// The same from text; `source` names it in errors.
 Trajectory parse_trajectory_jsonl(const std::string& text, const std::string& source,

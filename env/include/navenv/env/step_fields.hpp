@@ -14,26 +14,26 @@
 // X(name, element type, width, meaning). Width: `one` value per env, or `obs` (obs_dim).
 // The order is the order of the arrays in the shared-memory segment (after `actions`), so a
 // reordering changes the protocol's layout_hash.
-#define NAVENV_STEP_FIELDS(X)                                                                     \
+#define NAVENV_STEP_FIELDS(X)                                                                    \
   X(obs, float, obs, "observation after the step; where an episode ended, the next one's first") \
   X(final_obs, float, obs, "last observation of the episode that ended (rows where one ended)")  \
   X(reward, float, one, "reward of the step")                                                    \
-  X(cost, float, one, "safety cost of the step (speed within the margin of an obstacle)")       \
-  X(terminated, std::uint8_t, one, "1 where the episode ended by success or collision")         \
-  X(truncated, std::uint8_t, one, "1 where it ended at the step limit or a non-finite state")   \
+  X(cost, float, one, "safety cost of the step (speed within the margin of an obstacle)")        \
+  X(terminated, std::uint8_t, one, "1 where the episode ended by success or collision")          \
+  X(truncated, std::uint8_t, one, "1 where it ended at the step limit or a non-finite state")    \
   X(env_id, std::int32_t, one, "index of the env in the vector")                                 \
-  X(task_id, std::int32_t, one, "task of the step (the finished episode's on an autoreset)")    \
+  X(task_id, std::int32_t, one, "task of the step (the finished episode's on an autoreset)")     \
   X(elapsed_step, std::int32_t, one, "steps of the episode after this step")                     \
   X(min_clearance, float, one, "smallest lidar clearance of the step [m]")                       \
-  X(collision, std::uint8_t, one, "1 where the car touched an obstacle or left the map")        \
-  X(goal_reached, std::uint8_t, one, "1 where the car is at the goal within the tolerances")    \
-  X(over_speed, std::uint8_t, one, "1 where |a| exceeded a_max (the action was clipped)")       \
-  X(over_steer, std::uint8_t, one, "1 where |omega| exceeded omega_max (clipped)")              \
-  X(episode_return, float, one, "return of the episode that ended (rows where one ended)")      \
+  X(collision, std::uint8_t, one, "1 where the car touched an obstacle or left the map")         \
+  X(goal_reached, std::uint8_t, one, "1 where the car is at the goal within the tolerances")     \
+  X(over_speed, std::uint8_t, one, "1 where |a| exceeded a_max (the action was clipped)")        \
+  X(over_steer, std::uint8_t, one, "1 where |omega| exceeded omega_max (clipped)")               \
+  X(episode_return, float, one, "return of the episode that ended (rows where one ended)")       \
   X(episode_cost, float, one, "summed cost of the episode that ended")                           \
   X(episode_length, std::int32_t, one, "steps of the episode that ended")                        \
-  X(outcome, std::uint8_t, one, "Outcome of the episode that ended; none (0) elsewhere")        \
-  X(episode_min_clearance, float, one, "smallest clearance over the episode that ended [m]")    \
+  X(outcome, std::uint8_t, one, "Outcome of the episode that ended; none (0) elsewhere")         \
+  X(episode_min_clearance, float, one, "smallest clearance over the episode that ended [m]")     \
   X(next_task_id, std::int32_t, one, "task the env runs now (after any autoreset)")
 
 namespace navenv {

@@ -11,8 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "navenv/protocol/segment.hpp"
 #include "navenv/protocol/layout.hpp"
+#include "navenv/protocol/segment.hpp"
 
 namespace navenv::protocol {
 
@@ -35,7 +35,7 @@ class RequestError : public std::runtime_error {
 };
 
 struct ClientOptions {
-  std::chrono::milliseconds connect_timeout{5000};  ///< wait for the server to appear / be free
+  std::chrono::milliseconds connect_timeout{5000};   ///< wait for the server to appear / be free
   std::chrono::milliseconds request_timeout{30000};  ///< longest wait for one completion
   std::chrono::nanoseconds spin{std::chrono::microseconds(100)};  ///< busy-wait before sleeping
 };

@@ -67,7 +67,7 @@ constexpr FieldType field_type_of() {
   static_assert(std::is_same_v<T, float> || std::is_same_v<T, std::int32_t> ||
                     std::is_same_v<T, std::uint8_t>,
                 "a step field's type must be float, int32_t or uint8_t");
-  return std::is_same_v<T, float> ? FieldType::f32
+  return std::is_same_v<T, float>          ? FieldType::f32
          : std::is_same_v<T, std::int32_t> ? FieldType::i32
                                            : FieldType::u8;
 }
@@ -79,15 +79,15 @@ enum Field : int {
 #define NAVENV_X(name, type, width, meaning) f_##name,
   NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
-  kNumFields
+      kNumFields
 };
 
-inline constexpr std::array<FieldDesc, kNumFields> kFields{{
-    {"actions", FieldType::f32, FieldWidth::action},
+inline constexpr std::array<FieldDesc, kNumFields> kFields{
+    {{"actions", FieldType::f32, FieldWidth::action},
 #define NAVENV_X(name, type, width, meaning) {#name, field_type_of<type>(), FieldWidth::width},
-    NAVENV_STEP_FIELDS(NAVENV_X)
+     NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
-}};
+    }};
 
 constexpr std::size_t field_type_bytes(FieldType t) { return t == FieldType::u8 ? 1 : 4; }
 const char* field_type_name(FieldType t);
@@ -112,13 +112,13 @@ enum SegmentState : std::uint32_t { kCreating = 0, kReady = 1, kClosed = 2 };
 /// The fixed start of every segment, identical in every protocol version, so that any
 /// client or server can read the version and the owner of a segment it cannot otherwise parse.
 struct StablePrefix {
-  std::atomic<std::uint32_t> state;   ///< SegmentState; kReady is published last (release)
-  std::uint32_t version;              ///< kProtocolVersion of the creating server
-  std::uint64_t magic;                ///< kMagic
-  std::uint64_t layout_hash;          ///< layout_hash() of the creating server
+  std::atomic<std::uint32_t> state;  ///< SegmentState; kReady is published last (release)
+  std::uint32_t version;             ///< kProtocolVersion of the creating server
+  std::uint64_t magic;               ///< kMagic
+  std::uint64_t layout_hash;         ///< layout_hash() of the creating server
   std::int32_t server_pid;
-  std::uint32_t header_bytes;         ///< sizeof(Header)
-  std::uint64_t server_start_time;    ///< /proc/<pid>/stat field 22 (clock ticks since boot)
+  std::uint32_t header_bytes;       ///< sizeof(Header)
+  std::uint64_t server_start_time;  ///< /proc/<pid>/stat field 22 (clock ticks since boot)
 };
 
 using RequestRing = ShmRing<Request, kRingCapacity>;
@@ -131,11 +131,11 @@ struct alignas(kCacheLine) Header {
   std::uint32_t num_groups;
   std::uint32_t obs_dim;
   std::uint32_t action_dim;
-  std::uint64_t spec_offset;        ///< UTF-8 JSON text, spec_bytes long (no NUL needed)
+  std::uint64_t spec_offset;  ///< UTF-8 JSON text, spec_bytes long (no NUL needed)
   std::uint64_t spec_bytes;
-  std::uint64_t groups_offset;      ///< GroupDesc[num_groups]
-  std::uint64_t requests_offset;    ///< RequestRing
-  std::uint64_t completions_offset; ///< CompletionRing
+  std::uint64_t groups_offset;       ///< GroupDesc[num_groups]
+  std::uint64_t requests_offset;     ///< RequestRing
+  std::uint64_t completions_offset;  ///< CompletionRing
   std::uint32_t ring_capacity;
   std::uint32_t num_fields;
 
@@ -144,8 +144,8 @@ struct alignas(kCacheLine) Header {
   alignas(kCacheLine) std::atomic<std::int32_t> client_pid;
   std::atomic<std::uint32_t> client_ready;  ///< 1 once client_start_time is written
   std::atomic<std::uint64_t> client_start_time;
-  std::atomic<std::uint64_t> session;       ///< client sessions begun (server)
-  std::atomic<std::uint64_t> completed;     ///< requests completed, all sessions (server)
+  std::atomic<std::uint64_t> session;    ///< client sessions begun (server)
+  std::atomic<std::uint64_t> completed;  ///< requests completed, all sessions (server)
 
   Doorbell server_bell;  ///< rung by the client (requests, attach, close)
   Doorbell client_bell;  ///< rung by the server (completions, shutdown)
@@ -162,8 +162,9 @@ static_assert(std::is_trivially_copyable_v<GroupDesc>);
 static_assert(std::is_standard_layout_v<Header> && std::is_standard_layout_v<StablePrefix>);
 static_assert(std::is_standard_layout_v<RequestRing> && std::is_standard_layout_v<CompletionRing>);
 static_assert(offsetof(StablePrefix, version) == 4 && offsetof(StablePrefix, magic) == 8 &&
-              offsetof(StablePrefix, layout_hash) == 16 && offsetof(StablePrefix, server_pid) == 24 &&
-              offsetof(StablePrefix, server_start_time) == 32 && sizeof(StablePrefix) == 40,
+                  offsetof(StablePrefix, layout_hash) == 16 &&
+                  offsetof(StablePrefix, server_pid) == 24 &&
+                  offsetof(StablePrefix, server_start_time) == 32 && sizeof(StablePrefix) == 40,
               "the stable prefix never moves");
 static_assert(offsetof(Header, prefix) == 0);
 static_assert(offsetof(RequestRing, read_idx) - offsetof(RequestRing, write_idx) == kCacheLine,
@@ -176,11 +177,11 @@ static_assert(sizeof(Header) % kCacheLine == 0 && sizeof(Doorbell) == kCacheLine
 // The offsets docs/protocol.md gives to learners in other languages.
 static_assert(offsetof(Header, total_bytes) == 40 && offsetof(Header, num_envs) == 48 &&
               offsetof(Header, spec_offset) == 64 && offsetof(Header, groups_offset) == 80 &&
-              offsetof(Header, requests_offset) == 88 && offsetof(Header, completions_offset) == 96 &&
-              offsetof(Header, client_pid) == 128 && offsetof(Header, client_ready) == 132 &&
-              offsetof(Header, client_start_time) == 136 && offsetof(Header, session) == 144 &&
-              offsetof(Header, server_bell) == 192 && offsetof(Header, client_bell) == 256 &&
-              sizeof(Header) == 320);
+              offsetof(Header, requests_offset) == 88 &&
+              offsetof(Header, completions_offset) == 96 && offsetof(Header, client_pid) == 128 &&
+              offsetof(Header, client_ready) == 132 && offsetof(Header, client_start_time) == 136 &&
+              offsetof(Header, session) == 144 && offsetof(Header, server_bell) == 192 &&
+              offsetof(Header, client_bell) == 256 && sizeof(Header) == 320);
 static_assert(offsetof(Completion, status) == 16 && offsetof(Completion, message) == 24);
 static_assert(offsetof(GroupDesc, offset) == 8 && sizeof(GroupDesc) == 8 + 8 * kNumFields);
 

@@ -12,8 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "navenv/protocol/segment.hpp"
 #include "navenv/protocol/layout.hpp"
+#include "navenv/protocol/segment.hpp"
 
 namespace navenv::protocol {
 
@@ -29,7 +29,7 @@ class Backend {
 };
 
 struct ServerOptions {
-  std::string name;          ///< segment name (server NAME -> /dev/shm/navenv-NAME)
+  std::string name;  ///< segment name (server NAME -> /dev/shm/navenv-NAME)
   int num_envs = 1;
   int num_groups = 1;
   int obs_dim = 0;

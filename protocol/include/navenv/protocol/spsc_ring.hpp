@@ -17,8 +17,10 @@ inline constexpr std::size_t kCacheLine = 64;
 
 template <class T, std::size_t Capacity>
 struct ShmRing {
-  static_assert(std::is_trivially_copyable_v<T>, "ring payloads are copied bytewise across processes");
-  static_assert(Capacity >= 2 && (Capacity & (Capacity - 1)) == 0, "capacity must be a power of two");
+  static_assert(std::is_trivially_copyable_v<T>,
+                "ring payloads are copied bytewise across processes");
+  static_assert(Capacity >= 2 && (Capacity & (Capacity - 1)) == 0,
+                "capacity must be a power of two");
   static_assert(std::atomic<std::uint64_t>::is_always_lock_free,
                 "a shared-memory atomic must be lock-free (no process-local lock)");
 

@@ -24,8 +24,8 @@ void write_json_atomic(const nlohmann::json& j, const std::string& path);
                             const std::string& what);
 /// obj[key]; "missing key" when absent, "expected an object" when `obj` is not one. `path` is
 /// the field path of `obj` ("" at the top level).
-const nlohmann::json& require(const nlohmann::json& obj, const char* key,
-                              const std::string& source, const std::string& path);
+const nlohmann::json& require(const nlohmann::json& obj, const char* key, const std::string& source,
+                              const std::string& path);
 /// Refuses keys outside `allowed` ("unknown key"): a typo must not silently fall back to a
 /// default. Also throws when `obj` is not an object.
 void check_keys(const nlohmann::json& obj, std::span<const std::string_view> allowed,
