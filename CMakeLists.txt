@@ -15,6 +15,8 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 option(NAVENV_WERROR "Treat warnings as errors (CI)" OFF)
 option(NAVENV_BUILD_TESTS "Build the Catch2 tests" ON)
 set(NAVENV_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")
+# libFuzzer targets (tests/fuzz, clang only): the libraries get fuzzer coverage and ASan.
+option(NAVENV_FUZZ "Build the libFuzzer targets tests/fuzz/fuzz_*.cpp (clang)" OFF)
 
 find_package(box2d 2.4 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -31,6 +33,14 @@ target_compile_options(navenv_options INTERFACE -Wall -Wextra -Wpedantic -Wshado
 if(NAVENV_SANITIZE)
   target_compile_options(navenv_options INTERFACE -fsanitize=${NAVENV_SANITIZE} -fno-omit-frame-pointer)
   target_link_options(navenv_options INTERFACE -fsanitize=${NAVENV_SANITIZE})
+endif()
+if(NAVENV_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "NAVENV_FUZZ needs clang (the fuzz preset uses clang++-14)")
+  endif()
+  target_compile_options(navenv_options INTERFACE -fsanitize=fuzzer-no-link,address
+    -fno-omit-frame-pointer)
+  target_link_options(navenv_options INTERFACE -fsanitize=address)
 endif()
 
 # Where the shared reference data lives (tests read ../shared/polamp through the importer).

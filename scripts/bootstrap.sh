@@ -3,7 +3,8 @@
 set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config
       libbox2d-dev libeigen3-dev libboost-dev nlohmann-json3-dev catch2 libcli11-dev
-      python3-numpy python3-matplotlib clang-format-14)
+      python3-numpy python3-matplotlib clang-format-14
+      clang-14 libclang-rt-14-dev)  # the last two: the libFuzzer targets (scripts/fuzz.sh)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -59,6 +59,10 @@ foreach(sub protocol agent)
   endif()
 endforeach()
 
+if(NAVENV_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # What the TSan job builds and runs (ctest -L 'protocol|threads'): the protocol tests and the
 # threaded learner test.
 add_custom_target(navenv-tsan-tests)
