@@ -32,3 +32,9 @@ target_link_libraries(navenv-bench PRIVATE navenv::protocol navenv::env navenv::
   navenv::options)
 # The shm benchmark starts navenv-server from its own directory.
 add_dependencies(navenv-bench navenv-server)
+
+# navenv-soak: a long server + client run that checks nothing leaks or is lost.
+add_executable(navenv-soak apps/soak_main.cpp)
+target_link_libraries(navenv-soak PRIVATE navenv::protocol navenv::util CLI11::CLI11
+  navenv::options)
+add_dependencies(navenv-soak navenv-server)

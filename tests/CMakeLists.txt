@@ -71,3 +71,9 @@ foreach(t navenv-protocol-tests test_agent_learner)
     add_dependencies(navenv-tsan-tests ${t})
   endif()
 endforeach()
+
+# The short soak (tests/protocol/soak.test.cpp, label protocol) runs navenv-soak.
+if(TARGET test_protocol_soak)
+  add_dependencies(test_protocol_soak navenv-soak)
+  add_dependencies(navenv-protocol-tests navenv-soak)
+endif()
