@@ -1,8 +1,10 @@
 // navenv-bench: throughput benchmarks. `env`: the vector env stepped in-process on one core
 // with random actions; median steps/s over repeats. `shm`: the same vector env served by a
 // navenv-server process to a client that does no work, against the same envs stepped in-process
-// in the same run; median steps/s, their ratio, and the round trip of one group.
+// in the same run on the server's CPU (and, for comparison, on the client's); median steps/s,
+// their ratio, and the round trip of one group.
 // (The env subcommand is env/apps/bench_main.cpp's, moved here unchanged.)
+#include <sched.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -168,6 +170,19 @@ double thread_cpu_seconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+// This thread's affinity at start, restored after a phase pinned elsewhere when the client is
+// not pinned itself.
+cpu_set_t g_start_affinity;
+
+void restore_affinity(int client_cpu) {
+  if (client_cpu >= 0) {
+    navenv::pin_this_thread(client_cpu);
+  } else if (sched_setaffinity(0, sizeof g_start_affinity, &g_start_affinity) != 0) {
+    throw std::runtime_error(std::string("cannot restore the CPU affinity: ") +
+                             std::strerror(errno));
+  }
+}
+
 /// The server child: SIGTERM on scope exit (SIGKILL if it does not go), segment removed.
 class ServerProcess {
  public:
@@ -211,6 +226,8 @@ int run_shm_bench(const ShmBenchOptions& o) {
                                 std::to_string(o.spin_us)};
   if (!o.config.empty()) args.insert(args.end(), {"--config", o.config});
   ServerProcess server(name, args);
+  if (sched_getaffinity(0, sizeof g_start_affinity, &g_start_affinity) != 0)
+    throw std::runtime_error(std::string("sched_getaffinity: ") + std::strerror(errno));
   navenv::pin_this_thread(o.client_cpu);
 
   proto::ClientOptions co;
@@ -239,38 +256,53 @@ int run_shm_bench(const ShmBenchOptions& o) {
               local[static_cast<std::size_t>(g)].view());
 
   using clock = std::chrono::steady_clock;
-  const double phase = o.seconds / (3.0 * o.repeats);
+  // The in-process baseline runs on the server's CPU (the served steps run there), and also on
+  // the client's: on a VM two vCPUs can run the same code at very different speeds.
+  const bool two_cpus = o.server_cpu >= 0 && o.client_cpu >= 0 && o.server_cpu != o.client_cpu;
+  const double phase = o.seconds / ((two_cpus ? 4.0 : 3.0) * o.repeats);
   // Share of a core each side really got (the machine may be shared): CPU time / wall time.
-  std::vector<double> served_rates, local_rates, roundtrips, server_share, local_share;
-  std::vector<double> local_group_us;  // one in-process group step, timed alone
+  std::vector<double> served_rates, local_rates, client_cpu_rates, roundtrips, server_share,
+      local_share;
+  std::vector<double> local_group_us;  // one in-process group step on the server's CPU, timed alone
   roundtrips.reserve(1 << 20);
   local_group_us.reserve(1 << 20);
   std::vector<std::size_t> row(static_cast<std::size_t>(o.groups), 0);
-  for (int rep = 0; rep < o.repeats; ++rep) {
-    // In-process: the same envs stepped group by group on the client's core.
-    {
-      std::int64_t steps = 0;
-      const double cpu0 = thread_cpu_seconds();
-      const auto t0 = clock::now();
-      double elapsed = 0;
-      std::size_t r = 0;
-      while (elapsed < phase) {
-        for (int b = 0; b < 16; ++b) {
-          for (int g = 0; g < o.groups; ++g) {
-            const navenv::GroupArrays& v = client.group(g);
-            const auto s0 = clock::now();
-            env.step(v.first, v.count, action_row(r, v), local[static_cast<std::size_t>(g)].view());
+  // The same envs stepped group by group in this thread, pinned to `cpu` for the phase.
+  auto inprocess = [&](int cpu, bool on_server_cpu) {
+    if (cpu >= 0) navenv::pin_this_thread(cpu);
+    std::int64_t steps = 0;
+    const double cpu0 = thread_cpu_seconds();
+    const auto t0 = clock::now();
+    double elapsed = 0;
+    std::size_t r = 0;
+    while (elapsed < phase) {
+      for (int b = 0; b < 16; ++b) {
+        for (int g = 0; g < o.groups; ++g) {
+          const navenv::GroupArrays& v = client.group(g);
+          const auto s0 = clock::now();
+          env.step(v.first, v.count, action_row(r, v), local[static_cast<std::size_t>(g)].view());
+          if (on_server_cpu)
             local_group_us.push_back(
                 std::chrono::duration<double, std::micro>(clock::now() - s0).count());
-          }
-          r = (r + 1) % kTable;
-          steps += n;
         }
-        elapsed = std::chrono::duration<double>(clock::now() - t0).count();
+        r = (r + 1) % kTable;
+        steps += n;
       }
+      elapsed = std::chrono::duration<double>(clock::now() - t0).count();
+    }
+    if (on_server_cpu) {
       local_rates.push_back(static_cast<double>(steps) / elapsed);
       local_share.push_back((thread_cpu_seconds() - cpu0) / elapsed);
+    } else {
+      client_cpu_rates.push_back(static_cast<double>(steps) / elapsed);
     }
+    restore_affinity(o.client_cpu);
+  };
+  for (int rep = 0; rep < o.repeats; ++rep) {
+    // In-process on the server's CPU (and the client's), alternating which goes first.
+    if (two_cpus && rep % 2 == 1) inprocess(o.client_cpu, false);
+    inprocess(o.server_cpu, true);
+    if (two_cpus && rep % 2 == 0) inprocess(o.client_cpu, false);
     // Served, pipelined: every group in flight; a group is resubmitted as soon as it is back.
     {
       std::int64_t steps = 0;
@@ -321,14 +353,25 @@ int run_shm_bench(const ShmBenchOptions& o) {
       }
     }
     if (!o.json)
-      std::fprintf(stderr, "repeat %d/%d: served %.0f steps/s, in-process %.0f steps/s\n", rep + 1,
-                   o.repeats, served_rates.back(), local_rates.back());
+      std::fprintf(stderr,
+                   "repeat %d/%d: served %.0f steps/s, in-process %.0f steps/s on the server's CPU "
+                   "%d%s\n",
+                   rep + 1, o.repeats, served_rates.back(), local_rates.back(), o.server_cpu,
+                   two_cpus
+                       ? (", " + std::to_string(static_cast<long long>(client_cpu_rates.back())) +
+                          " on the client's CPU " + std::to_string(o.client_cpu))
+                             .c_str()
+                       : "");
   }
   client.close();
   const int code = server.stop();
   if (code != 0) throw std::runtime_error("navenv-server exited with " + std::to_string(code));
 
   const double served = median_of(served_rates), inproc = median_of(local_rates);
+  const double inproc_client = two_cpus ? median_of(client_cpu_rates) : inproc;
+  nlohmann::json by_cpu = nlohmann::json::object();
+  by_cpu[std::to_string(o.server_cpu)] = inproc;
+  by_cpu[std::to_string(o.client_cpu)] = inproc_client;
   nlohmann::json j{{"bench", "shm"},
                    {"dataset", sc.dataset().name},
                    {"group_size", o.group_size},
@@ -339,7 +382,13 @@ int run_shm_bench(const ShmBenchOptions& o) {
                    {"server_cpu", o.server_cpu},
                    {"client_cpu", o.client_cpu},
                    {"steps_per_second", served},
+                   // The in-process baseline ran on the server's CPU; the ratio compares
+                   // like with like. The client's CPU rate shows how unequal the two are.
+                   {"inprocess_cpu", o.server_cpu},
                    {"inprocess_steps_per_second", inproc},
+                   {"inprocess_client_cpu_steps_per_second", inproc_client},
+                   {"inprocess_steps_per_second_by_cpu", by_cpu},
+                   {"client_over_server_cpu_speed", inproc_client / inproc},
                    {"ratio", served / inproc},
                    {"roundtrip_us_p50", percentile(roundtrips, 0.5)},
                    {"roundtrip_us_p99", percentile(roundtrips, 0.99)},
@@ -357,15 +406,18 @@ int run_shm_bench(const ShmBenchOptions& o) {
                     (served / median_of(server_share)) / (inproc / median_of(local_share))},
                    {"load_average", load_average()},
                    {"repeat_steps_per_second", served_rates},
-                   {"repeat_inprocess_steps_per_second", local_rates}};
+                   {"repeat_inprocess_steps_per_second", local_rates},
+                   {"repeat_inprocess_client_cpu_steps_per_second", client_cpu_rates}};
   if (o.json)
     std::cout << j.dump() << '\n';
   else
     std::printf(
-        "shm %s, %d groups of %d envs: served %.0f steps/s, in-process %.0f steps/s, ratio %.3f; "
-        "round trip of one group p50 %.1f us, p99 %.1f us; CPU share server %.2f, in-process %.2f "
-        "(load average %.2f)\n",
-        sc.dataset().name.c_str(), o.groups, o.group_size, served, inproc, served / inproc,
+        "shm %s, %d groups of %d envs: served %.0f steps/s (server CPU %d), in-process %.0f "
+        "steps/s on the server's CPU %d and %.0f on the client's CPU %d, ratio %.3f; round trip "
+        "of one group p50 %.1f us, p99 %.1f us; CPU share server %.2f, in-process %.2f (load "
+        "average %.2f)\n",
+        sc.dataset().name.c_str(), o.groups, o.group_size, served, o.server_cpu, inproc,
+        o.server_cpu, inproc_client, o.client_cpu, served / inproc,
         j["roundtrip_us_p50"].get<double>(), j["roundtrip_us_p99"].get<double>(),
         j["server_cpu_share"].get<double>(), j["inprocess_cpu_share"].get<double>(),
         j["load_average"].get<double>());
@@ -410,10 +462,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
   shm->add_option("--seed", so.seed, "seed of tasks and actions");
-  shm->add_option("--server-cpu", so.server_cpu, "pin the server to this CPU (-1: no pinning)")
+  shm->add_option("--server-cpu", so.server_cpu,
+                  "pin the server (and the in-process baseline) to this CPU (-1: no pinning)")
       ->capture_default_str();
   shm->add_option("--client-cpu", so.client_cpu,
-                  "pin the client and the in-process run to this CPU (-1: no pinning)")
+                  "pin the client to this CPU (-1: no pinning); the in-process baseline runs on "
+                  "the server's CPU and, for comparison, on this one")
       ->capture_default_str();
   shm->add_option("--spin-us", so.spin_us, "busy-wait of server and client before sleeping")
       ->capture_default_str();
