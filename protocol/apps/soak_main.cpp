@@ -123,7 +123,8 @@ int run(const Options& o) {
   if (!o.config.empty()) args.insert(args.end(), {"--config", o.config});
   navenv::SpawnOptions so;
   so.log_file = log;
-  navenv::ChildProcess server = navenv::ChildProcess::spawn(self_dir() + "/navenv-server", args, so);
+  navenv::ChildProcess server =
+      navenv::ChildProcess::spawn(self_dir() + "/navenv-server", args, so);
   const int server_pid = static_cast<int>(server.pid());
   navenv::pin_this_thread(o.client_cpu);
 
@@ -153,10 +154,10 @@ int run(const Options& o) {
                        fd_count(static_cast<int>(::getpid())), fd_count(server_pid)});
     const Sample& s = samples.back();
     std::fprintf(stderr,
-                   "soak: %lld / %lld steps (%.0f steps/s); RSS client %lld kB, server %lld kB; "
-                   "fds client %d, server %d\n",
-                   s.steps, o.steps, s.seconds > 0 ? static_cast<double>(s.steps) / s.seconds : 0.0,
-                   s.client_rss_kb, s.server_rss_kb, s.client_fds, s.server_fds);
+                 "soak: %lld / %lld steps (%.0f steps/s); RSS client %lld kB, server %lld kB; "
+                 "fds client %d, server %d\n",
+                 s.steps, o.steps, s.seconds > 0 ? static_cast<double>(s.steps) / s.seconds : 0.0,
+                 s.client_rss_kb, s.server_rss_kb, s.client_fds, s.server_fds);
   };
 
   // Accounting. Requests: sent by us, completed per the header, completed per the server's log.
@@ -234,8 +235,8 @@ int run(const Options& o) {
   }
   for (auto& c : in_episode) steps_abandoned += c, c = 0;
   const double seconds = std::chrono::duration<double>(clock_type::now() - t0).count();
-  const auto completed = static_cast<long long>(
-      seg->header().completed.load(std::memory_order_acquire) - completed0);
+  const auto completed =
+      static_cast<long long>(seg->header().completed.load(std::memory_order_acquire) - completed0);
   if (samples.back().steps != steps) sample(steps);
   seg.reset();
 
