@@ -15,6 +15,9 @@ foreach(src ${fuzz_sources})
   target_link_libraries(${target} PRIVATE ${fuzz_libs} nlohmann_json::nlohmann_json
     navenv::options)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address)
+  # Targets may reuse the tests' helpers (e.g. "protocol/toy_backend.hpp") and read repo files.
+  target_include_directories(${target} PRIVATE ${NAVENV_TESTS_DIR})
+  target_compile_definitions(${target} PRIVATE NAVENV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(navenv-fuzz ${target})
 endforeach()
 list(LENGTH fuzz_sources fuzz_count)
