@@ -59,6 +59,10 @@ foreach(sub protocol agent)
   endif()
 endforeach()
 
+if(NAVENV_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # What the TSan job builds and runs (ctest -L 'protocol|threads'): the protocol tests and the
 # threaded learner test.
 add_custom_target(navenv-tsan-tests)
@@ -67,3 +71,12 @@ foreach(t navenv-protocol-tests test_agent_learner)
     add_dependencies(navenv-tsan-tests ${t})
   endif()
 endforeach()
+
+# The short soak (tests/protocol/soak.test.cpp, label protocol) runs navenv-soak.
+if(TARGET test_protocol_soak)
+  add_dependencies(test_protocol_soak navenv-soak)
+  add_dependencies(navenv-protocol-tests navenv-soak)
+endif()
+if(TARGET test_protocol_bench_cpus)
+  add_dependencies(test_protocol_bench_cpus navenv-bench)
+endif()
