@@ -4,6 +4,11 @@
 #include <boost/interprocess/mapped_region.hpp>
 #include <boost/interprocess/shared_memory_object.hpp>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstring>
 #include <stdexcept>
 
@@ -29,10 +34,36 @@ std::string shm_path(const std::string& name) { return "/dev/shm/" + shm_object_
 struct Segment::Impl {
   bip::shared_memory_object shm;
   bip::mapped_region region;
+  dev_t dev = 0;
+  ino_t ino = 0;
 };
+
+namespace {
+
+int fd_of(const bip::shared_memory_object& shm) { return shm.get_mapping_handle().handle; }
+
+// Names the owner of a segment this user may not open.
+std::string open_error(const std::string& name, const bip::interprocess_exception& e) {
+  if (e.get_error_code() == bip::security_error) {
+    struct stat st {};
+    const std::string owner = ::stat(shm_path(name).c_str(), &st) == 0
+                                  ? " (it belongs to uid " + std::to_string(st.st_uid) + ")"
+                                  : "";
+    return "cannot open shared memory " + shm_path(name) + ": permission denied" + owner +
+           "; a segment is private to the user who started its server";
+  }
+  return "cannot open shared memory " + shm_path(name) + ": " + e.what();
+}
+
+}  // namespace
 
 Segment::Segment(std::string name, std::unique_ptr<Impl> impl)
     : name_(std::move(name)), impl_(std::move(impl)) {
+  struct stat st {};
+  if (::fstat(fd_of(impl_->shm), &st) == 0) {
+    impl_->dev = st.st_dev;
+    impl_->ino = st.st_ino;
+  }
   if (impl_->region.get_size() > 0) {
     base_ = static_cast<std::byte*>(impl_->region.get_address());
     size_ = impl_->region.get_size();
@@ -47,7 +78,9 @@ std::optional<Segment> Segment::create(const std::string& name, std::size_t byte
   const std::string obj = shm_object_name(name);
   auto impl = std::make_unique<Impl>();
   try {
-    impl->shm = bip::shared_memory_object(bip::create_only, obj.c_str(), bip::read_write);
+    // Boost sets the mode with fchmod after creating, so the umask does not matter.
+    impl->shm = bip::shared_memory_object(bip::create_only, obj.c_str(), bip::read_write,
+                                          bip::permissions(0600));
   } catch (const bip::interprocess_exception& e) {
     if (e.get_error_code() == bip::already_exists_error) return std::nullopt;
     throw std::runtime_error("cannot create shared memory " + shm_path(name) + ": " + e.what());
@@ -70,7 +103,7 @@ std::optional<Segment> Segment::open(const std::string& name) {
     impl->shm = bip::shared_memory_object(bip::open_only, obj.c_str(), bip::read_write);
   } catch (const bip::interprocess_exception& e) {
     if (e.get_error_code() == bip::not_found_error) return std::nullopt;
-    throw std::runtime_error("cannot open shared memory " + shm_path(name) + ": " + e.what());
+    throw std::runtime_error(open_error(name, e));
   }
   bip::offset_t size = 0;
   impl->shm.get_size(size);
@@ -87,6 +120,31 @@ std::optional<Segment> Segment::open(const std::string& name) {
 
 bool Segment::remove(const std::string& name) {
   return bip::shared_memory_object::remove(shm_object_name(name).c_str());
+}
+
+bool Segment::remove_if_server(const std::string& name, int server_pid) {
+  std::optional<Segment> seg;
+  try {
+    seg = open(name);
+  } catch (const std::exception&) {
+    return false;
+  }
+  if (!seg || seg->size() < sizeof(StablePrefix) || seg->header().prefix.server_pid != server_pid)
+    return false;
+  return seg->unlink_if_same();
+}
+
+bool Segment::unlink_if_same() const {
+  struct stat st {};
+  if (::stat(shm_path(name_).c_str(), &st) != 0) return false;
+  if (st.st_dev != impl_->dev || st.st_ino != impl_->ino) return false;
+  return remove(name_);
+}
+
+std::size_t Segment::current_size() const {
+  struct stat st {};
+  if (::fstat(fd_of(impl_->shm), &st) != 0) return 0;
+  return static_cast<std::size_t>(st.st_size);
 }
 
 }  // namespace navenv::protocol

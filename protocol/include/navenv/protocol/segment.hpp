@@ -1,7 +1,8 @@
 #pragma once
 /// @file segment.hpp
 /// A named POSIX shared-memory segment (Boost.Interprocess shared_memory_object +
-/// mapped_region) holding one server's Layout. Server NAME lives at /dev/shm/navenv-NAME.
+/// mapped_region) holding one server's Layout. Server NAME lives at /dev/shm/navenv-NAME, with
+/// mode 0600 whatever the umask: only its user can map it.
 
 #include <cstddef>
 #include <cstdint>
@@ -21,13 +22,23 @@ std::string shm_path(const std::string& name);
 
 class Segment {
  public:
-  /// Creates the object exclusively and maps `bytes` zeroed bytes; nullopt if the name
-  /// exists already. Throws std::runtime_error on other failures.
+  /// Creates the object exclusively (mode 0600) and maps `bytes` zeroed bytes; nullopt if the
+  /// name exists already. Throws std::runtime_error on other failures.
   static std::optional<Segment> create(const std::string& name, std::size_t bytes);
-  /// Maps an existing object read-write; nullopt if there is none.
+  /// Maps an existing object read-write; nullopt if there is none. Throws std::runtime_error
+  /// naming the segment on other failures ("permission denied" for another user's segment).
   static std::optional<Segment> open(const std::string& name);
   /// Unlinks the object; mappings stay valid. True if it existed.
   static bool remove(const std::string& name);
+  /// Unlinks the object only if its header names `server_pid` as its server (a parent
+  /// cleaning up after a server child it saw die). True if it removed it.
+  static bool remove_if_server(const std::string& name, int server_pid);
+
+  /// Unlinks the name only while it still refers to this object (same inode), so that a
+  /// segment another server has put under the name meanwhile stays. True if it removed it.
+  bool unlink_if_same() const;
+  /// The object's size now (fstat): less than size() once someone truncated it.
+  std::size_t current_size() const;
 
   Segment(Segment&&) noexcept;
   Segment& operator=(Segment&&) noexcept;
