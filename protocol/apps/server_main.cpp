@@ -190,6 +190,7 @@ int run(const Options& o) {
   sigaction(SIGTERM, &sa, nullptr);
 
   VecEnvBackend backend(env, o.threads, o.cpu);
+  // The server's destructor logs whether it removed the segment.
   proto::Server server(std::move(so));
   std::fprintf(
       stderr,
@@ -199,9 +200,8 @@ int run(const Options& o) {
       navenv::split_name(split), ds.tasks(split).size(), order.c_str(),
       static_cast<unsigned long long>(o.seed), sc.obs_dim(), proto::shm_path(o.name).c_str());
   server.serve(backend, g_stop);
-  std::fprintf(stderr, "navenv server '%s' (pid %d): stopped after %llu sessions; removed %s\n",
-               o.name.c_str(), static_cast<int>(::getpid()),
-               static_cast<unsigned long long>(server.sessions()), proto::shm_path(o.name).c_str());
+  std::fprintf(stderr, "navenv server '%s' (pid %d): stopped after %llu sessions\n", o.name.c_str(),
+               static_cast<int>(::getpid()), static_cast<unsigned long long>(server.sessions()));
   if (env.nonfinite_count() > 0)
     std::fprintf(stderr, "navenv server '%s': %lld steps truncated on a non-finite state\n",
                  o.name.c_str(), static_cast<long long>(env.nonfinite_count()));
@@ -248,6 +248,10 @@ int main(int argc, char** argv) {
       throw std::invalid_argument("--groups " + std::to_string(o.groups) + " exceeds --num-envs " +
                                   std::to_string(o.num_envs));
     return run(o);
+  } catch (const proto::SegmentLost& e) {
+    std::fprintf(stderr, "navenv-server: %s; exiting with status %d\n", e.what(),
+                 proto::kExitSegmentLost);
+    return proto::kExitSegmentLost;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "navenv-server: %s\n", e.what());
     return 1;

@@ -1,7 +1,10 @@
 #include "navenv/protocol/server.hpp"
 
+#include <signal.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <array>
 #include <cstdio>
 #include <cstring>
 #include <new>
@@ -28,6 +31,79 @@ const char* kind_name(std::uint32_t k) {
     case RequestKind::close: return "close";
   }
   return "unknown request";
+}
+
+// ---- SIGBUS: a segment truncated under the server ----------------------------------------
+// The handler may only make async-signal-safe calls, so each server's message and path are
+// prepared when it registers.
+
+struct BusEntry {
+  const std::byte* base = nullptr;
+  std::size_t size = 0;
+  dev_t dev = 0;
+  ino_t ino = 0;
+  char path[256] = {};
+  char message[512] = {};
+};
+
+std::array<std::atomic<BusEntry*>, 64> g_bus_entries{};
+struct sigaction g_old_bus {};
+std::atomic<bool> g_bus_installed{false};
+
+void write_all(const char* s, std::size_t n) {
+  while (n > 0) {
+    const ssize_t w = ::write(2, s, n);
+    if (w <= 0) return;
+    s += w;
+    n -= static_cast<std::size_t>(w);
+  }
+}
+
+extern "C" void on_sigbus(int sig, siginfo_t* info, void* ctx) {
+  const auto* addr = static_cast<const std::byte*>(info->si_addr);
+  for (auto& slot : g_bus_entries) {
+    const BusEntry* e = slot.load(std::memory_order_acquire);
+    if (!e || addr < e->base || addr >= e->base + e->size) continue;
+    write_all(e->message, std::strlen(e->message));
+    char digits[24];
+    int n = 0;
+    for (auto v = static_cast<std::uint64_t>(addr - e->base); n == 0 || v > 0; v /= 10)
+      digits[n++] = static_cast<char>('0' + v % 10);
+    while (n > 0) write_all(&digits[--n], 1);
+    write_all(")\n", 2);
+    struct stat st {};
+    if (::stat(e->path, &st) == 0 && st.st_dev == e->dev && st.st_ino == e->ino) ::unlink(e->path);
+    ::_exit(kExitSegmentLost);
+  }
+  // Not in a segment: whatever handled SIGBUS before us (ASan, the default action).
+  if ((g_old_bus.sa_flags & SA_SIGINFO) && g_old_bus.sa_sigaction) {
+    g_old_bus.sa_sigaction(sig, info, ctx);
+  } else if (g_old_bus.sa_handler != SIG_DFL && g_old_bus.sa_handler != SIG_IGN) {
+    g_old_bus.sa_handler(sig);
+  } else {
+    ::signal(SIGBUS, SIG_DFL);  // the faulting access runs again and gets the default action
+  }
+}
+
+int register_bus_entry(BusEntry* e) {
+  if (!g_bus_installed.exchange(true)) {
+    struct sigaction sa {};
+    sa.sa_sigaction = on_sigbus;
+    sa.sa_flags = SA_SIGINFO;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(SIGBUS, &sa, &g_old_bus);
+  }
+  for (std::size_t i = 0; i < g_bus_entries.size(); ++i) {
+    BusEntry* expected = nullptr;
+    if (g_bus_entries[i].compare_exchange_strong(expected, e)) return static_cast<int>(i);
+  }
+  delete e;  // more servers than slots in one process: those go unreported
+  return -1;
+}
+
+void unregister_bus_entry(int slot) {
+  if (slot < 0) return;
+  delete g_bus_entries[static_cast<std::size_t>(slot)].exchange(nullptr);
 }
 
 nlohmann::json layout_json(const Layout& l) {
@@ -117,7 +193,7 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
       throw std::runtime_error("navenv server '" + opts_.name + "' (pid " +
                                std::to_string(old_pid) +
                                ") is still shutting down after 2 s; try again");
-    Segment::remove(opts_.name);
+    old->unlink_if_same();  // not a segment that replaced the stale one meanwhile
     log("navenv server '" + opts_.name + "': reclaimed stale segment " + shm_path(opts_.name) +
         (old_pid ? " of dead server pid " + std::to_string(old_pid)
                  : std::string(" (never initialised)")));
@@ -127,44 +203,149 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
   Header* h = new (base) Header();
   h->prefix.server_pid = pid;  // first, so a concurrent starter sees a live owner
   h->prefix.server_start_time = start;
-  h->prefix.version = kProtocolVersion;
-  h->prefix.magic = kMagic;
-  h->prefix.layout_hash = layout_hash();
-  h->prefix.header_bytes = sizeof(Header);
-  h->total_bytes = layout_.total_bytes;
-  h->num_envs = static_cast<std::uint32_t>(layout_.num_envs);
-  h->num_groups = static_cast<std::uint32_t>(layout_.num_groups);
-  h->obs_dim = static_cast<std::uint32_t>(layout_.obs_dim);
-  h->action_dim = static_cast<std::uint32_t>(layout_.action_dim);
-  h->spec_offset = layout_.spec_offset;
-  h->spec_bytes = layout_.spec_bytes;
-  h->groups_offset = layout_.groups_offset;
-  h->requests_offset = layout_.requests_offset;
-  h->completions_offset = layout_.completions_offset;
-  h->ring_capacity = static_cast<std::uint32_t>(kRingCapacity);
-  h->num_fields = static_cast<std::uint32_t>(kNumFields);
-  std::memcpy(base + layout_.spec_offset, text.data(), text.size());
-  auto* table = seg_->at<GroupDesc>(layout_.groups_offset);
-  for (int g = 0; g < layout_.num_groups; ++g) {
-    table[g] = layout_.groups[static_cast<std::size_t>(g)];
-    groups_.push_back(group_arrays(base, table[g], g, layout_.obs_dim, layout_.action_dim));
-  }
+  pid_ = pid;
+  start_time_ = start;
+  spec_text_ = text;
+  for (int g = 0; g < layout_.num_groups; ++g)
+    groups_.push_back(group_arrays(base, layout_.groups[static_cast<std::size_t>(g)], g,
+                                   layout_.obs_dim, layout_.action_dim));
   new (seg_->at<RequestRing>(layout_.requests_offset)) RequestRing();
   new (seg_->at<CompletionRing>(layout_.completions_offset)) CompletionRing();
   reset_done_.assign(static_cast<std::size_t>(layout_.num_groups), 0);
-  h->prefix.state.store(kReady, std::memory_order_release);
+  auto* bus = new BusEntry;
+  bus->base = base;
+  bus->size = seg_->size();
+  struct stat st {};
+  if (::stat(shm_path(opts_.name).c_str(), &st) == 0) {
+    bus->dev = st.st_dev;
+    bus->ino = st.st_ino;
+  }
+  std::snprintf(bus->path, sizeof bus->path, "%s", shm_path(opts_.name).c_str());
+  std::snprintf(bus->message, sizeof bus->message,
+                "navenv server '%s' (pid %d): segment %s was truncated under the server; "
+                "exiting with status %d (bus error at byte ",
+                opts_.name.c_str(), pid, bus->path, kExitSegmentLost);
+  bus_slot_ = register_bus_entry(bus);
+  restore_shared(false);  // writes the header, group table and spec; publishes kReady last
 }
 
 Server::~Server() {
   if (!seg_) return;
-  Header& h = seg_->header();
-  h.prefix.state.store(kClosed, std::memory_order_release);
-  ring_bell_always(h.client_bell);
-  Segment::remove(opts_.name);
+  if (seg_->current_size() >= layout_.total_bytes) {  // a truncated header cannot be touched
+    Header& h = seg_->header();
+    h.prefix.state.store(kClosed, std::memory_order_release);
+    ring_bell_always(h.client_bell);
+  }
+  unregister_bus_entry(bus_slot_);
+  if (seg_->unlink_if_same())
+    log("navenv server '" + opts_.name + "': removed " + shm_path(opts_.name));
+  else
+    log("navenv server '" + opts_.name + "': left " + shm_path(opts_.name) +
+        " alone: the name no longer refers to this server's segment");
 }
 
-std::uint64_t Server::sessions() const {
-  return seg_->header().session.load(std::memory_order_acquire);
+std::uint64_t Server::sessions() const { return sessions_; }
+
+// Rewrites, from the server's own copies, every part of the segment that only the server
+// writes. Returns whether anything had changed.
+bool Server::restore_shared(bool log_repair) {
+  Header& h = *reinterpret_cast<Header*>(seg_->base());
+  bool changed = false;
+  auto put = [&changed](auto& field, auto value) {
+    if (field != value) {
+      field = value;
+      changed = true;
+    }
+  };
+  StablePrefix& p = h.prefix;
+  put(p.server_pid, static_cast<std::int32_t>(pid_));
+  put(p.server_start_time, start_time_);
+  put(p.version, kProtocolVersion);
+  put(p.magic, kMagic);
+  put(p.layout_hash, layout_hash());
+  put(p.header_bytes, static_cast<std::uint32_t>(sizeof(Header)));
+  put(h.total_bytes, layout_.total_bytes);
+  put(h.num_envs, static_cast<std::uint32_t>(layout_.num_envs));
+  put(h.num_groups, static_cast<std::uint32_t>(layout_.num_groups));
+  put(h.obs_dim, static_cast<std::uint32_t>(layout_.obs_dim));
+  put(h.action_dim, static_cast<std::uint32_t>(layout_.action_dim));
+  put(h.spec_offset, layout_.spec_offset);
+  put(h.spec_bytes, layout_.spec_bytes);
+  put(h.groups_offset, layout_.groups_offset);
+  put(h.requests_offset, layout_.requests_offset);
+  put(h.completions_offset, layout_.completions_offset);
+  put(h.ring_capacity, static_cast<std::uint32_t>(kRingCapacity));
+  put(h.num_fields, static_cast<std::uint32_t>(kNumFields));
+  if (h.session.load(std::memory_order_relaxed) != sessions_) {
+    h.session.store(sessions_, std::memory_order_relaxed);
+    changed = true;
+  }
+  if (h.completed.load(std::memory_order_relaxed) != completed_) {
+    h.completed.store(completed_, std::memory_order_relaxed);
+    changed = true;
+  }
+  auto* table = seg_->at<GroupDesc>(layout_.groups_offset);
+  const std::size_t table_bytes = sizeof(GroupDesc) * static_cast<std::size_t>(layout_.num_groups);
+  if (std::memcmp(table, layout_.groups.data(), table_bytes) != 0) {
+    std::memcpy(table, layout_.groups.data(), table_bytes);
+    changed = true;
+  }
+  std::byte* spec = seg_->base() + layout_.spec_offset;
+  if (std::memcmp(spec, spec_text_.data(), spec_text_.size()) != 0) {
+    std::memcpy(spec, spec_text_.data(), spec_text_.size());
+    changed = true;
+  }
+  if (p.state.load(std::memory_order_relaxed) != kReady) changed = true;
+  p.state.store(kReady, std::memory_order_release);  // last: publishes the rest
+  if (changed && log_repair)
+    log("navenv server '" + opts_.name +
+        "': restored the segment's header, group table and "
+        "spec, which a client had overwritten");
+  return changed;
+}
+
+namespace {
+
+template <class Ring>
+bool ring_dirty(Ring& r) {
+  return r.write_idx.load(std::memory_order_relaxed) != 0 ||
+         r.read_idx.load(std::memory_order_relaxed) != 0 || r.read_idx_cache != 0 ||
+         r.write_idx_cache != 0;
+}
+
+}  // namespace
+
+// While no client is attached, undoes what a departed client may have written since (requests
+// after its close, header bytes). The slot holds kSlotRepairing meanwhile, so no client attaches
+// halfway (clients retry a slot that holds no live pid).
+void Server::idle_repair() {
+  Header& h = seg_->header();
+  int expected = 0;
+  if (!h.client_pid.compare_exchange_strong(expected, kSlotRepairing, std::memory_order_acq_rel))
+    return;
+  auto& requests = *seg_->at<RequestRing>(layout_.requests_offset);
+  auto& completions = *seg_->at<CompletionRing>(layout_.completions_offset);
+  const bool rings = ring_dirty(requests) || ring_dirty(completions);
+  if (rings) {
+    requests.reset();
+    completions.reset();
+  }
+  const bool header = restore_shared(false);
+  h.client_pid.store(0, std::memory_order_release);
+  if (rings || header)
+    log("navenv server '" + opts_.name + "': restored the segment's " +
+        (rings ? std::string("rings") + (header ? ", " : "") : std::string()) +
+        (header ? "header, group table and spec" : "") +
+        ", which a departed client had written to");
+}
+
+void Server::check_size() const {
+  const std::size_t now = seg_->current_size();
+  if (now < layout_.total_bytes)
+    throw SegmentLost("navenv server '" + opts_.name + "' (pid " + std::to_string(pid_) +
+                      "): segment " + shm_path(opts_.name) + " was truncated under the server (" +
+                      std::to_string(now) + " of " + std::to_string(layout_.total_bytes) +
+                      " bytes)");
 }
 
 void Server::log(const std::string& line) const { opts_.log(line); }
@@ -181,6 +362,8 @@ bool Server::wait_for_client(const std::atomic<bool>& stop) {
   auto ready = [&] { return h.client_ready.load(std::memory_order_acquire) == 1; };
   auto on_slice = [&] {
     if (stop.load(std::memory_order_relaxed)) return false;
+    check_size();
+    idle_repair();
     // A client that died between taking the pid slot and announcing itself.
     const int pid = h.client_pid.load(std::memory_order_acquire);
     if (pid != 0 && !ready() && !process_alive(pid, 0)) {
@@ -194,7 +377,8 @@ bool Server::wait_for_client(const std::atomic<bool>& stop) {
   if (!wait_on(h.server_bell, ready, on_slice, std::chrono::nanoseconds(0))) return false;
   client_pid_ = h.client_pid.load(std::memory_order_acquire);
   client_start_ = h.client_start_time.load(std::memory_order_acquire);
-  const std::uint64_t n = h.session.fetch_add(1, std::memory_order_acq_rel) + 1;
+  const std::uint64_t n = ++sessions_;
+  h.session.store(n, std::memory_order_release);
   std::fill(reset_done_.begin(), reset_done_.end(), 0);
   log("navenv server '" + opts_.name + "': session " + std::to_string(n) + ": client pid " +
       std::to_string(client_pid_) + " attached");
@@ -257,7 +441,7 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
           e.what());
     }
     ++served;
-    h.completed.fetch_add(1, std::memory_order_relaxed);
+    h.completed.store(++completed_, std::memory_order_relaxed);
     if (!push_completion(c, stop)) {
       why = stop.load(std::memory_order_relaxed) ? "server stopping" : "client died";
       break;
@@ -265,9 +449,9 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
   }
   if (why.empty()) why = "client died";
   const std::string line = "navenv server '" + opts_.name + "': session " +
-                           std::to_string(h.session.load(std::memory_order_relaxed)) +
-                           " ended: " + why + " (client pid " + std::to_string(client_pid_) + ", " +
-                           std::to_string(served) + " requests)";
+                           std::to_string(sessions_) + " ended: " + why + " (client pid " +
+                           std::to_string(client_pid_) + ", " + std::to_string(served) +
+                           " requests)";
   if (why == "server stopping") {
     log(line);  // the client may still be alive: leave its rings alone, the destructor closes
     return;
@@ -282,6 +466,8 @@ void Server::end_session(const std::string& line, bool client_dead) {
   seg_->at<CompletionRing>(layout_.completions_offset)->reset();
   // A killed client may have died asleep, leaving its count; a closing one is still waiting.
   if (client_dead) h.client_bell.sleepers.store(0, std::memory_order_relaxed);
+  h.server_bell.sleepers.store(0, std::memory_order_relaxed);  // the server is awake
+  restore_shared(true);
   h.client_start_time.store(0, std::memory_order_relaxed);
   h.client_ready.store(0, std::memory_order_relaxed);
   log(line);

@@ -106,6 +106,9 @@ struct alignas(kCacheLine) Doorbell {
   std::atomic<std::uint32_t> sleepers;
 };
 
+/// Header::client_pid while the idle server repairs the segment: no client, retry shortly.
+inline constexpr std::int32_t kSlotRepairing = -1;
+
 /// Segment states (Header::state).
 enum SegmentState : std::uint32_t { kCreating = 0, kReady = 1, kClosed = 2 };
 

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <functional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -42,16 +43,32 @@ struct ServerOptions {
   std::function<void(const std::string&)> log;
 };
 
+/// Exit status of a server whose segment was truncated under it (EX_IOERR of sysexits.h).
+inline constexpr int kExitSegmentLost = 74;
+
+/// The segment was truncated under the server: serve() cannot go on.
+class SegmentLost : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Serves one segment. Nothing a client can write is trusted: the server keeps its own copy of
+/// the header, group table and spec, and restores them (and empties the rings) before the next
+/// session. A segment truncated under it is reported: SegmentLost from serve() when seen while
+/// idle, otherwise a SIGBUS handler logs it to stderr and _exits with kExitSegmentLost.
 class Server {
  public:
   /// Creates the segment. A live server on the name is refused (std::runtime_error naming
   /// its pid); a stale segment of a dead server is removed and logged.
   explicit Server(ServerOptions opts);
-  ~Server();  ///< marks the segment closed, wakes the client, removes the segment
+  /// Marks the segment closed, wakes the client, and removes the segment if the name still
+  /// refers to it (a segment another server has put under the name stays); logs which.
+  ~Server();
   Server(const Server&) = delete;
   Server& operator=(const Server&) = delete;
 
-  /// Serves clients until `stop` becomes true (checked at least every kSliceMs).
+  /// Serves clients until `stop` becomes true (checked at least every kSliceMs). Throws
+  /// SegmentLost if the segment was truncated.
   void serve(Backend& backend, const std::atomic<bool>& stop);
 
   const std::string& name() const { return opts_.name; }
@@ -66,6 +83,9 @@ class Server {
   void end_session(const std::string& line, bool client_dead);
   bool push_completion(const Completion& c, const std::atomic<bool>& stop);
   void log(const std::string& line) const;
+  bool restore_shared(bool log_repair);
+  void idle_repair();
+  void check_size() const;
 
   ServerOptions opts_;
   Layout layout_;
@@ -75,6 +95,12 @@ class Server {
   std::vector<char> reset_done_;  // per group: reset in this session
   int client_pid_ = 0;
   std::uint64_t client_start_ = 0;
+  // The server's own copies of what no client may change in the segment.
+  int pid_ = 0;
+  std::uint64_t start_time_ = 0;
+  std::string spec_text_;
+  std::uint64_t sessions_ = 0, completed_ = 0;
+  int bus_slot_ = -1;  // registration with the SIGBUS handler
 };
 
 }  // namespace navenv::protocol
