@@ -36,6 +36,60 @@ std::string Client::who() const {
 
 void Client::fail(const std::string& what) const { throw ServerError(who() + " " + what); }
 
+// Checks every size and offset of the header and the group table against the segment's size
+// and against the layout both sides compute from the dims, so that a segment a misbehaving
+// client scribbled over cannot make this one read or write outside the mapping.
+std::string Client::check_layout() {
+  const Header& h = seg_->header();
+  const std::size_t size = seg_->size();
+  std::string problem;
+  auto bad = [&](const std::string& what) {
+    if (problem.empty()) problem = "segment " + shm_path(name_) + " is corrupt: " + what;
+  };
+  if (h.prefix.header_bytes != sizeof(Header))
+    bad("header_bytes " + std::to_string(h.prefix.header_bytes) + ", expected " +
+        std::to_string(sizeof(Header)));
+  if (h.total_bytes > size)
+    bad("total_bytes " + std::to_string(h.total_bytes) + " but the segment has " +
+        std::to_string(size) + " bytes (truncated?)");
+  if (!problem.empty()) return problem;
+  if (h.ring_capacity != kRingCapacity || h.num_fields != kNumFields)
+    bad("ring_capacity " + std::to_string(h.ring_capacity) + ", num_fields " +
+        std::to_string(h.num_fields) + ", expected " + std::to_string(kRingCapacity) + ", " +
+        std::to_string(kNumFields));
+  // Bounded before compute_layout multiplies them; every array needs at least a byte per env.
+  const std::uint64_t envs = h.num_envs, obs = h.obs_dim, act = h.action_dim;
+  if (envs < 1 || envs > size || h.num_groups < 1 || h.num_groups > kMaxGroups ||
+      h.num_groups > envs || obs < 1 || act < 1 || obs > size / (4 * envs) ||
+      act > size / (4 * envs) || h.spec_bytes > size)
+    bad("num_envs " + std::to_string(envs) + ", num_groups " + std::to_string(h.num_groups) +
+        ", obs_dim " + std::to_string(obs) + ", action_dim " + std::to_string(act) +
+        ", spec_bytes " + std::to_string(h.spec_bytes) + " do not fit in " + std::to_string(size) +
+        " bytes");
+  if (!problem.empty()) return problem;
+  Layout l;
+  try {
+    l = compute_layout(static_cast<int>(envs), static_cast<int>(h.num_groups),
+                       static_cast<int>(obs), static_cast<int>(act),
+                       static_cast<std::size_t>(h.spec_bytes));
+  } catch (const std::exception& e) {
+    bad(e.what());
+    return problem;
+  }
+  if (l.total_bytes > size || l.total_bytes != h.total_bytes || l.spec_offset != h.spec_offset ||
+      l.groups_offset != h.groups_offset || l.requests_offset != h.requests_offset ||
+      l.completions_offset != h.completions_offset)
+    bad("offsets or total_bytes differ from the layout of " + std::to_string(envs) + " envs in " +
+        std::to_string(h.num_groups) + " groups");
+  if (!problem.empty()) return problem;
+  const auto* table = seg_->at<GroupDesc>(l.groups_offset);
+  for (int g = 0; g < l.num_groups; ++g)
+    if (std::memcmp(&table[g], &l.groups[static_cast<std::size_t>(g)], sizeof(GroupDesc)) != 0)
+      bad("group table entry " + std::to_string(g) + " differs from the layout");
+  if (problem.empty()) layout_ = l;
+  return problem;
+}
+
 void Client::check_server() const {
   const Header& h = seg_->header();
   if (h.prefix.state.load(std::memory_order_acquire) == kClosed) fail("shut down");
@@ -47,6 +101,7 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
   const auto deadline = clock_type::now() + opts_.connect_timeout;
   const int my_pid = static_cast<int>(::getpid());
   std::string last = "no segment " + shm_path(name);
+  clock_type::time_point first_mismatch{};  // of a mismatch still seen; {} if none
   while (true) {
     if (clock_type::now() > deadline) {
       if (last.rfind("died", 0) == 0) fail(last);
@@ -77,15 +132,29 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
       std::this_thread::sleep_for(10ms);
       continue;
     }
+    std::string mismatch;
     if (h.prefix.magic != kMagic)
-      fail("segment " + shm_path(name) + " is not a navenv segment (bad magic)");
-    if (h.prefix.version != kProtocolVersion)
-      fail("speaks protocol version " + std::to_string(h.prefix.version) +
-           ", this client speaks version " + std::to_string(kProtocolVersion));
-    if (h.prefix.layout_hash != layout_hash())
-      fail("has layout " + hex(h.prefix.layout_hash) + ", this client has layout " +
-           hex(layout_hash()) + " (both protocol version " + std::to_string(kProtocolVersion) +
-           ": rebuild one of them)");
+      mismatch = "segment " + shm_path(name) + " is not a navenv segment (bad magic)";
+    else if (h.prefix.version != kProtocolVersion)
+      mismatch = "speaks protocol version " + std::to_string(h.prefix.version) +
+                 ", this client speaks version " + std::to_string(kProtocolVersion);
+    else if (h.prefix.layout_hash != layout_hash())
+      mismatch = "has layout " + hex(h.prefix.layout_hash) + ", this client has layout " +
+                 hex(layout_hash()) + " (both protocol version " +
+                 std::to_string(kProtocolVersion) + ": rebuild one of them)";
+    if (!mismatch.empty()) {
+      // A server repairs bytes a departed client scribbled over within a slice: a mismatch
+      // counts once it has lasted a few slices.
+      const auto now = clock_type::now();
+      if (first_mismatch == clock_type::time_point{}) first_mismatch = now;
+      if (now - first_mismatch >= 4 * std::chrono::milliseconds(kSliceMs) || now + 10ms > deadline)
+        fail(mismatch);
+      last = mismatch;
+      seg_.reset();
+      std::this_thread::sleep_for(10ms);
+      continue;
+    }
+    first_mismatch = {};
     if (state == kClosed) {
       last = "shut down";
       seg_.reset();
@@ -100,40 +169,53 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
       std::this_thread::sleep_for(10ms);
       continue;
     }
-    if (h.prefix.header_bytes != sizeof(Header) || seg_->size() < h.total_bytes)
-      fail("segment " + shm_path(name) + " is truncated (" + std::to_string(seg_->size()) + " of " +
-           std::to_string(h.total_bytes) + " bytes)");
+    // A server repairs a scribbled-over header while idle: wait for that until the deadline.
+    if (std::string problem = check_layout(); !problem.empty()) {
+      last = problem;
+      if (clock_type::now() + 10ms > deadline) fail(last);
+      seg_.reset();
+      std::this_thread::sleep_for(10ms);
+      continue;
+    }
     int expected = 0;
     if (!h.client_pid.compare_exchange_strong(expected, my_pid, std::memory_order_acq_rel)) {
       if (process_alive(expected, 0))
         fail("already has a client attached (pid " + std::to_string(expected) +
              "); one client at a time");
-      last = "still held by dead client pid " + std::to_string(expected);  // the server frees it
+      last = expected == kSlotRepairing ? std::string("the server is repairing its segment")
+                                        : "still held by dead client pid " +
+                                              std::to_string(expected);  // the server frees it
       seg_.reset();
       std::this_thread::sleep_for(10ms);
       continue;
     }
+    // The slot is ours and the server reads the rings only after client_ready: empty them, in
+    // case a departed client wrote requests after its session ended.
+    seg_->at<RequestRing>(layout_.requests_offset)->reset();
+    seg_->at<CompletionRing>(layout_.completions_offset)->reset();
     h.client_start_time.store(process_start_time(my_pid), std::memory_order_relaxed);
     h.client_ready.store(1, std::memory_order_release);
     ring_bell_always(h.server_bell);
     break;
   }
 
-  Header& h = seg_->header();
-  num_envs_ = static_cast<int>(h.num_envs);
-  obs_dim_ = static_cast<int>(h.obs_dim);
-  action_dim_ = static_cast<int>(h.action_dim);
+  // From here on only the checked copy of the layout is used, never the header's offsets.
+  num_envs_ = layout_.num_envs;
+  obs_dim_ = layout_.obs_dim;
+  action_dim_ = layout_.action_dim;
+  requests_ = seg_->at<RequestRing>(layout_.requests_offset);
+  completions_ = seg_->at<CompletionRing>(layout_.completions_offset);
   try {
     spec_ = nlohmann::json::parse(
-        std::string(reinterpret_cast<const char*>(seg_->base() + h.spec_offset),
-                    static_cast<std::size_t>(h.spec_bytes)));
+        std::string(reinterpret_cast<const char*>(seg_->base() + layout_.spec_offset),
+                    static_cast<std::size_t>(layout_.spec_bytes)));
   } catch (const nlohmann::json::exception& e) {
     close();
     fail(std::string("has an unreadable spec: ") + e.what());
   }
-  const auto* table = seg_->at<GroupDesc>(h.groups_offset);
-  for (int g = 0; g < static_cast<int>(h.num_groups); ++g)
-    views_.push_back(group_arrays(seg_->base(), table[g], g, obs_dim_, action_dim_));
+  for (int g = 0; g < layout_.num_groups; ++g)
+    views_.push_back(group_arrays(seg_->base(), layout_.groups[static_cast<std::size_t>(g)], g,
+                                  obs_dim_, action_dim_));
   in_flight_.assign(views_.size(), 0);
 }
 
@@ -148,13 +230,15 @@ Client::~Client() {
 void Client::push(const Request& r) {
   if (closed_) throw std::logic_error("navenv client: " + who() + " connection is closed");
   Header& h = seg_->header();
-  auto& requests = *seg_->at<RequestRing>(h.requests_offset);
+  auto& requests = *requests_;
   if (!requests.try_push(r)) {
     const auto deadline = clock_type::now() + opts_.request_timeout;
     auto on_slice = [&] {
       check_server();
-      if (clock_type::now() > deadline)
+      if (clock_type::now() > deadline) {
+        unresponsive_ = true;
         fail("did not take a request for " + seconds(opts_.request_timeout));
+      }
       return true;
     };
     wait_on(
@@ -205,8 +289,7 @@ int Client::take(const Completion& c) {
 
 std::optional<int> Client::try_collect() {
   if (closed_) throw std::logic_error("navenv client: " + who() + " connection is closed");
-  Header& h = seg_->header();
-  auto& completions = *seg_->at<CompletionRing>(h.completions_offset);
+  auto& completions = *completions_;
   const Completion* c = completions.front();
   if (!c) {
     check_server();
@@ -220,13 +303,15 @@ std::optional<int> Client::try_collect() {
 int Client::collect() {
   if (closed_) throw std::logic_error("navenv client: " + who() + " connection is closed");
   Header& h = seg_->header();
-  auto& completions = *seg_->at<CompletionRing>(h.completions_offset);
+  auto& completions = *completions_;
   const auto deadline = clock_type::now() + opts_.request_timeout;
   auto on_slice = [&] {
     check_server();
-    if (clock_type::now() > deadline)
+    if (clock_type::now() > deadline) {
+      unresponsive_ = true;
       fail("did not answer within " + seconds(opts_.request_timeout) + " (" +
            std::to_string(pending_) + " requests in flight)");
+    }
     return true;
   };
   wait_on(
@@ -266,11 +351,13 @@ void Client::close() {
   Header& h = seg_->header();
   const int my_pid = static_cast<int>(::getpid());
   if (h.prefix.state.load(std::memory_order_acquire) != kReady ||
-      !process_alive(server_pid_, server_start_))
+      !process_alive(server_pid_, server_start_) || !requests_)
     return;
-  auto& requests = *seg_->at<RequestRing>(h.requests_offset);
-  if (!requests.try_push({static_cast<std::uint32_t>(RequestKind::close), -1, ++seq_})) return;
+  if (!requests_->try_push({static_cast<std::uint32_t>(RequestKind::close), -1, ++seq_})) return;
   ring_bell(h.server_bell);
+  // A server that did not answer within the request timeout had its one wait: the close
+  // request is queued for it, and this process does not wait a second time.
+  if (unresponsive_) return;
   // Wait until the server has released the slot, so the next client (maybe this process) can
   // attach at once.
   const auto deadline = clock_type::now() + opts_.request_timeout;

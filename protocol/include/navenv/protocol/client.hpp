@@ -43,8 +43,9 @@ struct ClientOptions {
 class Client {
  public:
   /// Connects to server `name`. Throws ServerError if there is none within the timeout, it
-  /// speaks another protocol version or layout (both named), it is dead, or another client is
-  /// attached (naming its pid).
+  /// speaks another protocol version or layout (both named), it is dead, its segment is
+  /// corrupt (every size and offset is checked against the segment's size), or another client
+  /// is attached (naming its pid). A slot held by a dead client is waited for.
   explicit Client(const std::string& name, ClientOptions opts = {});
   ~Client();  ///< close()
   Client(const Client&) = delete;
@@ -81,7 +82,9 @@ class Client {
   /// Steps every group (actions already written) and waits for all of them.
   void step();
 
-  /// Ends the session (the server then accepts the next client). Idempotent.
+  /// Ends the session (the server then accepts the next client) and waits, up to the request
+  /// timeout, for the server to free the slot; after a timed-out request it does not wait
+  /// again. Idempotent.
   void close();
 
   /// Low level, for tests and tools: pushes a request without the checks of submit_*.
@@ -91,6 +94,7 @@ class Client {
   void collect_all();
   [[noreturn]] void fail(const std::string& what) const;
   void check_server() const;
+  std::string check_layout();
   std::string who() const;
   void push(const Request& r);
   int take(const Completion& c);
@@ -98,6 +102,9 @@ class Client {
   std::string name_;
   ClientOptions opts_;
   std::optional<Segment> seg_;
+  Layout layout_;  // checked against the segment's size at connect; the header is not re-read
+  RequestRing* requests_ = nullptr;
+  CompletionRing* completions_ = nullptr;
   nlohmann::json spec_;
   int server_pid_ = 0;
   std::uint64_t server_start_ = 0;
@@ -107,6 +114,7 @@ class Client {
   int pending_ = 0;
   std::uint64_t seq_ = 0;
   bool closed_ = false;
+  bool unresponsive_ = false;  // a wait for the server timed out
 };
 
 }  // namespace navenv::protocol
