@@ -31,6 +31,9 @@
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env.hpp"
 #include "navenv/util/child_process.hpp"
+#ifdef NAVENV_HAVE_PROTOCOL
+#include "navenv/protocol/segment.hpp"
+#endif
 
 namespace fs = std::filesystem;
 using namespace navenv;
@@ -126,11 +129,31 @@ struct EnvSource {
   std::string mode;  // "in-process", "server" or "spawn-server"
   std::unique_ptr<Scenario> scenario;
   ChildProcess server;
+  std::string server_name;  // of the spawned server
   std::unique_ptr<apps::EnvStepper> stepper;
+
+  EnvSource() = default;
+  EnvSource(EnvSource&&) = default;
+  EnvSource& operator=(EnvSource&&) = delete;
+  ~EnvSource() {
+    try {
+      close();
+    } catch (...) {  // a destructor cannot report; the server was at least signalled
+    }
+  }
 
   void close() {
     stepper.reset();
-    if (server.pid() > 0) server.stop();
+    if (server.pid() <= 0) return;
+    server.signal(SIGCONT);  // a stopped server would not see the SIGTERM of stop()
+    const ExitStatus status = server.stop();
+#ifdef NAVENV_HAVE_PROTOCOL
+    // A server that did not exit cleanly may have left its segment; its name is ours.
+    if (!status.exited() || status.exit_status() != 0)
+      protocol::Segment::remove_if_server(server_name, static_cast<int>(server.pid()));
+#else
+    (void)status;
+#endif
   }
 };
 
@@ -203,6 +226,7 @@ void spawn_server(const Options& o, const AgentConfig& cfg, const fs::path& out,
   so.log_file = (out / "server.log").string();
   so.own_process_group = true;  // the terminal's Ctrl-C reaches only us; we stop the server
   s.server = ChildProcess::spawn(bin, args, so);
+  s.server_name = name;
   s.stepper = connect_child(s.server, name, out / "server.log");
 }
 

@@ -174,12 +174,16 @@ class ServerProcess {
   ServerProcess(const std::string& name, std::vector<std::string> args)
       : name_(name), child_(navenv::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()})) {}
   ~ServerProcess() {
-    if (child_.running()) stop();
+    try {
+      stop();  // also after it died: its segment may be left
+    } catch (...) {
+    }
   }
   int pid() const { return static_cast<int>(child_.pid()); }
   int stop() {
     const navenv::ExitStatus s = child_.stop(std::chrono::seconds(5));
-    if (s.signaled() && s.signal() == SIGKILL) proto::Segment::remove(name_);  // it could not
+    // A server that did not exit cleanly could not remove its segment.
+    if (!s.exited() || s.exit_status() != 0) proto::Segment::remove_if_server(name_, pid());
     return s.code();
   }
 
