@@ -83,6 +83,9 @@ class Client:
                 os.close(fd)
             except FileNotFoundError:
                 pass
+            except PermissionError:
+                raise ServerError(f"navenv server '{name}': cannot open {path}: permission denied "
+                                  "(a segment is private to the user who started its server)")
             if time.monotonic() > deadline:
                 raise ServerError(f"navenv server '{name}' not available after {timeout} s: no segment {path}")
             time.sleep(0.01)
@@ -99,19 +102,39 @@ class Client:
         if version != PROTOCOL_VERSION or layout != LAYOUT_HASH:
             raise ServerError(f"{self.who()} speaks protocol {version} layout {layout:#018x}, this client "
                               f"protocol {PROTOCOL_VERSION} layout {LAYOUT_HASH:#018x}")
-        self.check()
         me = os.getpid()
-        expected = ctypes.c_uint32(0)
-        if not _cas4(self.base + 128, ctypes.byref(expected), me, False, SEQ_CST, SEQ_CST):
-            raise ServerError(f"{self.who()} already has a client attached (pid {expected.value})")
+        told = 0
+        while True:  # docs/protocol.md, attach: a slot held by a dead client is waited for
+            self.check()
+            expected = ctypes.c_uint32(0)
+            if _cas4(self.base + 128, ctypes.byref(expected), me, False, SEQ_CST, SEQ_CST):
+                break
+            holder = ctypes.c_int32(expected.value).value
+            if _alive(holder, 0):
+                raise ServerError(f"{self.who()} already has a client attached (pid {holder}); one client at a time")
+            if time.monotonic() > deadline:
+                raise ServerError(f"{self.who()} not available after {timeout} s: still held by dead client pid {holder}")
+            if told != holder and holder > 0:  # -1: the server is repairing the segment
+                told = holder
+                print(f"navenv_client.py: {self.who()}: the client slot is held by dead client pid {holder}; "
+                      "waiting for the server to free it", file=sys.stderr)
+            time.sleep(0.01)
+        spec_offset, spec_bytes = struct.unpack_from("<QQ", self.mm, 64)
+        if spec_offset + spec_bytes > size:
+            raise ServerError(f"{self.who()}: segment {path} is corrupt: spec at {spec_offset}, "
+                              f"{spec_bytes} bytes, beyond its {size} bytes")
+        self.spec = json.loads(self.mm[spec_offset:spec_offset + spec_bytes])
+        lay = self.spec["layout"]
+        self.requests, self.completions = lay["requests_offset"], lay["completions_offset"]
+        # The slot is ours and the server reads the rings only after client_ready: empty them,
+        # in case a departed client wrote requests after its session ended.
+        for ring in (self.requests, self.completions):
+            for off in (0, 8, 64, 72):
+                _store8(self.base + ring + off, 0, RELAXED)
         _store8(self.base + 136, _stat(me)[1], RELAXED)
         _store4(self.base + 132, 1, RELEASE)
         _add4(self.base + 192, 1, RELEASE)
         self._wake(self.base + 192)
-        spec_offset, spec_bytes = struct.unpack_from("<QQ", self.mm, 64)
-        self.spec = json.loads(self.mm[spec_offset:spec_offset + spec_bytes])
-        lay = self.spec["layout"]
-        self.requests, self.completions = lay["requests_offset"], lay["completions_offset"]
         dims = {"1": 1, "obs_dim": self.spec["obs_dim"], "action_dim": self.spec["action_dim"]}
         self.groups = []
         for g in lay["groups"]:

@@ -4,7 +4,9 @@
 #include <CLI/CLI.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
@@ -108,8 +110,16 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1LL, 1LL << 40))
       ->capture_default_str();
   app.add_option("--seed", o.seed, "seed of the random actions")->capture_default_str();
+  // CLI::PositiveNumber lets nan and inf through.
   app.add_option("--connect-timeout", o.connect_timeout, "seconds to wait for the server")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Validator(
+          [](std::string& s) -> std::string {
+            char* end = nullptr;
+            const double v = std::strtod(s.c_str(), &end);
+            if (!s.empty() && *end == '\0' && std::isfinite(v) && v > 0 && v <= 1e6) return "";
+            return "--connect-timeout must be a number of seconds in (0, 1e6], got " + s;
+          },
+          "SECONDS in (0, 1e6]"))
       ->capture_default_str();
   app.add_flag("--quiet", o.quiet, "print only the summary");
   CLI11_PARSE(app, argc, argv);
