@@ -5,13 +5,18 @@
 #include <catch2/catch.hpp>
 
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <functional>
+#include <future>
 #include <limits>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -23,6 +28,7 @@
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/client.hpp"
+#include "navenv/protocol/wait.hpp"
 #include "navenv/util/child_process.hpp"
 
 using namespace navenv::protocol;
@@ -395,3 +401,267 @@ TEST_CASE("a learner in another language: the Python client of scripts/ drives t
   server.signal(SIGTERM);
   CHECK(server.wait() == 0);
 }
+
+// ---- issue 12: hardening -------------------------------------------------------------------
+
+namespace {
+
+/// Runs `body` in a forked child (this test process has no other threads) and returns its exit
+/// code; the child never returns into Catch.
+template <class F>
+int in_child(F&& body) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    int code = 0;
+    try {
+      code = body();
+    } catch (...) {
+      code = 99;
+    }
+    ::_exit(code);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+/// A well-behaved session: reset, a few steps with valid actions, every row where it belongs.
+void check_served(const std::string& name, const nlohmann::json& spec) {
+  Client c(name, opts());
+  CHECK(c.spec() == spec);
+  REQUIRE(c.num_groups() == 2);
+  c.reset();
+  for (int s = 0; s < 3; ++s) {
+    for (int g = 0; g < 2; ++g) {
+      const auto& v = c.group(g);
+      for (int i = 0; i < v.count * v.action_dim; ++i) v.actions[i] = 0.1f;
+    }
+    c.step();
+  }
+  for (int g = 0; g < 2; ++g)
+    for (int i = 0; i < c.group(g).count; ++i) {
+      CHECK(c.group(g).out.env_id[static_cast<std::size_t>(i)] == c.group(g).first + i);
+      CHECK(std::isfinite(c.group(g).out.obs[static_cast<std::size_t>(i) * 5]));
+    }
+  c.close();
+}
+
+}  // namespace
+
+TEST_CASE("a client that scribbles over the segment and dies does not break the next client",
+          "[process][faults][fuzz]") {
+  const std::string name = testing::unique_name("scribble");
+  SegmentGuard guard{name};
+  Proc server(server_args(name, 6, 2));
+  nlohmann::json spec;
+  std::uint64_t groups_offset = 0, requests_offset = 0, completions_offset = 0;
+  {
+    Client probe(name, opts());
+    spec = probe.spec();
+    groups_offset = spec.at("layout").at("groups_offset").get<std::uint64_t>();
+    requests_offset = spec.at("layout").at("requests_offset").get<std::uint64_t>();
+    completions_offset = spec.at("layout").at("completions_offset").get<std::uint64_t>();
+  }
+  // What a client can write: the header after its stable prefix, the group table, both rings'
+  // indices and caches, and (everything) the stable prefix itself.
+  struct Part {
+    std::uint64_t at, bytes;
+  };
+  const std::vector<Part> parts{{0, 40},
+                                {40, 88},
+                                {128, sizeof(Header) - 128},
+                                {groups_offset, 2 * sizeof(GroupDesc)},
+                                {requests_offset, 128},
+                                {completions_offset, 128},
+                                {64, 16}};  // spec_offset, spec_bytes
+  std::uint64_t sessions = 1;
+  for (int round = 0; round < 24; ++round) {
+    CAPTURE(round);
+    const int code = in_child([&] {
+      Client bad(name, opts());
+      bad.reset();
+      std::mt19937_64 rng(static_cast<std::uint64_t>(round) * 7919 + 1);
+      // One part, or (every 4th round) all of them, overwritten with random bytes.
+      for (std::size_t k = 0; k < parts.size(); ++k) {
+        if (round % 4 != 3 && k != static_cast<std::size_t>(round) % parts.size()) continue;
+        auto seg = Segment::open(name);
+        if (!seg) return 3;
+        for (std::uint64_t b = 0; b < parts[k].bytes; ++b)
+          reinterpret_cast<unsigned char*>(seg->base())[parts[k].at + b] =
+              static_cast<unsigned char>(rng());
+      }
+      return 0;  // dies without closing
+    });
+    REQUIRE(code == 0);
+    ++sessions;
+    // The server notices the death, restores what the client may have changed, frees the slot.
+    REQUIRE(server.wait_output("session " + std::to_string(sessions) + " ended"));
+    check_served(name, spec);
+    ++sessions;
+  }
+  CHECK(server.wait_output("restored the segment's header, group table and spec"));
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
+TEST_CASE("one timeout means one wait: a stopped server costs one request timeout",
+          "[process][faults]") {
+  const std::string name = testing::unique_name("stopped");
+  SegmentGuard guard{name};
+  Proc server(server_args(name, 4, 1));
+  auto c = std::make_unique<Client>(name, opts(4000ms));
+  c->reset();
+  server.signal(SIGSTOP);
+  c->submit_step(0);
+  CHECK_THROWS_WITH(c->collect(), Contains("did not answer within 4 s"));
+  // The close of the destructor must not wait a second request timeout: it returns at once
+  // (bounded generously here at half a timeout).
+  auto closing = std::async(std::launch::async, [&] { c.reset(); });
+  const bool closed_at_once = closing.wait_for(2s) == std::future_status::ready;
+  server.signal(SIGCONT);
+  closing.wait();
+  CHECK(closed_at_once);
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
+TEST_CASE("a segment truncated under the server is logged and the server exits 74",
+          "[process][faults]") {
+  const std::string name = testing::unique_name("truncate");
+  SegmentGuard guard{name};
+  SECTION("while idle") {
+    Proc server(server_args(name, 4, 1));
+    { Client probe(name, opts()); }
+    REQUIRE(::truncate(shm_path(name).c_str(), 0) == 0);
+    CHECK(server.wait() == 74);
+    CHECK_THAT(server.output(), Contains("segment " + shm_path(name) +
+                                         " was truncated under the "
+                                         "server"));
+    CHECK_FALSE(testing::shm_exists(name));
+  }
+  SECTION("in a session: the array it steps is gone") {
+    Proc server(server_args(name, 4, 1));
+    Client c(name, opts());
+    c.reset();
+    for (int i = 0; i < 4 * 2; ++i) c.group(0).actions[i] = 0.1f;
+    // Keep the header and rings (this client still reads them), drop the group's arrays.
+    const auto arrays = c.spec().at("layout").at("groups")[0].at("offsets").at("obs").get<long>();
+    REQUIRE(::truncate(shm_path(name).c_str(), arrays / 4096 * 4096) == 0);
+    c.submit_step(0);
+    CHECK_THROWS_WITH(c.collect(), Contains("died"));
+    CHECK(server.wait() == 74);
+    CHECK_THAT(server.output(), Contains("was truncated under the server; exiting with status 74 "
+                                         "(bus error at byte "));
+    CHECK_FALSE(testing::shm_exists(name));
+  }
+}
+
+TEST_CASE("--connect-timeout must be a finite positive number of seconds", "[process]") {
+  for (const char* bad : {"nan", "inf", "-1", "0", "1e300"}) {
+    CAPTURE(bad);
+    Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", "x", "--connect-timeout", bad});
+    CHECK(agent.wait() != 0);
+    CHECK_THAT(agent.output(),
+               Contains("--connect-timeout must be a number of seconds in (0, 1e6]"));
+  }
+}
+
+TEST_CASE("the Python client waits for a slot held by a dead client, as docs/protocol.md says",
+          "[process][python]") {
+  const std::string name = testing::unique_name("python-dead");
+  SegmentGuard guard{name};
+  Proc server(server_args(name, 4, 2));
+  { Client probe(name, opts()); }
+  // Stopped, the server cannot free the slot: the client must wait, not refuse.
+  server.signal(SIGSTOP);
+  const int dead = testing::dead_pid();
+  {
+    auto seg = Segment::open(name);
+    REQUIRE(seg);
+    seg->header().client_pid.store(dead);
+  }
+  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py",
+           "--name", name, "--steps", "20", "--connect-timeout", "60"});
+  const bool waited = py.wait_output("held by dead client pid " + std::to_string(dead));
+  server.signal(SIGCONT);
+  CHECK(waited);
+  CHECK(py.wait(60s) == 0);
+  CHECK_THAT(py.output(), Contains("20 steps per env, 4 envs"));
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
+#ifdef NAVENV_TRAIN_BIN
+namespace {
+
+/// A navenv-train run with a spawned server that trains far longer than the test lasts.
+struct TrainRun {
+  std::filesystem::path dir;
+  std::unique_ptr<Proc> train;
+  std::string segment;  // the spawned server's name
+  int server_pid = 0;
+
+  TrainRun() {
+    dir = std::filesystem::temp_directory_path() /
+          ("navenv-train-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter()++));
+    std::filesystem::create_directories(dir);
+    std::ofstream(dir / "long.json")
+        << R"({"num_envs": 4, "groups": 2, "rollout_steps": 32, "num_minibatches": 2, )"
+        << R"("update_epochs": 1, "total_steps": 100000000, "checkpoint_every": 1000, "env": {}})";
+    train = std::make_unique<Proc>(
+        std::vector<std::string>{NAVENV_TRAIN_BIN, "--config", (dir / "long.json").string(),
+                                 "--spawn-server", "--server-bin", NAVENV_SERVER_BIN, "--dataset",
+                                 kDataset, "--out", (dir / "run").string(), "--quiet"});
+    segment = "train-" + std::to_string(train->pid());
+    // The server is up once its segment is ready; its pid is in the header.
+    const auto end = std::chrono::steady_clock::now() + 60s;
+    while (std::chrono::steady_clock::now() < end && server_pid == 0) {
+      if (auto seg = Segment::open(segment);
+          seg && seg->size() >= sizeof(Header) && seg->header().prefix.state.load() == kReady)
+        server_pid = seg->header().prefix.server_pid;
+      std::this_thread::sleep_for(10ms);
+    }
+  }
+  ~TrainRun() {
+    train.reset();
+    Segment::remove(segment);
+    std::filesystem::remove_all(dir);
+  }
+  static int& counter() {
+    static int n = 0;
+    return n;
+  }
+};
+
+bool gone_within(const std::function<bool()>& gone, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (gone()) return true;
+    std::this_thread::sleep_for(10ms);
+  }
+  return gone();
+}
+
+}  // namespace
+
+TEST_CASE("navenv-train's spawned server killed: the trainer fails naming it, no segment is left",
+          "[process][faults][train]") {
+  TrainRun run;
+  REQUIRE(run.server_pid > 0);
+  ::kill(run.server_pid, SIGKILL);
+  CHECK(run.train->wait(60s) == 1);
+  CHECK_THAT(run.train->output(), Contains("navenv server '" + run.segment + "' (pid " +
+                                           std::to_string(run.server_pid) + ") died"));
+  CHECK_FALSE(testing::shm_exists(run.segment));
+}
+
+TEST_CASE("navenv-train killed: its spawned server ends and its segment goes",
+          "[process][faults][train]") {
+  TrainRun run;
+  REQUIRE(run.server_pid > 0);
+  run.train->signal(SIGKILL);
+  CHECK(run.train->wait() == 128 + SIGKILL);
+  CHECK(gone_within([&] { return !process_alive(run.server_pid, 0); }, 10s));
+  CHECK(gone_within([&] { return !testing::shm_exists(run.segment); }, 10s));
+}
+#endif

@@ -2,6 +2,10 @@
 // owners.
 #include <catch2/catch.hpp>
 
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cstring>
 
 #include "harness.hpp"
@@ -152,4 +156,84 @@ TEST_CASE("a client that died while attaching does not block the slot", "[segmen
   Client c(name, quick());  // waits until the server frees the slot
   c.reset();
   CHECK(srv.logged("died while attaching"));
+}
+
+TEST_CASE("segments are private to their user: mode 0600 whatever the umask", "[segment]") {
+  const std::string name = testing::unique_name("mode");
+  RemoveAtEnd cleanup{name};
+  const mode_t old = ::umask(0);
+  auto seg = Segment::create(name, 4096);
+  ::umask(old);
+  REQUIRE(seg);
+  struct stat st {};
+  REQUIRE(::stat(shm_path(name).c_str(), &st) == 0);
+  CHECK((st.st_mode & 0777) == 0600);
+}
+
+TEST_CASE("another user's client gets permission denied naming the segment", "[segment]") {
+  if (::getuid() != 0) {
+    WARN("not root: cannot run a client as another user; skipped");
+    return;
+  }
+  const std::string name = testing::unique_name("other-user");
+  ServerOptions so;
+  so.name = name;
+  so.num_envs = 2;
+  so.obs_dim = 3;
+  so.action_dim = 2;
+  so.log = [](const std::string&) {};
+  Server server(so);  // not serving: this process has no other thread to fork with
+  int pipe_fd[2];
+  REQUIRE(::pipe(pipe_fd) == 0);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(pipe_fd[0]);
+    std::string what = "connected";
+    if (::setgid(65534) != 0 || ::setuid(65534) != 0) {
+      what = "setuid failed";
+    } else {
+      try {
+        Client c(name, quick());
+      } catch (const std::exception& e) {
+        what = e.what();
+      }
+    }
+    [[maybe_unused]] const ssize_t n = ::write(pipe_fd[1], what.data(), what.size());
+    ::_exit(0);
+  }
+  ::close(pipe_fd[1]);
+  std::string what;
+  char buf[512];
+  for (ssize_t n; (n = ::read(pipe_fd[0], buf, sizeof buf)) > 0;)
+    what.append(buf, static_cast<std::size_t>(n));
+  ::close(pipe_fd[0]);
+  ::waitpid(pid, nullptr, 0);
+  CHECK_THAT(what, Contains("cannot open shared memory " + shm_path(name) + ": permission denied"));
+  CHECK_THAT(what, Contains("belongs to uid 0"));
+}
+
+TEST_CASE("a server removes only its own segment, not one that took its name", "[segment]") {
+  const std::string name = testing::unique_name("not-mine");
+  RemoveAtEnd cleanup{name};
+  auto a = std::make_unique<testing::ThreadServer>(name, 2, 1);
+  REQUIRE(Segment::remove(name));  // someone removed A's name...
+  SECTION("another server took the name") {
+    testing::ThreadServer b(name, 4, 2);  // ...and B started on it
+    a.reset();                            // A stops
+    REQUIRE(testing::shm_exists(name));
+    Client c(name, quick());  // B serves on
+    CHECK(c.num_envs() == 4);
+    c.reset();
+    c.close();
+    b.shutdown();
+    CHECK(b.logged("removed " + shm_path(name)));
+    CHECK_FALSE(testing::shm_exists(name));
+  }
+  SECTION("an unrelated object took the name") {
+    auto other = Segment::create(name, 100);
+    REQUIRE(other);
+    a->shutdown();
+    CHECK(a->logged("left " + shm_path(name) + " alone"));
+    CHECK(testing::shm_exists(name));
+  }
 }

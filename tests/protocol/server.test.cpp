@@ -252,3 +252,21 @@ TEST_CASE("the spec's layout matches the binary header and group table", "[serve
   CHECK(seg->at<std::int32_t>(table[2].offset[f_env_id])[1] == c.group(2).out.env_id[1]);
   CHECK(seg->at<float>(table[1].offset[f_obs])[toy::kObsDim] == c.group(1).obs_row(1)[0]);
 }
+
+TEST_CASE("requests a client writes after its own close do not reach the next client's session",
+          "[server][sessions]") {
+  const std::string name = testing::unique_name("after-close");
+  testing::ThreadServer srv(name, 4, 2);
+  {
+    Client bad(name, quick());
+    bad.send_raw({static_cast<std::uint32_t>(RequestKind::close), -1, 1});
+    bad.send_raw({static_cast<std::uint32_t>(RequestKind::reset), 0, 2});
+    bad.send_raw({static_cast<std::uint32_t>(RequestKind::close), -1, 3});
+  }  // the server freed the slot at the first close: the rest waits in the ring
+  Client good(name, quick());
+  good.reset();
+  good.step();
+  CHECK(good.group(1).out.elapsed_step[0] == 1);
+  good.close();
+  CHECK(srv.logged("session 2 ended: closed by client"));
+}
