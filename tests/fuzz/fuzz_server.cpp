@@ -98,8 +98,8 @@ void misbehave(const std::string& name, const std::uint8_t* data, std::size_t si
           bad.send_raw({static_cast<std::uint32_t>(a % 5), static_cast<std::int8_t>(b), c});
           break;
         case 1: {
-          const std::uint64_t off = (a | static_cast<std::uint64_t>(b) << 8) %
-                                    (header_part + table_part);
+          const std::uint64_t off =
+              (a | static_cast<std::uint64_t>(b) << 8) % (header_part + table_part);
           base[off < header_part ? off : groups + (off - header_part)] = c;
           break;
         }
@@ -131,7 +131,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   // The session ended if the server could read the close; a live client that wedged its own
   // session (garbage ring indices) may do so, and then there is nothing more to check.
-  const auto end = std::chrono::steady_clock::now() + 500ms;
+  const auto end = std::chrono::steady_clock::now() + 100ms;  // a readable close takes microseconds
   while (std::chrono::steady_clock::now() < end && served.sessions_ended.load() == 0)
     std::this_thread::sleep_for(1ms);
   if (served.sessions_ended.load() == 0) return 0;
