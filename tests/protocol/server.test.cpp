@@ -2,6 +2,7 @@
 // the message flow, double buffering, error completions and sessions.
 #include <catch2/catch.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <thread>
@@ -269,4 +270,27 @@ TEST_CASE("requests a client writes after its own close do not reach the next cl
   CHECK(good.group(1).out.elapsed_step[0] == 1);
   good.close();
   CHECK(srv.logged("session 2 ended: closed by client"));
+}
+
+TEST_CASE("header bytes a client scribbles after its own close are repaired before they count",
+          "[server][sessions]") {
+  const std::string name = testing::unique_name("scribble-after-close");
+  testing::ThreadServer srv(name, 4, 2);
+  {
+    Client bad(name, quick());
+    bad.send_raw({static_cast<std::uint32_t>(RequestKind::close), -1, 1});
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (!srv.logged("session 1 ended") && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    REQUIRE(srv.logged("session 1 ended"));
+    auto seg = Segment::open(name);
+    REQUIRE(seg);
+    seg->header().prefix.layout_hash ^= 0xFF;  // the slot is free: the next client may be here
+    seg->header().groups_offset = 1ULL << 40;
+  }
+  Client good(name, quick());  // not "has layout ...", not "corrupt": the idle server repairs
+  good.reset();
+  good.step();
+  good.close();
+  CHECK(srv.logged("which a departed client had written to"));
 }
