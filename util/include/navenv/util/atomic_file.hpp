@@ -10,6 +10,9 @@ namespace navenv {
 /// `path`. On failure the temporary is removed, `path` keeps its old contents and
 /// std::runtime_error names `path`. No fsync: the rename is atomic against other processes,
 /// not against a power cut. Every file the tools write goes through here.
+/// A symbolic link is followed: its target is replaced (or created). A character device or a
+/// FIFO is written through, never replaced (a FIFO without a reader is an error, not a wait).
+/// A directory, a block device or a socket is refused with an error naming `path`.
 void write_file_atomic(const std::string& path, const std::string& text);
 
 }  // namespace navenv
