@@ -82,3 +82,34 @@ TEST_CASE("typed values") {
   CHECK(error_of([] { as_string(json(1), "s", "p"); }) == "s: p: expected a string, got number");
   CHECK(error_of([] { json_fail("s", "p", "what"); }) == "s: p: what");
 }
+
+TEST_CASE("a key given twice in one object is refused, naming the file and the key path") {
+  CHECK(error_of([] { parse_json_text(R"({"a": 1, "a": 2})", "f.json"); }) ==
+        "f.json: a: duplicate key");
+  CHECK(error_of([] {
+          parse_json_text(R"({"maps": [{"x": 1}, {"o": [], "o": []}]})", "f.json");
+        }) == "f.json: maps[1].o: duplicate key");
+  CHECK(error_of([] {
+          parse_json_text(R"({"s": {"t": [[1, 2], {"k": {"v": 1, "v": 1}}]}})", "f.json");
+        }) == "f.json: s.t[1].k.v: duplicate key");
+  // The same key in different objects is fine, and so are values that look like keys.
+  const json j = parse_json_text(R"({"a": {"a": 1}, "b": [{"a": 1}, {"a": "a"}], "c": "a"})", "f");
+  CHECK(j["b"][1]["a"] == "a");
+  CHECK(parse_json_text("[1, [2, 3], {}]", "f") == json::parse("[1, [2, 3], {}]"));
+  CHECK_THAT(error_of([] { parse_json_text("{\"a\": 1,", "f.json"); }),
+             Catch::StartsWith("f.json: invalid JSON: "));
+}
+
+TEST_CASE("a directory given as a JSON file is named as one") {
+  const fs::path dir =
+      fs::temp_directory_path() / ("navenv-test-json-dir-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  CHECK(error_of([&] { read_json_file(dir.string(), "dataset"); }) ==
+        dir.string() + ": is a directory, not a dataset");
+  CHECK(error_of([&] { read_json_file(dir.string()); }) ==
+        dir.string() + ": is a directory, not a file");
+  const std::string p = (dir / "dup.json").string();
+  std::ofstream(p) << R"({"name": "x", "name": "y"})";
+  CHECK(error_of([&] { read_json_file(p); }) == p + ": name: duplicate key");
+  fs::remove_all(dir);
+}

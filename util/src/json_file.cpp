@@ -1,9 +1,12 @@
 #include "navenv/util/json_file.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -18,16 +21,80 @@ std::string child(const std::string& path, std::string_view key) {
 
 }  // namespace
 
+nlohmann::json parse_json_text(const std::string& text, const std::string& source) {
+  // nlohmann keeps the last of repeated keys; a file saying two things is refused instead. The
+  // callback sees the parse as events, so a stack of open containers gives the key's path.
+  struct Frame {
+    bool object = false;
+    std::string path;
+    std::set<std::string> keys;
+    std::string key;      // object: the key being read
+    std::size_t idx = 0;  // array: the element being read
+  };
+  struct Duplicate {
+    std::string path;
+  };
+  std::vector<Frame> open;
+  const auto child_path = [&]() -> std::string {
+    if (open.empty()) return "";
+    const Frame& f = open.back();
+    if (f.object) return child(f.path, f.key);
+    return f.path + "[" + std::to_string(f.idx) + "]";
+  };
+  const auto element_done = [&] {
+    if (!open.empty() && !open.back().object) ++open.back().idx;
+  };
+  const nlohmann::json::parser_callback_t cb = [&](int, nlohmann::json::parse_event_t ev,
+                                                   nlohmann::json& parsed) {
+    using E = nlohmann::json::parse_event_t;
+    switch (ev) {
+      case E::object_start:
+      case E::array_start: {
+        Frame f;
+        f.object = ev == E::object_start;
+        f.path = child_path();
+        open.push_back(std::move(f));
+        break;
+      }
+      case E::key: {
+        Frame& f = open.back();
+        f.key = parsed.get<std::string>();
+        if (!f.keys.insert(f.key).second) throw Duplicate{child(f.path, f.key)};
+        break;
+      }
+      case E::value: element_done(); break;
+      case E::object_end:
+      case E::array_end:
+        if (!open.empty()) open.pop_back();
+        element_done();
+        break;
+    }
+    return true;
+  };
+  try {
+    return nlohmann::json::parse(text, cb);
+  } catch (const Duplicate& d) {
+    json_fail(source, d.path, "duplicate key");
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(source + ": invalid JSON: " + e.what());
+  }
+}
+
 nlohmann::json read_json_file(const std::string& path, const std::string& what) {
+  const std::string kind = what.empty() ? "file" : what;
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw std::runtime_error(path + ": is a directory, not a " + kind);
   std::ifstream f(path, std::ios::binary);
   if (!f) throw std::runtime_error(path + ": cannot open" + (what.empty() ? "" : " " + what));
   std::stringstream ss;
-  ss << f.rdbuf();
   try {
-    return nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw std::runtime_error(path + ": invalid JSON: " + e.what());
+    ss << f.rdbuf();
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": cannot read " + kind + ": " + e.what());
   }
+  if (f.bad()) throw std::runtime_error(path + ": cannot read " + kind);
+  return parse_json_text(ss.str(), path);
 }
 
 void write_json_atomic(const nlohmann::json& j, const std::string& path) {

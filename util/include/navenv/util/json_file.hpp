@@ -13,8 +13,12 @@
 
 namespace navenv {
 
-/// Reads and parses a JSON file. Throws std::runtime_error "<path>: cannot open[ <what>]" or
-/// "<path>: invalid JSON: ..."; `what` says what the file was meant to be ("dataset").
+/// Parses JSON text. Throws std::runtime_error "<source>: invalid JSON: ..." or, for a key that
+/// appears twice in one object, "<source>: <field path>: duplicate key".
+nlohmann::json parse_json_text(const std::string& text, const std::string& source);
+/// Reads and parses a JSON file with parse_json_text. Throws std::runtime_error "<path>: cannot
+/// open[ <what>]", "<path>: is a directory, not a <what>" or parse_json_text's errors; `what`
+/// says what the file was meant to be ("dataset").
 nlohmann::json read_json_file(const std::string& path, const std::string& what = "");
 /// Writes j.dump() and a newline with write_file_atomic (navenv/util/atomic_file.hpp).
 void write_json_atomic(const nlohmann::json& j, const std::string& path);
