@@ -13,6 +13,7 @@
 
 #include "navenv/agent/checkpoint.hpp"
 #include "navenv/agent/learner.hpp"
+#include "navenv/util/cli.hpp"
 #include "navenv/util/rng.hpp"
 
 using namespace navenv::agent;
@@ -41,7 +42,7 @@ int main(int argc, char** argv) {
   app.add_option("--obs-dim", obs_dim, "observation size")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  NAVENV_CLI_PARSE(app, argc, argv);
   try {
     AgentConfig cfg;
     if (!config_path.empty()) {

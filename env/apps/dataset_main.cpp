@@ -11,6 +11,7 @@
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/generate.hpp"
 #include "navenv/env/polamp_import.hpp"
+#include "navenv/util/cli.hpp"
 
 namespace {
 
@@ -106,7 +107,9 @@ int main(int argc, char** argv) {
   gen->add_option("--layout", layout, "Layout")
       ->required()
       ->check(CLI::IsMember({"safety", "polamp12"}));
-  gen->add_option("--seed", seed, "RNG seed (same seed, same bytes)")->required();
+  gen->add_option("--seed", seed, "RNG seed (same seed, same bytes)")
+      ->required()
+      ->check(navenv::cli::unsigned_integer());
   gen->add_option("--train", train, "Training tasks (default: 70 safety, 1200 polamp12)")
       ->check(CLI::Range(1, kMaxTasks));
   gen->add_option("--val", val, "Validation tasks (default: 35 safety, 240 polamp12)")
@@ -129,16 +132,7 @@ int main(int argc, char** argv) {
       "info", "Describe a dataset: name, version, hash, maps, splits, provenance");
   info->add_option("FILE", file, "Dataset JSON")->required();
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  }
+  NAVENV_CLI_PARSE(app, argc, argv);
 
   try {
     if (*gen) return cmd_generate(layout, seed, train, val, bounds, out);

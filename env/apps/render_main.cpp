@@ -12,6 +12,7 @@
 #include "navenv/env/render.hpp"
 #include "navenv/env/scenario.hpp"
 #include "navenv/util/atomic_file.hpp"
+#include "navenv/util/cli.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -42,7 +43,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1'000'000));
   app.add_option("--scale", opt.pixels_per_metre, "Pixels per metre")
       ->capture_default_str()
-      ->check(CLI::Range(1.0, 200.0));
+      ->check(navenv::cli::range(1.0, 200.0));
   app.add_option("--title", opt.title, "Title (default: dataset, split, task, map)");
   app.add_flag("--no-lidar", no_lidar, "Do not draw the lidar rays");
   app.add_option("-o,--output", out, "Output SVG file (written atomically)")->required();
@@ -54,6 +55,8 @@ int main(int argc, char** argv) {
                                                 ") than trajectories (" +
                                                 std::to_string(trajectory_paths.size()) + ")");
   } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);

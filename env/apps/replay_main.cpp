@@ -12,6 +12,7 @@
 
 #include "navenv/env/env.hpp"
 #include "navenv/env/trajectory.hpp"
+#include "navenv/util/cli.hpp"
 
 namespace {
 
@@ -68,7 +69,7 @@ int main(int argc, char** argv) {
   app.add_option("--actions", actions_path, "CSV with header 'a,omega', one action per line")
       ->required();
   app.add_option("--config", config_path, "env config JSON (defaults of the spec otherwise)");
-  CLI11_PARSE(app, argc, argv);
+  NAVENV_CLI_PARSE(app, argc, argv);
 
   try {
     const navenv::EnvConfig cfg =

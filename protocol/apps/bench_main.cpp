@@ -21,6 +21,7 @@
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/client.hpp"
 #include "navenv/util/child_process.hpp"
+#include "navenv/util/cli.hpp"
 
 namespace {
 
@@ -383,10 +384,11 @@ int main(int argc, char** argv) {
   env->add_option("--dataset", eo.dataset, "dataset JSON")->required();
   env->add_option("--config", eo.config, "env config JSON");
   env->add_option("--num-envs", eo.num_envs, "envs in the vector")->check(CLI::Range(1, 1 << 20));
-  env->add_option("--seconds", eo.seconds, "total measuring time")->check(CLI::PositiveNumber);
+  env->add_option("--seconds", eo.seconds, "total measuring time")->check(navenv::cli::positive());
   env->add_option("--repeats", eo.repeats, "repeats (the median is reported)")
       ->check(CLI::Range(1, 1000));
-  env->add_option("--seed", eo.seed, "seed of tasks and actions");
+  env->add_option("--seed", eo.seed, "seed of tasks and actions")
+      ->check(navenv::cli::unsigned_integer());
   env->add_option("--cpu", eo.cpu, "pin to this CPU");
   env->add_option("--steps", eo.steps,
                   "fixed env steps per repeat instead of --seconds (for instruction counts under "
@@ -404,12 +406,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, navenv::protocol::kMaxGroups))
       ->capture_default_str();
   shm->add_option("--seconds", so.seconds, "total measuring time (in-process, served, round trip)")
-      ->check(CLI::PositiveNumber)
+      ->check(navenv::cli::positive())
       ->capture_default_str();
   shm->add_option("--repeats", so.repeats, "repeats (medians are reported)")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  shm->add_option("--seed", so.seed, "seed of tasks and actions");
+  shm->add_option("--seed", so.seed, "seed of tasks and actions")
+      ->check(navenv::cli::unsigned_integer());
   shm->add_option("--server-cpu", so.server_cpu, "pin the server to this CPU (-1: no pinning)")
       ->capture_default_str();
   shm->add_option("--client-cpu", so.client_cpu,
@@ -418,7 +421,7 @@ int main(int argc, char** argv) {
   shm->add_option("--spin-us", so.spin_us, "busy-wait of server and client before sleeping")
       ->capture_default_str();
   shm->add_flag("--json", so.json, "print one JSON object");
-  CLI11_PARSE(app, argc, argv);
+  NAVENV_CLI_PARSE(app, argc, argv);
   try {
     if (*env) return run_env_bench(eo);
     if (*shm) return run_shm_bench(so);

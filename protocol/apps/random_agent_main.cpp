@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "navenv/protocol/client.hpp"
+#include "navenv/util/cli.hpp"
 
 namespace {
 
@@ -107,12 +108,14 @@ int main(int argc, char** argv) {
   app.add_option("--steps", o.steps, "steps per env")
       ->check(CLI::Range(1LL, 1LL << 40))
       ->capture_default_str();
-  app.add_option("--seed", o.seed, "seed of the random actions")->capture_default_str();
+  app.add_option("--seed", o.seed, "seed of the random actions")
+      ->check(navenv::cli::unsigned_integer())
+      ->capture_default_str();
   app.add_option("--connect-timeout", o.connect_timeout, "seconds to wait for the server")
-      ->check(CLI::PositiveNumber)
+      ->check(navenv::cli::positive())
       ->capture_default_str();
   app.add_flag("--quiet", o.quiet, "print only the summary");
-  CLI11_PARSE(app, argc, argv);
+  NAVENV_CLI_PARSE(app, argc, argv);
   try {
     return run(o);
   } catch (const std::exception& e) {

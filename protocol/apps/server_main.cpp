@@ -22,6 +22,7 @@
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/server.hpp"
+#include "navenv/util/cli.hpp"
 
 namespace {
 
@@ -229,7 +230,9 @@ int main(int argc, char** argv) {
                  "contiguous groups the client submits separately (>= 2: double buffering)")
       ->check(CLI::Range(1, proto::kMaxGroups))
       ->capture_default_str();
-  app.add_option("--seed", o.seed, "seed of the envs' task draws")->capture_default_str();
+  app.add_option("--seed", o.seed, "seed of the envs' task draws")
+      ->check(navenv::cli::unsigned_integer())
+      ->capture_default_str();
   app.add_option("--config", o.config, "env config JSON (defaults of the spec otherwise)")
       ->check(CLI::ExistingFile);
   app.add_option("--order", o.order,
@@ -242,7 +245,7 @@ int main(int argc, char** argv) {
   app.add_option("--spin-us", o.spin_us, "busy-wait this long for a request before sleeping")
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  NAVENV_CLI_PARSE(app, argc, argv);
   try {
     if (o.groups > o.num_envs)
       throw std::invalid_argument("--groups " + std::to_string(o.groups) + " exceeds --num-envs " +
