@@ -1,5 +1,7 @@
 #include "navenv/env/config.hpp"
 
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 
 #include "navenv/util/json_file.hpp"
@@ -28,8 +30,11 @@ void read_opt(const json& obj, const char* key, std::optional<double>& field,
   }
 }
 
+// Lengths, times, rates: > 0, and at most 1e6 (past it the car or a tolerance is a typo, and
+// Box2D and float32 observations lose the geometry).
 void positive(double v, const std::string& src, const char* path) {
   if (!(v > 0)) json_fail(src, path, "must be > 0");
+  if (!(v <= 1e6)) json_fail(src, path, "must be <= 1e6");
 }
 
 void validate(const EnvConfig& c, const std::string& src) {
@@ -40,6 +45,8 @@ void validate(const EnvConfig& c, const std::string& src) {
   if (v.rear_overhang < 0 || v.rear_overhang > v.length)
     json_fail(src, "vehicle.rear_overhang", "must be in [0, length]");
   if (!(v.v_max >= v.v_min)) json_fail(src, "vehicle.v_max", "must be >= v_min");
+  if (!(std::abs(v.v_min) <= 1e6)) json_fail(src, "vehicle.v_min", "must be in [-1e6, 1e6]");
+  if (!(std::abs(v.v_max) <= 1e6)) json_fail(src, "vehicle.v_max", "must be in [-1e6, 1e6]");
   positive(v.gamma_max, src, "vehicle.gamma_max");
   if (!(v.gamma_max < kPi / 2)) json_fail(src, "vehicle.gamma_max", "must be < pi/2");
   positive(v.a_max, src, "vehicle.a_max");
@@ -53,7 +60,8 @@ void validate(const EnvConfig& c, const std::string& src) {
     positive(*c.episode.goal_heading_tolerance, src, "episode.goal_heading_tolerance");
   if (c.episode.goal_speed_tolerance)
     positive(*c.episode.goal_speed_tolerance, src, "episode.goal_speed_tolerance");
-  if (c.episode.r_safety < 0) json_fail(src, "episode.r_safety", "must be >= 0");
+  if (!(c.episode.r_safety >= 0 && c.episode.r_safety <= 1e6))
+    json_fail(src, "episode.r_safety", "must be in [0, 1e6]");
   if (c.episode.max_episode_steps < 1) json_fail(src, "episode.max_episode_steps", "must be >= 1");
   if (c.episode.frame_stack < 1 || c.episode.frame_stack > 64)
     json_fail(src, "episode.frame_stack", "must be in [1, 64]");

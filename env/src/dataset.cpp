@@ -1,5 +1,6 @@
 #include "navenv/env/dataset.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -18,14 +19,29 @@ using ojson = nlohmann::ordered_json;
 
 constexpr const char* kFormatName = "navenv-dataset";
 
+std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.7g", std::abs(v));
+  return buf;
+}
+
+// A finite number within kDatasetBound: beyond it float32 observations overflow or lose the
+// centimetres, so such a value can only be a mistake.
+double bounded(const json& v, const std::string& src, const std::string& p) {
+  const double d = as_number(v, src, p);
+  if (!(std::abs(d) <= kDatasetBound))
+    json_fail(src, p, "|value| " + number_text(d) + " is beyond the bound 1e6");
+  return d;
+}
+
 Rect parse_rect(const json& j, const std::string& src, const std::string& p) {
   check_keys(j, {"cx", "cy", "theta", "half_length", "half_width"}, src, p);
   Rect r;
-  r.cx = as_number(require(j, "cx", src, p), src, p + ".cx");
-  r.cy = as_number(require(j, "cy", src, p), src, p + ".cy");
-  r.theta = as_number(require(j, "theta", src, p), src, p + ".theta");
-  r.half_length = as_number(require(j, "half_length", src, p), src, p + ".half_length");
-  r.half_width = as_number(require(j, "half_width", src, p), src, p + ".half_width");
+  r.cx = bounded(require(j, "cx", src, p), src, p + ".cx");
+  r.cy = bounded(require(j, "cy", src, p), src, p + ".cy");
+  r.theta = bounded(require(j, "theta", src, p), src, p + ".theta");
+  r.half_length = bounded(require(j, "half_length", src, p), src, p + ".half_length");
+  r.half_width = bounded(require(j, "half_width", src, p), src, p + ".half_width");
   if (!(r.half_length > 0)) json_fail(src, p + ".half_length", "must be > 0");
   if (!(r.half_width > 0)) json_fail(src, p + ".half_width", "must be > 0");
   return r;
@@ -34,10 +50,10 @@ Rect parse_rect(const json& j, const std::string& src, const std::string& p) {
 Bounds parse_bounds(const json& j, const std::string& src, const std::string& p) {
   check_keys(j, {"xmin", "ymin", "xmax", "ymax"}, src, p);
   Bounds b;
-  b.xmin = as_number(require(j, "xmin", src, p), src, p + ".xmin");
-  b.ymin = as_number(require(j, "ymin", src, p), src, p + ".ymin");
-  b.xmax = as_number(require(j, "xmax", src, p), src, p + ".xmax");
-  b.ymax = as_number(require(j, "ymax", src, p), src, p + ".ymax");
+  b.xmin = bounded(require(j, "xmin", src, p), src, p + ".xmin");
+  b.ymin = bounded(require(j, "ymin", src, p), src, p + ".ymin");
+  b.xmax = bounded(require(j, "xmax", src, p), src, p + ".xmax");
+  b.ymax = bounded(require(j, "ymax", src, p), src, p + ".ymax");
   if (!(b.xmax > b.xmin)) json_fail(src, p + ".xmax", "must be > xmin");
   if (!(b.ymax > b.ymin)) json_fail(src, p + ".ymax", "must be > ymin");
   return b;
@@ -46,11 +62,11 @@ Bounds parse_bounds(const json& j, const std::string& src, const std::string& p)
 CarState parse_state(const json& j, const std::string& src, const std::string& p) {
   check_keys(j, {"x", "y", "theta", "v", "gamma"}, src, p);
   CarState s;
-  s.x = as_number(require(j, "x", src, p), src, p + ".x");
-  s.y = as_number(require(j, "y", src, p), src, p + ".y");
-  s.theta = as_number(require(j, "theta", src, p), src, p + ".theta");
-  s.v = as_number(require(j, "v", src, p), src, p + ".v");
-  s.gamma = as_number(require(j, "gamma", src, p), src, p + ".gamma");
+  s.x = bounded(require(j, "x", src, p), src, p + ".x");
+  s.y = bounded(require(j, "y", src, p), src, p + ".y");
+  s.theta = bounded(require(j, "theta", src, p), src, p + ".theta");
+  s.v = bounded(require(j, "v", src, p), src, p + ".v");
+  s.gamma = bounded(require(j, "gamma", src, p), src, p + ".gamma");
   return s;
 }
 
@@ -83,6 +99,11 @@ std::vector<Task> parse_split(const json& splits, const char* name, const Datase
     if (car_collides(vehicle, d.maps[task.map], task.start))
       json_fail(src, p + ".start",
                 "start pose collides with an obstacle (or leaves the bounds) of map " +
+                    std::to_string(task.map));
+    // A goal the car cannot stand on can never be reached: the task is unsolvable.
+    if (car_collides(vehicle, d.maps[task.map], task.goal))
+      json_fail(src, p + ".goal",
+                "goal pose collides with an obstacle (or leaves the bounds) of map " +
                     std::to_string(task.map));
     tasks.push_back(task);
   }

@@ -51,6 +51,12 @@ TEST_CASE("config errors name the source and the field") {
         "c.json: episode.frame_stack: expected an integer, got number");
   CHECK(err(R"({"lidar": {"n_rays": 0}})") == "c.json: lidar.n_rays: must be in [1, 4096]");
   CHECK(err(R"({"physics": {}})") == "c.json: physics: unknown key");
+  // Sizes past 1e6 can only be typos (and would lose the geometry in float32 and Box2D).
+  CHECK(err(R"({"vehicle": {"length": 1e300}})") == "c.json: vehicle.length: must be <= 1e6");
+  CHECK(err(R"({"lidar": {"range_max": 1e7}})") == "c.json: lidar.range_max: must be <= 1e6");
+  CHECK(err(R"({"vehicle": {"v_min": -1e9}})") == "c.json: vehicle.v_min: must be in [-1e6, 1e6]");
+  CHECK(err(R"({"episode": {"r_safety": 1e9}})") ==
+        "c.json: episode.r_safety: must be in [0, 1e6]");
   CHECK_THROWS_WITH(load_env_config("/nonexistent/c.json"),
                     Catch::Contains("/nonexistent/c.json: cannot open"));
 }

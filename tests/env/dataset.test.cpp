@@ -83,6 +83,37 @@ TEST_CASE("each kind of bad field gives its message") {
     j["format_version"] = 7;
     CHECK_THAT(load_error(j), Catch::Contains("format version 7") && Catch::Contains("version 1"));
   }
+  SECTION("goal pose in collision") {
+    j["splits"]["val"][0]["goal"]["x"] = 28.0;
+    j["splits"]["val"][0]["goal"]["y"] = 25.0;
+    CHECK(load_error(j) ==
+          "bad.json: splits.val[0].goal: goal pose collides with an obstacle (or leaves the "
+          "bounds) of map 0");
+  }
+  SECTION("numbers beyond float32 or the bound of 1e6") {
+    j["splits"]["train"][1]["goal"]["x"] = 1e39;
+    CHECK(load_error(j) ==
+          "bad.json: splits.train[1].goal.x: |value| 1e+39 is beyond the bound 1e6");
+    j = base();
+    j["maps"][0]["obstacles"][2]["half_length"] = 2e6;
+    CHECK(load_error(j) ==
+          "bad.json: maps[0].obstacles[2].half_length: |value| 2000000 is beyond the bound 1e6");
+    j = base();
+    j["maps"][0]["obstacles"][0]["cy"] = -1000001.0;
+    CHECK(load_error(j) ==
+          "bad.json: maps[0].obstacles[0].cy: |value| 1000001 is beyond the bound 1e6");
+    j = base();
+    j["maps"][0]["bounds"] = {{"xmin", -1e300}, {"ymin", 0}, {"xmax", 40}, {"ymax", 40}};
+    CHECK(load_error(j) == "bad.json: maps[0].bounds.xmin: |value| 1e+300 is beyond the bound 1e6");
+    j = base();
+    j["splits"]["val"][0]["goal"]["theta"] = 5e6;
+    CHECK(load_error(j) ==
+          "bad.json: splits.val[0].goal.theta: |value| 5000000 is beyond the bound 1e6");
+    // The bound itself is allowed.
+    j = base();
+    j["maps"][0]["obstacles"][3]["cx"] = 1e6;
+    CHECK(load_error(j) == "(no error)");
+  }
   SECTION("start speed outside the vehicle's range") {
     j["splits"]["train"][0]["start"]["v"] = 9.0;
     CHECK_THAT(load_error(j), Catch::StartsWith("bad.json: splits.train[0].start.v: speed"));

@@ -150,7 +150,9 @@ TEST_CASE("every reward term") {
   SECTION("goal and collision in the same step count as a collision") {
     const std::string wall =
         R"([{"cx": 3, "cy": 0, "theta": 0, "half_length": 1, "half_width": 5}])";
-    const std::string goal = R"({"x": 0.2, "y": 0, "theta": 0, "v": 0, "gamma": 0})";
+    // The goal pose itself is clear of the wall (datasets refuse one that is not); the car
+    // reaches its tolerance in the step that hits the wall.
+    const std::string goal = R"({"x": -1.3, "y": 0, "theta": 0, "v": 0, "gamma": 0})";
     Fixture f(test::one_task_scene(wall, test::state_at_centre(0.05, 0, 0, 1.0), goal));
     const StepResult r = f.step(0.0, 0.0);
     CHECK(r.collision);

@@ -19,6 +19,8 @@ EnvConfig rays(int n) {
 }
 
 const std::string kGoal = R"({"x": -20, "y": -20, "theta": 0, "v": 0, "gamma": 0})";
+// A goal clear of the bounds of the bounded scenes (datasets refuse one that is not).
+const std::string kGoalInside = R"({"x": 0, "y": 0, "theta": 0, "v": 0, "gamma": 0})";
 
 }  // namespace
 
@@ -116,7 +118,7 @@ TEST_CASE("lidar ranges on known geometry") {
   }
   SECTION("map bounds are seen by the lidar") {
     auto sc = test::make_scenario(
-        test::one_task_scene("[]", test::state_at_centre(0, 0), kGoal,
+        test::one_task_scene("[]", test::state_at_centre(0, 0), kGoalInside,
                              R"({"xmin": -5, "ymin": -3, "xmax": 6, "ymax": 20})"),
         rays(4));
     sc->cast_lidar(0, {0, 0, 0}, r.data(), scratch.data());
@@ -176,7 +178,7 @@ TEST_CASE("collision by Box2D overlap, just before and just after contact") {
   }
   SECTION("leaving the map bounds is a collision") {
     auto b = test::make_scenario(
-        test::one_task_scene("[]", test::state_at_centre(0, 0), kGoal,
+        test::one_task_scene("[]", test::state_at_centre(0, 0), kGoalInside,
                              R"({"xmin": -5, "ymin": -5, "xmax": 5, "ymax": 5})"));
     CHECK_FALSE(b->collides(0, {3.09, 0, 0}, scratch.data()));
     CHECK(b->collides(0, {3.11, 0, 0}, scratch.data()));

@@ -58,10 +58,14 @@ struct Dataset {
 };
 
 inline constexpr int kDatasetFormatVersion = 1;
+/// Every number of a dataset (coordinates and extents in m, angles in rad, speeds, steering)
+/// has |value| <= kDatasetBound: beyond it float32 observations overflow or lose their metres.
+inline constexpr double kDatasetBound = 1e6;
 
-/// Parses and validates (spec section 8): types, finiteness, positive extents, map indices,
-/// non-empty splits, start poses clear of obstacles for `vehicle`. Throws std::runtime_error
-/// naming `source`, the split and task (or map) index and the field. Nothing is half-loaded.
+/// Parses and validates (spec section 8): types, finiteness, |value| <= kDatasetBound, positive
+/// extents, map indices, non-empty splits, start and goal poses clear of obstacles for `vehicle`.
+/// Throws std::runtime_error naming `source`, the split and task (or map) index and the field.
+/// Nothing is half-loaded.
 Dataset dataset_from_json(const nlohmann::json& j, const std::string& source,
                           const VehicleConfig& vehicle = {});
 /// Reads a file and calls dataset_from_json with the path as source.
