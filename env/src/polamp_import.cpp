@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <string_view>
 
+#include <nlohmann/json.hpp>
+
 #include "navenv/env/scenario.hpp"
 
 namespace navenv {
@@ -63,6 +65,10 @@ double parse_number(std::string_view field, const fs::path& file, int line, int 
   if (!std::isfinite(v))
     fail(file, line,
          "column " + std::to_string(column) + ": '" + std::string(field) + "' is not finite");
+  if (!(std::abs(v) <= kDatasetBound))  // as dataset validation: float32 must hold it
+    fail(file, line,
+         "column " + std::to_string(column) + ": '" + std::string(field) +
+             "' is beyond the bound |value| <= 1e6");
   return v;
 }
 
@@ -144,6 +150,19 @@ std::string format_number(double v) {
   return buf;
 }
 
+// The checks of dataset validation that a row can fail, named by file and line: the start's
+// speed and steering.
+void check_row(const Task& t, const VehicleConfig& vehicle, const fs::path& file, int line) {
+  if (t.start.v < vehicle.v_min || t.start.v > vehicle.v_max)
+    fail(file, line,
+         "column 4: start speed " + format_number(t.start.v) + " outside the vehicle's range [" +
+             format_number(vehicle.v_min) + ", " + format_number(vehicle.v_max) + "]");
+  if (std::abs(t.start.gamma) > vehicle.gamma_max)
+    fail(file, line,
+         "column 5: start steering " + format_number(t.start.gamma) + " beyond gamma_max " +
+             format_number(vehicle.gamma_max));
+}
+
 }  // namespace
 
 std::string describe_dropped(const DroppedTask& d) {
@@ -213,6 +232,7 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
         read_task.start = CarState{v[0], v[1], v[2], v[3], v[4]};
         read_task.goal = CarState{v[5], v[6], v[7], v[8], v[9]};
         ++read;
+        check_row(read_task, vehicle, file, r.line);
         Task t = read_task;
         t.start = polamp_to_rear_axle(read_task.start, vehicle);
         t.goal = polamp_to_rear_axle(read_task.goal, vehicle);
@@ -226,6 +246,11 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
     }
   }
 
+  if (d.train.empty())
+    fail(dir, 0,
+         "no training task left: " + std::to_string(rep.train_read) + " train task line(s) read, " +
+             std::to_string(rep.dropped.size()) +
+             " task(s) dropped (start or goal in collision); a dataset needs training tasks");
   d.name = name.empty() ? fs::absolute(dir).lexically_normal().filename().string() : name;
   if (d.name.empty())
     d.name = fs::absolute(dir).lexically_normal().parent_path().filename().string();
@@ -238,6 +263,8 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
   for (const DroppedTask& t : rep.dropped) prov << "; " << t.file << ":" << t.line;
   prov << ")";
   d.provenance = prov.str();
+  // What `navenv-dataset validate` would say of the output, before anything is written.
+  dataset_from_json(nlohmann::json::parse(dataset_to_string(d)), dir_arg + " (imported)", vehicle);
   return out;
 }
 

@@ -2,6 +2,9 @@
 // 1 bad input, 2 usage) and messages.
 #include <catch2/catch.hpp>
 
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
+
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -119,4 +122,45 @@ TEST_CASE("navenv-dataset: bad input exits 1, usage errors exit 2, nothing half-
   CHECK_FALSE(fs::exists(tmp / "y.json"));
   CHECK(run("navenv-dataset --help").code == 0);
   CHECK_THAT(run("navenv-dataset generate --help").out, Catch::Contains("--layout"));
+}
+
+TEST_CASE("navenv-dataset import-polamp writes nothing when the import fails validation") {
+  TempDir tmp("dataset-import-bad");
+  const fs::path dir = tmp.path / "polamp";
+  fs::create_directories(dir);
+  std::ofstream(dir / "obstacle_map0.txt") << "1\n20\t5\t0\t5\t20\t\n";
+  // The only start lies on the obstacle: the task is dropped and no training task is left.
+  std::ofstream(dir / "train_map0.txt") << "1\n20\t5\t0\t0\t0\t30\t33\t0\t0\t0\t\n";
+  { std::ofstream(tmp / "out.json") << "earlier"; }
+  const Run r = run("navenv-dataset import-polamp " + dir.string() + " -o " + tmp / "out.json");
+  CHECK(r.code == 1);
+  CHECK_THAT(r.out, Catch::Contains("no training task left"));
+  CHECK(read_file(tmp.path / "out.json") == "earlier");
+  // A start speed out of range.
+  std::ofstream(dir / "train_map0.txt") << "1\n4\t33\t0\t7\t0\t30\t33\t0\t0\t0\t\n";
+  const Run v = run("navenv-dataset import-polamp " + dir.string() + " -o " + tmp / "v.json");
+  CHECK(v.code == 1);
+  CHECK_THAT(v.out, Catch::Contains("train_map0.txt: line 2: column 4: start speed 7"));
+  CHECK_FALSE(fs::exists(tmp / "v.json"));
+}
+
+TEST_CASE("navenv-dataset -o a device node writes through it; the node stays a device") {
+  TempDir tmp("dataset-device");
+  const fs::path n = tmp.path / "n";
+  REQUIRE(::mknod(n.c_str(), S_IFCHR | 0666, ::makedev(1, 3)) == 0);
+  const Run r = run("navenv-dataset generate --layout safety --seed 1 -o " + n.string());
+  CHECK(r.code == 0);
+  CHECK(fs::is_character_file(fs::symlink_status(n)));
+  CHECK(std::distance(fs::directory_iterator(tmp.path), {}) == 1);
+}
+
+TEST_CASE("navenv-dataset refuses a negative seed and a directory given as a dataset") {
+  TempDir tmp("dataset-seed");
+  const Run neg = run("navenv-dataset generate --layout safety --seed -1 -o " + tmp / "s.json");
+  CHECK(neg.code == 2);
+  CHECK_THAT(neg.out, Catch::Contains("--seed"));
+  CHECK_FALSE(fs::exists(tmp / "s.json"));
+  const Run dir = run("navenv-dataset validate " + tmp.path.string());
+  CHECK(dir.code == 1);
+  CHECK_THAT(dir.out, Catch::Contains(tmp.path.string() + ": is a directory, not a dataset"));
 }

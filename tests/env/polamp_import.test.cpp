@@ -392,6 +392,46 @@ TEST_CASE("malformed folders and files give errors naming the file and line") {
               "2\n4\t33\t0\t0\t0\t30\t33\t0\t0\t0\t\n\n36\t30\t3\t0\t0\t5\t20\t1\t2\t0\t\n");
     CHECK_THAT(import_error(), Catch::Contains("train_map0.txt: line 3: blank line"));
   }
+  SECTION("every start in collision leaves no training task") {
+    tmp.write("obstacle_map0.txt", kObstacles);
+    // Both starts on the obstacle (20, 5) +- (20, 5).
+    tmp.write("train_map0.txt",
+              "2\n20\t5\t0\t0\t0\t30\t33\t0\t0\t0\t\n"
+              "25\t6\t0\t0\t0\t30\t33\t0\t0\t0\t\n");
+    CHECK(import_error() == dir +
+                                ": no training task left: 2 train task line(s) read, 2 task(s) "
+                                "dropped (start or goal in collision); a dataset needs training "
+                                "tasks");
+  }
+  SECTION("zero tasks") {
+    tmp.write("obstacle_map0.txt", kObstacles);
+    tmp.write("train_map0.txt", "0\n");
+    CHECK_THAT(import_error(), Catch::Contains(": no training task left: 0 train task line(s)"));
+  }
+  SECTION("a start speed outside the vehicle's range") {
+    tmp.write("obstacle_map0.txt", kObstacles);
+    tmp.write("train_map0.txt",
+              "2\n4\t33\t0\t0\t0\t30\t33\t0\t0\t0\t\n"
+              "36\t30\t3.14\t99\t0.1\t5\t20\t1.5\t2.5\t0\t\n");
+    CHECK(import_error() == (tmp.path / "train_map0.txt").string() +
+                                ": line 3: column 4: start speed 99 outside the vehicle's "
+                                "range [0, 2.7778]");
+  }
+  SECTION("a start steering beyond gamma_max") {
+    tmp.write("obstacle_map0.txt", kObstacles);
+    tmp.write("val_map0.txt", "1\n4\t33\t0\t0\t-3\t30\t33\t0\t0\t0\t\n");
+    tmp.write("train_map0.txt", kTwoTasks);
+    CHECK_THAT(
+        import_error(),
+        Catch::Contains("val_map0.txt: line 2: column 5: start steering -3 beyond gamma_max"));
+  }
+  SECTION("a number beyond the dataset bound") {
+    tmp.write("obstacle_map0.txt", kObstacles);
+    tmp.write("train_map0.txt", "1\n4\t33\t0\t0\t0\t1e39\t33\t0\t0\t0\t\n");
+    CHECK_THAT(import_error(),
+               Catch::Contains("train_map0.txt: line 2: column 6: '1e39' is beyond the bound "
+                               "|value| <= 1e6"));
+  }
   SECTION("well-formed minimal folder with CRLF and trailing blank lines imports") {
     tmp.write("obstacle_map0.txt", "1\r\n20\t5\t0\t5\t20\t\r\n\r\n");
     tmp.write("train_map0.txt", kTwoTasks);
