@@ -22,6 +22,7 @@
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/trajectory.hpp"
 #include "navenv/util/atomic_file.hpp"
+#include "navenv/util/cli.hpp"
 
 #include "env_stepper.hpp"
 
@@ -54,6 +55,16 @@ std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::
       lines += trajectory_line(0, st, obs.data(), sc.obs_dim(), r).dump() + "\n";
     for (int step = 1;; ++step) {
       policy.act_mean(obs.data(), 1, action);
+      // VecEnv::check_actions' refusal, which a server gives too: a broken policy must not
+      // pass as "100 % timeout".
+      if (!std::isfinite(action[0]) || !std::isfinite(action[1])) {
+        char msg[200];
+        std::snprintf(msg, sizeof msg,
+                      "env 0 (%s task %d, step %d): non-finite action (%g, %g); step refused",
+                      split_name(split), task, step, static_cast<double>(action[0]),
+                      static_cast<double>(action[1]));
+        throw std::invalid_argument(msg);
+      }
       r = step_env(sc, st, split, action[0], action[1], obs.data());
       if (!traj_dir.empty()) {
         auto j = trajectory_line(step, st, obs.data(), sc.obs_dim(), r, action);
@@ -187,7 +198,7 @@ int main(int argc, char** argv) {
       "evaluate on a running navenv-server (started with --split SPLIT --order ordered) "
       "instead of in this process");
   srv_opt->excludes(cfg_opt)->excludes(traj_opt);
-  CLI11_PARSE(app, argc, argv);
+  NAVENV_CLI_PARSE(app, argc, argv);
 
   try {
     std::unique_ptr<apps::EnvStepper> server_envs;

@@ -31,6 +31,7 @@
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env.hpp"
 #include "navenv/util/child_process.hpp"
+#include "navenv/util/cli.hpp"
 
 namespace fs = std::filesystem;
 using namespace navenv;
@@ -82,7 +83,7 @@ struct EpisodeStats {
 
 struct Options {
   std::string config, server, dataset, out, resume, server_bin;
-  bool spawn = false, in_process = false, quiet = false;
+  bool spawn = false, in_process = false, quiet = false, overwrite = false;
   std::optional<std::uint64_t> seed;
   std::optional<std::int64_t> steps;
   int cpu = -1;
@@ -110,6 +111,31 @@ Configs load_configs(const Options& o) {
   validate(c.agent, "command line");
   c.env = env_config_from_json(env_j, o.config + ": env");
   return c;
+}
+
+/// The files of a run in `out` (none when it is new).
+std::vector<fs::path> run_files(const fs::path& out) {
+  std::vector<fs::path> files;
+  for (const char* name : {"config.json", "metrics.csv", "checkpoint.json", "policy.json"})
+    if (fs::exists(out / name)) files.push_back(out / name);
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(out / "checkpoints", ec))
+    if (e.path().filename().string().rfind("iter_", 0) == 0) files.push_back(e.path());
+  return files;
+}
+
+/// An earlier run in --out is continued (--resume) or replaced (--overwrite), never silently
+/// mixed with a new one.
+void claim_run_folder(const Options& o) {
+  const fs::path out(o.out);
+  const std::vector<fs::path> earlier = run_files(out);
+  if (earlier.empty() || !o.resume.empty()) return;
+  if (!o.overwrite)
+    throw std::runtime_error("--out " + o.out + " holds an earlier run (" +
+                             earlier.front().filename().string() + "); give --resume " +
+                             (out / "checkpoint.json").string() +
+                             " to continue it, --overwrite to replace it, or another --out");
+  for (const fs::path& f : earlier) fs::remove(f);
 }
 
 /// Creates the run folder and writes env_config.json (a spawned server reads it).
@@ -412,6 +438,7 @@ int run(const Options& o, int argc, char** argv) {
   const Configs c = load_configs(o);
   const AgentConfig& cfg = c.agent;
   const fs::path out(o.out);
+  claim_run_folder(o);
   prepare_run_folder(out, c.env);
   EnvSource envs = open_envs(o, c, out);
   apps::EnvStepper& stepper = *envs.stepper;
@@ -435,6 +462,14 @@ int run(const Options& o, int argc, char** argv) {
   bool interrupted = false;
   try {
     interrupted = train(learner, stepper, cfg, checkpoints, csv, o.quiet, t_start);
+  } catch (const NonFiniteError& e) {
+    // The diverged weights are not saved: the files keep the last finite iteration.
+    throw std::runtime_error(std::string(e.what()) + "; not saved, " +
+                             (fs::exists(out / "checkpoint.json")
+                                  ? (out / "checkpoint.json").string() + " keeps iteration " +
+                                        std::to_string(learner.iteration())
+                                  : std::string("no finite iteration to keep")) +
+                             " (lower learning_rate or init_log_std)");
   } catch (const std::exception& e) {
     // A dead server or a refused step: keep what was learned up to the last update.
     learner.restart_rollout();
@@ -474,18 +509,22 @@ int main(int argc, char** argv) {
                  "dataset JSON (datasets/safety.json); required unless --server")
       ->check(CLI::ExistingFile);
   app.add_option("--out", o.out, "run directory (runs/X)")->required();
-  app.add_option("--seed", o.seed, "override the config's seed");
+  app.add_option("--seed", o.seed, "override the config's seed")
+      ->check(navenv::cli::unsigned_integer());
   app.add_option("--steps", o.steps, "override the config's total_steps")
-      ->check(CLI::PositiveNumber);
+      ->check(navenv::cli::positive());
   app.add_option("--resume", o.resume, "full checkpoint to continue from (runs/X/checkpoint.json)")
       ->check(CLI::ExistingFile);
   app.add_option("--cpu", o.cpu,
                  "pin the learner's main thread to this CPU (a spawned server gets the next one; "
                  "the second update thread is not pinned)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(navenv::cli::non_negative());
   app.add_option("--server-bin", o.server_bin, "navenv-server binary for --spawn-server");
   app.add_flag("--quiet", o.quiet, "no progress lines");
-  CLI11_PARSE(app, argc, argv);
+  app.add_flag("--overwrite", o.overwrite,
+               "replace an earlier run in --out (without it, or --resume, such an --out is "
+               "refused)");
+  NAVENV_CLI_PARSE(app, argc, argv);
   try {
     return run(o, argc, argv);
   } catch (const std::exception& e) {

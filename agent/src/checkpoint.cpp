@@ -1,6 +1,9 @@
 #include "navenv/agent/checkpoint.hpp"
 
+#include <algorithm>
 #include <bit>
+#include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <stdexcept>
 
@@ -72,6 +75,12 @@ void decode(const nlohmann::json& j, std::span<T> out, const std::string& what) 
     throw std::runtime_error(what + ": holds " + std::to_string(bytes.size() / sizeof(T)) +
                              " values, expected " + std::to_string(out.size()));
   std::memcpy(out.data(), bytes.data(), bytes.size());
+  // NaN weights would evaluate as a policy that never acts and train as a run that never
+  // learns: such a file is refused here, wherever it came from.
+  for (std::size_t i = 0; i < out.size(); ++i)
+    if (!std::isfinite(out[i]))
+      throw std::runtime_error(what + ": non-finite value " + std::to_string(out[i]) +
+                               " at index " + std::to_string(i));
 }
 
 nlohmann::json rms_json(const RunningMeanStd& r) {
@@ -79,6 +88,8 @@ nlohmann::json rms_json(const RunningMeanStd& r) {
 }
 void rms_load(RunningMeanStd& r, const nlohmann::json& j, const std::string& what) {
   r.count = j.at("count").get<double>();
+  if (!std::isfinite(r.count) || r.count < 0)
+    throw std::runtime_error(what + ".count: expected a finite number >= 0");
   decode<double>(j.at("mean"), r.mean, what + ".mean");
   decode<double>(j.at("var"), r.var, what + ".var");
 }
@@ -118,6 +129,25 @@ void check_header(const nlohmann::json& j, const std::string& src) {
   if (v != kCheckpointFormatVersion)
     throw std::runtime_error(src + ": checkpoint format_version " + std::to_string(v) +
                              ", this build reads " + std::to_string(kCheckpointFormatVersion));
+  const std::string kind = j.at("kind").get<std::string>();
+  if (kind != "full" && kind != "policy")
+    throw std::runtime_error(src + ": kind: unknown checkpoint kind \"" + kind +
+                             "\" (expected \"full\" or \"policy\")");
+}
+
+// The env's side of a policy file, checked before anything is sized from it.
+void check_env_fields(int obs_dim, const std::vector<float>& low, const std::vector<float>& high,
+                      const std::string& src) {
+  if (obs_dim < 1 || obs_dim > (1 << 20))
+    throw std::runtime_error(src + ": obs_dim: " + std::to_string(obs_dim) +
+                             " outside [1, 1048576]");
+  if (low.empty() || low.size() > 16 || low.size() != high.size())
+    throw std::runtime_error(src + ": act_low and act_high: expected 1 to 16 bounds each, got " +
+                             std::to_string(low.size()) + " and " + std::to_string(high.size()));
+  for (std::size_t k = 0; k < low.size(); ++k)
+    if (!(std::isfinite(low[k]) && std::isfinite(high[k]) && low[k] < high[k]))
+      throw std::runtime_error(src + ": act_low[" + std::to_string(k) + "], act_high[" +
+                               std::to_string(k) + "]: expected finite bounds with low < high");
 }
 
 }  // namespace
@@ -179,11 +209,25 @@ void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src
     tmp.lagrange.delta_p = g.at("delta_p").get<double>();
     tmp.lagrange.cost_d = g.at("cost_d").get<double>();
     tmp.lagrange.cost_ds = g.at("cost_ds").get<std::vector<double>>();
+    // The PID rule reads cost_ds.front() and keeps at most pid_d_delay entries.
+    const std::size_t max_ds = static_cast<std::size_t>(std::max(1, l.config().pid_d_delay));
+    if (tmp.lagrange.cost_ds.empty() || tmp.lagrange.cost_ds.size() > max_ds)
+      throw std::runtime_error(src + ": lagrange.cost_ds: expected 1 to " + std::to_string(max_ds) +
+                               " values");
+    const double scalars[] = {tmp.lagrange.lambda, tmp.lagrange.adam_m,  tmp.lagrange.adam_v,
+                              tmp.lagrange.pid_i,  tmp.lagrange.delta_p, tmp.lagrange.cost_d};
+    bool finite = tmp.lagrange.adam_t >= 0;
+    for (double x : scalars) finite = finite && std::isfinite(x);
+    for (double x : tmp.lagrange.cost_ds) finite = finite && std::isfinite(x);
+    if (!finite) throw std::runtime_error(src + ": lagrange: non-finite or negative state");
     decode<double>(j.at("reward_scaler").at("returns"), tmp.reward_scaler.returns,
                    src + ": reward_scaler.returns");
     rms_load(tmp.reward_scaler.rms, j.at("reward_scaler").at("rms"), src + ": reward_scaler.rms");
-    tmp.set_counters(j.at("global_step").get<std::int64_t>(),
-                     j.at("iteration").get<std::int64_t>());
+    const auto global_step = j.at("global_step").get<std::int64_t>();
+    const auto iteration = j.at("iteration").get<std::int64_t>();
+    if (global_step < 0 || iteration < 0)
+      throw std::runtime_error(src + ": global_step and iteration must be >= 0");
+    tmp.set_counters(global_step, iteration);
     tmp.restart_rollout();
     l = std::move(tmp);
   } catch (const nlohmann::json::exception& e) {
@@ -200,11 +244,26 @@ LoadedPolicy load_policy(const std::string& path, int max_batch) {
     const int obs_dim = j.at("obs_dim").get<int>();
     auto low = j.at("act_low").get<std::vector<float>>();
     auto high = j.at("act_high").get<std::vector<float>>();
+    check_env_fields(obs_dim, low, high, path);
+    // The sizes and the stored array's length are checked before the policy allocates, so a
+    // file cannot ask for gigabytes it does not hold.
+    std::vector<int> want{obs_dim};
+    want.insert(want.end(), out.config.actor_hidden.begin(), out.config.actor_hidden.end());
+    want.push_back(static_cast<int>(low.size()));
+    if (j.at("actor").at("sizes").get<std::vector<int>>() != want)
+      throw std::runtime_error(path + ": actor.sizes do not match config.actor_hidden");
+    std::int64_t n = static_cast<std::int64_t>(low.size());  // the log-std
+    for (std::size_t l = 0; l + 1 < want.size(); ++l)
+      n += static_cast<std::int64_t>(want[l] + 1) * want[l + 1];
+    const nlohmann::json& params = j.at("actor").at("params");
+    const std::int64_t b64 = 4 + (4 * n + 2) / 3 * 4;  // "f32:" and 4 n bytes in base64
+    if (!params.is_string() ||
+        static_cast<std::int64_t>(params.get_ref<const std::string&>().size()) != b64)
+      throw std::runtime_error(path + ": actor.params: expected " + std::to_string(n) +
+                               " float32 values for actor.sizes");
     out.policy = std::make_unique<Policy>(obs_dim, low, high, out.config.actor_hidden,
                                           out.config.init_log_std, out.config.norm_obs,
                                           out.config.obs_clip, max_batch);
-    if (j.at("actor").at("sizes").get<std::vector<int>>() != out.policy->net.sizes())
-      throw std::runtime_error(path + ": actor.sizes do not match config.actor_hidden");
     decode<float>(j.at("actor").at("params"), out.policy->net.params(), path + ": actor.params");
     rms_load(out.policy->norm.rms, j.at("obs_rms"), path + ": obs_rms");
     out.global_step = j.at("global_step").get<std::int64_t>();

@@ -1,6 +1,8 @@
 #include "navenv/agent/config.hpp"
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string_view>
 
@@ -43,8 +45,16 @@ requires std::is_integral_v<I>
 void read(const nlohmann::json& v, I& out, const std::string& src, const char* key) {
   if (!v.is_number_integer() && !v.is_number_unsigned()) json_fail(src, key, "expected an integer");
   if constexpr (std::is_unsigned_v<I>) {
-    if (v.is_number_integer() && v.get<std::int64_t>() < 0)
+    if (!v.is_number_unsigned() && v.get<std::int64_t>() < 0)
       json_fail(src, key, "expected a non-negative integer");
+  } else {
+    // get<I>() would wrap 1e10 into some int; a value that does not fit is named instead.
+    const bool fits =
+        v.is_number_unsigned()
+            ? v.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::numeric_limits<I>::max())
+            : v.get<std::int64_t>() >= std::numeric_limits<I>::min() &&
+                  v.get<std::int64_t>() <= std::numeric_limits<I>::max();
+    if (!fits) json_fail(src, key, "integer " + v.dump() + " out of range");
   }
   out = v.get<I>();
 }
@@ -52,8 +62,9 @@ void read(const nlohmann::json& v, std::vector<int>& out, const std::string& src
   if (!v.is_array()) json_fail(src, key, "expected an array of layer sizes");
   out.clear();
   for (const auto& e : v) {
-    if (!e.is_number_integer() || e.get<int>() < 1)
-      json_fail(src, key, "expected positive integers");
+    if (!e.is_number_integer() || e.get<std::int64_t>() < 1 ||
+        e.get<std::int64_t>() > kMaxLayerWidth)
+      json_fail(src, key, "expected integers in [1, 65536]");
     out.push_back(e.get<int>());
   }
 }
@@ -64,36 +75,62 @@ void validate(const AgentConfig& c, const std::string& src) {
   auto need = [&](bool ok, const char* key, const char* what) {
     if (!ok) json_fail(src, key, what);
   };
+  // Upper bounds: values past them can only be mistakes (a typo'd exponent), and they end in
+  // NaN weights or an allocation of terabytes rather than in a run.
   need(c.total_steps > 0, "total_steps", "must be > 0");
-  need(c.num_envs >= 1, "num_envs", "must be >= 1");
+  need(c.num_envs >= 1 && c.num_envs <= kMaxNumEnvs, "num_envs", "must be in [1, 1048576]");
   need(c.groups >= 1 && c.num_envs % c.groups == 0, "groups", "must be >= 1 and divide num_envs");
-  need(c.rollout_steps >= 1, "rollout_steps", "must be >= 1");
+  need(c.rollout_steps >= 1 && c.rollout_steps <= kMaxRolloutSteps, "rollout_steps",
+       "must be in [1, 1048576]");
+  const std::int64_t batch = static_cast<std::int64_t>(c.num_envs) * c.rollout_steps;
+  if (batch > kMaxBatch)
+    json_fail(src, "rollout_steps",
+              "num_envs * rollout_steps = " + std::to_string(batch) +
+                  " samples per rollout, more than the largest batch of " +
+                  std::to_string(kMaxBatch) + " (at least " +
+                  std::to_string(batch * 17 * 4 / (1 << 30)) +
+                  " GiB of rollout storage at 17 floats per sample)");
   need(c.checkpoint_every >= 1, "checkpoint_every", "must be >= 1");
   need(c.update_threads == 1 || c.update_threads == 2, "update_threads", "must be 1 or 2");
-  need(c.learning_rate > 0, "learning_rate", "must be > 0");
+  need(std::abs(c.init_log_std) <= 5, "init_log_std", "must be in [-5, 5]");
+  need(c.learning_rate > 0 && c.learning_rate <= 1, "learning_rate", "must be in (0, 1]");
   need(c.gamma > 0 && c.gamma <= 1, "gamma", "must be in (0, 1]");
   need(c.cost_gamma > 0 && c.cost_gamma <= 1, "cost_gamma", "must be in (0, 1]");
   need(c.gae_lambda >= 0 && c.gae_lambda <= 1, "gae_lambda", "must be in [0, 1]");
-  need(c.num_minibatches >= 1 && c.batch_size() % c.num_minibatches == 0, "num_minibatches",
+  need(c.num_minibatches >= 1 && batch % c.num_minibatches == 0, "num_minibatches",
        "must be >= 1 and divide num_envs * rollout_steps");
-  need(c.update_epochs >= 1, "update_epochs", "must be >= 1");
-  need(c.clip_coef > 0, "clip_coef", "must be > 0");
-  need(c.ent_coef >= 0, "ent_coef", "must be >= 0");
-  need(c.obs_clip > 0, "obs_clip", "must be > 0");
-  need(c.reward_clip > 0, "reward_clip", "must be > 0");
+  need(c.update_epochs >= 1 && c.update_epochs <= 1000, "update_epochs", "must be in [1, 1000]");
+  need(c.clip_coef > 0 && c.clip_coef <= 1, "clip_coef", "must be in (0, 1]");
+  need(c.ent_coef >= 0 && c.ent_coef <= 1, "ent_coef", "must be in [0, 1]");
+  need(c.max_grad_norm <= 1e6, "max_grad_norm", "must be <= 1e6 (<= 0 turns the clip off)");
+  need(c.target_kl <= 1e3, "target_kl", "must be <= 1000 (<= 0 turns the early stop off)");
+  need(c.obs_clip > 0 && c.obs_clip <= 1e6, "obs_clip", "must be in (0, 1e6]");
+  need(c.reward_clip > 0 && c.reward_clip <= 1e6, "reward_clip", "must be in (0, 1e6]");
   need(c.lagrangian == "none" || c.lagrangian == "gradient" || c.lagrangian == "pid", "lagrangian",
        "must be \"none\", \"gradient\" or \"pid\"");
-  need(c.cost_limit >= 0, "cost_limit", "must be >= 0");
+  need(c.cost_limit >= 0 && c.cost_limit <= 1e6, "cost_limit", "must be in [0, 1e6]");
   need(c.lambda_init >= 0, "lambda_init", "must be >= 0");
   need(c.lambda_max >= c.lambda_init, "lambda_max", "must be >= lambda_init");
-  need(c.lambda_lr > 0, "lambda_lr", "must be > 0");
-  need(c.pid_d_delay >= 1, "pid_d_delay", "must be >= 1");
+  need(c.lambda_max <= 1e6, "lambda_max", "must be <= 1e6");
+  need(c.lambda_lr > 0 && c.lambda_lr <= 1, "lambda_lr", "must be in (0, 1]");
+  need(c.pid_kp >= 0 && c.pid_kp <= 1e3, "pid_kp", "must be in [0, 1000]");
+  need(c.pid_ki >= 0 && c.pid_ki <= 1e3, "pid_ki", "must be in [0, 1000]");
+  need(c.pid_kd >= 0 && c.pid_kd <= 1e3, "pid_kd", "must be in [0, 1000]");
+  need(c.pid_d_delay >= 1 && c.pid_d_delay <= 1000000, "pid_d_delay", "must be in [1, 1000000]");
   need(c.pid_delta_p_ema_alpha >= 0 && c.pid_delta_p_ema_alpha < 1, "pid_delta_p_ema_alpha",
        "must be in [0, 1)");
   need(c.pid_delta_d_ema_alpha >= 0 && c.pid_delta_d_ema_alpha < 1, "pid_delta_d_ema_alpha",
        "must be in [0, 1)");
-  need(!c.actor_hidden.empty(), "actor_hidden", "needs at least one hidden layer");
-  need(!c.critic_hidden.empty(), "critic_hidden", "needs at least one hidden layer");
+  const auto layers_ok = [](const std::vector<int>& h) {
+    if (h.empty() || h.size() > 16) return false;
+    for (int n : h)
+      if (n < 1 || n > kMaxLayerWidth) return false;
+    return true;
+  };
+  need(layers_ok(c.actor_hidden), "actor_hidden",
+       "needs 1 to 16 hidden layers of 1 to 65536 units");
+  need(layers_ok(c.critic_hidden), "critic_hidden",
+       "needs 1 to 16 hidden layers of 1 to 65536 units");
 }
 
 AgentConfig agent_config_from_json(const nlohmann::json& j, const std::string& source) {

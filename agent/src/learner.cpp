@@ -4,7 +4,13 @@
 #include <cassert>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
+#include <span>
+#include <stdexcept>
+#include <string>
+
+#include <unistd.h>
 
 #include "helper_thread.hpp"
 #include "navenv/agent/gae.hpp"
@@ -48,6 +54,41 @@ struct LossSums {
 bool kl_exceeded(const AgentConfig& c, double approx_kl) {
   return c.target_kl > 0 && approx_kl > c.target_kl;
 }
+
+// The first non-finite value of `v`, as "name[i] = value", or "".
+std::string first_non_finite(std::span<const float> v, const char* name) {
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i]))
+      return std::string(name) + "[" + std::to_string(i) + "] = " + std::to_string(v[i]);
+  return "";
+}
+
+// Validates before any member allocates: a batch of terabytes is refused with its size, not met
+// with std::bad_alloc.
+const AgentConfig& preflight(const AgentConfig& c, int obs_dim, std::size_t act_dim) {
+  validate(c, "config");
+  if (obs_dim < 1 || obs_dim > (1 << 20))
+    throw std::runtime_error("learner: obs_dim " + std::to_string(obs_dim) +
+                             " outside [1, 1048576]");
+  if (act_dim < 1 || act_dim > 16)
+    throw std::runtime_error("learner: " + std::to_string(act_dim) +
+                             " action dimensions, expected 1 to 16");
+  // Floats per sample of the rollout storage (see the constructor) plus the minibatch buffers.
+  const double B = static_cast<double>(c.num_envs) * c.rollout_steps;
+  const double A = static_cast<double>(act_dim), D = obs_dim;
+  const double bytes = 4.0 * (B * (D + A + 13) + B / c.num_minibatches * (D + 2.0 * A + 9));
+  const double page = static_cast<double>(::sysconf(_SC_PAGESIZE));
+  const double phys = page * static_cast<double>(::sysconf(_SC_PHYS_PAGES));
+  if (phys > 0 && bytes > phys) {
+    char msg[320];
+    std::snprintf(msg, sizeof msg,
+                  "config: num_envs %d x rollout_steps %d x obs_dim %d needs %.1f GiB of rollout "
+                  "storage, more than this machine's %.1f GiB of memory",
+                  c.num_envs, c.rollout_steps, obs_dim, bytes / (1 << 30), phys / (1 << 30));
+    throw std::runtime_error(msg);
+  }
+  return c;
+}
 }  // namespace
 
 Learner::HelperSlot::HelperSlot(bool enabled) {
@@ -58,8 +99,9 @@ Learner::HelperSlot::~HelperSlot() = default;
 
 Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low,
                  std::vector<float> act_high)
-    : policy(obs_dim, act_low, act_high, cfg.actor_hidden, cfg.init_log_std, cfg.norm_obs,
-             cfg.obs_clip, std::max(cfg.num_envs, cfg.minibatch_size())),
+    : policy(obs_dim, act_low, act_high, preflight(cfg, obs_dim, act_low.size()).actor_hidden,
+             cfg.init_log_std, cfg.norm_obs, cfg.obs_clip,
+             std::max(cfg.num_envs, cfg.minibatch_size())),
       critic(sizes(obs_dim, cfg.critic_hidden, 1), std::max(cfg.num_envs, cfg.minibatch_size())),
       cost_critic(sizes(obs_dim, cfg.critic_hidden, 1),
                   std::max(cfg.num_envs, cfg.minibatch_size())),
@@ -235,6 +277,7 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
     }
   }
   sums.write_means(st);
+  check_finite(st);
   st.explained_variance = explained_variance(values_.data(), ret_.data(), T_ * N_);
   start_next_rollout();
 
@@ -242,6 +285,26 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
   const double samples = st.minibatches * static_cast<double>(cfg_.minibatch_size());
   st.samples_per_second = st.seconds > 0 ? samples / st.seconds : 0.0;
   return st;
+}
+
+// A diverged update (too high a learning rate, exploding values) leaves NaN or inf in the
+// weights; it stops training here, before anything saves them.
+void Learner::check_finite(const UpdateStats& st) const {
+  std::string what;
+  const double losses[] = {st.pg_loss, st.v_loss, st.c_loss, st.entropy};
+  const char* loss_names[] = {"pg_loss", "v_loss", "c_loss", "entropy"};
+  for (int k = 0; k < 4 && what.empty(); ++k)
+    if (!std::isfinite(losses[k]))
+      what = std::string(loss_names[k]) + " = " + std::to_string(losses[k]);
+  if (what.empty()) what = first_non_finite(policy.net.params(), "actor parameter");
+  if (what.empty()) what = first_non_finite(critic.params(), "critic parameter");
+  if (what.empty()) what = first_non_finite(cost_critic.params(), "cost critic parameter");
+  if (what.empty() && !std::isfinite(lagrange.lambda))
+    what = "lambda = " + std::to_string(lagrange.lambda);
+  if (what.empty()) return;
+  throw NonFiniteError(
+      "iteration " + std::to_string(iteration_ + 1) + ": training diverged, non-finite " + what +
+      " after the update (learning rate " + std::to_string(st.learning_rate) + ")");
 }
 
 // GAE of the reward and, for LPPO, of the cost, over the whole rollout.

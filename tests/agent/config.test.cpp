@@ -49,3 +49,67 @@ TEST_CASE("bad config values name the file and the field", "[config]") {
   CHECK_THROWS_WITH(agent_config_from_json({{"num_minibatches", 7}}, "a.json"),
                     Catch::Contains("num_minibatches"));
 }
+
+TEST_CASE("values that can only be mistakes are refused with their bound", "[config]") {
+  const auto err = [](const nlohmann::json& j) -> std::string {
+    try {
+      agent_config_from_json(j, "a.json");
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  CHECK(err({{"learning_rate", 1e300}}) == "a.json: learning_rate: must be in (0, 1]");
+  CHECK(err({{"init_log_std", 1000}}) == "a.json: init_log_std: must be in [-5, 5]");
+  CHECK(err({{"init_log_std", -6}}) == "a.json: init_log_std: must be in [-5, 5]");
+  CHECK(err({{"clip_coef", 5}}) == "a.json: clip_coef: must be in (0, 1]");
+  CHECK(err({{"ent_coef", 2}}) == "a.json: ent_coef: must be in [0, 1]");
+  CHECK(err({{"lambda_lr", 10}}) == "a.json: lambda_lr: must be in (0, 1]");
+  CHECK(err({{"lambda_max", 1e7}}) == "a.json: lambda_max: must be <= 1e6");
+  CHECK(err({{"pid_kp", -1}}) == "a.json: pid_kp: must be in [0, 1000]");
+  CHECK(err({{"update_epochs", 100000}}) == "a.json: update_epochs: must be in [1, 1000]");
+  CHECK(err({{"obs_clip", 1e9}}) == "a.json: obs_clip: must be in (0, 1e6]");
+  CHECK(err({{"actor_hidden", {64, 100000}}}) ==
+        "a.json: actor_hidden: expected integers in [1, 65536]");
+  // The bounds themselves are allowed.
+  CHECK(err({{"learning_rate", 1.0}, {"init_log_std", -5}, {"clip_coef", 1}}) == "(no error)");
+}
+
+TEST_CASE("num_envs x rollout_steps that overflows is refused up front, with its size",
+          "[config]") {
+  const auto err = [](const nlohmann::json& j) -> std::string {
+    try {
+      agent_config_from_json(j, "a.json");
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "(no error)";
+  };
+  // 2^20 x 2^20 = 2^40 samples: an int wraps; std::bad_alloc used to follow.
+  CHECK(err({{"num_envs", 1 << 20},
+             {"groups", 1},
+             {"rollout_steps", 1 << 20},
+             {"num_minibatches", 1}}) ==
+        "a.json: rollout_steps: num_envs * rollout_steps = 1099511627776 samples per rollout, "
+        "more than the largest batch of 2147483647 (at least 69632 GiB of rollout storage at 17 "
+        "floats per sample)");
+  CHECK(err({{"num_envs", 4000000}}) == "a.json: num_envs: must be in [1, 1048576]");
+  CHECK(err({{"num_envs", 10000000000LL}}) == "a.json: num_envs: integer 10000000000 out of range");
+  CHECK(err({{"rollout_steps", 0}}) == "a.json: rollout_steps: must be in [1, 1048576]");
+}
+
+TEST_CASE("the learner refuses a rollout larger than the machine's memory, naming the size",
+          "[config]") {
+  AgentConfig c;
+  c.num_envs = 1 << 15;
+  c.groups = 1;
+  c.rollout_steps = 1 << 16;  // 2^31 samples would not fit kMaxBatch: one less
+  c.rollout_steps -= 1;
+  c.num_minibatches = 1;
+  c.update_threads = 1;
+  // 2^31 samples x (1000 + 2 + 13) floats: about 8 TiB.
+  CHECK_THROWS_WITH(Learner(c, 1000, {-1.f, -1.f}, {1.f, 1.f}),
+                    Catch::StartsWith("config: num_envs 32768 x rollout_steps 65535 x obs_dim "
+                                      "1000 needs ") &&
+                        Catch::Contains("GiB of rollout storage, more than this machine's"));
+}

@@ -3,6 +3,9 @@
 #include <catch2/catch.hpp>
 
 #include <cstdio>
+#include <limits>
+#include <string>
+#include <vector>
 
 #include "navenv/agent/checkpoint.hpp"
 #include "navenv/agent/learner.hpp"
@@ -173,4 +176,80 @@ TEST_CASE("bad checkpoint files give clear errors", "[checkpoint]") {
   CHECK_THROWS_WITH(load_policy(path, 1), Catch::Contains("format_version 99"));
   std::remove(path.c_str());
   CHECK_THROWS_WITH(load_policy("no/such/file.json", 1), Catch::Contains("cannot open"));
+}
+
+TEST_CASE("a diverged update stops with the iteration named", "[learner]") {
+  auto c = synthetic_config();
+  Learner l = make(c);
+  SyntheticEnv env(c.num_envs, 7);
+  iterate(l, env);
+  // A weight that became infinite (as a too-high learning rate does) poisons the next update.
+  SECTION("actor") { l.policy.net.params()[3] = std::numeric_limits<float>::infinity(); }
+  SECTION("critic") { l.critic.params()[0] = std::numeric_limits<float>::quiet_NaN(); }
+  std::string error = "(no error)";
+  try {
+    iterate(l, env);
+  } catch (const NonFiniteError& e) {
+    error = e.what();
+  }
+  CHECK_THAT(error, Catch::StartsWith("iteration 2: training diverged, non-finite "));
+  CHECK(l.iteration() == 1);  // the diverged update did not count
+}
+
+TEST_CASE("checkpoints with non-finite weights or an unknown kind are refused", "[checkpoint]") {
+  auto c = synthetic_config();
+  Learner a = make(c);
+  SyntheticEnv env(c.num_envs, 9);
+  iterate(a, env);
+  const std::string path = "test_agent_nonfinite.json";
+  SECTION("NaN actor weight, full checkpoint and policy file") {
+    a.policy.net.params()[5] = std::numeric_limits<float>::quiet_NaN();
+    write_json_atomic(checkpoint_to_json(a), path);
+    Learner b = make(c);
+    const auto before =
+        std::vector<float>(b.policy.net.params().begin(), b.policy.net.params().end());
+    CHECK_THROWS_WITH(load_checkpoint(b, read_json_file(path), path),
+                      path + ": actor.params: non-finite value nan at index 5");
+    CHECK(std::vector<float>(b.policy.net.params().begin(), b.policy.net.params().end()) == before);
+    write_json_atomic(policy_to_json(a), path);
+    CHECK_THROWS_WITH(load_policy(path, 1),
+                      path + ": actor.params: non-finite value nan at index 5");
+  }
+  SECTION("infinite critic weight") {
+    a.critic.params()[2] = -std::numeric_limits<float>::infinity();
+    write_json_atomic(checkpoint_to_json(a), path);
+    Learner b = make(c);
+    CHECK_THROWS_WITH(load_checkpoint(b, read_json_file(path), path),
+                      path + ": critic.params: non-finite value -inf at index 2");
+  }
+  SECTION("unknown kind") {
+    auto j = checkpoint_to_json(a);
+    j["kind"] = "partial";
+    write_json_atomic(j, path);
+    Learner b = make(c);
+    const std::string want =
+        path + ": kind: unknown checkpoint kind \"partial\" (expected \"full\" or \"policy\")";
+    CHECK_THROWS_WITH(load_checkpoint(b, read_json_file(path), path), want);
+    CHECK_THROWS_WITH(load_policy(path, 1), want);
+  }
+  SECTION("a multiplier state the PID rule cannot run from") {
+    auto j = checkpoint_to_json(a);
+    j["lagrange"]["cost_ds"] = nlohmann::json::array();
+    write_json_atomic(j, path);
+    Learner b = make(c);
+    CHECK_THROWS_WITH(load_checkpoint(b, read_json_file(path), path),
+                      path + ": lagrange.cost_ds: expected 1 to 10 values");
+  }
+  SECTION("absurd env sizes in a policy file") {
+    auto j = policy_to_json(a);
+    j["obs_dim"] = 2000000000;
+    write_json_atomic(j, path);
+    CHECK_THROWS_WITH(load_policy(path, 1), path + ": obs_dim: 2000000000 outside [1, 1048576]");
+    j = policy_to_json(a);
+    j["act_high"] = {-3.0};
+    write_json_atomic(j, path);
+    CHECK_THROWS_WITH(load_policy(path, 1),
+                      path + ": act_low[0], act_high[0]: expected finite bounds with low < high");
+  }
+  std::remove(path.c_str());
 }

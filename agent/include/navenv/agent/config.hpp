@@ -13,6 +13,12 @@
 
 namespace navenv::agent {
 
+/// Bounds of validate(): sizes past them can only be mistakes.
+inline constexpr int kMaxNumEnvs = 1 << 20;
+inline constexpr int kMaxRolloutSteps = 1 << 20;
+inline constexpr std::int64_t kMaxBatch = (std::int64_t{1} << 31) - 1;  ///< an int indexes it
+inline constexpr int kMaxLayerWidth = 1 << 16;
+
 struct AgentConfig {
   // --- run ---
   std::uint64_t seed = 1;              ///< seeds the learner RNG and the envs
@@ -64,8 +70,11 @@ struct AgentConfig {
   double pid_delta_p_ema_alpha = 0.95;  ///< PID: EMA factor of the proportional error
   double pid_delta_d_ema_alpha = 0.95;  ///< PID: EMA factor of the cost fed to the derivative
 
-  int batch_size() const { return num_envs * rollout_steps; }
-  int minibatch_size() const { return batch_size() / num_minibatches; }
+  // Defined for any values (validate refuses the ones that do not fit an int).
+  int batch_size() const {
+    return static_cast<int>(static_cast<std::int64_t>(num_envs) * rollout_steps);
+  }
+  int minibatch_size() const { return num_minibatches > 0 ? batch_size() / num_minibatches : 0; }
   bool uses_cost() const { return lagrangian != "none"; }
 };
 
@@ -74,7 +83,9 @@ struct AgentConfig {
 AgentConfig agent_config_from_json(const nlohmann::json& j, const std::string& source);
 /// Every field written (the resolved config of a run).
 nlohmann::json to_json(const AgentConfig& c);
-/// Checks ranges and divisibility; throws std::runtime_error naming `source` and the field.
+/// Checks ranges (with upper bounds on values that can only be mistakes, docs/agent.md),
+/// divisibility and that num_envs * rollout_steps fits kMaxBatch; throws std::runtime_error
+/// naming `source` and the field.
 void validate(const AgentConfig& c, const std::string& source);
 
 }  // namespace navenv::agent

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <vector>
 
 #include "navenv/agent/config.hpp"
@@ -41,12 +42,20 @@ struct UpdateStats {
   double samples_per_second = 0;  ///< minibatches * minibatch_size / seconds
 };
 
+/// Thrown by Learner::update when the update left a non-finite loss, weight or multiplier. The
+/// learner's state is then unusable: it must not be saved over a finite checkpoint.
+struct NonFiniteError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 class HelperThread;      // agent/src/helper_thread.hpp: the update's second thread
 struct PolicyLossStats;  // losses.hpp
 
 class Learner {
  public:
-  /// obs_dim and the physical action bounds come from the env (spec section 6).
+  /// obs_dim and the physical action bounds come from the env (spec section 6). Validates the
+  /// config first, and refuses a rollout that would not fit the machine's memory, naming the
+  /// memory it would need.
   Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low, std::vector<float> act_high);
 
   const AgentConfig& config() const { return cfg_; }
@@ -67,7 +76,8 @@ class Learner {
   /// True when every env has rollout_steps records and a bootstrap.
   bool rollout_complete() const;
   /// Updates lambda from the iteration's mean episode cost (unchanged if no episode ended),
-  /// computes GAE and runs the PPO epochs. Starts the next rollout.
+  /// computes GAE and runs the PPO epochs. Starts the next rollout. Throws NonFiniteError,
+  /// naming the iteration, when a loss or a parameter came out non-finite.
   UpdateStats update(std::optional<double> mean_episode_cost);
 
   /// Drops a partial rollout (after loading a checkpoint, or when the envs were reset).
@@ -102,6 +112,7 @@ class Learner {
   void critics_step();
   static void critics_step_job(void* self) { static_cast<Learner*>(self)->critics_step(); }
   void start_next_rollout();
+  void check_finite(const UpdateStats& st) const;
 
   std::int64_t global_step_ = 0, iteration_ = 0;
   AgentConfig cfg_;
