@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "navenv/protocol/client.hpp"
+#include "navenv/util/cli.hpp"
 
 namespace {
 
@@ -109,7 +110,9 @@ int main(int argc, char** argv) {
   app.add_option("--steps", o.steps, "steps per env")
       ->check(CLI::Range(1LL, 1LL << 40))
       ->capture_default_str();
-  app.add_option("--seed", o.seed, "seed of the random actions")->capture_default_str();
+  app.add_option("--seed", o.seed, "seed of the random actions")
+      ->check(navenv::cli::unsigned_integer())
+      ->capture_default_str();
   // CLI::PositiveNumber lets nan and inf through.
   app.add_option("--connect-timeout", o.connect_timeout, "seconds to wait for the server")
       ->check(CLI::Validator(
@@ -122,7 +125,7 @@ int main(int argc, char** argv) {
           "SECONDS in (0, 1e6]"))
       ->capture_default_str();
   app.add_flag("--quiet", o.quiet, "print only the summary");
-  CLI11_PARSE(app, argc, argv);
+  NAVENV_CLI_PARSE(app, argc, argv);
   try {
     return run(o);
   } catch (const std::exception& e) {

@@ -24,6 +24,7 @@
 #include "navenv/env/affinity.hpp"
 #include "navenv/protocol/client.hpp"
 #include "navenv/util/child_process.hpp"
+#include "navenv/util/cli.hpp"
 #include "navenv/util/rng.hpp"
 
 namespace {
@@ -370,7 +371,9 @@ int main(int argc, char** argv) {
   app.add_option("--groups", o.groups, "groups in flight")
       ->check(CLI::Range(1, proto::kMaxGroups))
       ->capture_default_str();
-  app.add_option("--seed", o.seed, "seed of the envs and the actions")->capture_default_str();
+  app.add_option("--seed", o.seed, "seed of the envs and the actions")
+      ->check(navenv::cli::unsigned_integer())
+      ->capture_default_str();
   app.add_option("--server-cpu", o.server_cpu, "pin the server to this CPU (-1: no pinning)")
       ->check(CLI::Range(-1, 4095))
       ->capture_default_str();
@@ -385,11 +388,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1e6))
       ->capture_default_str();
   app.add_flag("--json", o.json, "print one JSON object (samples and verdict) on stdout");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = navenv::cli::parse(app, argc, argv)) return *code;
   try {
     if (o.groups > o.num_envs)
       throw std::invalid_argument("--groups " + std::to_string(o.groups) + " exceeds --num-envs " +
