@@ -16,8 +16,6 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
-#include <regex>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -91,14 +89,18 @@ struct Sample {
 // R requests)".
 std::vector<long long> session_requests(const std::string& log) {
   std::ifstream f(log);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  const std::string text = ss.str();
-  static const std::regex re(R"(session \d+ ended: [^\n]*\(client pid \d+, (\d+) requests\))");
   std::vector<long long> out;
-  for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator();
-       ++it)
-    out.push_back(std::stoll((*it)[1].str()));
+  std::string line;
+  while (std::getline(f, line)) {
+    const std::size_t pid = line.rfind("(client pid ");
+    if (line.find(": session ") == std::string::npos ||
+        line.find(" ended: ") == std::string::npos || pid == std::string::npos)
+      continue;
+    const std::size_t comma = line.find(", ", pid);
+    const std::size_t end = line.find(" requests)", pid);
+    if (comma == std::string::npos || end == std::string::npos || end <= comma + 2) continue;
+    out.push_back(std::stoll(line.substr(comma + 2, end - comma - 2)));
+  }
   return out;
 }
 
