@@ -112,7 +112,7 @@ int main(int argc, char** argv) {
       ->check(navenv::cli::unsigned_integer())
       ->capture_default_str();
   app.add_option("--connect-timeout", o.connect_timeout, "seconds to wait for the server")
-      ->check(navenv::cli::positive())
+      ->check(navenv::cli::range(0.001, 1e6))  // beyond it the milliseconds overflow
       ->capture_default_str();
   app.add_flag("--quiet", o.quiet, "print only the summary");
   NAVENV_CLI_PARSE(app, argc, argv);
