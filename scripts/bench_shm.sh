@@ -26,7 +26,7 @@ for g in 1 2; do
       2>/dev/null | tee -a "$out"
   done
 done
-python3 - "$out" <<'PY'
+/usr/bin/python3 - "$out" <<'PY'
 import json, sys
 rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
 print("| G | group size | served steps/s | in-process steps/s | ratio | round trip p50 (us) | p99 (us) "
