@@ -24,6 +24,7 @@
 #include "navenv/protocol/client.hpp"
 #include "navenv/util/child_process.hpp"
 #include "navenv/util/cli.hpp"
+#include "navenv/util/load_average.hpp"
 
 namespace {
 
@@ -119,15 +120,6 @@ struct ShmBenchOptions {
   int spin_us = 100;
   bool json = false;
 };
-
-double load_average() {
-  double l = 0;
-  if (std::FILE* f = std::fopen("/proc/loadavg", "re")) {
-    if (std::fscanf(f, "%lf", &l) != 1) l = 0;
-    std::fclose(f);
-  }
-  return l;
-}
 
 double median_of(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -409,7 +401,7 @@ int run_shm_bench(const ShmBenchOptions& o) {
                    // ratio with the machine's other load divided out (server spin time counts).
                    {"ratio_per_cpu_second",
                     (served / median_of(server_share)) / (inproc / median_of(local_share))},
-                   {"load_average", load_average()},
+                   {"load_average", navenv::load_average()},
                    {"repeat_steps_per_second", served_rates},
                    {"repeat_inprocess_steps_per_second", local_rates},
                    {"repeat_inprocess_client_cpu_steps_per_second", client_cpu_rates}};

@@ -23,6 +23,7 @@
 #include "navenv/protocol/client.hpp"
 #include "navenv/util/child_process.hpp"
 #include "navenv/util/cli.hpp"
+#include "navenv/util/load_average.hpp"
 #include "navenv/util/rng.hpp"
 
 namespace {
@@ -68,15 +69,6 @@ int fd_count(int pid) {
     if (e->d_name[0] != '.') ++n;
   ::closedir(d);
   return pid == static_cast<int>(::getpid()) ? n - 1 : n;
-}
-
-double load_average() {
-  double l = 0;
-  if (std::FILE* f = std::fopen("/proc/loadavg", "re")) {
-    if (std::fscanf(f, "%lf", &l) != 1) l = 0;
-    std::fclose(f);
-  }
-  return l;
 }
 
 struct Sample {
@@ -310,7 +302,7 @@ int run(const Options& o) {
       {"steps_per_second", static_cast<double>(steps) / seconds},
       {"server_cpu", o.server_cpu},
       {"client_cpu", o.client_cpu},
-      {"load_average", load_average()},
+      {"load_average", navenv::load_average()},
       {"requests_sent", requests_sent},
       {"requests_completed", completed},
       {"requests_logged_by_server", logged},
