@@ -14,7 +14,9 @@ for p in navenv-train navenv-eval; do
 done
 mkdir -p "$runs"
 for algo in ppo lppo; do
-  "$bin/navenv-train" --config agent/configs/$algo.json --dataset datasets/safety700.json --out "$runs/$algo-safety"
+  # The main job trains afresh: a run folder from an earlier run.sh is replaced.
+  "$bin/navenv-train" --config agent/configs/$algo.json --dataset datasets/safety700.json \
+    --out "$runs/$algo-safety" --overwrite
 done
 /usr/bin/python3 scripts/paper_table.py --build "$build" --dataset datasets/safety.json --split val \
   PPO="$runs/ppo-safety/policy.json" LPPO="$runs/lppo-safety/policy.json"
