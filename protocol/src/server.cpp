@@ -244,7 +244,7 @@ Server::~Server() {
         " alone: the name no longer refers to this server's segment");
 }
 
-std::uint64_t Server::sessions() const { return sessions_; }
+std::uint64_t Server::sessions() const { return sessions_.load(std::memory_order_relaxed); }
 
 // Rewrites, from the server's own copies, every part of the segment that only the server
 // writes. Returns whether anything had changed.
@@ -276,8 +276,9 @@ bool Server::restore_shared(bool log_repair) {
   put(h.completions_offset, layout_.completions_offset);
   put(h.ring_capacity, static_cast<std::uint32_t>(kRingCapacity));
   put(h.num_fields, static_cast<std::uint32_t>(kNumFields));
-  if (h.session.load(std::memory_order_relaxed) != sessions_) {
-    h.session.store(sessions_, std::memory_order_relaxed);
+  if (const std::uint64_t n = sessions_.load(std::memory_order_relaxed);
+      h.session.load(std::memory_order_relaxed) != n) {
+    h.session.store(n, std::memory_order_relaxed);
     changed = true;
   }
   if (h.completed.load(std::memory_order_relaxed) != completed_) {
@@ -377,7 +378,7 @@ bool Server::wait_for_client(const std::atomic<bool>& stop) {
   if (!wait_on(h.server_bell, ready, on_slice, std::chrono::nanoseconds(0))) return false;
   client_pid_ = h.client_pid.load(std::memory_order_acquire);
   client_start_ = h.client_start_time.load(std::memory_order_acquire);
-  const std::uint64_t n = ++sessions_;
+  const std::uint64_t n = sessions_.fetch_add(1, std::memory_order_relaxed) + 1;
   h.session.store(n, std::memory_order_release);
   std::fill(reset_done_.begin(), reset_done_.end(), 0);
   log("navenv server '" + opts_.name + "': session " + std::to_string(n) + ": client pid " +
@@ -449,9 +450,9 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
   }
   if (why.empty()) why = "client died";
   const std::string line = "navenv server '" + opts_.name + "': session " +
-                           std::to_string(sessions_) + " ended: " + why + " (client pid " +
-                           std::to_string(client_pid_) + ", " + std::to_string(served) +
-                           " requests)";
+                           std::to_string(sessions_.load(std::memory_order_relaxed)) +
+                           " ended: " + why + " (client pid " + std::to_string(client_pid_) + ", " +
+                           std::to_string(served) + " requests)";
   if (why == "server stopping") {
     log(line);  // the client may still be alive: leave its rings alone, the destructor closes
     return;

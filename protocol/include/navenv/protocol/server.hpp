@@ -99,7 +99,9 @@ class Server {
   int pid_ = 0;
   std::uint64_t start_time_ = 0;
   std::string spec_text_;
-  std::uint64_t sessions_ = 0, completed_ = 0;
+  // sessions() may be read from another thread (tests, a supervisor) while serve() runs.
+  std::atomic<std::uint64_t> sessions_{0};
+  std::uint64_t completed_ = 0;
   int bus_slot_ = -1;  // registration with the SIGBUS handler
 };
 
