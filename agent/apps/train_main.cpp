@@ -183,14 +183,12 @@ struct EnvSource {
   }
 };
 
-fs::path self_dir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
-
 std::string find_server_binary(const std::string& given) {
   if (!given.empty()) {
     if (!fs::exists(given)) throw std::runtime_error("--server-bin " + given + ": no such file");
     return given;
   }
-  const fs::path p = self_dir() / "navenv-server";
+  const fs::path p = fs::path(program_dir()) / "navenv-server";
   if (fs::exists(p)) return fs::canonical(p).string();
   throw std::runtime_error(
       "--spawn-server: navenv-server not found beside navenv-train "

@@ -133,14 +133,6 @@ double percentile(std::vector<double> v, double p) {
   return v[i];
 }
 
-std::string self_dir() {
-  std::vector<char> buf(4096);
-  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
-  if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe");
-  std::string p(buf.data(), static_cast<std::size_t>(n));
-  return p.substr(0, p.rfind('/'));
-}
-
 // CPU seconds a process has used (all threads): /proc/<pid>/stat utime + stime.
 double process_cpu_seconds(int pid) {
   std::FILE* f = std::fopen(("/proc/" + std::to_string(pid) + "/stat").c_str(), "re");
@@ -206,7 +198,7 @@ int run_shm_bench(const ShmBenchOptions& o) {
   navenv::Scenario sc(navenv::load_dataset(o.dataset, cfg.vehicle), cfg);
   const int n = o.group_size * o.groups;
   const std::string name = "bench-" + std::to_string(::getpid());
-  std::vector<std::string> args{self_dir() + "/navenv-server",
+  std::vector<std::string> args{navenv::program_dir() + "/navenv-server",
                                 "--name",
                                 name,
                                 "--dataset",

@@ -42,14 +42,6 @@ struct Options {
   bool json = false;
 };
 
-std::string self_dir() {
-  std::vector<char> buf(4096);
-  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
-  if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe");
-  std::string p(buf.data(), static_cast<std::size_t>(n));
-  return p.substr(0, p.rfind('/'));
-}
-
 // VmRSS of a process [kB]; -1 if it cannot be read.
 long long rss_kb(int pid) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/status");
@@ -119,7 +111,7 @@ int run(const Options& o) {
   navenv::SpawnOptions so;
   so.log_file = log;
   navenv::ChildProcess server =
-      navenv::ChildProcess::spawn(self_dir() + "/navenv-server", args, so);
+      navenv::ChildProcess::spawn(navenv::program_dir() + "/navenv-server", args, so);
   const int server_pid = static_cast<int>(server.pid());
   navenv::pin_this_thread(o.client_cpu);
 

@@ -164,4 +164,12 @@ ExitStatus ChildProcess::stop(std::chrono::milliseconds timeout) {
   return wait();
 }
 
+std::string program_dir() {
+  char buf[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe");
+  const std::string p(buf, static_cast<std::size_t>(n));
+  return p.substr(0, p.rfind('/'));
+}
+
 }  // namespace navenv

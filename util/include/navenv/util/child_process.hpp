@@ -82,4 +82,8 @@ class ChildProcess {
   std::optional<ExitStatus> status_;  // set once reaped
 };
 
+/// The folder of the running program (/proc/self/exe): where its sibling programs, such as
+/// navenv-server beside navenv-train, are found.
+std::string program_dir();
+
 }  // namespace navenv
