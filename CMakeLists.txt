@@ -5,6 +5,8 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The libraries are also linked into the Python modules (python/), which are shared objects.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -56,6 +58,14 @@ if(NAVENV_BUILD_PROTOCOL)
 endif()
 if(NAVENV_BUILD_AGENT)
   add_subdirectory(agent)
+endif()
+# The Python package (python/: bindings over env, protocol and agent). Not built with
+# sanitizers or for fuzzing: an instrumented extension needs the runtime preloaded into python.
+option(NAVENV_BUILD_PYTHON "Build the Python package navenv into <build>/python" ON)
+if(NAVENV_BUILD_PYTHON AND NAVENV_BUILD_PROTOCOL AND NAVENV_BUILD_AGENT AND NOT NAVENV_SANITIZE
+   AND NOT NAVENV_FUZZ)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python the package is built for")
+  add_subdirectory(python)
 endif()
 
 if(NAVENV_BUILD_TESTS)

@@ -4,7 +4,10 @@ set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config
       libbox2d-dev libeigen3-dev libboost-dev nlohmann-json3-dev catch2 libcli11-dev
       python3-numpy python3-matplotlib clang-format-14
-      clang-14 libclang-rt-14-dev)  # the last two: the libFuzzer targets (scripts/fuzz.sh)
+      clang-14 libclang-rt-14-dev  # the libFuzzer targets (scripts/fuzz.sh)
+      pybind11-dev python3-dev python3-pytest  # the Python package (python/) and its tests
+      python3-torch libopenblas0-pthread  # the PyTorch learner, on OpenBLAS rather than the reference BLAS
+      libopenmpi-dev openmpi-bin)  # data-parallel training (mpirun navenv-train)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
