@@ -12,6 +12,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,7 +37,53 @@ struct TaskResult {
   Outcome outcome = Outcome::none;
   int length = 0;
   float ret = 0, cost = 0, min_clearance = 0;  // float32, as a server sends them
+  int map = -1;                                // the task's map, -1 if the dataset is not known
 };
+
+// The figures of a set of tasks: the whole split, or the tasks of one map.
+struct Summary {
+  int tasks = 0, success = 0, collision = 0, timeout = 0;
+  double clearance = 0, cost = 0, ret = 0;  // sums; clearance over the successful tasks only
+
+  void add(const TaskResult& t) {
+    ++tasks;
+    success += t.outcome == Outcome::success;
+    collision += t.outcome == Outcome::collision;
+    timeout += t.outcome == Outcome::timeout;
+    if (t.outcome == Outcome::success) clearance += t.min_clearance;
+    cost += t.cost;
+    ret += t.ret;
+  }
+  double sr() const { return 100.0 * success / tasks; }
+  double cr() const { return 100.0 * collision / tasks; }
+  double tr() const { return 100.0 * timeout / tasks; }
+  double mmc() const { return success ? clearance / success : std::nan(""); }
+
+  /// success_rate, collision_rate, timeout_rate, mmc (null without a success), costs, return.
+  void write(nlohmann::ordered_json& j) const {
+    j["tasks"] = tasks;
+    j["success_rate"] = sr();
+    j["collision_rate"] = cr();
+    j["timeout_rate"] = tr();
+    j["mmc"] = success ? nlohmann::ordered_json(mmc()) : nlohmann::ordered_json(nullptr);
+    j["mean_episode_cost"] = cost / tasks;
+    j["mean_return"] = ret / tasks;
+  }
+};
+
+// One Summary per map, in map order (maps without a task of the split are left out).
+std::vector<std::pair<int, Summary>> per_map(const std::vector<TaskResult>& results) {
+  std::vector<std::pair<int, Summary>> out;
+  int maps = 0;
+  for (const auto& t : results) maps = std::max(maps, t.map + 1);
+  std::vector<Summary> by_map(static_cast<std::size_t>(maps));
+  for (const auto& t : results)
+    if (t.map >= 0) by_map[static_cast<std::size_t>(t.map)].add(t);
+  for (int m = 0; m < maps; ++m)
+    if (by_map[static_cast<std::size_t>(m)].tasks > 0)
+      out.emplace_back(m, by_map[static_cast<std::size_t>(m)]);
+  return out;
+}
 
 // One env, task after task, in this process; optionally every step as a trajectory line.
 std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::Policy& policy,
@@ -214,6 +261,7 @@ int main(int argc, char** argv) {
     std::vector<TaskResult> results;
     std::string hash;
     std::string source = dataset_path;
+    std::optional<Dataset> maps_of;  // the tasks' maps, for the per-map figures
     if (server_envs) {
       const nlohmann::json& spec = server_envs->spec();
       check_server(spec, server, split_text, dataset_path, policy_path, lp, server_envs->obs_dim());
@@ -222,6 +270,7 @@ int main(int argc, char** argv) {
       source = spec.at("dataset").value("path", "?") + " via server '" + server + "'";
       results =
           eval_server(*server_envs, server, n, spec.at("max_episode_steps").get<int>(), *lp.policy);
+      if (!dataset_path.empty()) maps_of = load_dataset(dataset_path);  // its hash was checked
     } else {
       EnvConfig cfg;
       if (!config_path.empty())
@@ -235,22 +284,16 @@ int main(int argc, char** argv) {
                                  std::to_string(sc.obs_dim()) + " (frame_stack/n_rays differ)");
       hash = dataset_hash(sc.dataset());
       results = eval_in_process(sc, parse_split(split_text), *lp.policy, traj_dir);
+      maps_of = sc.dataset();
     }
     const int n = static_cast<int>(results.size());
-
-    int succ = 0, coll = 0, tout = 0;
-    double mmc = 0, cost = 0, ret = 0;
-    for (const auto& t : results) {
-      succ += t.outcome == Outcome::success;
-      coll += t.outcome == Outcome::collision;
-      tout += t.outcome == Outcome::timeout;
-      if (t.outcome == Outcome::success) mmc += t.min_clearance;
-      cost += t.cost;
-      ret += t.ret;
+    if (maps_of) {
+      const auto& tasks = maps_of->tasks(parse_split(split_text));
+      for (auto& t : results) t.map = tasks.at(static_cast<std::size_t>(t.task)).map;
     }
-    const double N = n;
-    const double sr = 100.0 * succ / N, cr = 100.0 * coll / N, tr = 100.0 * tout / N;
-    const double mmc_v = succ ? mmc / succ : std::nan("");
+    Summary all;
+    for (const auto& t : results) all.add(t);
+    const auto maps = per_map(results);
     if (as_json) {
       nlohmann::ordered_json j;
       j["policy"] = policy_path;
@@ -258,16 +301,20 @@ int main(int argc, char** argv) {
       j["dataset_hash"] = hash;
       j["split"] = split_text;
       j["trained_steps"] = lp.global_step;
-      j["tasks"] = n;
-      j["success_rate"] = sr;
-      j["collision_rate"] = cr;
-      j["timeout_rate"] = tr;
-      j["mmc"] = succ ? nlohmann::ordered_json(mmc_v) : nlohmann::ordered_json(nullptr);
-      j["mean_episode_cost"] = cost / N;
-      j["mean_return"] = ret / N;
+      all.write(j);
+      if (maps_of) {
+        auto& pm = j["per_map"] = nlohmann::ordered_json::array();
+        for (const auto& [m, sum] : maps) {
+          nlohmann::ordered_json e;
+          e["map"] = m;
+          sum.write(e);
+          pm.push_back(e);
+        }
+      }
       auto& per = j["per_task"] = nlohmann::ordered_json::array();
       for (const auto& t : results)
         per.push_back({{"task", t.task},
+                       {"map", t.map},
                        {"outcome", outcome_name(t.outcome)},
                        {"length", t.length},
                        {"return", t.ret},
@@ -280,12 +327,19 @@ int main(int argc, char** argv) {
       for (const auto& t : results)
         std::printf("%-5d %-10s %6d %9.2f %9.2f %9.3f\n", t.task, outcome_name(t.outcome), t.length,
                     t.ret, t.cost, t.min_clearance);
+      if (maps.size() > 1) {
+        std::printf("\n%-5s %6s %8s %8s %10s %8s %10s\n", "map", "tasks", "SR %", "CR %",
+                    "timeout %", "MMC m", "mean cost");
+        for (const auto& [m, sum] : maps)
+          std::printf("%-5d %6d %8.2f %8.2f %10.2f %8.3f %10.3f\n", m, sum.tasks, sum.sr(),
+                      sum.cr(), sum.tr(), sum.mmc(), sum.cost / sum.tasks);
+      }
       std::printf("\n%s, %s split of %s (%d tasks), %lld training steps:\n", policy_path.c_str(),
                   split_text.c_str(), source.c_str(), n, static_cast<long long>(lp.global_step));
       std::printf(
           "SR %.2f %%  CR %.2f %%  timeout %.2f %%  MMC %.3f m  mean episode cost %.3f  mean "
           "return %.2f\n",
-          sr, cr, tr, mmc_v, cost / N, ret / N);
+          all.sr(), all.cr(), all.tr(), all.mmc(), all.cost / all.tasks, all.ret / all.tasks);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "navenv-eval: error: %s\n", e.what());

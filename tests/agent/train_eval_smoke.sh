@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # End to end: navenv-train (in-process and, when built, with a spawned navenv-server) on a tiny
 # config, the two runs give the same metrics (same seed, same bytes), resume works, and
-# navenv-eval reads the policy and prints the metrics JSON.
+# navenv-eval reads the policy and prints the metrics JSON (with per-map figures).
 # Usage: train_eval_smoke.sh AGENT_BIN_DIR SOURCE_DIR
 set -euo pipefail
 bin=$1
@@ -30,6 +30,22 @@ test "$(wc -l < "$tmp/a/metrics.csv")" -eq 5  # one more iteration appended
 for k in '"tasks":35' '"success_rate"' '"collision_rate"' '"timeout_rate"' '"mmc"' '"mean_episode_cost"' '"per_task"'; do
   grep -q "$k" "$tmp/eval.json" || { echo "eval JSON lacks $k"; cat "$tmp/eval.json"; exit 1; }
 done
+# The per-map figures of a dataset of twelve maps add up to the split's.
+"$bin/navenv-eval" --policy "$tmp/a/policy.json" --dataset "$src/datasets/polamp12.json" --json > "$tmp/eval12.json"
+/usr/bin/python3 - "$tmp/eval12.json" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+pm = j["per_map"]
+assert [m["map"] for m in pm] == list(range(12)), pm
+assert sum(m["tasks"] for m in pm) == j["tasks"] == 240
+for key in ("success_rate", "collision_rate", "timeout_rate", "mean_episode_cost"):
+    total = sum(m[key] * m["tasks"] for m in pm) / j["tasks"]
+    assert abs(total - j[key]) < 1e-9, (key, total, j[key])
+for m in pm:
+    tasks = [t for t in j["per_task"] if t["map"] == m["map"]]
+    assert len(tasks) == m["tasks"]
+    assert sum(t["outcome"] == "success" for t in tasks) == round(m["success_rate"] * m["tasks"] / 100)
+PY
 if [ -x "$bin/navenv-server" ]; then
   # Against a server running val in order (6 envs: tasks wrap unevenly over the envs), navenv-eval
   # gives the same results as in-process, from "tasks" on.
