@@ -7,7 +7,8 @@ pkgs=(build-essential cmake ninja-build pkg-config
       clang-14 libclang-rt-14-dev  # the libFuzzer targets (scripts/fuzz.sh)
       pybind11-dev python3-dev python3-pytest  # the Python package (python/) and its tests
       python3-torch libopenblas0-pthread  # the PyTorch learner, on OpenBLAS rather than the reference BLAS
-      libopenmpi-dev openmpi-bin)  # data-parallel training (mpirun navenv-train)
+      libopenmpi-dev openmpi-bin  # data-parallel training (mpirun navenv-train)
+      chromium)  # only for the test of navenv-render's HTML animation (tests/env/render_html.test.sh)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -59,6 +59,15 @@ foreach(sub protocol agent)
   endif()
 endforeach()
 
+# navenv-render's HTML animation in headless chromium (skipped without it), on a trajectory that
+# navenv-eval writes.
+if(TARGET navenv-eval)
+  add_test(NAME env.render_html
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/env/render_html.test.sh $<TARGET_FILE_DIR:navenv-render>
+                   ${PROJECT_SOURCE_DIR})
+  set_tests_properties(env.render_html PROPERTIES LABELS env TIMEOUT 300 SKIP_RETURN_CODE 77)
+endif()
+
 if(NAVENV_FUZZ)
   add_subdirectory(fuzz)
 endif()

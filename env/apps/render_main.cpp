@@ -1,4 +1,5 @@
-// navenv-render: a task (and trajectories driven on it) as a plain SVG picture.
+// navenv-render: a task (and trajectories driven on it) as a plain SVG picture, or one
+// trajectory as an HTML page that plays it step by step.
 #include <exception>
 #include <filesystem>
 #include <iostream>
@@ -17,11 +18,14 @@
 int main(int argc, char** argv) {
   CLI::App app{
       "navenv-render: draw a task as SVG (obstacles, 0.5 m safety margin, start and goal "
-      "cars, trajectories from navenv-replay, lidar rays of the last pose, legend, scale bar)"};
+      "cars, trajectories from navenv-replay, lidar rays of the last pose, legend, scale bar); "
+      "with -o PAGE.html, a self-contained page that plays one trajectory step by step (car, "
+      "lidar, cost)"};
   std::string dataset_path, split_text = "val", config_path, out;
   int task = 0;
   std::vector<std::string> trajectory_paths, labels;
   navenv::RenderOptions opt;
+  navenv::AnimationOptions anim;
   bool no_lidar = false;
 
   app.add_option("--dataset", dataset_path, "Dataset JSON")->required();
@@ -46,7 +50,13 @@ int main(int argc, char** argv) {
       ->check(navenv::cli::range(1.0, 200.0));
   app.add_option("--title", opt.title, "Title (default: dataset, split, task, map)");
   app.add_flag("--no-lidar", no_lidar, "Do not draw the lidar rays");
-  app.add_option("-o,--output", out, "Output SVG file (written atomically)")->required();
+  app.add_option("--fps", anim.steps_per_second, "HTML page: steps played per second")
+      ->capture_default_str()
+      ->check(navenv::cli::range(0.1, 1000.0));
+  app.add_option("-o,--output", out,
+                 "Output file, written atomically: NAME.svg (a picture) or NAME.html (an animation "
+                 "of one --trajectory)")
+      ->required();
 
   try {
     app.parse(argc, argv);
@@ -54,6 +64,13 @@ int main(int argc, char** argv) {
       throw CLI::ValidationError("--label", "more labels (" + std::to_string(labels.size()) +
                                                 ") than trajectories (" +
                                                 std::to_string(trajectory_paths.size()) + ")");
+    const std::string ext = std::filesystem::path(out).extension().string();
+    if (ext != ".svg" && ext != ".html")
+      throw CLI::ValidationError("--output", out + ": the name must end in .svg or .html");
+    if (ext == ".html" && trajectory_paths.size() != 1)
+      throw CLI::ValidationError("--output", out + ": an HTML animation plays one --trajectory (" +
+                                                 std::to_string(trajectory_paths.size()) +
+                                                 " given)");
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
@@ -77,8 +94,10 @@ int main(int argc, char** argv) {
       trajectories.push_back(navenv::load_trajectory_jsonl(trajectory_paths[i], label));
     }
     const navenv::Scenario sc(std::move(d), cfg);
-    const std::string svg = navenv::render_task_svg(sc, split, task, trajectories, opt);
-    navenv::write_file_atomic(out, svg);
+    const bool html = std::filesystem::path(out).extension() == ".html";
+    navenv::write_file_atomic(
+        out, html ? navenv::render_task_html(sc, split, task, trajectories[0], opt, anim)
+                  : navenv::render_task_svg(sc, split, task, trajectories, opt));
     std::cout << "wrote " << out << " (" << split_text << " task " << task << ", "
               << trajectories.size() << " trajectories)\n";
   } catch (const std::exception& e) {

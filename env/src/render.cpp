@@ -172,10 +172,12 @@ Trajectory parse_trajectory_jsonl(const std::string& text, const std::string& so
     s.v = field(j, "v", where, false);
     s.gamma = field(j, "gamma", where, false);
     t.states.push_back(s);
+    if (j.contains("cost")) t.cost.push_back(field(j, "cost", where, true));
     if (const auto it = j.find("outcome"); it != j.end() && it->is_string())
       t.outcome = it->get<std::string>();
   }
   if (t.states.empty()) throw std::runtime_error(source + ": no trajectory lines");
+  if (t.cost.size() != t.states.size()) t.cost.clear();  // only where every line has one
   return t;
 }
 
@@ -187,8 +189,14 @@ Trajectory load_trajectory_jsonl(const std::string& path, const std::string& lab
   return parse_trajectory_jsonl(ss.str(), path, label);
 }
 
-std::string render_task_svg(const Scenario& sc, Split split, int task,
-                            const std::vector<Trajectory>& trajectories, const RenderOptions& opt) {
+namespace {
+
+// The SVG of render_task_svg. With `animated`, the trajectory is drawn as its path only, without
+// the static cars and lidar, and empty elements for the page's script to move are added
+// (#anim-lidar with one line per ray, #anim-car drawn around the origin); *view gets the transform.
+std::string task_svg(const Scenario& sc, Split split, int task,
+                     const std::vector<Trajectory>& trajectories, const RenderOptions& opt,
+                     bool animated, View* view) {
   const Dataset& d = sc.dataset();
   const std::vector<Task>& tasks = d.tasks(split);
   if (task < 0 || task >= static_cast<int>(tasks.size()))
@@ -251,11 +259,23 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   const double height =
       title_h + std::max(plot_h, 24.0 * static_cast<double>(n_legend) + 20) + scale_h;
 
+  if (view) *view = v;
+
   std::ostringstream o;
-  o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  if (!animated) o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
   o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << num(width) << "\" height=\""
     << num(height) << "\" viewBox=\"0 0 " << num(width) << " " << num(height)
-    << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
+    << "\" font-family=\"sans-serif\" font-size=\"12\"";
+  if (animated) {
+    char buf[256];
+    std::snprintf(
+        buf, sizeof buf,
+        " data-xmin=\"%.17g\" data-ymax=\"%.17g\" data-scale=\"%.17g\" data-left=\"%.17g\" "
+        "data-top=\"%.17g\"",
+        v.xmin, v.ymax, v.scale, v.left, v.top);
+    o << buf;
+  }
+  o << ">\n";
   o << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
   const std::string title = opt.title.empty()
                                 ? d.name + " - " + split_name(split) + " task " +
@@ -310,7 +330,7 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
     const char* colour = kPalette[i % kPalette.size()];
     o << "<g id=\"trajectory-" << i << "\" class=\"trajectory\" data-label=\""
       << xml_escape(t.label) << "\" data-steps=\"" << t.states.size() << "\">\n";
-    for (std::size_t k = 0; k < t.states.size(); ++k) {
+    for (std::size_t k = 0; k < t.states.size() && !animated; ++k) {
       const bool last = k + 1 == t.states.size();
       if (k % static_cast<std::size_t>(every) != 0 && !last) continue;
       car(o, v, vc, t.states[k], last ? "car traj-car last" : "car traj-car",
@@ -325,8 +345,34 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
     o << "\"/>\n</g>\n";
   }
 
+  if (animated) {
+    // Moved by the page's script: the rays first, so the car is drawn over them. The car in a
+    // colour of its own (not the path's), opaque, so that it can be told apart on a screenshot.
+    const char* colour = kPalette[0];
+    constexpr const char* kCarColour = "#9467bd";
+    o << "<g id=\"anim-lidar\" stroke=\"" << colour
+      << "\" stroke-opacity=\"0.45\" stroke-width=\"1\"" << (opt.lidar ? "" : " display=\"none\"")
+      << ">\n";
+    for (int k = 0; k < cfg.lidar.n_rays; ++k) o << "<line class=\"ray\"/>\n";
+    o << "</g>\n";
+    // The car around the origin, forward along +x; the script translates and rotates it.
+    o << "<g id=\"anim-car\"><rect x=\"" << num(-v.len(0.5 * vc.length)) << "\" y=\""
+      << num(-v.len(0.5 * vc.width)) << "\" width=\"" << num(v.len(vc.length)) << "\" height=\""
+      << num(v.len(vc.width)) << "\" fill=\"" << kCarColour
+      << "\" stroke=\"#212121\" stroke-width=\"1\"/>";
+    const double arm = std::min(0.8, 0.3 * vc.length), half = 0.3 * vc.width;
+    const double tip = vc.length / 2 - 0.15;
+    const auto at = [&](double fwd, double left) {
+      return num(v.len(fwd)) + "," + num(-v.len(left));
+    };
+    o << "<polyline points=\"" << at(tip - arm, half) << " " << at(tip, 0) << " "
+      << at(tip - arm, -half) << "\" fill=\"none\" stroke=\"#212121\" stroke-width=\"1.5\"/>";
+    o << "<circle cx=\"" << num(-v.len(vc.centre_offset()))
+      << "\" cy=\"0\" r=\"2\" fill=\"#212121\"/></g>\n";
+  }
+
   // Lidar of each trajectory's last pose, or of the start when there is none.
-  if (opt.lidar) {
+  if (opt.lidar && !animated) {
     if (trajectories.empty()) {
       lidar(o, v, sc, tk.map, tk.start, kStartColour, 0);
     } else {
@@ -380,7 +426,7 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   if (opt.lidar)
     entry(stroke(std::string("stroke=\"") + (trajectories.empty() ? kStartColour : kPalette[0]) +
                  "\" stroke-opacity=\"0.45\""),
-          std::to_string(cfg.lidar.n_rays) + " lidar rays, last pose");
+          std::to_string(cfg.lidar.n_rays) + (animated ? " lidar rays" : " lidar rays, last pose"));
   o << "</g>\n";
 
   // Metre scale bar under the plot.
@@ -399,6 +445,140 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
     << "<text x=\"" << num(bx + v.len(bar_m) + 8) << "\" y=\"" << num(by + 4)
     << "\" stroke=\"none\" fill=\"#212121\">" << bar_text << "</text>\n</g>\n";
   o << "</svg>\n";
+  return o.str();
+}
+
+}  // namespace
+
+std::string render_task_svg(const Scenario& sc, Split split, int task,
+                            const std::vector<Trajectory>& trajectories, const RenderOptions& opt) {
+  return task_svg(sc, split, task, trajectories, opt, false, nullptr);
+}
+
+namespace {
+
+// The page's script: shows frame k (car transform, ray end points, panel), plays at a fixed rate.
+constexpr const char* kPlayerScript = R"JS(
+(function () {
+  const body = document.body;
+  window.addEventListener('error', function (e) { body.dataset.error = String(e.message); });
+  const F = JSON.parse(document.getElementById('frames').textContent);
+  const n = F.x.length, rays = document.querySelectorAll('#anim-lidar line');
+  const car = document.getElementById('anim-car'), slider = document.getElementById('step');
+  const button = document.getElementById('play'), panel = document.getElementById('panel');
+  const fmt = function (v, d) { return v === null ? '-' : v.toFixed(d); };
+  slider.max = String(n - 1);
+  body.dataset.steps = String(n - 1);
+  let k = 0, timer = null;
+  function show(i) {
+    k = Math.max(0, Math.min(n - 1, i));
+    car.setAttribute('transform', 'translate(' + F.x[k] + ' ' + F.y[k] + ') rotate(' + F.deg[k] + ')');
+    const r = F.rays[k];
+    for (let j = 0; j < rays.length; ++j) {
+      rays[j].setAttribute('x1', F.x[k]); rays[j].setAttribute('y1', F.y[k]);
+      rays[j].setAttribute('x2', r[2 * j]); rays[j].setAttribute('y2', r[2 * j + 1]);
+    }
+    slider.value = String(k);
+    panel.textContent = 'step ' + k + ' / ' + (n - 1) + '   v ' + fmt(F.v[k], 2) + ' m/s   cost ' +
+        fmt(F.cost[k], 3) + '   summed cost ' + fmt(F.sum_cost[k], 2) + '   min clearance ' +
+        fmt(F.clearance[k], 2) + ' m' + (k === n - 1 && F.outcome ? '   ' + F.outcome : '');
+    body.dataset.step = String(k);
+    if (k === n - 1) { body.dataset.done = '1'; pause(); }
+  }
+  function pause() { if (timer !== null) { clearInterval(timer); timer = null; } button.textContent = 'play'; }
+  function play() {
+    if (k === n - 1) show(0);
+    pause();
+    button.textContent = 'pause';
+    timer = setInterval(function () { show(k + 1); }, 1000 / F.steps_per_second);
+  }
+  button.addEventListener('click', function () { if (timer === null) play(); else pause(); });
+  slider.addEventListener('input', function () { pause(); show(Number(slider.value)); });
+  document.addEventListener('keydown', function (e) {
+    if (e.key === 'ArrowRight') { pause(); show(k + 1); }
+    if (e.key === 'ArrowLeft') { pause(); show(k - 1); }
+    if (e.key === ' ') { e.preventDefault(); if (timer === null) play(); else pause(); }
+  });
+  const m = /step=(\d+)/.exec(location.hash);
+  if (m) show(Number(m[1])); else { show(0); play(); }
+})();
+)JS";
+
+// Rounds to the hundredth of a pixel (the SVG's own precision), to keep the page small.
+double px2(double v) { return std::round(v * 100.0) / 100.0; }
+
+}  // namespace
+
+std::string render_task_html(const Scenario& sc, Split split, int task,
+                             const Trajectory& trajectory, const RenderOptions& opt,
+                             const AnimationOptions& anim) {
+  if (!(anim.steps_per_second > 0) || !std::isfinite(anim.steps_per_second))
+    throw std::invalid_argument("steps per second must be positive and finite");
+  View v;
+  const std::string svg = task_svg(sc, split, task, {trajectory}, opt, true, &v);
+  const Task& tk = sc.dataset().tasks(split)[static_cast<std::size_t>(task)];
+  const EnvConfig& cfg = sc.config();
+  const int n_rays = cfg.lidar.n_rays;
+  std::vector<float> ranges(static_cast<std::size_t>(n_rays));
+  std::vector<int> scratch(static_cast<std::size_t>(std::max(1, sc.max_obstacles())));
+
+  nlohmann::json f;
+  f["steps_per_second"] = anim.steps_per_second;
+  f["outcome"] = trajectory.outcome;
+  nlohmann::json xs = nlohmann::json::array(), ys = xs, deg = xs, rays = xs, vs = xs, cost = xs,
+                 sum_cost = xs, clearance = xs;
+  double summed = 0;
+  for (std::size_t k = 0; k < trajectory.states.size(); ++k) {
+    const CarState& s = trajectory.states[k];
+    const BodyPose b = body_pose(cfg.vehicle, s);
+    xs.push_back(px2(v.px(b.cx)));
+    ys.push_back(px2(v.py(b.cy)));
+    deg.push_back(px2(-b.theta * 180.0 / kPi));
+    const double min_clearance = sc.cast_lidar(tk.map, b, ranges.data(), scratch.data());
+    nlohmann::json ends = nlohmann::json::array();
+    for (int j = 0; j < n_rays; ++j) {
+      const double a = b.theta + 2.0 * kPi * j / n_rays, r = ranges[static_cast<std::size_t>(j)];
+      ends.push_back(px2(v.px(b.cx + r * std::cos(a))));
+      ends.push_back(px2(v.py(b.cy + r * std::sin(a))));
+    }
+    rays.push_back(std::move(ends));
+    vs.push_back(s.v);
+    clearance.push_back(min_clearance);
+    if (trajectory.cost.empty()) {
+      cost.push_back(nullptr);
+      sum_cost.push_back(nullptr);
+    } else {
+      // The first line is the reset (its cost is 0); each later line's cost is its step's.
+      summed += trajectory.cost[k];
+      cost.push_back(trajectory.cost[k]);
+      sum_cost.push_back(summed);
+    }
+  }
+  f["x"] = std::move(xs);
+  f["y"] = std::move(ys);
+  f["deg"] = std::move(deg);
+  f["rays"] = std::move(rays);
+  f["v"] = std::move(vs);
+  f["cost"] = std::move(cost);
+  f["sum_cost"] = std::move(sum_cost);
+  f["clearance"] = std::move(clearance);
+  // Inside <script>, "</" would end the element: JSON allows "<" escaped as \u003c.
+  std::string data;
+  for (const char c : f.dump()) data += c == '<' ? std::string("\\u003c") : std::string(1, c);
+
+  const std::string title = opt.title.empty() ? sc.dataset().name + " - " + split_name(split) +
+                                                    " task " + std::to_string(task)
+                                              : opt.title;
+  std::ostringstream o;
+  o << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>"
+    << xml_escape(title) << "</title>\n<style>\nbody { font-family: sans-serif; margin: 8px; }\n"
+    << "#controls { display: flex; gap: 12px; align-items: center; margin: 4px 0 8px; }\n"
+    << "#step { width: 420px; }\n#panel { font-family: monospace; white-space: pre; }\n"
+    << "</style>\n</head>\n<body>\n<div id=\"controls\"><button id=\"play\">play</button>"
+    << "<input id=\"step\" type=\"range\" min=\"0\" max=\"0\" value=\"0\">"
+    << "<span id=\"panel\"></span></div>\n"
+    << svg << "<script id=\"frames\" type=\"application/json\">" << data << "</script>\n"
+    << "<script>" << kPlayerScript << "</script>\n</body>\n</html>\n";
   return o.str();
 }
 

@@ -187,7 +187,7 @@ TEST_CASE("bad render input gives clear errors") {
       render_task_svg(sc, Split::train, 1, {}),
       Catch::Contains("task 1 out of range: split train of dataset render-scene has 1 tasks"));
   CHECK_THROWS_AS(render_task_svg(sc, Split::val, -1, {}), std::out_of_range);
-  CHECK_THROWS_AS(render_task_svg(sc, Split::train, 0, {Trajectory{"empty", {}, ""}}),
+  CHECK_THROWS_AS(render_task_svg(sc, Split::train, 0, {Trajectory{"empty", {}, "", {}}}),
                   std::invalid_argument);
 
   CHECK_THROWS_WITH(
@@ -203,4 +203,50 @@ TEST_CASE("bad render input gives clear errors") {
                     Catch::Contains("run.jsonl: no trajectory lines"));
   CHECK_THROWS_WITH(load_trajectory_jsonl("/nonexistent/run.jsonl"),
                     Catch::Contains("/nonexistent/run.jsonl: cannot open trajectory"));
+}
+
+TEST_CASE("the HTML animation: one frame per state, rays cast from the scenario, costs summed") {
+  const Scenario sc = make_scenario();
+  std::string lines;
+  for (int k = 0; k < 5; ++k)
+    lines += "{\"step\":" + std::to_string(k) + ",\"x\":" + std::to_string(10 + 0.5 * k) +
+             ",\"y\":10,\"theta\":0,\"v\":2,\"gamma\":0,\"cost\":" + std::to_string(0.25 * k) +
+             (k == 4 ? ",\"outcome\":\"timeout\"}\n" : "}\n");
+  const Trajectory t = parse_trajectory_jsonl(lines, "run.jsonl", "</script>");
+  REQUIRE(t.cost == std::vector<double>{0, 0.25, 0.5, 0.75, 1.0});
+  const std::string page = render_task_html(sc, Split::train, 0, t);
+  CHECK_THAT(page, Catch::StartsWith("<!DOCTYPE html>") && Catch::EndsWith("</html>\n"));
+  // Self-contained: no URL is fetched.
+  CHECK(page.find("src=") == std::string::npos);
+  CHECK(page.find("href=") == std::string::npos);
+  // The label is escaped in the SVG; in the frames JSON "<" never appears.
+  CHECK(count(page, "</script>") == 2);
+  CHECK(count(group(page, "anim-lidar"), "<line") ==
+        static_cast<std::size_t>(sc.config().lidar.n_rays));
+  CHECK(page.find("id=\"anim-car\"") != std::string::npos);
+  CHECK(page.find("class=\"car traj-car") == std::string::npos);  // no static cars along the path
+
+  const std::size_t start = page.find("<script id=\"frames\" type=\"application/json\">");
+  REQUIRE(start != std::string::npos);
+  const std::size_t from = page.find('>', start) + 1;
+  const auto f = nlohmann::json::parse(page.substr(from, page.find("</script>", from) - from));
+  REQUIRE(f.at("x").size() == 5);
+  CHECK(f.at("rays").at(0).size() == static_cast<std::size_t>(2 * sc.config().lidar.n_rays));
+  CHECK(f.at("sum_cost").at(4).get<double>() == Approx(2.5));
+  CHECK(f.at("outcome") == "timeout");
+  // Step 0: body centre 1.25 m ahead of (10, 10); the obstacle's face at x 20 is 8.75 m away, so
+  // the forward ray (ray 0) ends at x 20 and the clearance is 8.75 m less half the car's length.
+  const double scale = f.at("x").at(1).get<double>() - f.at("x").at(0).get<double>();
+  CHECK(scale == Approx(0.5 * 16).margin(0.02));
+  CHECK(f.at("rays").at(0).at(0).get<double>() - f.at("x").at(0).get<double>() ==
+        Approx(8.75 * 16).margin(0.02));
+
+  // Without costs in every line the panel shows none; speeds must be positive.
+  const Trajectory no_cost = parse_trajectory_jsonl(straight_run(10, 3), "b", "b");
+  CHECK(no_cost.cost.empty());
+  CHECK(render_task_html(sc, Split::train, 0, no_cost).find("\"cost\":[null,null,null]") !=
+        std::string::npos);
+  CHECK_THROWS_AS(render_task_html(sc, Split::train, 0, t, {}, AnimationOptions{0}),
+                  std::invalid_argument);
+  CHECK_THROWS_AS(render_task_html(sc, Split::train, 3, t), std::out_of_range);
 }

@@ -47,4 +47,19 @@ TEST_CASE("navenv-render draws a task with trajectories from JSON lines") {
   CHECK(run("navenv-render --dataset " + ds + " --split test -o " + tmp / "b.svg").code == 2);
   CHECK(run("navenv-render --dataset " + ds + " --label a -o " + tmp / "b.svg").code == 2);
   CHECK(run("navenv-render --help").code == 0);
+
+  // The HTML animation plays one trajectory; other output names are refused.
+  const Run page = run("navenv-render --dataset " + ds + " --split val --task 3 --trajectory " +
+                       tmp / "run.jsonl" + " -o " + tmp / "out.html");
+  INFO(page.out);
+  REQUIRE(page.code == 0);
+  CHECK_THAT(read_file(tmp / "out.html"), Catch::StartsWith("<!DOCTYPE html>"));
+  const Run two = run("navenv-render --dataset " + ds + " --trajectory " + tmp / "run.jsonl" +
+                      " --trajectory " + tmp / "run.jsonl" + " -o " + tmp / "two.html");
+  CHECK(two.code == 2);
+  CHECK_THAT(two.out, Catch::Contains("an HTML animation plays one --trajectory (2 given)"));
+  CHECK_FALSE(fs::exists(tmp / "two.html"));
+  const Run png = run("navenv-render --dataset " + ds + " -o " + tmp / "out.png");
+  CHECK(png.code == 2);
+  CHECK_THAT(png.out, Catch::Contains("the name must end in .svg or .html"));
 }

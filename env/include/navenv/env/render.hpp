@@ -2,7 +2,7 @@
 /// @file render.hpp
 /// Plain-SVG pictures of a task, like Fig. 1 of the paper: obstacles with their safety margin,
 /// start and goal cars, trajectories with the car drawn along them, lidar rays, legend and a
-/// metre scale bar.
+/// metre scale bar. And a self-contained HTML page that plays one trajectory step by step.
 
 #include <string>
 #include <vector>
@@ -17,6 +17,9 @@ struct Trajectory {
   std::string label;
   std::vector<CarState> states;
   std::string outcome;  ///< the "outcome" of the last line that has one (navenv-replay), or empty
+  /// The step's safety cost per state, when every line has a "cost" (navenv-replay and
+  /// navenv-eval --trajectories write it); empty otherwise.
+  std::vector<double> cost;
 };
 
 /// Reads the JSON lines `navenv-replay` prints (one object per line with at least x, y and
@@ -43,5 +46,22 @@ struct RenderOptions {
 std::string render_task_svg(const Scenario& sc, Split split, int task,
                             const std::vector<Trajectory>& trajectories,
                             const RenderOptions& opt = {});
+
+struct AnimationOptions {
+  double steps_per_second = 20;  ///< playback speed
+};
+
+/// A self-contained HTML page (no network, no external file) that plays `trajectory` on task
+/// `task`: the drawing of render_task_svg with the trajectory's path, and over it the car, its
+/// lidar rays (cast from the scenario at every step) and a panel with the step, speed, the
+/// step's cost and the summed cost. Play/pause, a step slider, arrow keys; `#step=N` in the URL
+/// opens the page paused at step N. The page marks its state on <body>: data-step (shown step),
+/// data-steps (last step), data-done="1" once playback reached the last step, data-error on a
+/// script error. The plot's transform is on the <svg> (data-xmin, data-ymax, data-scale,
+/// data-left, data-top: px = left + (x - xmin) scale, py = top + (ymax - y) scale).
+/// Throws as render_task_svg.
+std::string render_task_html(const Scenario& sc, Split split, int task,
+                             const Trajectory& trajectory, const RenderOptions& opt = {},
+                             const AnimationOptions& anim = {});
 
 }  // namespace navenv
