@@ -12,6 +12,7 @@ add_library(navenv_agent
   src/helper_thread.cpp
   src/checkpoint.cpp
   src/metrics.cpp
+  src/collective.cpp
 )
 add_library(navenv::agent ALIAS navenv_agent)
 target_include_directories(navenv_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -42,6 +43,19 @@ foreach(tool train eval)
   target_link_libraries(navenv-${tool} PRIVATE navenv::agent navenv_agent_env_stepper CLI11::CLI11 navenv::options)
 endforeach()
 target_link_libraries(navenv-train PRIVATE navenv::util)
+
+# Data-parallel training under mpirun (Open MPI, found by FindMPI): the Collective of
+# collective.hpp on MPI_COMM_WORLD, linked into navenv-train only; the learner never sees MPI.
+find_package(MPI COMPONENTS CXX)
+if(MPI_CXX_FOUND)
+  add_library(navenv_agent_mpi STATIC src/mpi_collective.cpp)
+  target_include_directories(navenv_agent_mpi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(navenv_agent_mpi PUBLIC navenv::agent MPI::MPI_CXX PRIVATE navenv::options)
+  target_link_libraries(navenv-train PRIVATE navenv_agent_mpi)
+  target_compile_definitions(navenv-train PRIVATE NAVENV_HAVE_MPI=1)
+else()
+  message(STATUS "navenv: MPI not found; navenv-train runs single-process only (libopenmpi-dev)")
+endif()
 if(TARGET navenv-server)
   add_dependencies(navenv-train navenv-server)
 endif()

@@ -1,7 +1,8 @@
 // navenv-train: the learner process. PPO / Lagrangian PPO on navenv, with the envs in a
 // navenv-server (spawned as a child, or attached by name; group double buffering) or in this
 // process (sequential baseline). Writes runs/X/{config.json, metrics.csv, checkpoint.json,
-// checkpoints/, policy.json}.
+// checkpoints/, policy.json}. Under mpirun, each of R ranks drives its own envs and they train
+// one policy (agent/include/navenv/agent/collective.hpp); rank 0 writes the run folder.
 #include <signal.h>
 #include <unistd.h>
 
@@ -9,6 +10,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -35,6 +37,9 @@
 #include "navenv/protocol/segment.hpp"
 #endif
 #include "navenv/util/cli.hpp"
+#ifdef NAVENV_HAVE_MPI
+#include "mpi_collective.hpp"
+#endif
 
 namespace fs = std::filesystem;
 using namespace navenv;
@@ -82,7 +87,48 @@ struct EpisodeStats {
   double pct(long n) const {
     return episodes ? 100.0 * static_cast<double>(n) / static_cast<double>(episodes) : std::nan("");
   }
+  /// The episodes of all ranks; `stop` becomes true on every rank if it was on any.
+  void merge(Collective& comm, bool& stop) {
+    if (comm.size() == 1) return;
+    double v[] = {static_cast<double>(episodes),
+                  static_cast<double>(success),
+                  static_cast<double>(collision),
+                  static_cast<double>(timeout),
+                  ret,
+                  cost,
+                  length,
+                  min_clearance,
+                  stop ? 1.0 : 0.0};
+    comm.sum(v, std::size(v));
+    episodes = std::lround(v[0]);
+    success = std::lround(v[1]);
+    collision = std::lround(v[2]);
+    timeout = std::lround(v[3]);
+    ret = v[4];
+    cost = v[5];
+    length = v[6];
+    min_clearance = v[7];
+    stop = v[8] > 0;
+  }
 };
+
+/// The ranks' parameters differ (checked at every checkpoint); nothing is saved.
+struct RanksDiverged : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Where this process runs, for names that must not collide between ranks or machines.
+std::string host_name() {
+  char h[256] = {};
+  if (::gethostname(h, sizeof h - 1) != 0) return "host";
+  std::string s;
+  for (char ch : std::string(h)) {  // server names allow letters, digits, '.', '_', '-'
+    const bool ok = std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' ||
+                    ch == '-';
+    s += ok ? ch : '_';
+  }
+  return s.empty() ? "host" : s.substr(0, 64);
+}
 
 struct Options {
   std::string config, server, dataset, out, resume, server_bin;
@@ -213,59 +259,99 @@ std::unique_ptr<apps::EnvStepper> connect_child(ChildProcess& child, const std::
   }
 }
 
-void open_in_process(const Options& o, const Configs& c, EnvSource& s) {
+void open_in_process(const Options& o, const Configs& c, const Collective& comm, EnvSource& s) {
   if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --in-process");
   s.scenario = std::make_unique<Scenario>(load_dataset(o.dataset, c.env.vehicle), c.env);
   const AgentConfig& cfg = c.agent;
   s.stepper = std::make_unique<apps::InProcessStepper>(
-      *s.scenario, VecEnvConfig{cfg.num_envs, Split::train, TaskOrder::random, cfg.seed},
+      *s.scenario,
+      VecEnvConfig{cfg.num_envs, Split::train, TaskOrder::random,
+                   rank_seed(cfg.seed, comm.rank())},
       cfg.groups);
 }
 
-void attach_server(const Options& o, EnvSource& s) {
-  s.stepper = apps::connect_server(o.server, 10.0);
+/// --server NAME; with several ranks each needs its own server: "{rank}" in NAME is the rank.
+std::string server_name_of(const std::string& given, const Collective& comm) {
+  const std::string key = "{rank}";
+  const auto at = given.find(key);
+  if (at == std::string::npos) {
+    if (comm.size() > 1)
+      throw std::runtime_error("--server " + given + ": the " + std::to_string(comm.size()) +
+                               " ranks need a server each; put {rank} in the name (--server " +
+                               given + "-{rank} attaches rank r to " + given + "-r)");
+    return given;
+  }
+  std::string name = given;
+  name.replace(at, key.size(), std::to_string(comm.rank()));
+  return name;
+}
+
+void attach_server(const Options& o, const Collective& comm, EnvSource& s) {
+  const std::string name = server_name_of(o.server, comm);
+  s.stepper = apps::connect_server(name, 10.0);
   // Training on the held-out split would go unnoticed until the results look too good.
   const std::string split = s.stepper->spec().at("split").get<std::string>();
   if (split != "train")
-    throw std::runtime_error("server '" + o.server + "' serves the " + split +
+    throw std::runtime_error("server '" + name + "' serves the " + split +
                              " split; training draws from train (start it with --split train)");
 }
 
-void spawn_server(const Options& o, const AgentConfig& cfg, const fs::path& out, EnvSource& s) {
+/// Rank 0's server files (env_config.json it reads, server.log) are in the run folder; another
+/// rank's, possibly on another machine, in a folder of its own under TMPDIR.
+fs::path rank_files_dir(const fs::path& out, const Collective& comm) {
+  if (comm.rank() == 0) return out;
+  const char* tmp = std::getenv("TMPDIR");
+  return fs::path(tmp && *tmp ? tmp : "/tmp") /
+         ("navenv-train-" + host_name() + "-" + std::to_string(::getpid()) + "-r" +
+          std::to_string(comm.rank()));
+}
+
+void spawn_server(const Options& o, const Configs& c, const fs::path& files,
+                  const Collective& comm, EnvSource& s) {
   if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --spawn-server");
+  const AgentConfig& cfg = c.agent;
   const std::string bin = find_server_binary(o.server_bin);
-  const std::string name = "train-" + std::to_string(::getpid());
+  // Unique across the machines and ranks of a job: host, pid and rank.
+  const std::string name = comm.size() == 1 ? "train-" + std::to_string(::getpid())
+                                            : "train-" + host_name() + "-" +
+                                                  std::to_string(::getpid()) + "-r" +
+                                                  std::to_string(comm.rank());
+  if (comm.rank() != 0) {
+    fs::create_directories(files);
+    write_json_atomic(to_json(c.env), (files / "env_config.json").string());
+  }
   std::vector<std::string> args{"--name",     name,
                                 "--dataset",  o.dataset,
                                 "--split",    "train",
                                 "--num-envs", std::to_string(cfg.num_envs),
                                 "--groups",   std::to_string(cfg.groups),
-                                "--seed",     std::to_string(cfg.seed),
-                                "--config",   (out / "env_config.json").string()};
+                                "--seed",     std::to_string(rank_seed(cfg.seed, comm.rank())),
+                                "--config",   (files / "env_config.json").string()};
   if (o.cpu >= 0) {
     const int ncpu = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
     args.insert(args.end(), {"--cpu", std::to_string((o.cpu + 1) % ncpu)});
   }
   SpawnOptions so;
-  so.log_file = (out / "server.log").string();
+  so.log_file = (files / "server.log").string();
   so.own_process_group = true;  // the terminal's Ctrl-C reaches only us; we stop the server
   s.server = ChildProcess::spawn(bin, args, so);
   s.server_name = name;
-  s.stepper = connect_child(s.server, name, out / "server.log");
+  s.stepper = connect_child(s.server, name, files / "server.log");
 }
 
 /// The envs by mode: --in-process, --server NAME, or a spawned server (the default when built
 /// with the protocol); they must match the config's num_envs and groups.
-EnvSource open_envs(const Options& o, const Configs& c, const fs::path& out) {
+EnvSource open_envs(const Options& o, const Configs& c, const fs::path& files,
+                    const Collective& comm) {
   EnvSource s;
   s.mode = o.in_process ? "in-process" : !o.server.empty() ? "server" : "spawn-server";
   if (s.mode == "spawn-server" && !apps::have_protocol() && !o.spawn) s.mode = "in-process";
   if (s.mode == "in-process")
-    open_in_process(o, c, s);
+    open_in_process(o, c, comm, s);
   else if (s.mode == "server")
-    attach_server(o, s);
+    attach_server(o, comm, s);
   else
-    spawn_server(o, c.agent, out, s);
+    spawn_server(o, c, files, comm, s);
   const apps::EnvStepper& b = *s.stepper;
   if (b.num_envs() != c.agent.num_envs || b.num_groups() != c.agent.groups)
     throw std::runtime_error(b.describe() + ": serves " + std::to_string(b.num_envs()) +
@@ -279,8 +365,9 @@ EnvSource open_envs(const Options& o, const Configs& c, const fs::path& out) {
 
 /// config.json: the resolved configs, the stepper and the command line.
 void write_resolved_config(const fs::path& out, const Configs& c, const Options& o,
-                           const EnvSource& envs, int argc, char** argv) {
+                           const EnvSource& envs, int world_size, int argc, char** argv) {
   nlohmann::json resolved = {{"agent", to_json(c.agent)},
+                             {"world_size", world_size},
                              {"env", to_json(c.env)},
                              {"dataset", o.dataset},
                              {"backend", envs.mode},
@@ -332,9 +419,24 @@ void install_stop_handlers() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-std::int64_t total_iterations(const AgentConfig& cfg) {
-  const std::int64_t batch = cfg.batch_size();
+/// Iterations until total_steps, which counts the steps of all ranks.
+std::int64_t total_iterations(const AgentConfig& cfg, int world_size) {
+  const std::int64_t batch = cfg.batch_size() * world_size;
   return (cfg.total_steps + batch - 1) / batch;
+}
+
+/// The ranks must hold the same learned state; names those that differ from rank 0.
+void check_ranks_agree(const Learner& learner) {
+  Collective& comm = learner.collective();
+  const std::vector<std::uint64_t> sums = comm.allgather(learner.state_checksum());
+  std::string differ;
+  for (std::size_t r = 1; r < sums.size(); ++r)
+    if (sums[r] != sums[0]) differ += (differ.empty() ? "" : ", ") + std::to_string(r);
+  if (differ.empty()) return;
+  throw RanksDiverged("iteration " + std::to_string(learner.iteration()) +
+                      ": the learned state of rank(s) " + differ +
+                      " differs from rank 0's (state checksums); the ranks no longer train one "
+                      "policy, nothing saved");
 }
 
 /// One rollout through the group pipeline and the bootstrap values; false if a signal stopped
@@ -343,6 +445,8 @@ std::int64_t total_iterations(const AgentConfig& cfg) {
 /// actions of another.
 bool rollout(Learner& learner, apps::EnvStepper& stepper, int steps, EpisodeStats& ep,
              std::vector<int>& steps_done) {
+  // Ranks finish their rollouts together; a signal stops them after the next update instead.
+  const bool interruptible = learner.collective().size() == 1;
   const int G = stepper.num_groups();
   std::fill(steps_done.begin(), steps_done.end(), 0);
   for (int g = 0; g < G; ++g) {
@@ -357,12 +461,12 @@ bool rollout(Learner& learner, apps::EnvStepper& stepper, int steps, EpisodeStat
                    io.out.truncated, io.out.final_obs);
     ep.add(io);
     if (++steps_done[static_cast<std::size_t>(g)] < steps &&
-        !g_stop.load(std::memory_order_relaxed)) {
+        !(interruptible && g_stop.load(std::memory_order_relaxed))) {
       learner.act(io.first, io.count, io.out.obs, io.actions);
       stepper.submit_step(g);
     }
   }
-  if (g_stop.load()) return false;
+  if (interruptible && g_stop.load()) return false;
   for (int g = 0; g < G; ++g) {
     const auto& io = stepper.group(g);
     learner.bootstrap(io.first, io.count, io.out.obs);
@@ -373,6 +477,13 @@ bool rollout(Learner& learner, apps::EnvStepper& stepper, int steps, EpisodeStat
 MetricsRow metrics_row(const Learner& learner, std::int64_t batch, const EpisodeStats& ep,
                        const UpdateStats& us, double rollout_s, double iter_s, double wall) {
   MetricsRow r;
+  // Every rank's steps/s this iteration (its own batch over its own iteration time).
+  const double mine = static_cast<double>(batch) / iter_s;
+  const std::vector<double> ranks = learner.collective().allgather(&mine, 1);
+  r.world_size = learner.collective().size();
+  r.rank_steps_per_s_min = *std::min_element(ranks.begin(), ranks.end());
+  r.rank_steps_per_s_max = *std::max_element(ranks.begin(), ranks.end());
+  batch *= r.world_size;  // the global batch
   r.iteration = learner.iteration();
   r.env_steps = learner.global_step();
   r.wall_time_s = wall;
@@ -405,11 +516,14 @@ MetricsRow metrics_row(const Learner& learner, std::int64_t batch, const Episode
 /// One iteration: rollout, update and its metrics; none if a signal stopped the rollout.
 std::optional<MetricsRow> iterate(Learner& learner, apps::EnvStepper& stepper,
                                   const AgentConfig& cfg, Clock::time_point t_start,
-                                  std::vector<int>& steps_done) {
+                                  std::vector<int>& steps_done, bool& stop) {
   const auto t_iter = Clock::now();
   EpisodeStats ep;
   if (!rollout(learner, stepper, cfg.rollout_steps, ep, steps_done)) return std::nullopt;
   const double rollout_s = seconds_since(t_iter);
+  // The multiplier and the metrics see the episodes of all ranks.
+  stop = g_stop.load();
+  ep.merge(learner.collective(), stop);
   std::optional<double> jc;
   if (ep.episodes > 0) jc = ep.mean(ep.cost);
   const UpdateStats us = learner.update(jc);
@@ -417,13 +531,14 @@ std::optional<MetricsRow> iterate(Learner& learner, apps::EnvStepper& stepper,
   return metrics_row(learner, cfg.batch_size(), ep, us, rollout_s, iter_s, seconds_since(t_start));
 }
 
-void print_start(const AgentConfig& cfg, const apps::EnvStepper& stepper, const Options& o) {
+void print_start(const AgentConfig& cfg, const apps::EnvStepper& stepper, const Options& o,
+                 int world_size) {
   std::printf("navenv-train: %s, %s, %s on %s; %lld iterations of %lld steps (seed %llu) -> %s\n",
               cfg.uses_cost() ? "LPPO" : "PPO", cfg.lagrangian.c_str(), stepper.describe().c_str(),
               o.dataset.empty() ? "(server's dataset)" : o.dataset.c_str(),
-              static_cast<long long>(total_iterations(cfg)),
-              static_cast<long long>(cfg.batch_size()), static_cast<unsigned long long>(cfg.seed),
-              o.out.c_str());
+              static_cast<long long>(total_iterations(cfg, world_size)),
+              static_cast<long long>(cfg.batch_size() * world_size),
+              static_cast<unsigned long long>(cfg.seed), o.out.c_str());
   std::fflush(stdout);
 }
 
@@ -440,50 +555,109 @@ void print_progress(const MetricsRow& r, std::int64_t iters_total) {
 
 /// Iterates until total_steps, writing a metrics row and the checkpoints after each update;
 /// true if a signal stopped it.
+/// Only rank 0 writes (csv is not open on the others).
 bool train(Learner& learner, apps::EnvStepper& stepper, const AgentConfig& cfg,
            const Checkpoints& checkpoints, std::ofstream& csv, bool quiet,
            Clock::time_point t_start) {
   std::vector<int> steps_done(static_cast<std::size_t>(stepper.num_groups()), 0);
+  const Collective& comm = learner.collective();
   while (learner.global_step() < cfg.total_steps) {
-    const std::optional<MetricsRow> row = iterate(learner, stepper, cfg, t_start, steps_done);
+    bool stop = false;
+    const std::optional<MetricsRow> row =
+        iterate(learner, stepper, cfg, t_start, steps_done, stop);
     if (!row) return true;
-    csv << metrics_csv_row(*row) << '\n';
-    csv.flush();
-    if (!quiet) print_progress(*row, total_iterations(cfg));
-    checkpoints.save(learner, false);
-    if (g_stop.load()) return true;
+    if (comm.size() > 1) check_ranks_agree(learner);
+    if (comm.rank() == 0) {
+      csv << metrics_csv_row(*row) << '\n';
+      csv.flush();
+      if (!quiet) print_progress(*row, total_iterations(cfg, comm.size()));
+      checkpoints.save(learner, false);
+    }
+    if (stop || (comm.size() == 1 && g_stop.load())) return true;
   }
   return false;
 }
 
-int run(const Options& o, int argc, char** argv) {
+#ifdef NAVENV_HAVE_MPI
+/// Rank 0's allreduce times, one line per network size (docs/scaling.md reads them).
+void print_allreduce_timings(const Collective& comm) {
+  const auto* mpi = dynamic_cast<const MpiCollective*>(&comm);
+  if (!mpi || comm.rank() != 0) return;
+  for (const auto& [n, t] : mpi->average_timings())
+    std::printf("navenv-train: allreduce of %zu floats: %lld calls, mean %.1f us\n", n, t.calls,
+                t.calls ? 1e6 * t.seconds / static_cast<double>(t.calls) : 0.0);
+}
+#else
+void print_allreduce_timings(const Collective&) {}
+#endif
+
+/// Removes a rank's own server folder (not rank 0's: that is the run folder) when it exits.
+struct RankFiles {
+  fs::path dir;
+  bool own = false;
+  ~RankFiles() {
+    std::error_code ec;
+    if (own) fs::remove_all(dir, ec);
+  }
+};
+
+/// Under mpirun a checkpoint's meta names the ranks that wrote it (absent: one).
+int checkpoint_world_size(const nlohmann::json& j) {
+  if (!j.contains("meta") || !j.at("meta").contains("world_size")) return 1;
+  return j.at("meta").at("world_size").get<int>();
+}
+
+int run(const Options& o, Collective& comm, int argc, char** argv) {
   const Configs c = load_configs(o);
   const AgentConfig& cfg = c.agent;
   const fs::path out(o.out);
-  claim_run_folder(o);
-  prepare_run_folder(out, c.env);
-  EnvSource envs = open_envs(o, c, out);
+  const bool lead = comm.rank() == 0;  // writes the run folder
+  if (lead) {
+    claim_run_folder(o);
+    prepare_run_folder(out, c.env);
+  }
+  RankFiles rank_files{rank_files_dir(out, comm), !lead};
+  EnvSource envs = open_envs(o, c, rank_files.dir, comm);
   apps::EnvStepper& stepper = *envs.stepper;
+  if (comm.size() > 1) {
+    std::printf("navenv-train: %s of %d, pid %d: %s\n", comm.where().c_str(), comm.size(),
+                static_cast<int>(::getpid()), stepper.describe().c_str());
+    std::fflush(stdout);
+  }
 
   Learner learner(cfg, stepper.obs_dim(), stepper.action_bounds().low,
                   stepper.action_bounds().high);
+  learner.set_collective(comm);
   // After the learner started its update helper, which stays free to run on any CPU.
   navenv::pin_this_thread(o.cpu);
-  if (!o.resume.empty()) load_checkpoint(learner, read_json_file(o.resume), o.resume);
-  write_resolved_config(out, c, o, envs, argc, argv);
-  std::ofstream csv = open_metrics_csv(out / "metrics.csv", !o.resume.empty());
+  if (!o.resume.empty() && lead) {
+    const nlohmann::json j = read_json_file(o.resume);
+    load_checkpoint(learner, j, o.resume);
+    if (checkpoint_world_size(j) != comm.size())
+      std::printf("navenv-train: %s was written by %d rank(s), resuming with %d (the learned "
+                  "state is global; each rank keeps num_envs, so the batch changes)\n",
+                  o.resume.c_str(), checkpoint_world_size(j), comm.size());
+  }
+  broadcast_state(learner);  // rank 0's parameters (fresh or resumed) on every rank
+  std::ofstream csv;
+  nlohmann::json meta = {
+      {"env_config", to_json(c.env)}, {"dataset", o.dataset}, {"backend", envs.mode}};
+  if (comm.size() > 1) meta["world_size"] = comm.size();
+  if (lead) {
+    write_resolved_config(out, c, o, envs, comm.size(), argc, argv);
+    csv = open_metrics_csv(out / "metrics.csv", !o.resume.empty());
+  }
   install_stop_handlers();
-  const Checkpoints checkpoints{
-      out,
-      {{"env_config", to_json(c.env)}, {"dataset", o.dataset}, {"backend", envs.mode}},
-      cfg.checkpoint_every};
-  print_start(cfg, stepper, o);
+  const Checkpoints checkpoints{out, meta, cfg.checkpoint_every};
+  if (lead) print_start(cfg, stepper, o, comm.size());
 
   const auto t_start = Clock::now();
   stepper.reset_all();
   bool interrupted = false;
   try {
     interrupted = train(learner, stepper, cfg, checkpoints, csv, o.quiet, t_start);
+  } catch (const RanksDiverged&) {
+    throw;
   } catch (const NonFiniteError& e) {
     // The diverged weights are not saved: the files keep the last finite iteration.
     throw std::runtime_error(std::string(e.what()) + "; not saved, " +
@@ -495,15 +669,18 @@ int run(const Options& o, int argc, char** argv) {
   } catch (const std::exception& e) {
     // A dead server or a refused step: keep what was learned up to the last update.
     learner.restart_rollout();
+    if (!lead) throw;
     checkpoints.save(learner, true);
     throw std::runtime_error(std::string(e.what()) + " (checkpoint of iteration " +
                              std::to_string(learner.iteration()) + " saved to " +
                              (out / "checkpoint.json").string() + ")");
   }
   learner.restart_rollout();  // an interrupted rollout is not trained on
-  checkpoints.save(learner, true);
+  if (lead) checkpoints.save(learner, true);
   envs.close();
-  std::printf("navenv-train: %s after %lld steps (%s); checkpoint %s, policy %s\n",
+  print_allreduce_timings(comm);
+  if (lead)
+    std::printf("navenv-train: %s after %lld steps (%s); checkpoint %s, policy %s\n",
               interrupted ? "interrupted, stopped cleanly" : "done",
               static_cast<long long>(learner.global_step()), hms(seconds_since(t_start)).c_str(),
               (out / "checkpoint.json").c_str(), (out / "policy.json").c_str());
@@ -547,10 +724,43 @@ int main(int argc, char** argv) {
                "replace an earlier run in --out (without it, or --resume, such an --out is "
                "refused)");
   NAVENV_CLI_PARSE(app, argc, argv);
+#ifdef NAVENV_HAVE_MPI
+  // Only under mpirun: a plain run never initialises MPI.
+  std::unique_ptr<MpiSession> mpi;
+  std::unique_ptr<MpiCollective> world;
+  if (launched_by_mpi()) {
+    try {
+      mpi = std::make_unique<MpiSession>(argc, argv);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "navenv-train: error: %s\n", e.what());
+      return 1;
+    }
+    world = std::make_unique<MpiCollective>();
+  }
+  Collective& comm = world ? static_cast<Collective&>(*world) : single_process();
+#else
+  if (std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMIX_RANK")) {
+    std::fprintf(stderr,
+                 "navenv-train: error: started by mpirun, but this build has no MPI (install "
+                 "libopenmpi-dev and reconfigure)\n");
+    return 1;
+  }
+  Collective& comm = single_process();
+#endif
   try {
-    return run(o, argc, argv);
+    return run(o, comm, argc, argv);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "navenv-train: error: %s\n", e.what());
+    if (comm.size() == 1) {
+      std::fprintf(stderr, "navenv-train: error: %s\n", e.what());
+      return 1;
+    }
+    // The other ranks wait in a collective for this one: end them all (MPI_Abort). The envs,
+    // the server child and this rank's files were released on the way out of run().
+    std::fprintf(stderr, "navenv-train: error on %s of %d: %s\n", comm.where().c_str(),
+                 comm.size(), e.what());
+#ifdef NAVENV_HAVE_MPI
+    MpiSession::abort(1);
+#endif
     return 1;
   }
 }

@@ -235,6 +235,15 @@ void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src
   }
 }
 
+void broadcast_state(Learner& l) {
+  Collective& c = l.collective();
+  if (c.size() == 1) return;
+  std::string bytes;
+  if (c.rank() == 0) bytes = checkpoint_to_json(l).dump();
+  c.broadcast(bytes);
+  if (c.rank() != 0) load_checkpoint(l, nlohmann::json::parse(bytes), "rank 0's learner state");
+}
+
 LoadedPolicy load_policy(const std::string& path, int max_batch) {
   const nlohmann::json j = read_json_file(path);
   try {

@@ -146,7 +146,14 @@ Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low,
   for (auto* v : {&mb_logp_, &mb_adv_, &mb_cadv_, &mb_ret_, &mb_val_, &mb_cret_, &mb_cval_, &mb_dv_,
                   &mb_dcv_})
     v->assign(sz(M), 0.f);
-  seed_rng();
+  obs_delta_ = RunningMeanStd(D_);
+  ret_delta_ = RunningMeanStd(1);
+  restart_rollout();
+}
+
+void Learner::set_collective(Collective& c) {
+  comm_ = &c;
+  restart_rollout();
 }
 
 void Learner::restart_rollout() {
@@ -154,6 +161,10 @@ void Learner::restart_rollout() {
   global_step_ -= pending_steps();
   std::fill(step_.begin(), step_.end(), 0);
   std::fill(boot_.begin(), boot_.end(), 0);
+  obs_base_ = policy.norm.rms;
+  ret_base_ = reward_scaler.rms;
+  obs_delta_.clear();
+  ret_delta_.clear();
   seed_rng();
 }
 
@@ -165,10 +176,42 @@ void Learner::set_counters(std::int64_t global_step, std::int64_t iteration) {
 std::int64_t Learner::pending_steps() const {
   std::int64_t n = 0;
   for (int s : step_) n += s;
-  return n;
+  return n * comm_->size();
 }
 
-void Learner::seed_rng() { rng_ = navenv::Rng(cfg_.seed, static_cast<std::uint64_t>(iteration_)); }
+void Learner::seed_rng() {
+  rng_ = navenv::Rng(rank_seed(cfg_.seed, comm_->rank()), static_cast<std::uint64_t>(iteration_));
+}
+
+namespace {
+// FNV-1a over the bytes of arrays of floats and doubles.
+struct Fnv {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  template <class T>
+  void add(std::span<const T> v) {
+    const auto* p = reinterpret_cast<const unsigned char*>(v.data());
+    for (std::size_t i = 0; i < v.size_bytes(); ++i) h = (h ^ p[i]) * 0x100000001b3ULL;
+  }
+  void add(const RunningMeanStd& r) {
+    add(std::span<const double>(&r.count, 1));
+    add(std::span<const double>(r.mean));
+    add(std::span<const double>(r.var));
+  }
+};
+}  // namespace
+
+std::uint64_t Learner::state_checksum() const {
+  Fnv f;
+  for (const Mlp<float>* net : {&policy.net, &critic, &cost_critic}) f.add(net->params());
+  for (const Adam<float>* o : {&actor_opt, &critic_opt, &cost_opt}) {
+    f.add(std::span<const float>(o->m));
+    f.add(std::span<const float>(o->v));
+  }
+  f.add(policy.norm.rms);
+  f.add(reward_scaler.rms);
+  f.add(std::span<const double>(&lagrange.lambda, 1));
+  return f.h;
+}
 
 void Learner::values_of(Mlp<float>& net, const float* obs_n, int n, float* out) {
   const auto v = net.forward(obs_n, n);
@@ -182,6 +225,7 @@ void Learner::act(int first, int count, const float* obs, float* actions) {
   const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(t) * N_ + first;
   float* on = obs_n_.data() + col * D_;
   policy.norm.update(obs, count);
+  if (comm_->size() > 1 && policy.norm.enabled) obs_delta_.update(obs, count, D_);
   policy.norm.normalize(obs, count, on);
   const auto mean = policy.net.forward(on, count);
   const float* log_std = policy.log_std();
@@ -200,7 +244,7 @@ void Learner::act(int first, int count, const float* obs, float* actions) {
     assert(step_[sz(i)] == t);
     ++step_[sz(i)];
   }
-  global_step_ += count;
+  global_step_ += static_cast<std::int64_t>(count) * comm_->size();
 }
 
 void Learner::record(int first, int count, const float* reward, const float* cost,
@@ -217,7 +261,8 @@ void Learner::record(int first, int count, const float* reward, const float* cos
     cost_[sz(col + j)] = cost[j];
     if (truncated[j] && !terminated[j]) scratch_idx_[sz(n_boot++)] = j;
   }
-  reward_scaler.scale(first, count, reward, scratch_done_.data(), rew_.data() + col);
+  reward_scaler.scale(first, count, reward, scratch_done_.data(), rew_.data() + col,
+                      comm_->size() > 1 ? &ret_delta_ : nullptr);
   if (n_boot == 0) return;
   // Truncated episodes bootstrap from V(final observation), normalised with today's statistics.
   for (int b = 0; b < n_boot; ++b)
@@ -253,6 +298,7 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
   assert(rollout_complete());
   const auto t0 = std::chrono::steady_clock::now();
   UpdateStats st;
+  merge_statistics();
   if (cfg_.uses_cost() && mean_episode_cost) lagrange.update(*mean_episode_cost);
   st.lambda = lagrange.lambda;
   compute_advantages();
@@ -276,6 +322,15 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
       st.kl_stop = kl_exceeded(cfg_, ps.approx_kl);
     }
   }
+  // The KL is already the ranks' mean (the early stop needs it); the other losses become it here.
+  double local[] = {sums.pg, sums.v, sums.c, sums.ent, sums.cf};
+  comm_->sum(local, std::size(local));
+  const double R = comm_->size();
+  sums.pg = local[0] / R;
+  sums.v = local[1] / R;
+  sums.c = local[2] / R;
+  sums.ent = local[3] / R;
+  sums.cf = local[4] / R;
   sums.write_means(st);
   check_finite(st);
   st.explained_variance = explained_variance(values_.data(), ret_.data(), T_ * N_);
@@ -307,6 +362,28 @@ void Learner::check_finite(const UpdateStats& st) const {
       " after the update (learning rate " + std::to_string(st.learning_rate) + ")");
 }
 
+// Every rank's samples since the last merge join the merged statistics, in rank order, so all
+// ranks normalise the same way from here on (a single process has nothing to merge).
+void Learner::merge_statistics() {
+  if (comm_->size() == 1) return;
+  auto merge = [&](RunningMeanStd& base, RunningMeanStd& delta, RunningMeanStd& live) {
+    const std::size_t d = static_cast<std::size_t>(base.dim), w = 1 + 2 * d;
+    std::vector<double> mine(w);
+    mine[0] = delta.count;
+    std::copy(delta.mean.begin(), delta.mean.end(), mine.begin() + 1);
+    std::copy(delta.var.begin(), delta.var.end(), mine.begin() + 1 + static_cast<long>(d));
+    const std::vector<double> all = comm_->allgather(mine.data(), w);
+    for (int r = 0; r < comm_->size(); ++r) {
+      const double* p = all.data() + static_cast<std::size_t>(r) * w;
+      base.merge_moments(p[0], p + 1, p + 1 + d);
+    }
+    live = base;
+    delta.clear();
+  };
+  if (policy.norm.enabled) merge(obs_base_, obs_delta_, policy.norm.rms);
+  if (reward_scaler.enabled) merge(ret_base_, ret_delta_, reward_scaler.rms);
+}
+
 // GAE of the reward and, for LPPO, of the cost, over the whole rollout.
 void Learner::compute_advantages() {
   compute_gae(T_, N_, rew_.data(), values_.data(), final_values_.data(), term_.data(),
@@ -318,7 +395,8 @@ void Learner::compute_advantages() {
 
 // Linear decay to 0 at total_steps, taken at the step this rollout started from.
 double Learner::annealed_learning_rate() const {
-  const std::int64_t rollout_start = global_step_ - T_ * N_;
+  const std::int64_t rollout_start =
+      global_step_ - static_cast<std::int64_t>(T_) * N_ * comm_->size();
   double lr = cfg_.learning_rate;
   if (cfg_.anneal_lr)
     lr *= std::max(
@@ -354,24 +432,61 @@ void Learner::gather_minibatch(int mb) {
   }
 }
 
-// Per minibatch, as CleanRL; LPPO then folds in the cost advantage with the multiplier.
+// Per minibatch, as CleanRL, over the minibatches of all ranks together (losses.cpp's
+// standardize, its sums taken over the ranks); LPPO then folds in the cost advantage with the
+// multiplier.
 void Learner::normalize_advantages(double lambda) {
   const int M = cfg_.minibatch_size();
-  if (cfg_.norm_adv) standardize(mb_adv_.data(), M, true);
-  if (cfg_.uses_cost()) {
-    standardize(mb_cadv_.data(), M, cfg_.norm_cost_adv);
-    penalized_advantage(mb_adv_.data(), mb_cadv_.data(), M, lambda, mb_adv_.data());
+  const bool reward = cfg_.norm_adv, cost = cfg_.uses_cost();
+  if (!reward && !cost) return;
+  float* x[2] = {mb_adv_.data(), mb_cadv_.data()};
+  const bool on[2] = {reward, cost};
+  const bool scale[2] = {true, cfg_.norm_cost_adv};
+  const double n = static_cast<double>(M) * comm_->size();
+  double mean[2] = {0, 0}, var[2] = {0, 0};
+  for (int k = 0; k < 2; ++k)
+    if (on[k])
+      for (int b = 0; b < M; ++b) mean[k] += static_cast<double>(x[k][b]);
+  comm_->sum(mean, 2);
+  for (double& m : mean) m /= n;
+  for (int k = 0; k < 2; ++k)
+    if (on[k])
+      for (int b = 0; b < M; ++b) {
+        const double d = static_cast<double>(x[k][b]) - mean[k];
+        var[k] += d * d;
+      }
+  comm_->sum(var, 2);
+  for (int k = 0; k < 2; ++k) {
+    if (!on[k]) continue;
+    // Unbiased std, as torch's .std() in CleanRL.
+    const double sd = n > 1 ? std::sqrt(var[k] / (n - 1)) : 0.0;
+    const double inv = scale[k] ? 1.0 / (sd + 1e-8) : 1.0;
+    for (int b = 0; b < M; ++b)
+      x[k][b] = static_cast<float>((static_cast<double>(x[k][b]) - mean[k]) * inv);
   }
+  if (cost) penalized_advantage(mb_adv_.data(), mb_cadv_.data(), M, lambda, mb_adv_.data());
 }
 
 // The critics read only the minibatch, so they train beside the actor on the helper thread:
-// same bytes either way.
+// same bytes either way. Each network's gradient is averaged over the ranks between its
+// backward and its step, by this (the calling) thread: only it talks to the other ranks.
 PolicyLossStats Learner::train_minibatch(double lr) {
   mb_lr_ = lr;
   HelperThread* helper = helper_.get();
   assert((helper != nullptr) == (cfg_.update_threads == 2));
+  if (helper) helper->start(&Learner::critics_gradient_job, this);
+  PolicyLossStats ps = actor_gradient();
+  comm_->average(policy.net.grads().data(), policy.net.grads().size());
+  comm_->sum(&ps.approx_kl, 1);  // all ranks stop on the same (global mean) KL
+  ps.approx_kl /= comm_->size();
+  if (helper)
+    helper->wait();
+  else
+    critics_gradient();
+  comm_->average(critic.grads().data(), critic.grads().size());
+  if (cfg_.uses_cost()) comm_->average(cost_critic.grads().data(), cost_critic.grads().size());
   if (helper) helper->start(&Learner::critics_step_job, this);
-  const PolicyLossStats ps = actor_step(lr);
+  actor_step(lr);
   if (helper)
     helper->wait();
   else
@@ -379,8 +494,8 @@ PolicyLossStats Learner::train_minibatch(double lr) {
   return ps;
 }
 
-// Clipped surrogate + entropy bonus, then one Adam step on the clipped gradient.
-PolicyLossStats Learner::actor_step(double lr) {
+// Clipped surrogate + entropy bonus: the gradient of the actor and its log-std.
+PolicyLossStats Learner::actor_gradient() {
   const int M = cfg_.minibatch_size();
   const auto mean = policy.net.forward(mb_obs_.data(), M);
   float dlog_std[16];
@@ -392,28 +507,40 @@ PolicyLossStats Learner::actor_step(double lr) {
   policy.net.backward(mb_dmean_.data());
   float* ls_grad = policy.net.extra_grads().data();  // the MLP's backward leaves log-std alone
   for (int k = 0; k < A_; ++k) ls_grad[k] += dlog_std[k];
-  clip_grad_norm<float>(policy.net.grads(), cfg_.max_grad_norm);
-  actor_opt.step(policy.net.params(), policy.net.grads(), lr);
   return ps;
 }
 
-// One step of each critic (the cost critic for LPPO only). May run on the helper thread: it
-// touches only the critics, their optimisers and the minibatch buffers.
-void Learner::critics_step() {
+// One Adam step on the clipped (averaged) gradient.
+void Learner::actor_step(double lr) {
+  clip_grad_norm<float>(policy.net.grads(), cfg_.max_grad_norm);
+  actor_opt.step(policy.net.params(), policy.net.grads(), lr);
+}
+
+// The value losses' gradients of each critic (the cost critic for LPPO only). May run on the
+// helper thread, as critics_step: they touch only the critics, their optimisers and the
+// minibatch buffers.
+void Learner::critics_gradient() {
   const int M = cfg_.minibatch_size();
-  auto fit = [&](Mlp<float>& net, Adam<float>& opt, const std::vector<float>& old_v,
-                 const std::vector<float>& ret, std::vector<float>& dv) {
+  auto grad = [&](Mlp<float>& net, const std::vector<float>& old_v, const std::vector<float>& ret,
+                  std::vector<float>& dv) {
     const auto v = net.forward(mb_obs_.data(), M);
     const double loss = value_loss(v.data(), old_v.data(), ret.data(), M, cfg_.clip_vloss,
                                    cfg_.clip_coef, dv.data());
     net.zero_grad();
     net.backward(dv.data());
-    clip_grad_norm<float>(net.grads(), cfg_.max_grad_norm);
-    opt.step(net.params(), net.grads(), mb_lr_);
     return loss;
   };
-  mb_v_loss_ = fit(critic, critic_opt, mb_val_, mb_ret_, mb_dv_);
-  mb_c_loss_ = cfg_.uses_cost() ? fit(cost_critic, cost_opt, mb_cval_, mb_cret_, mb_dcv_) : 0.0;
+  mb_v_loss_ = grad(critic, mb_val_, mb_ret_, mb_dv_);
+  mb_c_loss_ = cfg_.uses_cost() ? grad(cost_critic, mb_cval_, mb_cret_, mb_dcv_) : 0.0;
+}
+
+void Learner::critics_step() {
+  auto step = [&](Mlp<float>& net, Adam<float>& opt) {
+    clip_grad_norm<float>(net.grads(), cfg_.max_grad_norm);
+    opt.step(net.params(), net.grads(), mb_lr_);
+  };
+  step(critic, critic_opt);
+  if (cfg_.uses_cost()) step(cost_critic, cost_opt);
 }
 
 // The rollout is trained: the next one starts empty, on the next iteration's RNG stream.

@@ -56,6 +56,18 @@ void RunningMeanStd::update_scalars(const double* x, int n) {
   count += n;
 }
 
+void RunningMeanStd::merge_moments(double n, const double* m, const double* v) {
+  if (n <= 0) return;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(dim); ++k) merge(*this, k, n, m[k], v[k] * n);
+  count += n;
+}
+
+void RunningMeanStd::clear() {
+  count = 0;
+  std::fill(mean.begin(), mean.end(), 0.0);
+  std::fill(var.begin(), var.end(), 0.0);
+}
+
 ObsNormalizer::ObsNormalizer(int dim, bool en, double c) : enabled(en), clip(c), rms(dim) {}
 
 void ObsNormalizer::update(const float* obs, int n) {
@@ -84,7 +96,7 @@ RewardScaler::RewardScaler(int num_envs, bool en, double g, double c)
     : enabled(en), gamma(g), clip(c), returns(static_cast<std::size_t>(num_envs), 0.0) {}
 
 void RewardScaler::scale(int first, int n, const float* reward, const std::uint8_t* done,
-                         float* out) {
+                         float* out, RunningMeanStd* delta) {
   if (!enabled) {
     std::copy(reward, reward + n, out);
     return;
@@ -92,6 +104,7 @@ void RewardScaler::scale(int first, int n, const float* reward, const std::uint8
   double* g = returns.data() + first;
   for (int i = 0; i < n; ++i) g[i] = g[i] * gamma + reward[i];
   rms.update_scalars(g, n);
+  if (delta) delta->update_scalars(g, n);
   const double inv = 1.0 / std::sqrt(rms.var[0] + 1e-8);
   for (int i = 0; i < n; ++i) {
     out[i] = static_cast<float>(std::clamp(reward[i] * inv, -clip, clip));

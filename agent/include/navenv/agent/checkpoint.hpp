@@ -34,6 +34,10 @@ nlohmann::json policy_to_json(const Learner& l,
 /// std::runtime_error naming `source` and what does not match (format, version, sizes).
 void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& source);
 
+/// Data-parallel: every rank takes rank 0's learned state (its full checkpoint, exactly), e.g. at
+/// the start and after rank 0 loaded --resume. Nothing to do for a single process.
+void broadcast_state(Learner& l);
+
 /// A policy loaded from a checkpoint or policy file, with the config it was trained with.
 struct LoadedPolicy {
   AgentConfig config;

@@ -12,6 +12,11 @@
 /// Groups advance independently, so the caller can double-buffer (compute one group's actions
 /// while the other is being stepped). Rollout storage is time-major, column t * num_envs + env.
 /// act/record/bootstrap allocate nothing.
+///
+/// Data-parallel (set_collective with R ranks, each with its own envs): global_step() counts the
+/// steps of all ranks; update() merges the normaliser statistics, standardises advantages over
+/// the global minibatch, averages every gradient and the KL over the ranks, so all ranks take
+/// the same steps. With the default SingleProcess collective it is the plain learner.
 
 #include <cstdint>
 #include <memory>
@@ -19,6 +24,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "navenv/agent/collective.hpp"
 #include "navenv/agent/config.hpp"
 #include "navenv/agent/lagrange.hpp"
 #include "navenv/agent/mlp.hpp"
@@ -77,12 +83,21 @@ class Learner {
   bool rollout_complete() const;
   /// Updates lambda from the iteration's mean episode cost (unchanged if no episode ended),
   /// computes GAE and runs the PPO epochs. Starts the next rollout. Throws NonFiniteError,
-  /// naming the iteration, when a loss or a parameter came out non-finite.
+  /// naming the iteration, when a loss or a parameter came out non-finite. Data-parallel, the
+  /// mean is over the episodes of all ranks (the same on every rank), so lambda stays equal.
   UpdateStats update(std::optional<double> mean_episode_cost);
+
+  /// Trains as one of collective.size() ranks (kept by reference; call before the first act,
+  /// or after a checkpoint was loaded). Reseeds the action noise for collective.rank().
+  void set_collective(Collective& collective);
+  Collective& collective() const { return *comm_; }
+  /// FNV-1a of the learned state (parameters, Adam moments, normaliser statistics, multiplier):
+  /// equal on all ranks while they agree.
+  std::uint64_t state_checksum() const;
 
   /// Drops a partial rollout (after loading a checkpoint, or when the envs were reset).
   void restart_rollout();
-  /// Env steps of the current, not yet trained rollout (counted in global_step()).
+  /// Env steps of the current, not yet trained rollout, of all ranks (counted in global_step()).
   std::int64_t pending_steps() const;
 
   std::int64_t global_step() const { return global_step_; }
@@ -102,19 +117,29 @@ class Learner {
   void seed_rng();
   void values_of(Mlp<float>& net, const float* obs_n, int n, float* out);
   // The steps of update(), in the order it runs them.
+  void merge_statistics();
   void compute_advantages();
   double annealed_learning_rate() const;
   void shuffle_rollout();
   void gather_minibatch(int mb);
   void normalize_advantages(double lambda);
   PolicyLossStats train_minibatch(double lr);
-  PolicyLossStats actor_step(double lr);
+  PolicyLossStats actor_gradient();
+  void actor_step(double lr);
+  void critics_gradient();
   void critics_step();
+  static void critics_gradient_job(void* self) {
+    static_cast<Learner*>(self)->critics_gradient();
+  }
   static void critics_step_job(void* self) { static_cast<Learner*>(self)->critics_step(); }
   void start_next_rollout();
   void check_finite(const UpdateStats& st) const;
 
   std::int64_t global_step_ = 0, iteration_ = 0;
+  Collective* comm_ = &single_process();
+  // Data-parallel only: the merged statistics at the start of the rollout, and this rank's
+  // samples since then (merged across ranks at the next update).
+  RunningMeanStd obs_base_, obs_delta_, ret_base_, ret_delta_;
   AgentConfig cfg_;
   navenv::Rng
       rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
@@ -147,6 +172,8 @@ class Learner {
     std::unique_ptr<HelperThread> thread_;
   };
   HelperSlot helper_;
+
+  friend struct LearnerTestAccess;  // tests/agent/mpi: writes the sampled actions of a rollout
 };
 
 }  // namespace navenv::agent

@@ -11,13 +11,13 @@ namespace navenv::agent {
 /// One row of metrics.csv: one training iteration. The fields are named like their columns.
 struct MetricsRow {
   std::int64_t iteration = 0;      ///< iterations completed
-  std::int64_t env_steps = 0;      ///< env steps so far (all envs)
+  std::int64_t env_steps = 0;      ///< env steps so far (all envs of all ranks)
   double wall_time_s = 0;          ///< since training (this process) started
-  double steps_per_s = 0;          ///< batch / (rollout + update seconds)
+  double steps_per_s = 0;          ///< batch (of all ranks) / (rollout + update seconds)
   double rollout_steps_per_s = 0;  ///< batch / rollout seconds
   double rollout_s = 0;
   double update_s = 0;
-  std::int64_t episodes = 0;  ///< episodes that ended during the iteration
+  std::int64_t episodes = 0;  ///< episodes that ended during the iteration (on any rank)
   double mean_return = 0;     ///< means over those episodes (nan if none)
   double mean_episode_cost = 0;
   double mean_episode_length = 0;
@@ -36,6 +36,9 @@ struct MetricsRow {
   double explained_variance = 0;
   std::int64_t epochs = 0;
   double update_samples_per_s = 0;
+  std::int64_t world_size = 1;      ///< learner ranks (mpirun -np R)
+  double rank_steps_per_s_min = 0;  ///< the slowest rank's own batch / its iteration seconds
+  double rank_steps_per_s_max = 0;  ///< the fastest rank's
 };
 
 /// One column: its name in the header, the printf conversion of its value, and its field
@@ -87,6 +90,9 @@ inline constexpr MetricsColumn kMetricsColumns[] = {
     metrics_detail::real("explained_variance", "%.4f", &MetricsRow::explained_variance),
     metrics_detail::integer("epochs", &MetricsRow::epochs),
     metrics_detail::real("update_samples_per_s", "%.1f", &MetricsRow::update_samples_per_s, true),
+    metrics_detail::integer("world_size", &MetricsRow::world_size),
+    metrics_detail::real("rank_steps_per_s_min", "%.1f", &MetricsRow::rank_steps_per_s_min, true),
+    metrics_detail::real("rank_steps_per_s_max", "%.1f", &MetricsRow::rank_steps_per_s_max, true),
 };
 
 /// The header line: the column names joined by commas (no newline).

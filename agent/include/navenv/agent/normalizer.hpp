@@ -18,6 +18,11 @@ struct RunningMeanStd {
   void update(const float* x, int n, int stride);
   /// Merges n scalars (dim must be 1).
   void update_scalars(const double* x, int n);
+  /// Merges the statistics of n samples given by their per-dimension mean and (biased) variance,
+  /// e.g. another rank's (Chan's formula; n = 0 changes nothing).
+  void merge_moments(double n, const double* mean, const double* var);
+  /// No samples yet: count, mean and var 0 (a delta to merge later, not a prior).
+  void clear();
 
   int dim = 0;
   double count = 1e-4;
@@ -44,8 +49,10 @@ struct ObsNormalizer {
 struct RewardScaler {
   RewardScaler(int num_envs = 0, bool enabled = true, double gamma = 0.99, double clip = 10.0);
   /// Scales rewards of envs [first, first + n) in place in `out` (from `reward`), then resets the
-  /// returns of envs whose episode ended (done[i] != 0).
-  void scale(int first, int n, const float* reward, const std::uint8_t* done, float* out);
+  /// returns of envs whose episode ended (done[i] != 0). The returns also go into `delta` when
+  /// given (a data-parallel learner's statistics since the ranks last merged them).
+  void scale(int first, int n, const float* reward, const std::uint8_t* done, float* out,
+             RunningMeanStd* delta = nullptr);
 
   bool enabled = true;
   double gamma = 0.99, clip = 10.0;
