@@ -48,11 +48,15 @@ target_link_libraries(navenv-train PRIVATE navenv::util)
 # collective.hpp on MPI_COMM_WORLD, linked into navenv-train only; the learner never sees MPI.
 find_package(MPI COMPONENTS CXX)
 if(MPI_CXX_FOUND)
+  set_target_properties(MPI::MPI_CXX PROPERTIES IMPORTED_GLOBAL TRUE)  # tests/agent links it too
   add_library(navenv_agent_mpi STATIC src/mpi_collective.cpp)
   target_include_directories(navenv_agent_mpi PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(navenv_agent_mpi PUBLIC navenv::agent MPI::MPI_CXX PRIVATE navenv::options)
   target_link_libraries(navenv-train PRIVATE navenv_agent_mpi)
   target_compile_definitions(navenv-train PRIVATE NAVENV_HAVE_MPI=1)
+  add_executable(navenv-mpi-bench apps/mpi_bench_main.cpp)
+  target_link_libraries(navenv-mpi-bench PRIVATE navenv_agent_mpi navenv::util CLI11::CLI11
+                                                 navenv::options)
 else()
   message(STATUS "navenv: MPI not found; navenv-train runs single-process only (libopenmpi-dev)")
 endif()

@@ -123,8 +123,8 @@ std::string host_name() {
   if (::gethostname(h, sizeof h - 1) != 0) return "host";
   std::string s;
   for (char ch : std::string(h)) {  // server names allow letters, digits, '.', '_', '-'
-    const bool ok = std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' ||
-                    ch == '-';
+    const bool ok =
+        std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' || ch == '-';
     s += ok ? ch : '_';
   }
   return s.empty() ? "host" : s.substr(0, 64);
@@ -265,8 +265,7 @@ void open_in_process(const Options& o, const Configs& c, const Collective& comm,
   const AgentConfig& cfg = c.agent;
   s.stepper = std::make_unique<apps::InProcessStepper>(
       *s.scenario,
-      VecEnvConfig{cfg.num_envs, Split::train, TaskOrder::random,
-                   rank_seed(cfg.seed, comm.rank())},
+      VecEnvConfig{cfg.num_envs, Split::train, TaskOrder::random, rank_seed(cfg.seed, comm.rank())},
       cfg.groups);
 }
 
@@ -306,16 +305,16 @@ fs::path rank_files_dir(const fs::path& out, const Collective& comm) {
           std::to_string(comm.rank()));
 }
 
-void spawn_server(const Options& o, const Configs& c, const fs::path& files,
-                  const Collective& comm, EnvSource& s) {
+void spawn_server(const Options& o, const Configs& c, const fs::path& files, const Collective& comm,
+                  EnvSource& s) {
   if (o.dataset.empty()) throw std::runtime_error("--dataset is required with --spawn-server");
   const AgentConfig& cfg = c.agent;
   const std::string bin = find_server_binary(o.server_bin);
   // Unique across the machines and ranks of a job: host, pid and rank.
-  const std::string name = comm.size() == 1 ? "train-" + std::to_string(::getpid())
-                                            : "train-" + host_name() + "-" +
-                                                  std::to_string(::getpid()) + "-r" +
-                                                  std::to_string(comm.rank());
+  const std::string name = comm.size() == 1
+                               ? "train-" + std::to_string(::getpid())
+                               : "train-" + host_name() + "-" + std::to_string(::getpid()) + "-r" +
+                                     std::to_string(comm.rank());
   if (comm.rank() != 0) {
     fs::create_directories(files);
     write_json_atomic(to_json(c.env), (files / "env_config.json").string());
@@ -366,14 +365,11 @@ EnvSource open_envs(const Options& o, const Configs& c, const fs::path& files,
 /// config.json: the resolved configs, the stepper and the command line.
 void write_resolved_config(const fs::path& out, const Configs& c, const Options& o,
                            const EnvSource& envs, int world_size, int argc, char** argv) {
-  nlohmann::json resolved = {{"agent", to_json(c.agent)},
-                             {"world_size", world_size},
-                             {"env", to_json(c.env)},
-                             {"dataset", o.dataset},
-                             {"backend", envs.mode},
-                             {"backend_detail", envs.stepper->describe()},
-                             {"resume", o.resume},
-                             {"cpu", o.cpu}};
+  nlohmann::json resolved = {
+      {"agent", to_json(c.agent)}, {"world_size", world_size},
+      {"env", to_json(c.env)},     {"dataset", o.dataset},
+      {"backend", envs.mode},      {"backend_detail", envs.stepper->describe()},
+      {"resume", o.resume},        {"cpu", o.cpu}};
   std::string cmd;
   for (int i = 0; i < argc; ++i) cmd += std::string(i ? " " : "") + argv[i];
   resolved["command"] = cmd;
@@ -563,8 +559,7 @@ bool train(Learner& learner, apps::EnvStepper& stepper, const AgentConfig& cfg,
   const Collective& comm = learner.collective();
   while (learner.global_step() < cfg.total_steps) {
     bool stop = false;
-    const std::optional<MetricsRow> row =
-        iterate(learner, stepper, cfg, t_start, steps_done, stop);
+    const std::optional<MetricsRow> row = iterate(learner, stepper, cfg, t_start, steps_done, stop);
     if (!row) return true;
     if (comm.size() > 1) check_ranks_agree(learner);
     if (comm.rank() == 0) {
@@ -634,9 +629,10 @@ int run(const Options& o, Collective& comm, int argc, char** argv) {
     const nlohmann::json j = read_json_file(o.resume);
     load_checkpoint(learner, j, o.resume);
     if (checkpoint_world_size(j) != comm.size())
-      std::printf("navenv-train: %s was written by %d rank(s), resuming with %d (the learned "
-                  "state is global; each rank keeps num_envs, so the batch changes)\n",
-                  o.resume.c_str(), checkpoint_world_size(j), comm.size());
+      std::printf(
+          "navenv-train: %s was written by %d rank(s), resuming with %d (the learned "
+          "state is global; each rank keeps num_envs, so the batch changes)\n",
+          o.resume.c_str(), checkpoint_world_size(j), comm.size());
   }
   broadcast_state(learner);  // rank 0's parameters (fresh or resumed) on every rank
   std::ofstream csv;
@@ -681,9 +677,9 @@ int run(const Options& o, Collective& comm, int argc, char** argv) {
   print_allreduce_timings(comm);
   if (lead)
     std::printf("navenv-train: %s after %lld steps (%s); checkpoint %s, policy %s\n",
-              interrupted ? "interrupted, stopped cleanly" : "done",
-              static_cast<long long>(learner.global_step()), hms(seconds_since(t_start)).c_str(),
-              (out / "checkpoint.json").c_str(), (out / "policy.json").c_str());
+                interrupted ? "interrupted, stopped cleanly" : "done",
+                static_cast<long long>(learner.global_step()), hms(seconds_since(t_start)).c_str(),
+                (out / "checkpoint.json").c_str(), (out / "policy.json").c_str());
   return interrupted ? 130 : 0;
 }
 
@@ -756,8 +752,8 @@ int main(int argc, char** argv) {
     }
     // The other ranks wait in a collective for this one: end them all (MPI_Abort). The envs,
     // the server child and this rank's files were released on the way out of run().
-    std::fprintf(stderr, "navenv-train: error on %s of %d: %s\n", comm.where().c_str(),
-                 comm.size(), e.what());
+    std::fprintf(stderr, "navenv-train: error on %s of %d: %s\n", comm.where().c_str(), comm.size(),
+                 e.what());
 #ifdef NAVENV_HAVE_MPI
     MpiSession::abort(1);
 #endif

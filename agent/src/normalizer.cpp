@@ -58,7 +58,8 @@ void RunningMeanStd::update_scalars(const double* x, int n) {
 
 void RunningMeanStd::merge_moments(double n, const double* m, const double* v) {
   if (n <= 0) return;
-  for (std::size_t k = 0; k < static_cast<std::size_t>(dim); ++k) merge(*this, k, n, m[k], v[k] * n);
+  for (std::size_t k = 0; k < static_cast<std::size_t>(dim); ++k)
+    merge(*this, k, n, m[k], v[k] * n);
   count += n;
 }
 

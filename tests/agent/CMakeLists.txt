@@ -12,3 +12,29 @@ endif()
 
 # The learner test runs under ThreadSanitizer too (its update helper thread): label threads.
 set_tests_properties(agent.learner PROPERTIES LABELS "agent;threads")
+
+# Data-parallel training under Open MPI (label mpi; seconds each): mpiexec -n 2 runs the learner
+# test and navenv-train. Open MPI refuses root without the two variables; under ASan the leak
+# checker ignores Open MPI's own never-freed allocations (mpi/lsan.supp), not ours.
+if(TARGET navenv_agent_mpi AND MPIEXEC_EXECUTABLE)
+  add_executable(test_agent_mpi_data_parallel mpi/data_parallel.cpp)
+  set_target_properties(test_agent_mpi_data_parallel PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                                ${CMAKE_CURRENT_BINARY_DIR})
+  target_link_libraries(test_agent_mpi_data_parallel PRIVATE navenv_agent_mpi Catch2::Catch2
+                                                             navenv::options)
+  set(navenv_mpiexec ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe --bind-to none)
+  add_test(NAME agent.mpi.data_parallel
+           COMMAND ${navenv_mpiexec} $<TARGET_FILE:test_agent_mpi_data_parallel>)
+  set(navenv_mpi_tests agent.mpi.data_parallel)
+  if(TARGET navenv-train AND TARGET navenv-eval)
+    foreach(script train kill)
+      add_test(NAME agent.mpi.${script}
+               COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${script}.sh
+                       $<TARGET_FILE_DIR:navenv-train> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
+      list(APPEND navenv_mpi_tests agent.mpi.${script})
+    endforeach()
+    add_dependencies(test_agent_mpi_data_parallel navenv-train navenv-eval)
+  endif()
+  set_tests_properties(${navenv_mpi_tests} PROPERTIES LABELS "agent;mpi" TIMEOUT 120
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/mpi/lsan.supp")
+endif()

@@ -81,8 +81,9 @@ TEST_CASE("a metrics row prints each column in its format", "[metrics]") {
   r.episodes = 0;
   r.mean_return = r.mean_episode_cost = r.mean_episode_length = std::nan("");
   r.success_rate = r.collision_rate = r.timeout_rate = r.mean_min_clearance = std::nan("");
-  CHECK(metrics_csv_row(r) ==
-        "1,16384,1.016,16162.4,206302.9,0.0794,0.9343,0,nan,nan,nan,nan,nan,nan,nan,0.000000,"
-        "3.000e-04,-0.005474,0.985155,0.000000,2.85025,0.004281,0.04730,-0.0394,10,175363.1,2,8040.3,"
-        "8122.2");
+  CHECK(
+      metrics_csv_row(r) ==
+      "1,16384,1.016,16162.4,206302.9,0.0794,0.9343,0,nan,nan,nan,nan,nan,nan,nan,0.000000,"
+      "3.000e-04,-0.005474,0.985155,0.000000,2.85025,0.004281,0.04730,-0.0394,10,175363.1,2,8040.3,"
+      "8122.2");
 }

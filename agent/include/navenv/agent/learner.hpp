@@ -128,9 +128,7 @@ class Learner {
   void actor_step(double lr);
   void critics_gradient();
   void critics_step();
-  static void critics_gradient_job(void* self) {
-    static_cast<Learner*>(self)->critics_gradient();
-  }
+  static void critics_gradient_job(void* self) { static_cast<Learner*>(self)->critics_gradient(); }
   static void critics_step_job(void* self) { static_cast<Learner*>(self)->critics_step(); }
   void start_next_rollout();
   void check_finite(const UpdateStats& st) const;
