@@ -406,13 +406,15 @@ struct Checkpoints {
 
 // ---- the iterations ----------------------------------------------------------------------
 
-/// SIGINT and SIGTERM stop training after the group steps in flight.
+/// SIGINT and SIGTERM stop training after the group steps in flight; so does SIGUSR1, which
+/// mpirun forwards to every rank (its own Ctrl-C ends the job instead).
 void install_stop_handlers() {
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGUSR1, &sa, nullptr);
 }
 
 /// Iterations until total_steps, which counts the steps of all ranks.
