@@ -144,7 +144,8 @@ TEST_CASE("two ranks' averaged gradients equal one learner's on the union of the
   rollout(one, 0, 0);
   // The union learner takes the actions the ranks sampled (the rewards do not depend on them).
   const int T = c.rollout_steps, N = c.num_envs, A = 2;
-  for (auto [get, width] : {std::pair{&LearnerTestAccess::actions, A}, {&LearnerTestAccess::logp, 1}}) {
+  for (auto [get, width] :
+       {std::pair{&LearnerTestAccess::actions, A}, {&LearnerTestAccess::logp, 1}}) {
     const std::vector<float>& mine = get(dp);
     std::vector<float> all(mine.size() * R);
     MPI_Allgather(mine.data(), static_cast<int>(mine.size()), MPI_FLOAT, all.data(),
