@@ -14,8 +14,11 @@ endif()
 set_tests_properties(agent.learner PROPERTIES LABELS "agent;threads")
 
 # Data-parallel training under Open MPI (label mpi; seconds each): mpiexec -n 2 runs the learner
-# test and navenv-train. Open MPI refuses root without the two variables; under ASan the leak
-# checker ignores Open MPI's own never-freed allocations (mpi/lsan.supp), not ours.
+# test and navenv-train. Open MPI refuses root without the two variables. Under ASan these tests
+# run without LeakSanitizer (address and UB checks stay on): Open MPI 4.1 leaves allocations at
+# exit whose stacks LSan sees only as "<unknown module>" (unloaded MCA plugins, no frame
+# pointers), so no suppression by library can match them. The learner and navenv-train code they
+# run is leak-checked by the other agent tests (agent.learner, agent.train_eval_smoke).
 if(TARGET navenv_agent_mpi AND MPIEXEC_EXECUTABLE)
   add_executable(test_agent_mpi_data_parallel mpi/data_parallel.cpp)
   set_target_properties(test_agent_mpi_data_parallel PROPERTIES RUNTIME_OUTPUT_DIRECTORY
@@ -36,5 +39,5 @@ if(TARGET navenv_agent_mpi AND MPIEXEC_EXECUTABLE)
     add_dependencies(test_agent_mpi_data_parallel navenv-train navenv-eval)
   endif()
   set_tests_properties(${navenv_mpi_tests} PROPERTIES LABELS "agent;mpi" TIMEOUT 120
-    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/mpi/lsan.supp")
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 endif()
