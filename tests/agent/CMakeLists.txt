@@ -20,11 +20,13 @@ set_tests_properties(agent.learner PROPERTIES LABELS "agent;threads")
 # pointers), so no suppression by library can match them. The learner and navenv-train code they
 # run is leak-checked by the other agent tests (agent.learner, agent.train_eval_smoke).
 if(TARGET navenv_agent_mpi AND MPIEXEC_EXECUTABLE)
+  add_library(navenv_mpi_catch_main STATIC mpi/mpi_main.cpp)
+  target_link_libraries(navenv_mpi_catch_main PUBLIC Catch2::Catch2 MPI::MPI_CXX)
   add_executable(test_agent_mpi_data_parallel mpi/data_parallel.cpp)
   set_target_properties(test_agent_mpi_data_parallel PROPERTIES RUNTIME_OUTPUT_DIRECTORY
                                                                 ${CMAKE_CURRENT_BINARY_DIR})
-  target_link_libraries(test_agent_mpi_data_parallel PRIVATE navenv_agent_mpi Catch2::Catch2
-                                                             navenv::options)
+  target_link_libraries(test_agent_mpi_data_parallel PRIVATE navenv_mpi_catch_main
+                                                             navenv_agent_mpi navenv::options)
   set(navenv_mpiexec ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --oversubscribe --bind-to none)
   add_test(NAME agent.mpi.data_parallel
            COMMAND ${navenv_mpiexec} $<TARGET_FILE:test_agent_mpi_data_parallel>)

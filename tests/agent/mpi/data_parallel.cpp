@@ -1,7 +1,6 @@
 // Data-parallel learner over Open MPI (run by mpiexec -n 2): the averaged gradient equals one
 // learner's on the union of the ranks' minibatches, the merged normaliser statistics equal the
 // pooled data's, and after updates every rank holds the same state and multiplier.
-#define CATCH_CONFIG_RUNNER
 #include <mpi.h>
 
 #include <algorithm>
@@ -261,15 +260,4 @@ TEST_CASE("rank 0's state reaches every rank exactly", "[mpi]") {
   const std::vector<std::uint64_t> sums = world().allgather(dp.state_checksum());
   CHECK(sums[0] == sums[1]);
   CHECK(dp.lambda() == 0.25);
-}
-
-int main(int argc, char** argv) {
-  int provided = 0;
-  MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
-  int result = Catch::Session().run(argc, argv);
-  // The ranks run the same cases; the job fails if any rank saw a failure.
-  int worst = 0;
-  MPI_Allreduce(&result, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-  MPI_Finalize();
-  return worst;
 }
