@@ -17,7 +17,8 @@ endfunction()
 navenv_python_module(navenv_py_env _env src/env_module.cpp)
 target_link_libraries(navenv_py_env PRIVATE navenv::env navenv::protocol)
 navenv_python_module(navenv_py_agent _agent src/agent_module.cpp)
-target_link_libraries(navenv_py_agent PRIVATE navenv::agent)
+# navenv::env for the config files' "env" object (parsed as navenv-train parses it).
+target_link_libraries(navenv_py_agent PRIVATE navenv::agent navenv::env)
 
 # The .py files are copied at build time (not configure time), so an edit lands on `cmake --build`.
 file(GLOB NAVENV_PY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/navenv/*.py)

@@ -173,6 +173,40 @@ nlohmann::json checkpoint_to_json(const Learner& l, const nlohmann::json& meta) 
   return j;
 }
 
+// The same keys as policy_part (tests/agent/checkpoint.test.cpp pins the two equal).
+nlohmann::json policy_to_json(const Policy& p, const AgentConfig& config, std::int64_t global_step,
+                              std::int64_t iteration, const nlohmann::json& meta) {
+  validate(config, "config");
+  if (p.hidden != config.actor_hidden)
+    throw std::runtime_error("policy: hidden layers differ from config.actor_hidden");
+  if (global_step < 0 || iteration < 0)
+    throw std::runtime_error("policy: global_step and iteration must be >= 0");
+  check_env_fields(p.obs_dim(), p.low, p.high, "policy");
+  // A file that load_policy would refuse is not written.
+  const auto params = p.net.params();
+  for (std::size_t i = 0; i < params.size(); ++i)
+    if (!std::isfinite(params[i]))
+      throw std::runtime_error("policy: actor parameter " + std::to_string(i) + " is non-finite");
+  const RunningMeanStd& r = p.norm.rms;
+  bool rms_ok = std::isfinite(r.count) && r.count >= 0;
+  for (std::size_t k = 0; k < r.mean.size(); ++k)
+    rms_ok = rms_ok && std::isfinite(r.mean[k]) && std::isfinite(r.var[k]) && r.var[k] >= 0;
+  if (!rms_ok)
+    throw std::runtime_error("policy: obs normaliser: non-finite or negative count or variance");
+  return {{"format", kCheckpointFormat},
+          {"meta", meta},
+          {"format_version", kCheckpointFormatVersion},
+          {"kind", "policy"},
+          {"config", to_json(config)},
+          {"obs_dim", p.obs_dim()},
+          {"act_low", p.low},
+          {"act_high", p.high},
+          {"global_step", global_step},
+          {"iteration", iteration},
+          {"actor", {{"sizes", p.net.sizes()}, {"params", encode<float>(p.net.params())}}},
+          {"obs_rms", rms_json(p.norm.rms)}};
+}
+
 void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src) {
   try {
     check_header(j, src);

@@ -1,12 +1,363 @@
-// navenv._agent: the learner's tables for learners in Python (the metrics.csv columns), so that
-// they write what navenv-train writes without a second copy of the list.
+// navenv._agent: the C++ learner's tables and files for learners in Python, so that they read the
+// configs, write metrics.csv and the policy files through the one implementation navenv-train and
+// navenv-eval use (agent/src/config.cpp, metrics.hpp, checkpoint.cpp). JSON crosses the boundary
+// as text (navenv/agent.py parses it); every C++ error comes out as ValueError with its message
+// ("<file>: <key>: <what>"). A few pure functions (GAE, the multiplier, the running moments) are
+// bound as references the Python learner's tests compare against.
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <new>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "navenv/agent/checkpoint.hpp"
+#include "navenv/agent/config.hpp"
+#include "navenv/agent/gae.hpp"
+#include "navenv/agent/lagrange.hpp"
 #include "navenv/agent/metrics.hpp"
+#include "navenv/agent/normalizer.hpp"
+#include "navenv/env/config.hpp"
+#include "navenv/util/json_file.hpp"
 
 namespace py = pybind11;
+using namespace navenv::agent;
+
+namespace {
+
+using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// C++ errors as ValueError (the message names the file and field); Python errors pass through.
+template <class F>
+auto guarded(F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const py::error_already_set&) {
+    throw;
+  } catch (const py::builtin_exception&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw py::value_error(e.what());
+  }
+}
+
+[[noreturn]] void fail(const std::string& what) { throw std::runtime_error(what); }
+
+AgentConfig config_of(const std::string& text, const std::string& source) {
+  return agent_config_from_json(navenv::parse_json_text(text, source), source);
+}
+
+// ---- configs -------------------------------------------------------------------------------
+
+// The file as navenv-train reads it: the agent's keys, and its optional "env" object.
+std::string load_config(const std::string& path) {
+  nlohmann::json j = navenv::read_json_file(path, "agent config");
+  if (!j.is_object()) fail(path + ": expected a JSON object");
+  nlohmann::json env_j = nlohmann::json::object();
+  if (j.contains("env")) {
+    env_j = j.at("env");
+    j.erase("env");
+  }
+  const AgentConfig agent = agent_config_from_json(j, path);
+  const navenv::EnvConfig env = navenv::env_config_from_json(env_j, path + ": env");
+  return nlohmann::json{{"agent", to_json(agent)}, {"env", to_json(env)}}.dump();
+}
+
+// ---- metrics.csv ---------------------------------------------------------------------------
+
+py::list metrics_columns() {
+  py::list out;
+  for (const MetricsColumn& c : kMetricsColumns)
+    out.append(py::make_tuple(c.name, c.format, c.real ? "real" : "integer", c.timing));
+  return out;
+}
+
+// A row from a dict holding exactly the columns.
+std::string metrics_row(const py::dict& values) {
+  MetricsRow row;
+  std::size_t found = 0;
+  for (const MetricsColumn& c : kMetricsColumns) {
+    if (!values.contains(c.name)) fail(std::string("metrics row: missing column '") + c.name + "'");
+    const py::handle v = values[c.name];
+    try {
+      if (c.real)
+        row.*c.real = v.cast<double>();
+      else
+        row.*c.integer = v.cast<std::int64_t>();
+    } catch (const py::cast_error&) {
+      fail(std::string("metrics row: column '") + c.name + "': expected " +
+           (c.real ? "a number" : "an integer") + ", got " +
+           py::str(py::repr(v)).cast<std::string>());
+    }
+    ++found;
+  }
+  if (found != values.size())
+    for (const auto& kv : values) {
+      const std::string key = py::str(kv.first).cast<std::string>();
+      bool known = false;
+      for (const MetricsColumn& c : kMetricsColumns) known = known || key == c.name;
+      if (!known) fail("metrics row: unknown column '" + key + "'");
+    }
+  return metrics_csv_row(row);
+}
+
+// ---- policy files --------------------------------------------------------------------------
+
+std::string shape_of(const py::array& a) {
+  std::string s = "(";
+  for (py::ssize_t k = 0; k < a.ndim(); ++k) s += (k ? ", " : "") + std::to_string(a.shape(k));
+  return s + (a.ndim() == 1 ? ",)" : ")");
+}
+
+std::vector<float> vector_of(const FloatArray& a, const char* name, std::size_t n) {
+  if (a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != n)
+    fail(std::string("write_policy: ") + name + ": expected shape (" + std::to_string(n) +
+         ",), got " + shape_of(a));
+  return {a.data(), a.data() + n};
+}
+
+// Another learner's actor in the file navenv-eval reads. layers[l] = (W (out, in), b (out,)),
+// torch.nn.Linear's layout; the normaliser's moments are float64 as the C++ keeps them.
+void write_policy(const std::string& path, const std::string& config_json,
+                  const std::vector<std::pair<FloatArray, FloatArray>>& layers,
+                  const FloatArray& log_std, const DoubleArray& obs_mean,
+                  const DoubleArray& obs_var, double obs_count, const FloatArray& act_low,
+                  const FloatArray& act_high, std::int64_t global_step, std::int64_t iteration,
+                  const std::string& meta_json) {
+  const AgentConfig cfg = config_of(config_json, "write_policy: config");
+  const nlohmann::json meta = navenv::parse_json_text(meta_json, "write_policy: meta");
+  if (layers.size() != cfg.actor_hidden.size() + 1)
+    fail("write_policy: " + std::to_string(layers.size()) +
+         " layers, but config.actor_hidden has " + std::to_string(cfg.actor_hidden.size()) +
+         " hidden layers (expected " + std::to_string(cfg.actor_hidden.size() + 1) + ")");
+  const auto& w0 = layers.front().first;
+  if (w0.ndim() != 2) fail("write_policy: layer 0 weight: expected 2 dimensions");
+  const int obs_dim = static_cast<int>(w0.shape(1));
+  const auto act_dim = static_cast<std::size_t>(layers.back().first.shape(0));
+  std::vector<int> sizes{obs_dim};
+  sizes.insert(sizes.end(), cfg.actor_hidden.begin(), cfg.actor_hidden.end());
+  sizes.push_back(static_cast<int>(act_dim));
+  for (std::size_t l = 0; l < layers.size(); ++l) {
+    const auto& [w, b] = layers[l];
+    const std::string want_w =
+        "(" + std::to_string(sizes[l + 1]) + ", " + std::to_string(sizes[l]) + ")";
+    if (w.ndim() != 2 || w.shape(0) != sizes[l + 1] || w.shape(1) != sizes[l])
+      fail("write_policy: layer " + std::to_string(l) + " weight: expected shape " + want_w +
+           " (out, in), got " + shape_of(w));
+    if (b.ndim() != 1 || b.shape(0) != sizes[l + 1])
+      fail("write_policy: layer " + std::to_string(l) + " bias: expected shape (" +
+           std::to_string(sizes[l + 1]) + ",), got " + shape_of(b));
+  }
+  Policy p(obs_dim, vector_of(act_low, "act_low", act_dim),
+           vector_of(act_high, "act_high", act_dim), cfg.actor_hidden, cfg.init_log_std,
+           cfg.norm_obs, cfg.obs_clip, 1);
+  for (std::size_t l = 0; l < layers.size(); ++l) {
+    const int li = static_cast<int>(l);
+    const auto& [w, b] = layers[l];
+    p.net.weight(li) = Eigen::Map<const RowMajor>(w.data(), w.shape(0), w.shape(1));
+    p.net.bias(li) = Eigen::Map<const Eigen::VectorXf>(b.data(), b.shape(0));
+  }
+  const std::vector<float> ls = vector_of(log_std, "log_std", act_dim);
+  std::copy(ls.begin(), ls.end(), p.net.extra().begin());
+  const auto d = static_cast<py::ssize_t>(obs_dim);
+  if (obs_mean.ndim() != 1 || obs_mean.shape(0) != d)
+    fail("write_policy: obs_mean: expected shape (" + std::to_string(d) + ",), got " +
+         shape_of(obs_mean));
+  if (obs_var.ndim() != 1 || obs_var.shape(0) != d)
+    fail("write_policy: obs_var: expected shape (" + std::to_string(d) + ",), got " +
+         shape_of(obs_var));
+  p.norm.rms.mean.assign(obs_mean.data(), obs_mean.data() + d);
+  p.norm.rms.var.assign(obs_var.data(), obs_var.data() + d);
+  p.norm.rms.count = obs_count;
+  const nlohmann::json j = [&] {
+    try {
+      return policy_to_json(p, cfg, global_step, iteration, meta);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(std::string("write_policy: ") + e.what());
+    }
+  }();
+  navenv::write_json_atomic(j, path);
+}
+
+// A policy or checkpoint file through the C++ loader (what navenv-eval runs).
+class PolicyFile {
+ public:
+  static constexpr int kMaxBatch = 256;
+  explicit PolicyFile(const std::string& path) : lp_(load_policy(path, kMaxBatch)) {}
+
+  Policy& policy() { return *lp_.policy; }
+  const LoadedPolicy& loaded() const { return lp_; }
+
+  // The deterministic action of n observations (n, obs_dim), in physical units (n, act_dim).
+  py::array_t<float> act_mean(const FloatArray& obs) {
+    const int D = policy().obs_dim(), A = policy().act_dim();
+    if (obs.ndim() != 2 || obs.shape(1) != D)
+      fail("act_mean: expected observations of shape (n, " + std::to_string(D) + "), got " +
+           shape_of(obs));
+    const auto n = obs.shape(0);
+    py::array_t<float> out({n, static_cast<py::ssize_t>(A)});
+    for (py::ssize_t i = 0; i < n; i += kMaxBatch) {
+      const int m = static_cast<int>(std::min<py::ssize_t>(kMaxBatch, n - i));
+      policy().act_mean(obs.data() + i * D, m, out.mutable_data() + i * A);
+    }
+    return out;
+  }
+
+  // layers[l] = (W (out, in), b (out,)) as copies.
+  py::list layers() {
+    py::list out;
+    Mlp<float>& net = policy().net;
+    for (int l = 0; l < net.num_layers(); ++l) {
+      const RowMajor w = net.weight(l);
+      py::array_t<float> wa({w.rows(), w.cols()});
+      std::copy(w.data(), w.data() + w.size(), wa.mutable_data());
+      const auto b = net.bias(l);
+      py::array_t<float> ba(b.rows());
+      std::copy(b.data(), b.data() + b.rows(), ba.mutable_data());
+      out.append(py::make_tuple(wa, ba));
+    }
+    return out;
+  }
+
+ private:
+  LoadedPolicy lp_;
+};
+
+// ---- references for the Python learner's tests ---------------------------------------------
+
+using U8Array = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
+
+// compute_gae over time-major (T, N) arrays; values has T + 1 rows (the bootstrap last).
+py::tuple gae(const FloatArray& rewards, const FloatArray& values, const FloatArray& final_values,
+              const U8Array& terminated, const U8Array& truncated, double gamma, double lam) {
+  if (rewards.ndim() != 2) fail("compute_gae: rewards: expected shape (T, N)");
+  const auto T = rewards.shape(0), N = rewards.shape(1);
+  auto need = [&](const py::array& a, py::ssize_t rows, const char* name) {
+    if (a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != N)
+      fail(std::string("compute_gae: ") + name + ": expected shape (" + std::to_string(rows) +
+           ", " + std::to_string(N) + "), got " + shape_of(a));
+  };
+  need(values, T + 1, "values");
+  need(final_values, T, "final_values");
+  need(terminated, T, "terminated");
+  need(truncated, T, "truncated");
+  py::array_t<float> adv({T, N}), ret({T, N});
+  compute_gae(static_cast<int>(T), static_cast<int>(N), rewards.data(), values.data(),
+              final_values.data(), terminated.data(), truncated.data(), gamma, lam,
+              adv.mutable_data(), ret.mutable_data());
+  return py::make_tuple(adv, ret);
+}
+
+// The multiplier after each of a sequence of mean episode costs.
+std::vector<double> lagrange_trace(const std::string& config_json,
+                                   const std::vector<double>& costs) {
+  Lagrange g(config_of(config_json, "lagrange_trace: config"));
+  std::vector<double> out;
+  for (double c : costs) out.push_back(g.update(c));
+  return out;
+}
+
+// The observation normaliser's moments after merging the batches in turn (each (n, dim)).
+py::tuple running_moments(const std::vector<FloatArray>& batches) {
+  if (batches.empty()) fail("running_moments: no batches");
+  const int dim = static_cast<int>(batches.front().shape(1));
+  RunningMeanStd r(dim);
+  for (const auto& b : batches) {
+    if (b.ndim() != 2 || b.shape(1) != dim) fail("running_moments: batches of different widths");
+    r.update(b.data(), static_cast<int>(b.shape(0)), dim);
+  }
+  return py::make_tuple(r.count, py::array_t<double>(dim, r.mean.data()),
+                        py::array_t<double>(dim, r.var.data()));
+}
+
+}  // namespace
 
 PYBIND11_MODULE(_agent, m) {
-  m.doc() = "navenv's C++ learner tables (use navenv.agent, not this module)";
-  m.def("metrics_csv_header", &navenv::agent::metrics_csv_header);
+  m.doc() = "navenv's C++ learner tables and files (use navenv.agent, not this module)";
+  m.def(
+      "load_config",
+      [](const std::string& path) { return guarded([&] { return load_config(path); }); },
+      "an agent config file (agent/configs/*.json) as JSON text {agent, env}, defaults filled");
+  m.def(
+      "resolve_config",
+      [](const std::string& text, const std::string& source) {
+        return guarded([&] { return to_json(config_of(text, source)).dump(); });
+      },
+      "agent config JSON text -> every field, validated (errors name `source`)");
+  m.def("metrics_columns", &metrics_columns,
+        "metrics.csv columns in order: (name, printf format, 'real'|'integer', timing)");
+  m.def("metrics_csv_header", &metrics_csv_header);
+  m.def(
+      "metrics_csv_row",
+      [](const py::dict& values) { return guarded([&] { return metrics_row(values); }); },
+      "one metrics.csv line (no newline) from a dict of every column");
+  m.def(
+      "write_policy",
+      [](const std::string& path, const std::string& config_json,
+         const std::vector<std::pair<FloatArray, FloatArray>>& layers, const FloatArray& log_std,
+         const DoubleArray& obs_mean, const DoubleArray& obs_var, double obs_count,
+         const FloatArray& act_low, const FloatArray& act_high, std::int64_t global_step,
+         std::int64_t iteration, const std::string& meta_json) {
+        guarded([&] {
+          write_policy(path, config_json, layers, log_std, obs_mean, obs_var, obs_count, act_low,
+                       act_high, global_step, iteration, meta_json);
+        });
+      },
+      py::arg("path"), py::arg("config_json"), py::arg("layers"), py::arg("log_std"),
+      py::arg("obs_mean"), py::arg("obs_var"), py::arg("obs_count"), py::arg("act_low"),
+      py::arg("act_high"), py::arg("global_step"), py::arg("iteration"), py::arg("meta_json"));
+  py::class_<PolicyFile>(m, "PolicyFile")
+      .def(py::init([](const std::string& path) {
+             return guarded([&] { return std::make_unique<PolicyFile>(path); });
+           }),
+           py::arg("path"))
+      .def("act_mean",
+           [](PolicyFile& p, const FloatArray& obs) {
+             return guarded([&] { return p.act_mean(obs); });
+           })
+      .def("layers", &PolicyFile::layers)
+      .def_property_readonly("obs_dim", [](PolicyFile& p) { return p.policy().obs_dim(); })
+      .def_property_readonly("act_dim", [](PolicyFile& p) { return p.policy().act_dim(); })
+      .def_property_readonly("act_low", [](PolicyFile& p) { return p.policy().low; })
+      .def_property_readonly("act_high", [](PolicyFile& p) { return p.policy().high; })
+      .def_property_readonly("log_std",
+                             [](PolicyFile& p) {
+                               const auto e = p.policy().net.extra();
+                               return std::vector<float>(e.begin(), e.end());
+                             })
+      .def_property_readonly("obs_mean", [](PolicyFile& p) { return p.policy().norm.rms.mean; })
+      .def_property_readonly("obs_var", [](PolicyFile& p) { return p.policy().norm.rms.var; })
+      .def_property_readonly("obs_count", [](PolicyFile& p) { return p.policy().norm.rms.count; })
+      .def_property_readonly("config_json",
+                             [](PolicyFile& p) { return to_json(p.loaded().config).dump(); })
+      .def_property_readonly("meta_json", [](PolicyFile& p) { return p.loaded().meta.dump(); })
+      .def_property_readonly("global_step", [](PolicyFile& p) { return p.loaded().global_step; })
+      .def_property_readonly("iteration", [](PolicyFile& p) { return p.loaded().iteration; });
+  m.def(
+      "compute_gae",
+      [](const FloatArray& r, const FloatArray& v, const FloatArray& fv, const U8Array& te,
+         const U8Array& tr, double gamma,
+         double lam) { return guarded([&] { return gae(r, v, fv, te, tr, gamma, lam); }); },
+      "the C++ GAE over time-major (T, N) arrays -> (advantages, returns)");
+  m.def(
+      "lagrange_trace",
+      [](const std::string& cfg, const std::vector<double>& costs) {
+        return guarded([&] { return lagrange_trace(cfg, costs); });
+      },
+      "the C++ multiplier after each mean episode cost");
+  m.def(
+      "running_moments",
+      [](const std::vector<FloatArray>& b) { return guarded([&] { return running_moments(b); }); },
+      "the C++ RunningMeanStd (count, mean, var) after merging the batches in turn");
 }

@@ -30,6 +30,12 @@ nlohmann::json checkpoint_to_json(const Learner& l,
 /// The policy only (enough for navenv-eval).
 nlohmann::json policy_to_json(const Learner& l,
                               const nlohmann::json& meta = nlohmann::json::object());
+/// The policy file of a policy trained by another learner (the PyTorch one, navenv._agent): the
+/// layout of policy_to_json(Learner) from a Policy, the config it was trained with and the step
+/// counters. Validates `config` first (std::runtime_error naming the field).
+nlohmann::json policy_to_json(const Policy& p, const AgentConfig& config, std::int64_t global_step,
+                              std::int64_t iteration,
+                              const nlohmann::json& meta = nlohmann::json::object());
 /// Restores a full checkpoint into `l` (built from the same config sizes and env). Throws
 /// std::runtime_error naming `source` and what does not match (format, version, sizes).
 void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& source);

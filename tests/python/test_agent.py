@@ -1,0 +1,216 @@
+"""Tests of navenv.agent (python/src/agent_module.cpp, python/navenv/agent.py): the agent configs,
+metrics.csv rows and policy files through the C++ code navenv-train and navenv-eval use."""
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+import navenv.agent as agent
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+PPO = os.path.join(ROOT, "agent", "configs", "ppo.json")
+SHIPPED = os.path.join(ROOT, "agent", "policies", "ppo-safety.json")
+
+
+def write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+# ---- configs ---------------------------------------------------------------------------------
+
+def test_load_config_fills_defaults_and_the_env_object():
+    cfg, env = agent.load_config(PPO)
+    assert cfg["lagrangian"] == "none" and cfg["num_envs"] == 64 and cfg["actor_hidden"] == [64, 64]
+    assert cfg["pid_kp"] == 0.1  # not in ppo.json: the C++ default
+    assert "env" not in cfg
+    assert env["episode"]["max_episode_steps"] > 0  # the env config's defaults, resolved
+
+
+def test_load_config_overrides_are_validated(tmp_path):
+    cfg, _ = agent.load_config(PPO, seed=7, total_steps=1000)
+    assert (cfg["seed"], cfg["total_steps"]) == (7, 1000)
+    with pytest.raises(ValueError, match="command line: total_steps: must be > 0"):
+        agent.load_config(PPO, total_steps=0)
+
+
+def test_an_unknown_key_names_the_file_and_the_key(tmp_path):
+    p = write(tmp_path, "typo.json", '{"learning_rat": 0.001}')
+    with pytest.raises(ValueError, match=r"typo\.json.*learning_rat.*unknown key"):
+        agent.load_config(p)
+
+
+def test_an_unknown_env_key_names_the_file_and_the_key(tmp_path):
+    p = write(tmp_path, "envtypo.json", '{"env": {"reward": {"w_gaol": 1}}}')
+    with pytest.raises(ValueError, match=r"envtypo\.json: env.*w_gaol"):
+        agent.load_config(p)
+
+
+def test_a_bad_value_names_the_key(tmp_path):
+    p = write(tmp_path, "bad.json", '{"gamma": 2}')
+    with pytest.raises(ValueError, match=r"bad\.json: gamma: must be in \(0, 1\]"):
+        agent.load_config(p)
+    p = write(tmp_path, "type.json", '{"num_envs": "many"}')
+    with pytest.raises(ValueError, match=r"type\.json: num_envs: expected an integer"):
+        agent.load_config(p)
+
+
+@pytest.mark.parametrize("text,what", [(None, "cannot open"), ("{nope", "invalid JSON"),
+                                       ("[1, 2]", "expected a JSON object")])
+def test_a_bad_file_is_named(tmp_path, text, what):
+    p = str(tmp_path / "c.json") if text is None else write(tmp_path, "c.json", text)
+    with pytest.raises(ValueError, match=r"c\.json.*" + what):
+        agent.load_config(p)
+
+
+def test_resolve_config_refuses_unknown_keys():
+    with pytest.raises(ValueError, match="mine: foo: unknown key"):
+        agent.resolve_config({"foo": 1}, "mine")
+    assert agent.resolve_config({})["gamma"] == 0.995
+
+
+# ---- metrics.csv -----------------------------------------------------------------------------
+
+def row(**over):
+    r = {c.name: (0 if c.kind == "integer" else 0.0) for c in agent.METRICS_COLUMNS}
+    r.update(over)
+    return r
+
+
+def test_metrics_columns_are_the_cpp_table():
+    names = [c.name for c in agent.METRICS_COLUMNS]
+    assert agent.metrics_csv_header() == ",".join(names)
+    assert names[:3] == ["iteration", "env_steps", "wall_time_s"] and names[-1] == "update_samples_per_s"
+    timing = {c.name for c in agent.METRICS_COLUMNS if c.timing}
+    assert "wall_time_s" in timing and "success_rate" not in timing
+
+
+def test_a_metrics_row_has_the_cpp_printf_formats():
+    line = agent.metrics_csv_row(row(iteration=3, env_steps=49152, wall_time_s=1.23456, success_rate=math.nan,
+                                     learning_rate=0.0003, **{"lambda": 0.5}))
+    cells = dict(zip(agent.metrics_csv_header().split(","), line.split(",")))
+    assert cells["iteration"] == "3" and cells["env_steps"] == "49152"
+    assert cells["wall_time_s"] == "1.235"  # %.3f
+    assert cells["success_rate"] == "nan"  # as navenv-train writes an iteration without episodes
+    assert cells["learning_rate"] == "3.000e-04"  # %.3e
+    assert cells["lambda"] == "0.500000"  # %.6f
+    assert agent.metrics_csv_row(row(episodes=np.int64(5))).split(",")[7] == "5"  # numpy integers
+
+
+def test_a_metrics_row_refuses_missing_unknown_and_mistyped_columns():
+    r = row()
+    del r["entropy"]
+    with pytest.raises(ValueError, match="missing column 'entropy'"):
+        agent.metrics_csv_row(r)
+    with pytest.raises(ValueError, match="unknown column 'entropie'"):
+        agent.metrics_csv_row(row(entropie=1.0))
+    with pytest.raises(ValueError, match="column 'episodes': expected an integer"):
+        agent.metrics_csv_row(row(episodes=2.5))
+
+
+def test_metrics_writer_writes_the_header_and_rows(tmp_path):
+    p = tmp_path / "metrics.csv"
+    with agent.MetricsWriter(str(p)) as w:
+        w.write(row(iteration=1))
+        with pytest.raises(ValueError):
+            w.write({"iteration": 2})  # refused before anything is written
+    lines = p.read_text().splitlines()
+    assert lines[0] == agent.metrics_csv_header() and len(lines) == 2 and lines[1].startswith("1,")
+
+
+# ---- policy files ----------------------------------------------------------------------------
+
+def test_rewriting_the_shipped_policy_gives_its_bytes(tmp_path):
+    """write_policy(read_policy(f)) == f: the writer is the layout navenv-train writes."""
+    p = agent.read_policy(SHIPPED)
+    out = str(tmp_path / "again.json")
+    agent.write_policy(out, config=p.config, layers=p.layers(), log_std=p.log_std, obs_mean=p.obs_mean,
+                       obs_var=p.obs_var, obs_count=p.obs_count, act_low=p.act_low, act_high=p.act_high,
+                       global_step=p.global_step, iteration=p.iteration, meta=p.meta)
+    with open(SHIPPED, "rb") as a, open(out, "rb") as b:
+        assert a.read() == b.read()
+
+
+def small_policy(rng, obs_dim=5, hidden=(4, 3), act_dim=2):
+    sizes = [obs_dim, *hidden, act_dim]
+    layers = [(rng.normal(size=(sizes[k + 1], sizes[k])).astype(np.float32),
+               rng.normal(size=sizes[k + 1]).astype(np.float32)) for k in range(len(sizes) - 1)]
+    cfg = agent.resolve_config({"actor_hidden": list(hidden), "obs_clip": 3.0})
+    return dict(config=cfg, layers=layers, log_std=np.array([-0.5, 0.1], np.float32),
+                obs_mean=rng.normal(size=obs_dim), obs_var=rng.uniform(0.5, 2, size=obs_dim), obs_count=77.0,
+                act_low=np.array([-5, -0.25], np.float32), act_high=np.array([5, 0.25], np.float32),
+                global_step=1234, iteration=3, meta={"dataset": "x.json"})
+
+
+def reference_act_mean(kw, obs):
+    """The policy by hand: normalise, clip, tanh MLP, clip to [-1, 1], affine map."""
+    z = np.clip((obs - kw["obs_mean"]) / np.sqrt(kw["obs_var"] + 1e-8), -3.0, 3.0)
+    h = z
+    for k, (w, b) in enumerate(kw["layers"]):
+        h = h @ w.T.astype(np.float64) + b
+        if k < len(kw["layers"]) - 1:
+            h = np.tanh(h)
+    u = np.clip(h, -1, 1)
+    return kw["act_low"] + 0.5 * (u + 1) * (kw["act_high"] - kw["act_low"])
+
+
+def test_a_written_policy_reads_back_with_its_actions(tmp_path):
+    rng = np.random.default_rng(1)
+    kw = small_policy(rng)
+    path = str(tmp_path / "p.json")
+    agent.write_policy(path, **kw)
+    p = agent.read_policy(path)
+    assert (p.obs_dim, p.act_dim, p.global_step, p.iteration) == (5, 2, 1234, 3)
+    assert p.meta == {"dataset": "x.json"} and p.config["actor_hidden"] == [4, 3]
+    for (w, b), (w2, b2) in zip(kw["layers"], p.layers()):
+        assert np.array_equal(w, w2) and np.array_equal(b, b2)
+    assert np.array_equal(p.obs_mean, kw["obs_mean"]) and p.obs_count == 77.0
+    obs = rng.normal(size=(300, 5)).astype(np.float32) * 3  # more than one C++ batch of 256
+    # float32 in C++ against float64 here: 1e-4 (the range of a is 10).
+    np.testing.assert_allclose(p.act_mean(obs), reference_act_mean(kw, obs), atol=1e-4)
+
+
+@pytest.mark.parametrize("change,what", [
+    (lambda kw: kw["layers"].pop(), "2 layers, but config.actor_hidden has 2 hidden layers"),
+    (lambda kw: kw.update(layers=[(w.T, b) for w, b in kw["layers"]]), "layer 0 weight: expected shape"),
+    (lambda kw: kw.update(log_std=np.zeros(3)), "log_std: expected shape"),
+    (lambda kw: kw.update(obs_var=np.ones(4)), "obs_var: expected shape"),
+    (lambda kw: kw.update(act_low=np.array([5, 0.25])), "low >= high"),
+    (lambda kw: kw["layers"][1][0].__setitem__((0, 0), np.nan), "actor parameter .* non-finite"),
+    (lambda kw: kw.update(obs_var=-np.ones(5)), "obs normaliser"),
+    (lambda kw: kw["config"].update(gamma=3), "gamma"),
+])
+def test_write_policy_refuses_bad_parts_and_writes_nothing(tmp_path, change, what):
+    kw = small_policy(np.random.default_rng(2))
+    change(kw)
+    path = tmp_path / "p.json"
+    with pytest.raises(ValueError, match=what):
+        agent.write_policy(str(path), **kw)
+    assert not path.exists()
+
+
+def test_read_policy_refuses_a_bad_file(tmp_path):
+    with pytest.raises(ValueError, match="not a navenv agent checkpoint"):
+        agent.read_policy(write(tmp_path, "x.json", "{}"))
+    j = json.load(open(SHIPPED))
+    j["actor"]["params"] = j["actor"]["params"][:-8]
+    with pytest.raises(ValueError, match="actor.params"):
+        agent.read_policy(write(tmp_path, "cut.json", json.dumps(j)))
+    with pytest.raises(ValueError, match="act_mean: expected observations of shape"):
+        agent.read_policy(SHIPPED).act_mean(np.zeros((2, 3), np.float32))
+
+
+def test_the_shipped_policy_acts_like_its_parts():
+    p = agent.read_policy(SHIPPED)
+    kw = dict(layers=p.layers(), obs_mean=p.obs_mean, obs_var=p.obs_var, act_low=p.act_low, act_high=p.act_high)
+    obs = np.random.default_rng(3).normal(p.obs_mean, np.sqrt(p.obs_var), size=(50, p.obs_dim)).astype(np.float32)
+    z = np.clip((obs - kw["obs_mean"]) / np.sqrt(kw["obs_var"] + 1e-8), -p.config["obs_clip"], p.config["obs_clip"])
+    h = z
+    for k, (w, b) in enumerate(kw["layers"]):
+        h = h @ w.T.astype(np.float64) + b
+        h = np.tanh(h) if k < len(kw["layers"]) - 1 else h
+    want = kw["act_low"] + 0.5 * (np.clip(h, -1, 1) + 1) * (kw["act_high"] - kw["act_low"])
+    np.testing.assert_allclose(p.act_mean(obs), want, atol=1e-4)
