@@ -18,13 +18,14 @@ import time
 
 import numpy as np
 
-PROTOCOL_VERSION = 1
-LAYOUT_HASH = 0x46C192BE63BE5696  # layout_hash() of protocol v1 (the spec's "layout_hash")
+PROTOCOL_VERSION = 2
+LAYOUT_HASH = 0xF746309C6B4C83AA  # layout_hash() of protocol v2 (the spec's "layout_hash")
 MAGIC = 0x4D53564E4556414E
 RELAXED, ACQUIRE, RELEASE, SEQ_CST = 0, 2, 3, 5
 SYS_FUTEX, FUTEX_WAIT, FUTEX_WAKE = 202, 0, 1
 RING_SLOTS, SLICE_S, SPIN_S = 128, 0.05, 0.0001
-STEP, RESET, CLOSE = 1, 2, 3
+STEP, RESET, CLOSE, RESET_SEEDED = 1, 2, 3, 4
+REQUEST_BYTES = 24  # {u32 kind, i32 group, u64 seq, u64 seed}
 TYPES = {"f32": np.float32, "i32": np.int32, "u8": np.uint8}
 
 _libc = ctypes.CDLL(None, use_errno=True)
@@ -158,14 +159,15 @@ class Client:
     def _wake(self, addr):
         _libc.syscall(SYS_FUTEX, ctypes.c_void_p(addr), FUTEX_WAKE, 0x7FFFFFFF, None, None, 0)
 
-    def _push(self, kind, group):
+    def _push(self, kind, group, seed=0):
         ring = self.base + self.requests
         w = _load8(ring, RELAXED)
         while w - _load8(ring + 64, ACQUIRE) >= RING_SLOTS:
             self.check()
             time.sleep(0.001)
         self.seq += 1
-        struct.pack_into("<IiQ", self.mm, self.requests + 128 + (w % RING_SLOTS) * 16, kind, group, self.seq)
+        struct.pack_into("<IiQQ", self.mm, self.requests + 128 + (w % RING_SLOTS) * REQUEST_BYTES,
+                         kind, group, self.seq, seed)
         _store8(ring, w + 1, RELEASE)
         if _add4(self.base + 196, 0, SEQ_CST) != 0:  # server asleep: ring its bell
             _add4(self.base + 192, 1, RELEASE)
@@ -175,8 +177,12 @@ class Client:
         self._push(STEP, g)
         self.pending += 1
 
-    def submit_reset(self, g):
-        self._push(RESET, g)
+    def submit_reset(self, g, seed=None):
+        """New episodes in group g; with a seed, its envs first get the task streams of that seed."""
+        if seed is None:
+            self._push(RESET, g)
+        else:
+            self._push(RESET_SEEDED, g, seed)
         self.pending += 1
 
     def collect(self, timeout=30.0):
@@ -223,6 +229,8 @@ def main():
     ap.add_argument("--name", required=True, help="server name (navenv-server --name)")
     ap.add_argument("--steps", type=int, default=1000, help="steps per env")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random actions")
+    ap.add_argument("--reset-seed", type=int, default=None,
+                    help="reseed the server's envs with this seed at the first reset (protocol v2)")
     ap.add_argument("--connect-timeout", type=float, default=5.0)
     a = ap.parse_args()
     try:
@@ -232,7 +240,7 @@ def main():
         rng = np.random.default_rng(a.seed)
         print(f"connected to {c.who()}: {c.spec['num_envs']} envs in {len(c.groups)} groups, obs_dim {c.spec['obs_dim']}")
         for g in range(len(c.groups)):
-            c.submit_reset(g)
+            c.submit_reset(g, a.reset_seed)
         while c.pending:
             c.collect()
         counts = dict.fromkeys(outcomes[1:], 0)

@@ -63,6 +63,11 @@ if(NAVENV_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
+# The Python package's pytest files (built by default, not under sanitizers or fuzzing).
+if(TARGET navenv_py_env)
+  add_subdirectory(python)
+endif()
+
 # What the TSan job builds and runs (ctest -L 'protocol|threads'): the protocol tests and the
 # threaded learner test.
 add_custom_target(navenv-tsan-tests)

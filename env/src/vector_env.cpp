@@ -86,6 +86,15 @@ void VecEnv::set_next_task(int env, int task) {
   forced_task_[env] = task;
 }
 
+void VecEnv::reseed(int first, int count, std::uint64_t seed) {
+  check_range(first, count, "reseed");
+  for (int e = first; e < first + count; ++e) {
+    rngs_[e] = Rng(seed, static_cast<std::uint64_t>(e));
+    episodes_[e] = 0;
+    forced_task_[e] = -1;
+  }
+}
+
 void VecEnv::reset(int first, int count, const StepOutputs& out) {
   check_range(first, count, "reset");
   const int d = obs_dim();

@@ -119,6 +119,10 @@ class VecEnvBackend : public proto::Backend {
     });
   }
 
+  void reseed(const navenv::GroupArrays& g, std::uint64_t seed) override {
+    env_.reseed(g.first, g.count, seed);
+  }
+
   void step(const navenv::GroupArrays& g) override {
     // Refuse the whole group before any slice moves.
     if (pool_.size() > 1) env_.check_actions(g.first, g.count, g.actions);

@@ -250,25 +250,21 @@ void Client::push(const Request& r) {
 
 void Client::send_raw(const Request& r) { push(r); }
 
-void Client::submit_step(int g) {
+void Client::submit(int g, RequestKind kind, std::uint64_t seed) {
   if (g < 0 || g >= num_groups())
     throw std::out_of_range("navenv client: group " + std::to_string(g) + " out of range");
   if (in_flight_[static_cast<std::size_t>(g)])
     throw std::logic_error("navenv client: group " + std::to_string(g) + " is already in flight");
-  push({static_cast<std::uint32_t>(RequestKind::step), g, ++seq_});
+  push({static_cast<std::uint32_t>(kind), g, ++seq_, seed});
   in_flight_[static_cast<std::size_t>(g)] = 1;
   ++pending_;
 }
 
-void Client::submit_reset(int g) {
-  if (g < 0 || g >= num_groups())
-    throw std::out_of_range("navenv client: group " + std::to_string(g) + " out of range");
-  if (in_flight_[static_cast<std::size_t>(g)])
-    throw std::logic_error("navenv client: group " + std::to_string(g) + " is already in flight");
-  push({static_cast<std::uint32_t>(RequestKind::reset), g, ++seq_});
-  in_flight_[static_cast<std::size_t>(g)] = 1;
-  ++pending_;
-}
+void Client::submit_step(int g) { submit(g, RequestKind::step, 0); }
+
+void Client::submit_reset(int g) { submit(g, RequestKind::reset, 0); }
+
+void Client::submit_reset(int g, std::uint64_t seed) { submit(g, RequestKind::reset_seeded, seed); }
 
 int Client::take(const Completion& c) {
   const int g = c.group;
@@ -279,7 +275,9 @@ int Client::take(const Completion& c) {
   if (c.status != static_cast<std::uint32_t>(Status::ok)) {
     const char* kind = c.kind == static_cast<std::uint32_t>(RequestKind::step)    ? "step"
                        : c.kind == static_cast<std::uint32_t>(RequestKind::reset) ? "reset"
-                                                                                  : "request";
+                       : c.kind == static_cast<std::uint32_t>(RequestKind::reset_seeded)
+                           ? "seeded reset"
+                           : "request";
     throw RequestError(who() + " refused " + kind + " of group " + std::to_string(g) + ": " +
                            std::string(c.message, strnlen(c.message, kMessageBytes)),
                        g);
@@ -340,6 +338,11 @@ void Client::reset() {
   collect_all();
 }
 
+void Client::reset(std::uint64_t seed) {
+  for (int g = 0; g < num_groups(); ++g) submit_reset(g, seed);
+  collect_all();
+}
+
 void Client::step() {
   for (int g = 0; g < num_groups(); ++g) submit_step(g);
   collect_all();
@@ -353,7 +356,7 @@ void Client::close() {
   if (h.prefix.state.load(std::memory_order_acquire) != kReady ||
       !process_alive(server_pid_, server_start_) || !requests_)
     return;
-  if (!requests_->try_push({static_cast<std::uint32_t>(RequestKind::close), -1, ++seq_})) return;
+  if (!requests_->try_push({static_cast<std::uint32_t>(RequestKind::close), -1, ++seq_, 0})) return;
   ring_bell(h.server_bell);
   // A server that did not answer within the request timeout had its one wait: the close
   // request is queued for it, and this process does not wait a second time.

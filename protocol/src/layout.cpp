@@ -40,6 +40,7 @@ std::uint64_t layout_hash() {
                           std::uint64_t(offsetof(Header, client_bell)),
                           std::uint64_t(sizeof(Doorbell)),
                           std::uint64_t(sizeof(Request)),
+                          std::uint64_t(offsetof(Request, seed)),
                           std::uint64_t(sizeof(Completion)),
                           std::uint64_t(offsetof(Completion, message)),
                           std::uint64_t(sizeof(GroupDesc)),

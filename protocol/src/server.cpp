@@ -29,6 +29,7 @@ const char* kind_name(std::uint32_t k) {
     case RequestKind::step: return "step";
     case RequestKind::reset: return "reset";
     case RequestKind::close: return "close";
+    case RequestKind::reset_seeded: return "seeded reset";
   }
   return "unknown request";
 }
@@ -135,6 +136,10 @@ nlohmann::json layout_json(const Layout& l) {
 }
 
 }  // namespace
+
+void Backend::reseed(const GroupArrays&, std::uint64_t) {
+  throw std::invalid_argument("this server's envs cannot be reseeded");
+}
 
 Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
   if (!opts_.log) opts_.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
@@ -423,7 +428,10 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
                                     " (this server has " + std::to_string(layout_.num_groups) +
                                     " groups)");
       const auto g = static_cast<std::size_t>(r.group);
-      if (r.kind == static_cast<std::uint32_t>(RequestKind::reset)) {
+      if (r.kind == static_cast<std::uint32_t>(RequestKind::reset) ||
+          r.kind == static_cast<std::uint32_t>(RequestKind::reset_seeded)) {
+        if (r.kind == static_cast<std::uint32_t>(RequestKind::reset_seeded))
+          backend.reseed(groups_[g], r.seed);
         backend.reset(groups_[g]);
         reset_done_[g] = 1;
       } else if (r.kind == static_cast<std::uint32_t>(RequestKind::step)) {

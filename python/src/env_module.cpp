@@ -1,25 +1,494 @@
-// navenv._env: the env side of the Python package (VecEnv in this process, protocol::Client for
-// a server). The step fields come from NAVENV_STEP_FIELDS, never listed here.
+// navenv._env: the env side of the Python package. Two cores with one interface, wrapped by
+// navenv.VectorEnv (python/navenv/vector.py): InProcess (a VecEnv in this process, its outputs
+// in StepBuffers) and Remote (a navenv-server through protocol::Client, its outputs in the
+// segment). Both hand out numpy arrays over their own memory; the step fields come from
+// NAVENV_STEP_FIELDS, never listed here. Stepping releases the GIL.
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "navenv/env/config.hpp"
+#include "navenv/env/dataset.hpp"
+#include "navenv/env/env_spec.hpp"
+#include "navenv/env/scenario.hpp"
 #include "navenv/env/step_fields.hpp"
+#include "navenv/env/vector_env.hpp"
+#include "navenv/protocol/client.hpp"
 #include "navenv/protocol/layout.hpp"
+#include "navenv/protocol/segment.hpp"
+#include "navenv/util/child_process.hpp"
 
 namespace py = pybind11;
+namespace proto = navenv::protocol;
+
+namespace {
+
+using Actions = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+py::object g_server_error;  // navenv._env.ServerError (navenv.ServerError)
+
+[[noreturn]] void raise_server_error(const std::string& what) {
+  PyErr_SetString(g_server_error.ptr(), what.c_str());
+  throw py::error_already_set();
+}
+
+// A numpy array over memory that `owner` keeps alive: (rows,) for width 0, else (rows, width).
+template <class T>
+py::array view(T* p, int rows, int width, py::handle owner) {
+  std::vector<py::ssize_t> shape = {rows};
+  if (width > 0) shape.push_back(width);
+  return py::array_t<T>(shape, p, owner);
+}
+
+// Every array of a group (or of all envs) by field name: actions, then the step fields.
+py::dict field_views(const navenv::GroupArrays& g, py::handle owner) {
+  py::dict d;
+  d["actions"] = view(g.actions, g.count, g.action_dim, owner);
+#define NAVENV_X(name, type, width, meaning) \
+  d[#name] =                                 \
+      view(g.out.name, g.count,              \
+           navenv::StepFieldWidth::width == navenv::StepFieldWidth::obs ? g.obs_dim : 0, owner);
+  NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
+  return d;
+}
+
+void check_shape(const Actions& a, int rows, int dim, const char* what) {
+  if (a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != dim) {
+    std::string got = "(";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) got += (i ? ", " : "") + std::to_string(a.shape(i));
+    throw py::value_error(std::string(what) + ": actions of shape " + got +
+                          (a.ndim() == 1 ? ",)" : ")") + ", expected (" + std::to_string(rows) +
+                          ", " + std::to_string(dim) + ")");
+  }
+}
+
+// The envs' description as a VecEnv of this process has it; the server adds the same keys.
+nlohmann::json vec_spec(const navenv::Scenario& sc, const navenv::VecEnvConfig& c,
+                        const std::string& dataset_path) {
+  nlohmann::json j = navenv::env_spec_json(sc);
+  const navenv::Dataset& ds = sc.dataset();
+  j["dataset"] = {{"name", ds.name},
+                  {"version", ds.version},
+                  {"hash", navenv::dataset_hash(ds)},
+                  {"path", dataset_path},
+                  {"num_tasks", ds.tasks(c.split).size()}};
+  j["split"] = navenv::split_name(c.split);
+  j["order"] = c.order == navenv::TaskOrder::random ? "random" : "ordered";
+  j["seed"] = c.seed;
+  j["num_envs"] = c.num_envs;
+  j["obs_dim"] = sc.obs_dim();
+  j["action_dim"] = navenv::VecEnv::action_dim;
+  return j;
+}
+
+/// What navenv.VectorEnv drives: reset and step of all envs, and the group pair send/recv.
+class Core {
+ public:
+  virtual ~Core() = default;
+  int num_envs() const { return num_envs_; }
+  int obs_dim() const { return obs_dim_; }
+  int action_dim() const { return action_dim_; }
+  const std::vector<std::pair<int, int>>& groups() const { return groups_; }
+  const std::string& spec_json() const { return spec_json_; }
+  bool closed() const { return closed_; }
+  int pending() const { return static_cast<int>(pending_); }
+
+  /// Views of group g's arrays, or of all envs for g = -1 (where they are contiguous).
+  virtual py::dict fields(int g, py::handle self) = 0;
+  virtual void reset(std::optional<std::uint64_t> seed) = 0;
+  virtual void step(const Actions& a) = 0;
+  virtual void send(int g, const Actions& a) = 0;
+  virtual int recv() = 0;
+  virtual void close() = 0;
+
+ protected:
+  void check_open(const char* what) const {
+    if (closed_) throw std::runtime_error(std::string("navenv: ") + what + " on a closed env");
+  }
+  void check_idle(const char* what) const {
+    if (pending_ > 0)
+      throw std::runtime_error(std::string("navenv: ") + what + " while " +
+                               std::to_string(pending_) +
+                               " groups are in flight (recv() them first)");
+  }
+  void check_group(int g) const {
+    if (g < 0 || g >= static_cast<int>(groups_.size()))
+      throw py::value_error("navenv: group " + std::to_string(g) + " outside [0, " +
+                            std::to_string(groups_.size()) + ")");
+  }
+
+  int num_envs_ = 0, obs_dim_ = 0, action_dim_ = 0;
+  std::vector<std::pair<int, int>> groups_;
+  std::string spec_json_;
+  bool closed_ = false;
+  std::size_t pending_ = 0;
+};
+
+/// A VecEnv in this process. Outputs live in StepBuffers that outlive close() (views may
+/// still point at them); send() steps its group at once and recv() hands groups back in order.
+class InProcess final : public Core {
+ public:
+  InProcess(const std::string& dataset, int num_envs, int num_groups, const std::string& split,
+            const std::string& order, std::uint64_t seed, const std::string& config_json,
+            const std::string& config_path) {
+    navenv::EnvConfig cfg;
+    if (!config_path.empty())
+      cfg = navenv::load_env_config(config_path);
+    else if (!config_json.empty())
+      cfg = navenv::env_config_from_json(nlohmann::json::parse(config_json), "config");
+    navenv::VecEnvConfig vc;
+    vc.num_envs = num_envs;
+    vc.split = navenv::parse_split(split);
+    if (order != "random" && order != "ordered")
+      throw std::invalid_argument("order '" + order + "': expected 'random' or 'ordered'");
+    vc.order = order == "random" ? navenv::TaskOrder::random : navenv::TaskOrder::ordered;
+    vc.seed = seed;
+    if (num_envs < 1)
+      throw std::invalid_argument("num_envs must be >= 1 (got " + std::to_string(num_envs) + ")");
+    // The server's split of envs into groups, so that recv() hands out the same rows.
+    const proto::Layout l = proto::compute_layout(num_envs, num_groups, 1, 1, 0);
+    scenario_ = std::make_unique<navenv::Scenario>(navenv::load_dataset(dataset, cfg.vehicle), cfg);
+    env_ = std::make_unique<navenv::VecEnv>(*scenario_, vc);
+    num_envs_ = num_envs;
+    obs_dim_ = scenario_->obs_dim();
+    action_dim_ = navenv::VecEnv::action_dim;
+    for (int g = 0; g < num_groups; ++g)
+      groups_.emplace_back(l.groups[static_cast<std::size_t>(g)].first,
+                           l.groups[static_cast<std::size_t>(g)].count);
+    buffers_ = std::make_unique<navenv::StepBuffers>(num_envs, obs_dim_);
+    actions_.assign(static_cast<std::size_t>(num_envs) * action_dim_, 0.0f);
+    spec_json_ = vec_spec(*scenario_, vc, dataset).dump();
+  }
+
+  py::dict fields(int g, py::handle self) override {
+    navenv::GroupArrays a;
+    a.group = g;
+    a.first = g < 0 ? 0 : groups_.at(static_cast<std::size_t>(g)).first;
+    a.count = g < 0 ? num_envs_ : groups_.at(static_cast<std::size_t>(g)).second;
+    a.obs_dim = obs_dim_;
+    a.action_dim = action_dim_;
+    a.actions = actions_.data() + static_cast<std::ptrdiff_t>(a.first) * action_dim_;
+    a.out = buffers_->view().rows_from(a.first, obs_dim_);
+    return field_views(a, self);
+  }
+
+  void reset(std::optional<std::uint64_t> seed) override {
+    check_open("reset()");
+    check_idle("reset()");
+    py::gil_scoped_release nogil;
+    if (seed) env_->reseed(0, num_envs_, *seed);
+    env_->reset(0, num_envs_, buffers_->view());
+  }
+
+  void step(const Actions& a) override {
+    check_open("step()");
+    check_idle("step()");
+    check_shape(a, num_envs_, action_dim_, "step()");
+    std::memcpy(actions_.data(), a.data(), sizeof(float) * actions_.size());
+    py::gil_scoped_release nogil;
+    env_->step(0, num_envs_, actions_.data(), buffers_->view());
+  }
+
+  void send(int g, const Actions& a) override {
+    check_open("send()");
+    check_group(g);
+    for (int q : queue_)
+      if (q == g)
+        throw std::runtime_error("navenv: send(): group " + std::to_string(g) +
+                                 " is already in flight (recv() it first)");
+    const auto [first, count] = groups_[static_cast<std::size_t>(g)];
+    check_shape(a, count, action_dim_, "send()");
+    float* acts = actions_.data() + static_cast<std::ptrdiff_t>(first) * action_dim_;
+    std::memcpy(acts, a.data(), sizeof(float) * static_cast<std::size_t>(count) * action_dim_);
+    {
+      py::gil_scoped_release nogil;
+      env_->step(first, count, acts, buffers_->view().rows_from(first, obs_dim_));
+    }
+    queue_.push_back(g);
+    pending_ = queue_.size();
+  }
+
+  int recv() override {
+    check_open("recv()");
+    if (queue_.empty()) throw std::runtime_error("navenv: recv() with no group in flight");
+    const int g = queue_.front();
+    queue_.pop_front();
+    pending_ = queue_.size();
+    return g;
+  }
+
+  void close() override {
+    if (closed_) return;
+    closed_ = true;
+    queue_.clear();
+    pending_ = 0;
+    env_.reset();
+    scenario_.reset();
+  }
+
+ private:
+  std::unique_ptr<navenv::Scenario> scenario_;
+  std::unique_ptr<navenv::VecEnv> env_;
+  std::unique_ptr<navenv::StepBuffers> buffers_;
+  std::vector<float> actions_;
+  std::deque<int> queue_;
+};
+
+/// A navenv-server's envs through protocol::Client. close() ends the session (the server takes
+/// the next client) but keeps the mapping while views of it exist (this object lives as long).
+class Remote final : public Core {
+ public:
+  Remote(const std::string& name, double timeout_s) {
+    if (!(timeout_s > 0) || !std::isfinite(timeout_s))
+      throw py::value_error("timeout must be a positive number of seconds");
+    proto::ClientOptions o;
+    o.connect_timeout = std::chrono::milliseconds(static_cast<std::int64_t>(timeout_s * 1000));
+    o.request_timeout = o.connect_timeout;
+    guard([&] {
+      py::gil_scoped_release nogil;
+      client_ = std::make_unique<proto::Client>(name, o);
+    });
+    num_envs_ = client_->num_envs();
+    obs_dim_ = client_->obs_dim();
+    action_dim_ = client_->action_dim();
+    for (int g = 0; g < client_->num_groups(); ++g)
+      groups_.emplace_back(client_->group(g).first, client_->group(g).count);
+    spec_json_ = client_->spec().dump();
+  }
+
+  py::dict fields(int g, py::handle self) override {
+    if (g < 0) {
+      if (client_->num_groups() != 1)
+        throw std::runtime_error("navenv: the server's envs are in " +
+                                 std::to_string(client_->num_groups()) +
+                                 " groups: no one view of all envs");
+      g = 0;
+    }
+    check_group(g);
+    return field_views(client_->group(g), self);
+  }
+
+  void reset(std::optional<std::uint64_t> seed) override {
+    check_open("reset()");
+    check_idle("reset()");
+    guard([&] {
+      py::gil_scoped_release nogil;
+      if (seed)
+        client_->reset(*seed);
+      else
+        client_->reset();
+    });
+  }
+
+  void step(const Actions& a) override {
+    check_open("step()");
+    check_idle("step()");
+    check_shape(a, num_envs_, action_dim_, "step()");
+    check_finite(a.data(), 0, num_envs_);
+    for (int g = 0; g < client_->num_groups(); ++g) {
+      const navenv::GroupArrays& v = client_->group(g);
+      std::memcpy(v.actions, a.data() + static_cast<std::ptrdiff_t>(v.first) * action_dim_,
+                  sizeof(float) * static_cast<std::size_t>(v.count) * action_dim_);
+    }
+    guard([&] {
+      py::gil_scoped_release nogil;
+      client_->step();
+    });
+  }
+
+  void send(int g, const Actions& a) override {
+    check_open("send()");
+    check_group(g);
+    const navenv::GroupArrays& v = client_->group(g);
+    if (client_->in_flight(g))
+      throw std::runtime_error("navenv: send(): group " + std::to_string(g) +
+                               " is already in flight (recv() it first)");
+    check_shape(a, v.count, action_dim_, "send()");
+    check_finite(a.data(), v.first, v.count);
+    std::memcpy(v.actions, a.data(),
+                sizeof(float) * static_cast<std::size_t>(v.count) * action_dim_);
+    guard([&] { client_->submit_step(g); });
+    pending_ = static_cast<std::size_t>(client_->pending());
+  }
+
+  int recv() override {
+    check_open("recv()");
+    if (client_->pending() == 0) throw std::runtime_error("navenv: recv() with no group in flight");
+    int g = -1;
+    guard([&] {
+      py::gil_scoped_release nogil;
+      g = client_->collect();
+    });
+    return g;
+  }
+
+  void close() override {
+    if (closed_) return;
+    closed_ = true;
+    pending_ = 0;
+    py::gil_scoped_release nogil;
+    try {
+      client_->close();
+    } catch (const std::exception&) {
+      // The server is gone: nothing to release.
+    }
+  }
+
+ private:
+  // Actions are checked here, not by the server, so that the message names the env at once.
+  void check_finite(const float* a, int first, int count) const {
+    for (int i = 0; i < count; ++i)
+      for (int k = 0; k < action_dim_; ++k)
+        if (!std::isfinite(a[i * action_dim_ + k])) {
+          char msg[160];
+          std::snprintf(msg, sizeof msg, "env %d: non-finite action (%g, %g); step refused",
+                        first + i, static_cast<double>(a[i * action_dim_]),
+                        static_cast<double>(a[i * action_dim_ + 1]));
+          throw py::value_error(msg);
+        }
+  }
+
+  // A refused request is the caller's error (ValueError); a dead or silent server is a
+  // ServerError, and the env is unusable after it.
+  template <class F>
+  void guard(F&& f) {
+    if (!broken_.empty()) raise_server_error(broken_);
+    std::string server_error, request_error;
+    try {
+      f();
+    } catch (const proto::ServerError& e) {
+      server_error = e.what();
+    } catch (const proto::RequestError& e) {
+      request_error = e.what();
+    }
+    if (!server_error.empty()) {
+      broken_ = server_error;
+      pending_ = 0;
+      raise_server_error(server_error);
+    }
+    if (!request_error.empty()) throw py::value_error(request_error);
+    if (client_) pending_ = static_cast<std::size_t>(client_->pending());
+  }
+
+  std::unique_ptr<proto::Client> client_;
+  std::string broken_;
+};
+
+/// util::ChildProcess for navenv.spawn_server: the one child helper (dies with its parent).
+class Child {
+ public:
+  Child(const std::string& binary, const std::vector<std::string>& args,
+        const std::string& log_file) {
+    navenv::SpawnOptions o;
+    if (!log_file.empty()) o.log_file = log_file;
+    o.truncate_log = true;
+    p_ = navenv::ChildProcess::spawn(binary, args, o);
+  }
+  int pid() const { return p_.pid(); }
+  bool running() { return p_.running(); }
+  // The exit text ("exited with status 1", "was killed by signal Killed") or None.
+  std::optional<std::string> poll() {
+    if (auto s = p_.try_wait()) return s->text();
+    return std::nullopt;
+  }
+  std::string stop(double timeout_s) {
+    py::gil_scoped_release nogil;
+    return p_.stop(std::chrono::milliseconds(static_cast<std::int64_t>(timeout_s * 1000))).text();
+  }
+  void signal(int sig) const { p_.signal(sig); }
+
+ private:
+  navenv::ChildProcess p_;
+};
+
+// True once server `name` of process `pid` has published a ready segment.
+bool server_ready(const std::string& name, int pid) {
+  std::optional<proto::Segment> seg = proto::Segment::open(name);
+  if (!seg || seg->size() < sizeof(proto::StablePrefix)) return false;
+  const proto::StablePrefix& p = seg->header().prefix;
+  return p.server_pid == pid && p.state.load(std::memory_order_acquire) == proto::kReady;
+}
+
+}  // namespace
 
 PYBIND11_MODULE(_env, m) {
   m.doc() = "navenv's C++ env and protocol client (use the navenv package, not this module)";
-  m.attr("protocol_version") = navenv::protocol::kProtocolVersion;
-  m.def("layout_hash", &navenv::protocol::layout_hash, "fingerprint of the shared-memory layout");
-  m.def("step_field_names", [] {
-    std::vector<std::string> names;
-#define NAVENV_X(name, type, width, meaning) names.emplace_back(#name);
-    NAVENV_STEP_FIELDS(NAVENV_X)
+  m.attr("protocol_version") = proto::kProtocolVersion;
+  m.def("layout_hash", &proto::layout_hash, "fingerprint of the shared-memory layout");
+  g_server_error = py::reinterpret_borrow<py::object>(
+      PyErr_NewExceptionWithDoc("navenv._env.ServerError",
+                                "A navenv server died, stopped answering, shut down or could not "
+                                "be reached; the message names it.",
+                                PyExc_RuntimeError, nullptr));
+  m.attr("ServerError") = g_server_error;
+  m.def(
+      "step_fields",
+      [] {
+        py::list l;
+#define NAVENV_X(name, type, width, meaning) \
+  l.append(py::make_tuple(                   \
+      #name, py::dtype::of<type>(),          \
+      navenv::StepFieldWidth::width == navenv::StepFieldWidth::obs ? "obs" : "one", meaning));
+        NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
-    return names;
-  });
+        return l;
+      },
+      "(name, dtype, width 'one' or 'obs', meaning) of every step field, in table order");
+  m.def("shm_path", &proto::shm_path, "the segment file of server NAME");
+  m.def("server_ready", &server_ready, py::arg("name"), py::arg("pid"));
+  m.def("remove_segment_if_server", &proto::Segment::remove_if_server, py::arg("name"),
+        py::arg("pid"), "removes NAME's segment if server pid created it (a killed server's)");
+
+  py::class_<Core>(m, "Core")
+      .def_property_readonly("num_envs", &Core::num_envs)
+      .def_property_readonly("obs_dim", &Core::obs_dim)
+      .def_property_readonly("action_dim", &Core::action_dim)
+      .def_property_readonly("groups", &Core::groups)
+      .def_property_readonly("spec_json", &Core::spec_json)
+      .def_property_readonly("closed", &Core::closed)
+      .def_property_readonly("pending", &Core::pending)
+      .def(
+          "fields", [](py::object self, int g) { return self.cast<Core&>().fields(g, self); },
+          py::arg("group"))
+      .def("reset", &Core::reset, py::arg("seed") = py::none())
+      .def("step", &Core::step, py::arg("actions"))
+      .def("send", &Core::send, py::arg("group"), py::arg("actions"))
+      .def("recv", &Core::recv)
+      .def("close", &Core::close);
+  py::class_<InProcess, Core>(m, "InProcess")
+      .def(py::init([](const std::string& dataset, int num_envs, int groups,
+                       const std::string& split, const std::string& order, std::uint64_t seed,
+                       const std::string& config_json, const std::string& config_path) {
+             // Bad files and values are the caller's input: ValueError with the C++ message.
+             try {
+               return std::make_unique<InProcess>(dataset, num_envs, groups, split, order, seed,
+                                                  config_json, config_path);
+             } catch (const std::exception& e) {
+               throw py::value_error(e.what());
+             }
+           }),
+           py::arg("dataset"), py::arg("num_envs"), py::arg("groups"), py::arg("split"),
+           py::arg("order"), py::arg("seed"), py::arg("config_json"), py::arg("config_path"));
+  py::class_<Remote, Core>(m, "Remote")
+      .def(py::init<const std::string&, double>(), py::arg("name"), py::arg("timeout"));
+  py::class_<Child>(m, "Child")
+      .def(py::init<const std::string&, const std::vector<std::string>&, const std::string&>(),
+           py::arg("binary"), py::arg("args"), py::arg("log_file"))
+      .def_property_readonly("pid", &Child::pid)
+      .def("running", &Child::running)
+      .def("poll", &Child::poll)
+      .def("stop", &Child::stop, py::arg("timeout"))
+      .def("signal", &Child::signal, py::arg("sig"));
 }

@@ -203,3 +203,44 @@ TEST_CASE("task choice") {
     CHECK_THROWS(env.set_next_task(0, 1));
   }
 }
+
+TEST_CASE("reseed gives a range the streams of a VecEnv built with that seed") {
+  auto sc = safety();
+  const int n = 6, d = sc->obs_dim();
+  // `used` and `twin` share a history (a forced task, autoresets); then only `used` reseeds
+  // envs [2, 5) with seed 9: those match a fresh VecEnv with seed 9, the others match `twin`.
+  VecEnv used(*sc, {n, Split::train, TaskOrder::random, 1});
+  VecEnv twin(*sc, {n, Split::train, TaskOrder::random, 1});
+  StepBuffers bu(n, d), bt(n, d), bf(n, d);
+  std::vector<float> acts(static_cast<std::size_t>(n) * 2, 1.0f);
+  for (VecEnv* v : {&used, &twin}) {
+    v->set_next_task(3, 2);
+    v->reset(0, n, bu.view());
+    for (int t = 0; t < 300; ++t) v->step(0, n, acts.data(), bu.view());
+  }
+  used.set_next_task(4, 1);  // dropped by the reseed
+  used.reseed(2, 3, 9);
+  VecEnv fresh(*sc, {n, Split::train, TaskOrder::random, 9});
+  used.reset(0, n, bu.view());
+  twin.reset(0, n, bt.view());
+  fresh.reset(0, n, bf.view());
+  auto same_row = [&](const StepBuffers& a, const StepBuffers& b, int e) {
+    return a.next_task_id[e] == b.next_task_id[e] &&
+           std::memcmp(&a.obs[static_cast<std::size_t>(e) * d],
+                       &b.obs[static_cast<std::size_t>(e) * d], sizeof(float) * d) == 0;
+  };
+  bool fresh_differs = false;  // seed 9's streams are not seed 1's
+  for (int t = 0; t < 400; ++t) {
+    for (int e = 0; e < n; ++e) {
+      const bool reseeded = e >= 2 && e < 5;
+      REQUIRE(same_row(bu, reseeded ? bf : bt, e));
+      if (reseeded && !same_row(bt, bf, e)) fresh_differs = true;
+    }
+    used.step(0, n, acts.data(), bu.view());
+    twin.step(0, n, acts.data(), bt.view());
+    fresh.step(0, n, acts.data(), bf.view());
+  }
+  CHECK(fresh_differs);
+  CHECK(used.config().seed == 1);
+  CHECK_THROWS_WITH(used.reseed(5, 2, 0), Catch::Contains("outside [0, 6)"));
+}

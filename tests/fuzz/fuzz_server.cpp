@@ -6,7 +6,7 @@
 // anything else aborts (and AddressSanitizer catches reads and writes outside the mapping).
 //
 // Input: a sequence of 4-byte ops {op, a, b, c}:
-//   op % 4 == 0: request {kind = a % 5, group = (int8_t)b}      (send_raw)
+//   op % 4 == 0: request {kind = a % 5, group = (int8_t)b, seed = c} (send_raw)
 //   op % 4 == 1: write byte c at offset (a | b << 8) % region of the client-writable parts
 //   op % 4 == 2: collect one completion (or give up after a 20 ms request timeout)
 //   op % 4 == 3: write 8 bytes of c at a ring index (op / 4 picks which)
@@ -95,7 +95,7 @@ void misbehave(const std::string& name, const std::uint8_t* data, std::size_t si
     try {
       switch (op % 4) {
         case 0:
-          bad.send_raw({static_cast<std::uint32_t>(a % 5), static_cast<std::int8_t>(b), c});
+          bad.send_raw({static_cast<std::uint32_t>(a % 5), static_cast<std::int8_t>(b), c, c});
           break;
         case 1: {
           const std::uint64_t off =

@@ -324,7 +324,7 @@ TEST_CASE("a non-finite action is refused naming the env; the server and other e
   }
   CHECK(std::equal(before.begin(), before.end(), g1.out.obs));  // nothing changed
   CHECK(server.wait_output("refused step of group 1"));
-  c.send_raw({static_cast<std::uint32_t>(RequestKind::reset), -3, 0});
+  c.send_raw({static_cast<std::uint32_t>(RequestKind::reset), -3, 0, 0});
   CHECK_THROWS_WITH(c.collect(), Contains("bad group index -3"));
   fill_actions(c.group(1).actions, c.group(1).count, rng);
   c.step();  // both groups step on

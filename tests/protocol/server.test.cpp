@@ -126,7 +126,7 @@ TEST_CASE("malformed requests get an error completion and the session goes on",
   c.reset();
 
   SECTION("a bad group index") {
-    c.send_raw({static_cast<std::uint32_t>(RequestKind::step), 9, 1});
+    c.send_raw({static_cast<std::uint32_t>(RequestKind::step), 9, 1, 0});
     try {
       c.collect();
       FAIL("expected an error completion");
@@ -137,7 +137,7 @@ TEST_CASE("malformed requests get an error completion and the session goes on",
   }
 
   SECTION("an unknown request kind") {
-    c.send_raw({77u, 0, 1});
+    c.send_raw({77u, 0, 1, 0});
     CHECK_THROWS_WITH(c.collect(), Contains("unknown request kind 77"));
   }
 
@@ -260,9 +260,9 @@ TEST_CASE("requests a client writes after its own close do not reach the next cl
   testing::ThreadServer srv(name, 4, 2);
   {
     Client bad(name, quick());
-    bad.send_raw({static_cast<std::uint32_t>(RequestKind::close), -1, 1});
-    bad.send_raw({static_cast<std::uint32_t>(RequestKind::reset), 0, 2});
-    bad.send_raw({static_cast<std::uint32_t>(RequestKind::close), -1, 3});
+    bad.send_raw({static_cast<std::uint32_t>(RequestKind::close), -1, 1, 0});
+    bad.send_raw({static_cast<std::uint32_t>(RequestKind::reset), 0, 2, 0});
+    bad.send_raw({static_cast<std::uint32_t>(RequestKind::close), -1, 3, 0});
   }  // the server freed the slot at the first close: the rest waits in the ring
   Client good(name, quick());
   good.reset();
@@ -278,7 +278,7 @@ TEST_CASE("header bytes a client scribbles after its own close are repaired befo
   testing::ThreadServer srv(name, 4, 2);
   {
     Client bad(name, quick());
-    bad.send_raw({static_cast<std::uint32_t>(RequestKind::close), -1, 1});
+    bad.send_raw({static_cast<std::uint32_t>(RequestKind::close), -1, 1, 0});
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (!srv.logged("session 1 ended") && std::chrono::steady_clock::now() < end)
       std::this_thread::sleep_for(std::chrono::milliseconds(1));

@@ -56,6 +56,12 @@ class VecEnv {
   /// (tools that replay one task). Takes effect at the next reset of env i.
   void set_next_task(int env, int task);
 
+  /// Gives envs [first, first+count) the task streams and episode counts of a VecEnv built
+  /// with seed `seed` (env i: stream (seed, i)) and drops any set_next_task; takes effect at
+  /// their next reset, which then starts what a fresh VecEnv with that seed starts. config()
+  /// keeps the construction seed. Throws std::invalid_argument on a range outside the vector.
+  void reseed(int first, int count, std::uint64_t seed);
+
   const EnvState& state(int env) const { return states_[env]; }
   /// Steps truncated because the state became non-finite (spec: counted, logged).
   std::int64_t nonfinite_count() const { return nonfinite_; }

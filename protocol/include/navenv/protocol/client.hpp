@@ -69,6 +69,9 @@ class Client {
   void submit_step(int g);
   /// Queues a reset of group g (new episodes in all its envs).
   void submit_reset(int g);
+  /// Queues a seeded reset of group g: its envs get the task streams a server started with
+  /// --seed `seed` gives them, then new episodes (protocol version 2).
+  void submit_reset(int g, std::uint64_t seed);
   /// Waits for the next completed group and returns its index. Throws RequestError if the
   /// server refused that request, ServerError if the server died or timed out.
   int collect();
@@ -79,6 +82,8 @@ class Client {
 
   /// Resets every group and waits for all of them.
   void reset();
+  /// Seeded resets of every group (submit_reset(g, seed)), waiting for all of them.
+  void reset(std::uint64_t seed);
   /// Steps every group (actions already written) and waits for all of them.
   void step();
 
@@ -97,6 +102,7 @@ class Client {
   std::string check_layout();
   std::string who() const;
   void push(const Request& r);
+  void submit(int g, RequestKind kind, std::uint64_t seed);
   int take(const Completion& c);
 
   std::string name_;

@@ -21,20 +21,24 @@ namespace navenv::protocol {
 /// "NAVENVSM" as little-endian bytes.
 inline constexpr std::uint64_t kMagic = 0x4D53564E4556414EULL;
 /// Bumped on any change of the layout or the message semantics.
-inline constexpr std::uint32_t kProtocolVersion = 1;
+/// Version 2: Request gained `seed` (24 bytes) and the kind reset_seeded.
+inline constexpr std::uint32_t kProtocolVersion = 2;
 inline constexpr int kMaxGroups = 64;
 /// Requests in flight are at most one per group plus a close, so the rings never fill up
 /// with a well-behaved peer.
 inline constexpr std::size_t kRingCapacity = 128;
 inline constexpr std::size_t kMessageBytes = 232;
 
-enum class RequestKind : std::uint32_t { step = 1, reset = 2, close = 3 };
+/// reset_seeded: reseed the group's envs from `seed` (env i gets the task stream a server
+/// started with --seed seed gives env i), then reset them.
+enum class RequestKind : std::uint32_t { step = 1, reset = 2, close = 3, reset_seeded = 4 };
 
 /// Client -> server. `group` indexes the group table.
 struct Request {
   std::uint32_t kind;
   std::int32_t group;
-  std::uint64_t seq;  ///< echoed in the completion
+  std::uint64_t seq;   ///< echoed in the completion
+  std::uint64_t seed;  ///< reset_seeded only; 0 otherwise
 };
 
 enum class Status : std::uint32_t { ok = 0, error = 1 };
@@ -159,7 +163,7 @@ static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
 static_assert(std::atomic<std::int32_t>::is_always_lock_free);
 static_assert(std::atomic<std::uint64_t>::is_always_lock_free);
 static_assert(sizeof(std::atomic<std::uint32_t>) == 4, "futex words are 32-bit");
-static_assert(std::is_trivially_copyable_v<Request> && sizeof(Request) == 16);
+static_assert(std::is_trivially_copyable_v<Request> && sizeof(Request) == 24);
 static_assert(std::is_trivially_copyable_v<Completion> && sizeof(Completion) == 256);
 static_assert(std::is_trivially_copyable_v<GroupDesc>);
 static_assert(std::is_standard_layout_v<Header> && std::is_standard_layout_v<StablePrefix>);
@@ -185,6 +189,7 @@ static_assert(offsetof(Header, total_bytes) == 40 && offsetof(Header, num_envs) 
               offsetof(Header, client_ready) == 132 && offsetof(Header, client_start_time) == 136 &&
               offsetof(Header, session) == 144 && offsetof(Header, server_bell) == 192 &&
               offsetof(Header, client_bell) == 256 && sizeof(Header) == 320);
+static_assert(offsetof(Request, seq) == 8 && offsetof(Request, seed) == 16);
 static_assert(offsetof(Completion, status) == 16 && offsetof(Completion, message) == 24);
 static_assert(offsetof(GroupDesc, offset) == 8 && sizeof(GroupDesc) == 8 + 8 * kNumFields);
 

@@ -27,6 +27,10 @@ class Backend {
   /// Steps the group's envs with g.actions. Throws (std::exception) to refuse the request:
   /// the message goes to the client, and the backend must have changed nothing.
   virtual void step(const GroupArrays& g) = 0;
+  /// Gives the group's envs the task streams of seed `seed` for their next reset (a
+  /// reset_seeded request: reseed, then reset). Throws to refuse; the default refuses, for
+  /// backends that have no seeds.
+  virtual void reseed(const GroupArrays& g, std::uint64_t seed);
 };
 
 struct ServerOptions {

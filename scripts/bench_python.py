@@ -1,0 +1,124 @@
+#!/usr/bin/python3
+"""The Python vector env against the C++ figures, alternated in one run, random actions
+(a table drawn before timing, uniform over the action box, cycled, as navenv-bench does):
+
+  in-process: navenv.make_vec(...).step() on --cpu against `navenv-bench env` on the same CPU;
+  server:     navenv.spawn_server(..., cpu=--server-cpu) stepped from this process on
+              --client-cpu against `navenv-bench shm` with the same CPUs (its served rate).
+
+Both with copy=True and copy=False. Prints one JSON object (medians over --repeats, the
+ratio of each repeat's pair, the load average); progress lines go to stderr.
+
+Usage: /usr/bin/python3 scripts/bench_python.py [--build build/release] [--num-envs 64]
+       [--seconds 2] [--repeats 5] [--cpu 1] [--server-cpu 0] [--client-cpu 1]
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), os.pardir))
+
+
+def python_rate(envs, table, seconds):
+    """env steps per second of envs.step() over `seconds` (clock read every 64 vector steps)."""
+    envs.reset()
+    n, rows, steps, row = envs.num_envs, len(table), 0, 0
+    t0 = time.perf_counter()
+    elapsed = 0.0
+    while elapsed < seconds:
+        for _ in range(64):
+            envs.step(table[row])
+            row = (row + 1) % rows
+        steps += 64 * n
+        elapsed = time.perf_counter() - t0
+    return steps / elapsed
+
+
+def cpp(args, bin_dir):
+    out = subprocess.run([os.path.join(bin_dir, "navenv-bench"), *args, "--json"], check=True,
+                         capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def summary(pairs):
+    """Medians of the Python and C++ rates and of the per-repeat ratios."""
+    return {"python_steps_per_second": statistics.median(p for p, _ in pairs),
+            "cpp_steps_per_second": statistics.median(c for _, c in pairs),
+            "ratio": statistics.median(p / c for p, c in pairs),
+            "repeat_ratios": [round(p / c, 4) for p, c in pairs],
+            "repeat_python_steps_per_second": [round(p) for p, _ in pairs],
+            "repeat_cpp_steps_per_second": [round(c) for _, c in pairs]}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--build", default=os.path.join(ROOT, "build", "release"), help="build directory")
+    ap.add_argument("--dataset", default=os.path.join(ROOT, "datasets", "safety.json"))
+    ap.add_argument("--num-envs", type=int, default=64)
+    ap.add_argument("--seconds", type=float, default=2.0, help="seconds per measured phase")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--cpu", type=int, default=1, help="CPU of the in-process runs (Python and C++)")
+    ap.add_argument("--server-cpu", type=int, default=0)
+    ap.add_argument("--client-cpu", type=int, default=1)
+    ap.add_argument("--skip-server", action="store_true", help="in-process only")
+    a = ap.parse_args()
+    sys.path.insert(0, os.path.join(a.build, "python"))
+    import navenv
+
+    bin_dir = os.path.join(a.build, "bin")
+    n = a.num_envs
+    probe = navenv.make_vec(a.dataset, 1)
+    low, high = probe.single_action_space.low, probe.single_action_space.high
+    rng = np.random.default_rng(0)
+    table = rng.uniform(low, high, size=(1024, n, 2)).astype(np.float32)
+    result = {"bench": "python", "num_envs": n, "seconds": a.seconds, "repeats": a.repeats,
+              "cpu": a.cpu, "server_cpu": a.server_cpu, "client_cpu": a.client_cpu,
+              "load_average_start": os.getloadavg()[0]}
+
+    # In-process: Python and navenv-bench env alternate on the same CPU.
+    own = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {a.cpu})
+    pairs = {True: [], False: []}
+    for rep in range(a.repeats):
+        for copy in (True, False):
+            c = cpp(["env", "--dataset", a.dataset, "--num-envs", str(n), "--seconds", str(a.seconds),
+                     "--repeats", "1", "--cpu", str(a.cpu)], bin_dir)["steps_per_second"]
+            with navenv.make_vec(a.dataset, n, copy=copy) as envs:
+                p = python_rate(envs, table, a.seconds)
+            pairs[copy].append((p, c))
+            print(f"in-process repeat {rep + 1}/{a.repeats} copy={copy}: Python {p:,.0f} steps/s, "
+                  f"navenv-bench env {c:,.0f} (ratio {p / c:.3f}); load {os.getloadavg()[0]:.2f}",
+                  file=sys.stderr)
+    result["in_process"] = {"copy": summary(pairs[True]), "no_copy": summary(pairs[False]),
+                            "cpp": "navenv-bench env"}
+
+    # Over a server: Python's client against navenv-bench shm's, same CPUs.
+    if not a.skip_server:
+        os.sched_setaffinity(0, {a.client_cpu})
+        pairs = {True: [], False: []}
+        for rep in range(a.repeats):
+            for copy in (True, False):
+                c = cpp(["shm", "--dataset", a.dataset, "--group-size", str(n), "--groups", "1",
+                         "--seconds", str(a.seconds), "--repeats", "1", "--server-cpu", str(a.server_cpu),
+                         "--client-cpu", str(a.client_cpu)], bin_dir)["steps_per_second"]
+                with navenv.spawn_server(a.dataset, n, cpu=a.server_cpu) as srv, srv.connect(copy=copy) as envs:
+                    p = python_rate(envs, table, a.seconds)
+                pairs[copy].append((p, c))
+                print(f"server repeat {rep + 1}/{a.repeats} copy={copy}: Python {p:,.0f} steps/s, "
+                      f"navenv-bench shm served {c:,.0f} (ratio {p / c:.3f}); load {os.getloadavg()[0]:.2f}",
+                      file=sys.stderr)
+        result["server"] = {"copy": summary(pairs[True]), "no_copy": summary(pairs[False]),
+                            "cpp": "navenv-bench shm (served steps/s)", "groups": 1}
+    os.sched_setaffinity(0, own)
+    result["load_average_end"] = os.getloadavg()[0]
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,225 @@
+"""navenv.connect and navenv.spawn_server: the same bytes as in this process, every failure of
+the server reported (ServerError, never a hang), the server freed and no segment left behind;
+and scripts/navenv_client.py (protocol v2) against a real server."""
+import gc
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from conftest import PACKAGE_DIR, SAFETY, SOURCE_DIR, action_table, no_segment
+
+navenv = pytest.importorskip("navenv")
+
+
+def ended_parts(infos):
+    """final_obs and the episode arrays, rows where nothing ended zeroed (views keep stale rows)."""
+    if "final_obs" not in infos:
+        return []
+    m = infos["_final_obs"]
+    return [np.where(m[:, None], infos["final_obs"], 0).tobytes(),
+            *(np.where(m, v, 0).tobytes() for _, v in sorted(infos["episode"].items()))]
+
+
+def rollout(envs, table, seed=None, groups=False):
+    """Every returned byte of a rollout (step(), or send/recv of each group if groups)."""
+    obs, infos = envs.reset(seed=seed)
+    out = [obs.tobytes(), *(v.tobytes() for _, v in sorted(infos.items()))]
+    for a in table:
+        if groups:
+            for g, (first, count) in enumerate(envs.groups):
+                envs.send(g, a[first:first + count])
+            parts = sorted((envs.recv() for _ in envs.groups), key=lambda r: r[0])
+            res = [np.concatenate([p[i] for p in parts]) for i in range(1, 5)]
+            infos = {k: np.concatenate([p[5][k] for p in parts]) for k in navenv.INFO_FIELDS}
+            if any("final_obs" in p[5] for p in parts):  # reassemble the whole step's
+                fin = [p[5] if "final_obs" in p[5] else None for p in parts]
+                infos["_final_obs"] = np.concatenate([p[3] | p[4] for p in parts])
+                infos["final_obs"] = np.concatenate(
+                    [f["final_obs"] if f else np.zeros((len(p[1]), envs.obs_dim), np.float32)
+                     for f, p in zip(fin, parts)])
+                infos["episode"] = {k: np.concatenate(
+                    [f["episode"][k] if f else np.zeros(len(p[1]), v.dtype) for f, p in zip(fin, parts)])
+                    for k, v in next(f for f in fin if f)["episode"].items()}
+        else:
+            *res, infos = envs.step(a)
+        out += [r.tobytes() for r in res]
+        out += [infos[k].tobytes() for k in navenv.INFO_FIELDS]
+        out += ended_parts(infos)
+    return out
+
+
+@pytest.mark.parametrize("groups", [1, 3])
+def test_server_gives_the_bytes_of_the_process(groups):
+    table = action_table(200, 6, seed=9)
+    local = rollout(navenv.make_vec(SAFETY, 6, seed=2), table)
+    local_seeded = rollout(navenv.make_vec(SAFETY, 6, seed=11), table)
+    with navenv.spawn_server(SAFETY, 6, groups=groups, seed=2) as srv:
+        with srv.connect() as envs:
+            assert envs.num_groups == groups and envs.spec["seed"] == 2
+            assert envs.spec["protocol_version"] == navenv.protocol_version == 2
+            assert rollout(envs, table) == local
+            assert rollout(envs, table, seed=11) == local_seeded  # reset(seed) over the server
+            if groups > 1:
+                assert rollout(envs, table, seed=2, groups=True) == local
+        with srv.connect(copy=False) as envs:
+            assert rollout(envs, table, seed=2) == local
+
+
+def test_spec_matches_in_process():
+    local = navenv.make_vec(SAFETY, 3, split="val", order="ordered", seed=4).spec
+    with navenv.spawn_server(SAFETY, 3, split="val", order="ordered", seed=4) as srv, srv.connect() as envs:
+        remote = envs.spec
+    for k, v in local.items():
+        assert remote[k] == v, k
+
+
+def test_copy_false_views_the_segment():
+    with navenv.spawn_server(SAFETY, 4, seed=1) as srv, srv.connect(copy=False) as envs:
+        obs0, _ = envs.reset()
+        obs1, *_ = envs.step(np.zeros((4, 2), np.float32))
+        assert np.shares_memory(obs0, obs1)  # the group's obs array in the segment
+        envs.send(0, np.ones((4, 2), np.float32))
+        g, obs2, *_ = envs.recv()
+        assert g == 0 and np.shares_memory(obs2, obs0)
+
+
+def test_close_and_drop_free_the_server():
+    with navenv.spawn_server(SAFETY, 2) as srv:
+        a = srv.connect(timeout=1.0)
+        with pytest.raises(navenv.ServerError, match="already has a client attached"):
+            srv.connect(timeout=1.0)
+        a.close()
+        b = srv.connect(timeout=1.0)
+        b.reset()
+        del b
+        gc.collect()
+        c = srv.connect(timeout=1.0)  # the dropped env freed it
+        c.reset()
+        c.step(np.zeros((2, 2), np.float32))
+        c.close()
+        name = srv.name
+        assert not no_segment(name)
+    assert no_segment(name)
+
+
+def test_bad_actions_over_the_server_change_nothing():
+    table = action_table(30, 4)
+    local = navenv.make_vec(SAFETY, 4, seed=3)
+    local.reset()
+    with navenv.spawn_server(SAFETY, 4, groups=2, seed=3) as srv, srv.connect() as envs:
+        envs.reset()
+        bad = table[0].copy()
+        bad[3, 0] = np.inf
+        with pytest.raises(ValueError, match="env 3: non-finite action"):
+            envs.step(bad)
+        with pytest.raises(ValueError, match="env 3: non-finite action"):
+            envs.send(1, bad[2:])
+        with pytest.raises(ValueError, match=r"shape \(3, 2\), expected \(2, 2\)"):
+            envs.send(0, bad[:3])
+        with pytest.raises(ValueError, match="cannot be cast"):
+            envs.step(table[0].astype(np.complex64))
+        for a in table:
+            assert np.array_equal(envs.step(a)[0], local.step(a)[0])
+
+
+def test_connect_to_nothing_raises_server_error():
+    with pytest.raises(navenv.ServerError, match="navenv server 'py-nobody-here' not available after 0.2 s"):
+        navenv.connect("py-nobody-here", timeout=0.2)
+    with pytest.raises(ValueError, match="only letters"):
+        navenv.connect("bad/name", timeout=0.2)
+
+
+def test_killed_server_raises_server_error():
+    with navenv.spawn_server(SAFETY, 4) as srv:
+        envs = srv.connect(timeout=1.0)
+        envs.reset()
+        os.kill(srv.pid, signal.SIGKILL)
+        with pytest.raises(navenv.ServerError, match=rf"navenv server '{srv.name}' \(pid {srv.pid}\) died"):
+            for _ in range(1000):  # a step may still land before the kill takes effect
+                envs.step(np.zeros((4, 2), np.float32))
+        with pytest.raises(navenv.ServerError, match="died"):  # and stays broken
+            envs.reset()
+        envs.close()
+        name = srv.name
+    assert no_segment(name)  # spawn_server removed the killed server's segment
+
+
+def test_stopped_server_raises_server_error_within_the_timeout():
+    with navenv.spawn_server(SAFETY, 4) as srv:
+        envs = srv.connect(timeout=0.5)
+        envs.reset()
+        os.kill(srv.pid, signal.SIGSTOP)
+        try:
+            with pytest.raises(navenv.ServerError, match=rf"'{srv.name}' \(pid {srv.pid}\) did not answer within 0.5 s"):
+                envs.step(np.zeros((4, 2), np.float32))
+            envs.close()  # does not wait a second time
+        finally:
+            os.kill(srv.pid, signal.SIGCONT)
+        name = srv.name
+    assert no_segment(name)
+
+
+def test_spawn_server_cleans_up_after_an_exception():
+    with pytest.raises(KeyError):
+        with navenv.spawn_server(SAFETY, 2) as srv:
+            name, pid = srv.name, srv.pid
+            raise KeyError("boom")
+    assert no_segment(name)
+    assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] in "ZX"
+
+
+def test_spawn_server_failures(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    with pytest.raises(navenv.ServerError, match="exited with status 1 before serving: .*bad.json"):
+        with navenv.spawn_server(str(bad), 2):
+            pass
+    with pytest.raises(FileNotFoundError, match="navenv-server not found at /nonexistent/navenv-server"):
+        with navenv.spawn_server(SAFETY, 2, server="/nonexistent/navenv-server"):
+            pass
+    with pytest.raises(ValueError, match="only letters"):
+        with navenv.spawn_server(SAFETY, 2, name="a b"):
+            pass
+
+
+def test_server_dies_with_the_python_process():
+    code = textwrap.dedent(f"""
+        import sys, time
+        sys.path.insert(0, {PACKAGE_DIR!r})
+        import navenv
+        with navenv.spawn_server({SAFETY!r}, 2) as srv:
+            print(srv.pid, srv.name, flush=True)
+            time.sleep(60)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    pid, name = p.stdout.readline().split()
+    p.kill()
+    p.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and (os.path.exists(f"/proc/{pid}") or not no_segment(name)):
+        time.sleep(0.02)
+    assert not os.path.exists(f"/proc/{pid}"), "the server outlived its parent"
+    assert no_segment(name)  # it got SIGTERM and removed its segment
+
+
+def test_navenv_client_script_speaks_protocol_v2():
+    with navenv.spawn_server(SAFETY, 4, groups=2, seed=1) as srv:
+        r = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "scripts", "navenv_client.py"),
+                            "--name", srv.name, "--steps", "300", "--reset-seed", "7"],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stderr
+        assert "300 steps per env, 4 envs:" in r.stdout
+    # Its seeded reset is the package's: each env's first episode runs seed 7's first task.
+    _, local = navenv.make_vec(SAFETY, 4, seed=7).reset()
+    first = {}
+    for line in r.stdout.splitlines():
+        if line.startswith("env "):
+            env, task = int(line.split()[1]), int(line.split()[3].rstrip(":"))
+            first.setdefault(env, task)
+    assert first == {e: local["task_id"][e] for e in range(4)}
