@@ -101,14 +101,14 @@ class VectorEnv:
         if options:
             raise ValueError(f"reset(): options {sorted(options)} are not supported (navenv takes none)")
         self._core.reset(self._seed(seed))
-        obs, _, _, _, infos = self._result(self._all_views(), stepped=False)
+        obs, _, _, _, infos = self._result(*self._all_views(), stepped=False)
         return obs, infos
 
     def step(self, actions):
         """Steps every env with actions (num_envs, action_dim), physical units, clipped to
         the action bounds: (obs, rewards, terminations, truncations, infos)."""
         self._core.step(self._actions(actions, "step()"))
-        return self._result(self._all_views(), stepped=True)
+        return self._result(*self._all_views(), stepped=True)
 
     def close(self):
         """Ends the envs (over a server: the session, so the server takes its next client).
@@ -148,7 +148,7 @@ class VectorEnv:
         arrays of that group's rows (envs groups[group][0] ... + count). Groups come back in the
         order they were sent."""
         g = self._core.recv()
-        return (g,) + self._result(self._group_views[g], stepped=True)
+        return (g,) + self._result(self._group_views[g], self._copy, stepped=True)
 
     @property
     def in_flight(self):
@@ -162,9 +162,11 @@ class VectorEnv:
         return self.groups[group]
 
     def _all_views(self):
+        """(views of all envs, whether to copy them): a server's groups are concatenated (one
+        copy, so no second one)."""
         if self._all is not None:
-            return self._all
-        return _Views.concatenate(self._group_views)  # several groups of a server: one copy
+            return self._all, self._copy
+        return _Views.concatenate(self._group_views), False
 
     @staticmethod
     def _seed(seed):
@@ -186,8 +188,8 @@ class VectorEnv:
                 a = a.astype(np.float32)
         return a
 
-    def _result(self, v, stepped):
-        if self._copy:
+    def _result(self, v, copy, stepped):
+        if copy:
             obs, rew = v.obs.copy(), v.reward.copy()
             term, trunc = v.terminated.copy(), v.truncated.copy()
             infos = {n: a.copy() for n, a in v.info}
@@ -201,7 +203,7 @@ class VectorEnv:
         return obs, rew, term, trunc, infos
 
     def _add_ended(self, infos, v, ended):
-        if self._copy:  # rows where no episode ended are zero, not stale
+        if self._copy:  # rows where no episode ended are zero, not stale (copied or concatenated)
             infos["final_obs"] = np.where(ended[:, None], v.final_obs, np.float32(0))
             episode = {s: np.where(ended, a, a.dtype.type(0)) for s, a in v.episode}
         else:

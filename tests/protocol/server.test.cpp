@@ -141,6 +141,13 @@ TEST_CASE("malformed requests get an error completion and the session goes on",
     CHECK_THROWS_WITH(c.collect(), Contains("unknown request kind 77"));
   }
 
+  SECTION("a seeded reset where the backend has no seeds (protocol v2)") {
+    c.submit_reset(1, 5);
+    CHECK_THROWS_WITH(c.collect(), Contains("refused seeded reset of group 1") &&
+                                       Contains("cannot be reseeded"));
+    CHECK_THROWS_AS(c.submit_reset(2, 5), std::out_of_range);
+  }
+
   SECTION("a non-finite action: refused, the group unchanged, the other group steps on") {
     fill_actions(c.group(0), 1.0f, 0.0f);
     fill_actions(c.group(1), 1.0f, 0.0f);

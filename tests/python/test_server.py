@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 
 import numpy as np
@@ -151,13 +152,28 @@ def test_killed_server_raises_server_error():
 
 
 def test_stopped_server_raises_server_error_within_the_timeout():
+    ticks = [0]
+    done = threading.Event()
+
+    def tick():  # runs only while the main thread has released the GIL
+        while not done.is_set():
+            ticks[0] += 1
+            time.sleep(0.001)
+
     with navenv.spawn_server(SAFETY, 4) as srv:
         envs = srv.connect(timeout=0.5)
         envs.reset()
         os.kill(srv.pid, signal.SIGSTOP)
+        t = threading.Thread(target=tick)
+        t.start()
         try:
+            before = ticks[0]
             with pytest.raises(navenv.ServerError, match=rf"'{srv.name}' \(pid {srv.pid}\) did not answer within 0.5 s"):
                 envs.step(np.zeros((4, 2), np.float32))
+            during = ticks[0] - before
+            done.set()
+            t.join()
+            assert during > 20, "the step held the GIL while it waited"
             envs.close()  # does not wait a second time
         finally:
             os.kill(srv.pid, signal.SIGCONT)
