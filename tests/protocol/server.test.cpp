@@ -143,8 +143,8 @@ TEST_CASE("malformed requests get an error completion and the session goes on",
 
   SECTION("a seeded reset where the backend has no seeds (protocol v2)") {
     c.submit_reset(1, 5);
-    CHECK_THROWS_WITH(c.collect(), Contains("refused seeded reset of group 1") &&
-                                       Contains("cannot be reseeded"));
+    CHECK_THROWS_WITH(
+        c.collect(), Contains("refused seeded reset of group 1") && Contains("cannot be reseeded"));
     CHECK_THROWS_AS(c.submit_reset(2, 5), std::out_of_range);
   }
 
