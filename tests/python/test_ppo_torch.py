@@ -301,10 +301,6 @@ def run_main(tmp_path, *extra, config=None):
     return ppo_torch.main(args), out
 
 
-needs_env = pytest.mark.skipif(not hasattr(navenv, "make_vec"), reason="until h-py's make_vec is merged")
-
-
-@needs_env
 def test_a_run_in_process_writes_navenv_trains_files(tmp_path):
     status, out = run_main(tmp_path, "--in-process")
     assert status == 0
@@ -323,7 +319,6 @@ def test_a_run_in_process_writes_navenv_trains_files(tmp_path):
     assert run_main(tmp_path, "--in-process", "--overwrite")[0] == 0
 
 
-@needs_env
 def test_navenv_eval_takes_the_torch_policys_actions(tmp_path):
     """An exported (untrained) policy: navenv-eval's actions on its own trajectory are the torch
     actor's on the same observations."""
@@ -357,7 +352,6 @@ def test_navenv_eval_takes_the_torch_policys_actions(tmp_path):
     assert len(pairs) > 10
 
 
-@needs_env
 def test_a_run_on_a_spawned_server(tmp_path):
     status, out = run_main(tmp_path, config=dict(TINY, total_steps=64, env={}))
     assert status == 0
@@ -365,7 +359,6 @@ def test_a_run_on_a_spawned_server(tmp_path):
     assert navenv.agent.read_policy(os.path.join(out, "policy.json")).iteration == 1
 
 
-@needs_env
 def test_a_config_with_an_unknown_key_is_refused(tmp_path, capsys):
     status, _ = run_main(tmp_path, "--in-process", config=dict(TINY, learning_rat=1.0))
     assert status == 1
