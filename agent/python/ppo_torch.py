@@ -67,6 +67,8 @@ def parse_args(argv=None):
     mode.add_argument("--in-process", action="store_true", help="step the envs in this process (navenv.make_vec)")
     mode.add_argument("--server", metavar="NAME", help="attach to a running navenv-server by name")
     p.add_argument("--threads", type=int, default=2, help="torch.set_num_threads (default 2)")
+    p.add_argument("--cpu", type=int, help="pin this process (every torch thread) to this CPU and a spawned "
+                   "server to the next one")
     p.add_argument("--build", default="build/release",
                    help="build directory whose python/ holds navenv when it is not on PYTHONPATH")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier run in --out")
@@ -78,6 +80,8 @@ def parse_args(argv=None):
         p.error("--seed must be >= 0")
     if a.threads < 1:
         p.error("--threads must be >= 1")
+    if a.cpu is not None and not 0 <= a.cpu < os.cpu_count():
+        p.error(f"--cpu must be in [0, {os.cpu_count()})")
     if not a.server and not a.dataset:
         p.error("--dataset is required unless --server")
     return a
@@ -304,7 +308,9 @@ class EnvSource:
                                  "(start it with --split train)")
         else:
             self.mode = "spawn-server"
-            self.server = navenv.spawn_server(a.dataset, agent_cfg["num_envs"], groups=agent_cfg["groups"], **kw)
+            cpu = None if a.cpu is None else (a.cpu + 1) % os.cpu_count()
+            self.server = navenv.spawn_server(a.dataset, agent_cfg["num_envs"], groups=agent_cfg["groups"], cpu=cpu,
+                                              **kw)
             self.envs = self.server.__enter__().connect()
         if self.envs.num_envs != agent_cfg["num_envs"]:
             n = self.envs.num_envs
@@ -615,6 +621,8 @@ def progress_line(r, iters_total):
 
 def main(argv=None):
     a = parse_args(argv)
+    if a.cpu is not None:  # before torch starts its threads: they inherit the mask
+        os.sched_setaffinity(0, {a.cpu})
     navenv = import_navenv(a.build)
     import torch
     torch.set_num_threads(a.threads)
@@ -645,7 +653,7 @@ def main(argv=None):
     command = " ".join([sys.executable, sys.argv[0]] + (sys.argv[1:] if argv is None else list(argv)))
     write_json({"agent": cfg, "env": env_cfg, "dataset": a.dataset or "", "backend": src.mode,
                 "learner": "agent/python/ppo_torch.py", "torch": torch.__version__,
-                "torch_threads": torch.get_num_threads(), "command": command},
+                "torch_threads": torch.get_num_threads(), "cpu": a.cpu, "command": command},
                os.path.join(a.out, "config.json"))
     B, T = learner.B, learner.T
     iters_total = -(-cfg["total_steps"] // B)

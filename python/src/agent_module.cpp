@@ -22,6 +22,7 @@
 #include "navenv/agent/config.hpp"
 #include "navenv/agent/gae.hpp"
 #include "navenv/agent/lagrange.hpp"
+#include "navenv/agent/losses.hpp"
 #include "navenv/agent/metrics.hpp"
 #include "navenv/agent/normalizer.hpp"
 #include "navenv/env/config.hpp"
@@ -259,6 +260,21 @@ py::tuple gae(const FloatArray& rewards, const FloatArray& values, const FloatAr
   return py::make_tuple(adv, ret);
 }
 
+// ppo_policy_loss over B samples: (loss, pg_loss, entropy, approx_kl, clipfrac, dL/dmean (B, A),
+// dL/dlog_std (A,)).
+py::tuple policy_loss(const FloatArray& mean, const FloatArray& log_std, const FloatArray& actions,
+                      const FloatArray& old_logp, const FloatArray& adv, double clip, double ent) {
+  if (mean.ndim() != 2) fail("ppo_policy_loss: mean: expected shape (B, A)");
+  const auto B = mean.shape(0), A = mean.shape(1);
+  if (log_std.size() != A || actions.size() != B * A || old_logp.size() != B || adv.size() != B)
+    fail("ppo_policy_loss: sizes differ");
+  py::array_t<float> dmean({B, A}), dls(A);
+  const PolicyLossStats st = ppo_policy_loss(
+      mean.data(), log_std.data(), actions.data(), old_logp.data(), adv.data(), static_cast<int>(A),
+      static_cast<int>(B), clip, ent, dmean.mutable_data(), dls.mutable_data());
+  return py::make_tuple(st.loss, st.pg_loss, st.entropy, st.approx_kl, st.clipfrac, dmean, dls);
+}
+
 // The multiplier after each of a sequence of mean episode costs.
 std::vector<double> lagrange_trace(const std::string& config_json,
                                    const std::vector<double>& costs) {
@@ -350,6 +366,13 @@ PYBIND11_MODULE(_agent, m) {
          const U8Array& tr, double gamma,
          double lam) { return guarded([&] { return gae(r, v, fv, te, tr, gamma, lam); }); },
       "the C++ GAE over time-major (T, N) arrays -> (advantages, returns)");
+  m.def(
+      "ppo_policy_loss",
+      [](const FloatArray& mean, const FloatArray& ls, const FloatArray& a, const FloatArray& lp,
+         const FloatArray& adv, double clip, double ent) {
+        return guarded([&] { return policy_loss(mean, ls, a, lp, adv, clip, ent); });
+      },
+      "the C++ clipped surrogate: (loss, pg_loss, entropy, approx_kl, clipfrac, dmean, dlog_std)");
   m.def(
       "lagrange_trace",
       [](const std::string& cfg, const std::vector<double>& costs) {

@@ -369,3 +369,38 @@ def test_help_runs():
     p = subprocess.run([sys.executable, os.path.join(ROOT, "agent", "python", "ppo_torch.py"), "--help"],
                        capture_output=True, text=True)
     assert p.returncode == 0 and "--in-process" in p.stdout
+
+
+def test_the_policy_loss_and_its_gradients_are_the_cpp_ones():
+    rng = np.random.default_rng(7)
+    B, A = 256, 2
+    mean = rng.normal(size=(B, A)).astype(np.float32)
+    log_std = np.array([-0.3, 0.2], np.float32)
+    actions = (mean + np.exp(log_std) * rng.normal(size=(B, A))).astype(np.float32)
+    old = (ppo_torch.gaussian_log_prob(torch, torch.from_numpy(mean), torch.from_numpy(log_std),
+                                       torch.from_numpy(actions)).numpy() + rng.normal(0, 0.2, B)).astype(np.float32)
+    adv = rng.normal(size=B).astype(np.float32)
+    loss, pg, ent, kl, cf, dmean, dls = _agent.ppo_policy_loss(mean, log_std, actions, old, adv, 0.2, 0.01)
+    m, ls = torch.tensor(mean, requires_grad=True), torch.tensor(log_std, requires_grad=True)
+    tloss, st = ppo_torch.ppo_policy_loss(torch, m, ls, torch.from_numpy(actions), torch.from_numpy(old),
+                                          torch.from_numpy(adv), 0.2, 0.01)
+    tloss.backward()
+    assert tloss.item() == pytest.approx(loss, rel=1e-5)
+    assert (st["pg_loss"], st["entropy"], st["clipfrac"]) == (pytest.approx(pg, rel=1e-5), pytest.approx(ent), cf)
+    assert st["approx_kl"] == pytest.approx(kl, rel=1e-4)
+    np.testing.assert_allclose(m.grad.numpy(), dmean, rtol=1e-4, atol=1e-7)
+    np.testing.assert_allclose(ls.grad.numpy(), dls, rtol=1e-4, atol=1e-7)
+
+
+def test_two_runs_of_one_seed_write_the_same_metrics(tmp_path):
+    """Apart from the timing columns, with 1 and with 2 torch threads."""
+    timing = {c.name for c in navenv.agent.METRICS_COLUMNS if c.timing}
+    tables = []
+    for threads in ("1", "2"):
+        d = tmp_path / threads
+        d.mkdir()
+        status, out = run_main(d, "--in-process", "--threads", threads)
+        assert status == 0
+        with open(os.path.join(out, "metrics.csv"), newline="") as f:
+            tables.append([{k: v for k, v in r.items() if k not in timing} for r in csv.DictReader(f)])
+    assert len(tables[0]) == 2 and tables[0] == tables[1]
