@@ -251,8 +251,9 @@ class InProcess final : public Core {
 class Remote final : public Core {
  public:
   Remote(const std::string& name, double timeout_s) {
-    if (!(timeout_s > 0) || !std::isfinite(timeout_s))
-      throw py::value_error("timeout must be a positive number of seconds");
+    if (!(timeout_s > 0) || !(timeout_s <= 1e6))
+      throw py::value_error("timeout must be a number of seconds in (0, 1e6], got " +
+                            std::to_string(timeout_s));
     proto::ClientOptions o;
     o.connect_timeout = std::chrono::milliseconds(static_cast<std::int64_t>(timeout_s * 1000));
     o.request_timeout = o.connect_timeout;

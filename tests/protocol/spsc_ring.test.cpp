@@ -118,6 +118,6 @@ TEST_CASE("protocol rings use the shared layout", "[ring][layout]") {
   CHECK(RequestRing::capacity > static_cast<std::size_t>(navenv::protocol::kMaxGroups));
   CHECK(offsetof(RequestRing, slots) == 128);
   CHECK(offsetof(CompletionRing, slots) == 128);
-  CHECK(sizeof(navenv::protocol::Request) == 16);
+  CHECK(sizeof(navenv::protocol::Request) == 24);  // protocol v2: + seed
   CHECK(sizeof(navenv::protocol::Completion) == 256);
 }

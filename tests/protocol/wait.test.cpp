@@ -42,7 +42,7 @@ TEST_CASE("ping-pong through two rings with sleeping waiters loses no wakeup", "
   });
   bool in_order = true;
   for (int i = 0; i < n; ++i) {
-    while (!ab->ring.try_push({1, i, static_cast<std::uint64_t>(2 * i)})) cpu_relax();
+    while (!ab->ring.try_push({1, i, static_cast<std::uint64_t>(2 * i), 0})) cpu_relax();
     ring_bell(ab->bell);
     wait_on(
         ba->bell, [&] { return ba->ring.readable(); }, forever, spin);

@@ -55,12 +55,12 @@ def rollout(envs, table, seed=None, groups=False):
     return out
 
 
-@pytest.mark.parametrize("groups", [1, 3])
-def test_server_gives_the_bytes_of_the_process(groups):
+@pytest.mark.parametrize("groups, threads", [(1, 1), (3, 2)])
+def test_server_gives_the_bytes_of_the_process(groups, threads):
     table = action_table(200, 6, seed=9)
     local = rollout(navenv.make_vec(SAFETY, 6, seed=2), table)
     local_seeded = rollout(navenv.make_vec(SAFETY, 6, seed=11), table)
-    with navenv.spawn_server(SAFETY, 6, groups=groups, seed=2) as srv:
+    with navenv.spawn_server(SAFETY, 6, groups=groups, seed=2, threads=threads) as srv:
         with srv.connect() as envs:
             assert envs.num_groups == groups and envs.spec["seed"] == 2
             assert envs.spec["protocol_version"] == navenv.protocol_version == 2
