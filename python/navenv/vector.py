@@ -25,6 +25,7 @@ _EPISODE = {"episode_return": "r", "episode_cost": "c", "episode_length": "l", "
             "episode_min_clearance": "min_clearance"}
 STEP_FIELDS = tuple(f[0] for f in _env.step_fields())
 INFO_FIELDS = tuple(n for n in STEP_FIELDS if n not in _OWN and n not in _EPISODE)
+_INFO_MASKS = tuple("_" + n for n in INFO_FIELDS)
 _MAX_SEED = 2**64 - 1
 
 
@@ -204,14 +205,15 @@ class VectorEnv:
 
     def _add_ended(self, infos, v, ended):
         if self._copy:  # rows where no episode ended are zero, not stale (copied or concatenated)
-            infos["final_obs"] = np.where(ended[:, None], v.final_obs, np.float32(0))
-            episode = {s: np.where(ended, a, a.dtype.type(0)) for s, a in v.episode}
+            fo, *ep = _env.masked_copy((v.final_obs, *(a for _, a in v.episode)), ended)
+            infos["final_obs"] = fo
+            episode = dict(zip(_EPISODE.values(), ep))
         else:
             infos["final_obs"] = v.final_obs
             episode = dict(v.episode)
         infos["_final_obs"] = ended
-        final_info = {n: infos[n] for n in INFO_FIELDS}
-        final_info.update({"_" + n: ended for n in INFO_FIELDS})
+        final_info = dict.fromkeys(_INFO_MASKS, ended)
+        final_info.update((n, infos[n]) for n in INFO_FIELDS)
         final_info["episode"], final_info["_episode"] = episode, ended
         infos["final_info"], infos["_final_info"] = final_info, ended
         infos["episode"], infos["_episode"] = episode, ended

@@ -14,6 +14,7 @@
 #include <deque>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -66,11 +67,12 @@ py::dict field_views(const navenv::GroupArrays& g, py::handle owner) {
 
 void check_shape(const Actions& a, int rows, int dim, const char* what) {
   if (a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != dim) {
-    std::string got = "(";
-    for (py::ssize_t i = 0; i < a.ndim(); ++i) got += (i ? ", " : "") + std::to_string(a.shape(i));
-    throw py::value_error(std::string(what) + ": actions of shape " + got +
-                          (a.ndim() == 1 ? ",)" : ")") + ", expected (" + std::to_string(rows) +
-                          ", " + std::to_string(dim) + ")");
+    // numpy's spelling of the shape: (8,), (4, 3), ()
+    std::ostringstream msg;
+    msg << what << ": actions of shape (";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) msg << (i ? ", " : "") << a.shape(i);
+    msg << (a.ndim() == 1 ? ",)" : ")") << ", expected (" << rows << ", " << dim << ")";
+    throw py::value_error(msg.str());
   }
 }
 
@@ -414,6 +416,33 @@ class Child {
   navenv::ChildProcess p_;
 };
 
+// Fresh copies of C-contiguous arrays of `mask.size()` rows, rows where mask is false zeroed:
+// final_obs and the episode arrays with copy=True, in one call (numpy's masked assignment costs
+// a few microseconds per array).
+py::list masked_copy(const py::tuple& arrays, const py::array_t<bool, py::array::c_style>& mask) {
+  const auto rows = static_cast<std::size_t>(mask.size());
+  const bool* m = mask.data();
+  py::list out;
+  for (const py::handle h : arrays) {
+    const auto a = py::reinterpret_borrow<py::array>(h);
+    if (!(a.flags() & py::array::c_style) || a.ndim() < 1 ||
+        static_cast<std::size_t>(a.shape(0)) != rows)
+      throw py::value_error("masked_copy: expected C-contiguous arrays of " + std::to_string(rows) +
+                            " rows");
+    py::array c(a.dtype(), std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()));
+    const std::size_t row = rows ? static_cast<std::size_t>(a.nbytes()) / rows : 0;
+    const auto* src = static_cast<const char*>(a.data());
+    auto* dst = static_cast<char*>(c.mutable_data());
+    for (std::size_t i = 0; i < rows; ++i)
+      if (m[i])
+        std::memcpy(dst + i * row, src + i * row, row);
+      else
+        std::memset(dst + i * row, 0, row);
+    out.append(c);
+  }
+  return out;
+}
+
 // True once server `name` of process `pid` has published a ready segment.
 bool server_ready(const std::string& name, int pid) {
   std::optional<proto::Segment> seg = proto::Segment::open(name);
@@ -449,6 +478,8 @@ PYBIND11_MODULE(_env, m) {
       "(name, dtype, width 'one' or 'obs', meaning) of every step field, in table order");
   m.def("shm_path", &proto::shm_path, "the segment file of server NAME");
   m.def("server_ready", &server_ready, py::arg("name"), py::arg("pid"));
+  m.def("masked_copy", &masked_copy, py::arg("arrays"), py::arg("mask"),
+        "fresh copies of the arrays with the rows where mask is false zeroed");
   m.def("remove_segment_if_server", &proto::Segment::remove_if_server, py::arg("name"),
         py::arg("pid"), "removes NAME's segment if server pid created it (a killed server's)");
 
