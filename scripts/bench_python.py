@@ -3,8 +3,9 @@
 (a table drawn before timing, uniform over the action box, cycled, as navenv-bench does):
 
   in-process: navenv.make_vec(...).step() on --cpu against `navenv-bench env` on the same CPU;
-  server:     navenv.spawn_server(..., cpu=--server-cpu) stepped from this process on
-              --client-cpu against `navenv-bench shm` with the same CPUs (its served rate).
+  server:     navenv.spawn_server(..., cpu=--server-cpu) driven from this process on
+              --client-cpu against `navenv-bench shm` with the same CPUs (its served rate):
+              one group with step(), and two groups of N/2 with send/recv (double buffering).
 
 Both with copy=True and copy=False. Prints one JSON object (medians over --repeats, the
 ratio of each repeat's pair, the load average); progress lines go to stderr.
@@ -37,6 +38,27 @@ def python_rate(envs, table, seconds):
             row = (row + 1) % rows
         steps += 64 * n
         elapsed = time.perf_counter() - t0
+    return steps / elapsed
+
+
+def python_rate_groups(envs, table, seconds):
+    """env steps per second of the group pair, double-buffered: recv a group, send it again."""
+    envs.reset()
+    rows, steps, row = len(table), 0, 0
+    for g, (first, count) in enumerate(envs.groups):
+        envs.send(g, table[0][first:first + count])
+    t0 = time.perf_counter()
+    elapsed = 0.0
+    while elapsed < seconds:
+        for _ in range(64):
+            g = envs.recv()[0]
+            first, count = envs.groups[g]
+            envs.send(g, table[row][first:first + count])
+            steps += count
+            row = (row + 1) % rows
+        elapsed = time.perf_counter() - t0
+    while envs.in_flight:
+        envs.recv()
     return steps / elapsed
 
 
@@ -98,23 +120,29 @@ def main():
     result["in_process"] = {"copy": summary(pairs[True]), "no_copy": summary(pairs[False]),
                             "cpp": "navenv-bench env"}
 
-    # Over a server: Python's client against navenv-bench shm's, same CPUs.
+    # Over a server: Python's client against navenv-bench shm's, same CPUs; one group of n
+    # (step()) and two groups of n / 2 (send/recv, double-buffered).
     if not a.skip_server:
         os.sched_setaffinity(0, {a.client_cpu})
-        pairs = {True: [], False: []}
-        for rep in range(a.repeats):
-            for copy in (True, False):
-                c = cpp(["shm", "--dataset", a.dataset, "--group-size", str(n), "--groups", "1",
-                         "--seconds", str(a.seconds), "--repeats", "1", "--server-cpu", str(a.server_cpu),
-                         "--client-cpu", str(a.client_cpu)], bin_dir)["steps_per_second"]
-                with navenv.spawn_server(a.dataset, n, cpu=a.server_cpu) as srv, srv.connect(copy=copy) as envs:
-                    p = python_rate(envs, table, a.seconds)
-                pairs[copy].append((p, c))
-                print(f"server repeat {rep + 1}/{a.repeats} copy={copy}: Python {p:,.0f} steps/s, "
-                      f"navenv-bench shm served {c:,.0f} (ratio {p / c:.3f}); load {os.getloadavg()[0]:.2f}",
-                      file=sys.stderr)
-        result["server"] = {"copy": summary(pairs[True]), "no_copy": summary(pairs[False]),
-                            "cpp": "navenv-bench shm (served steps/s)", "groups": 1}
+        for groups in (1, 2):
+            pairs = {True: [], False: []}
+            for rep in range(a.repeats):
+                for copy in (True, False):
+                    c = cpp(["shm", "--dataset", a.dataset, "--group-size", str(n // groups),
+                             "--groups", str(groups), "--seconds", str(a.seconds), "--repeats", "1",
+                             "--server-cpu", str(a.server_cpu), "--client-cpu", str(a.client_cpu)],
+                            bin_dir)["steps_per_second"]
+                    with navenv.spawn_server(a.dataset, n // groups * groups, groups=groups,
+                                             cpu=a.server_cpu) as srv, srv.connect(copy=copy) as envs:
+                        p = (python_rate if groups == 1 else python_rate_groups)(envs, table, a.seconds)
+                    pairs[copy].append((p, c))
+                    print(f"server G={groups} repeat {rep + 1}/{a.repeats} copy={copy}: Python {p:,.0f} "
+                          f"steps/s, navenv-bench shm served {c:,.0f} (ratio {p / c:.3f}); "
+                          f"load {os.getloadavg()[0]:.2f}", file=sys.stderr)
+            result[f"server_groups{groups}"] = {
+                "copy": summary(pairs[True]), "no_copy": summary(pairs[False]),
+                "cpp": "navenv-bench shm (served steps/s)", "groups": groups,
+                "python_call": "step()" if groups == 1 else "send/recv"}
     os.sched_setaffinity(0, own)
     result["load_average_end"] = os.getloadavg()[0]
     print(json.dumps(result))

@@ -41,6 +41,13 @@ class _Views:
         self.truncated = fields["truncated"].view(np.bool_)
         self.info = tuple((n, fields[n]) for n in INFO_FIELDS)
         self.episode = tuple((short, fields[n]) for n, short in _EPISODE.items())
+        self._pack()
+
+    def _pack(self):
+        # What copy=True copies, in one call each: every step, and where episodes ended.
+        self.rows = len(self.obs)
+        self.per_step = (self.obs, self.reward, self.terminated, self.truncated, *(a for _, a in self.info))
+        self.ended = (self.final_obs, *(a for _, a in self.episode))
 
     @staticmethod
     def concatenate(parts):
@@ -51,6 +58,7 @@ class _Views:
                        for i, n in enumerate(INFO_FIELDS))
         v.episode = tuple((s, np.concatenate([p.episode[i][1] for p in parts]))
                           for i, s in enumerate(_EPISODE.values()))
+        v._pack()
         return v
 
 
@@ -191,9 +199,8 @@ class VectorEnv:
 
     def _result(self, v, copy, stepped):
         if copy:
-            obs, rew = v.obs.copy(), v.reward.copy()
-            term, trunc = v.terminated.copy(), v.truncated.copy()
-            infos = {n: a.copy() for n, a in v.info}
+            obs, rew, term, trunc, *info = _env.copies(v.per_step, v.rows)
+            infos = dict(zip(INFO_FIELDS, info))
         else:
             obs, rew, term, trunc = v.obs, v.reward, v.terminated, v.truncated
             infos = dict(v.info)
@@ -205,7 +212,7 @@ class VectorEnv:
 
     def _add_ended(self, infos, v, ended):
         if self._copy:  # rows where no episode ended are zero, not stale (copied or concatenated)
-            fo, *ep = _env.masked_copy((v.final_obs, *(a for _, a in v.episode)), ended)
+            fo, *ep = _env.masked_copies(v.ended, ended)
             infos["final_obs"] = fo
             episode = dict(zip(_EPISODE.values(), ep))
         else:

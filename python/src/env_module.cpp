@@ -416,29 +416,33 @@ class Child {
   navenv::ChildProcess p_;
 };
 
-// Fresh copies of C-contiguous arrays of `mask.size()` rows, rows where mask is false zeroed:
-// final_obs and the episode arrays with copy=True, in one call (numpy's masked assignment costs
-// a few microseconds per array).
-py::list masked_copy(const py::tuple& arrays, const py::array_t<bool, py::array::c_style>& mask) {
-  const auto rows = static_cast<std::size_t>(mask.size());
-  const bool* m = mask.data();
-  py::list out;
+// Fresh copies of C-contiguous arrays of `rows` rows; with a mask, the rows where it is false
+// zeroed. copy=True's results in one call each: a numpy call per array, or numpy's masked
+// assignment, costs more than the copying (docs/performance.md, Python).
+py::tuple copies(const py::tuple& arrays, std::size_t rows, const bool* mask) {
+  py::tuple out(arrays.size());
+  std::size_t k = 0;
   for (const py::handle h : arrays) {
     const auto a = py::reinterpret_borrow<py::array>(h);
     if (!(a.flags() & py::array::c_style) || a.ndim() < 1 ||
         static_cast<std::size_t>(a.shape(0)) != rows)
-      throw py::value_error("masked_copy: expected C-contiguous arrays of " + std::to_string(rows) +
+      throw py::value_error("copies: expected C-contiguous arrays of " + std::to_string(rows) +
                             " rows");
     py::array c(a.dtype(), std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()));
-    const std::size_t row = rows ? static_cast<std::size_t>(a.nbytes()) / rows : 0;
+    const auto bytes = static_cast<std::size_t>(a.nbytes());
     const auto* src = static_cast<const char*>(a.data());
     auto* dst = static_cast<char*>(c.mutable_data());
-    for (std::size_t i = 0; i < rows; ++i)
-      if (m[i])
-        std::memcpy(dst + i * row, src + i * row, row);
-      else
-        std::memset(dst + i * row, 0, row);
-    out.append(c);
+    if (!mask) {
+      std::memcpy(dst, src, bytes);
+    } else {
+      const std::size_t row = rows ? bytes / rows : 0;
+      for (std::size_t i = 0; i < rows; ++i)
+        if (mask[i])
+          std::memcpy(dst + i * row, src + i * row, row);
+        else
+          std::memset(dst + i * row, 0, row);
+    }
+    out[k++] = c;
   }
   return out;
 }
@@ -478,8 +482,19 @@ PYBIND11_MODULE(_env, m) {
       "(name, dtype, width 'one' or 'obs', meaning) of every step field, in table order");
   m.def("shm_path", &proto::shm_path, "the segment file of server NAME");
   m.def("server_ready", &server_ready, py::arg("name"), py::arg("pid"));
-  m.def("masked_copy", &masked_copy, py::arg("arrays"), py::arg("mask"),
-        "fresh copies of the arrays with the rows where mask is false zeroed");
+  m.def(
+      "copies",
+      [](const py::tuple& arrays, py::ssize_t rows) {
+        return copies(arrays, static_cast<std::size_t>(rows), nullptr);
+      },
+      py::arg("arrays"), py::arg("rows"), "fresh copies of C-contiguous arrays of `rows` rows");
+  m.def(
+      "masked_copies",
+      [](const py::tuple& arrays, const py::array_t<bool, py::array::c_style>& mask) {
+        return copies(arrays, static_cast<std::size_t>(mask.size()), mask.data());
+      },
+      py::arg("arrays"), py::arg("mask"),
+      "fresh copies of the arrays with the rows where mask is false zeroed");
   m.def("remove_segment_if_server", &proto::Segment::remove_if_server, py::arg("name"),
         py::arg("pid"), "removes NAME's segment if server pid created it (a killed server's)");
 
