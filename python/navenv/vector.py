@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from . import _env
-from .spaces import HAVE_GYMNASIUM, Box
+from .spaces import Box
 
 ServerError = _env.ServerError
 
@@ -73,6 +73,7 @@ class VectorEnv:
     render_mode = None
 
     def __init__(self, core, copy=True, where=""):
+        # core: navenv._env.InProcess or Remote; where: how repr() names it.
         self._core = core
         self._copy = bool(copy)
         self._where = where
@@ -87,11 +88,12 @@ class VectorEnv:
         self.observation_space = Box(-np.inf, np.inf, (self.num_envs, self.obs_dim), np.float32)
         self.action_space = Box(np.tile(low, (self.num_envs, 1)), np.tile(high, (self.num_envs, 1)),
                                 (self.num_envs, self.action_dim), np.float32)
-        self.metadata = {"autoreset_mode": SAME_STEP, "gymnasium": HAVE_GYMNASIUM}
+        self.metadata = {"autoreset_mode": SAME_STEP}
         self.groups = tuple(tuple(g) for g in core.groups)
         self.num_groups = len(self.groups)
         self._group_views = [_Views(core.fields(g)) for g in range(self.num_groups)]
-        self._all = _Views(core.fields(-1)) if self.num_groups == 1 or where == "in-process" else None
+        # One view of all envs where their rows are contiguous (in this process; one group).
+        self._all = _Views(core.fields(-1)) if core.contiguous else None
 
     # ---- Gymnasium's VectorEnv ---------------------------------------------------------------
     @property

@@ -106,6 +106,8 @@ class Core {
   const std::string& spec_json() const { return spec_json_; }
   bool closed() const { return closed_; }
   int pending() const { return static_cast<int>(pending_); }
+  /// True if fields(-1), one view of all envs, exists.
+  virtual bool contiguous() const = 0;
 
   /// Views of group g's arrays, or of all envs for g = -1 (where they are contiguous).
   virtual py::dict fields(int g, py::handle self) = 0;
@@ -173,6 +175,8 @@ class InProcess final : public Core {
     actions_.assign(static_cast<std::size_t>(num_envs) * action_dim_, 0.0f);
     spec_json_ = vec_spec(*scenario_, vc, dataset).dump();
   }
+
+  bool contiguous() const override { return true; }
 
   py::dict fields(int g, py::handle self) override {
     navenv::GroupArrays a;
@@ -270,6 +274,8 @@ class Remote final : public Core {
       groups_.emplace_back(client_->group(g).first, client_->group(g).count);
     spec_json_ = client_->spec().dump();
   }
+
+  bool contiguous() const override { return client_->num_groups() == 1; }
 
   py::dict fields(int g, py::handle self) override {
     if (g < 0) {
@@ -506,6 +512,7 @@ PYBIND11_MODULE(_env, m) {
       .def_property_readonly("spec_json", &Core::spec_json)
       .def_property_readonly("closed", &Core::closed)
       .def_property_readonly("pending", &Core::pending)
+      .def_property_readonly("contiguous", &Core::contiguous)
       .def(
           "fields", [](py::object self, int g) { return self.cast<Core&>().fields(g, self); },
           py::arg("group"))
