@@ -179,6 +179,54 @@ TEST_CASE("a served rollout gives the same bytes as the in-process vector env",
   CHECK(server.wait() == 0);
 }
 
+TEST_CASE("a seeded reset gives the bytes of a vector env built with that seed (protocol v2)",
+          "[process][determinism]") {
+  const std::string name = testing::unique_name("reseed");
+  SegmentGuard guard{name};
+  constexpr int kEnvs = 5, kGroups = 2, kSteps = 300;
+  Proc server(server_args(name, kEnvs, kGroups, 3));
+  Client c(name, opts(10000ms));
+  const navenv::Scenario sc(navenv::load_dataset(kDataset), navenv::EnvConfig{});
+  std::uint64_t rng = 5;
+  std::vector<float> actions(static_cast<std::size_t>(kEnvs) * 2);
+  c.reset();
+  for (int t = 0; t < 120; ++t) {  // some history under seed 3 first
+    fill_actions(actions.data(), kEnvs, rng);
+    for (int g = 0; g < kGroups; ++g)
+      std::memcpy(c.group(g).actions, actions.data() + 2 * c.group(g).first,
+                  sizeof(float) * 2 * static_cast<std::size_t>(c.group(g).count));
+    c.step();
+  }
+  for (const std::uint64_t seed : {std::uint64_t{9}, std::uint64_t{3}}) {
+    navenv::VecEnv env(sc, {kEnvs, navenv::Split::train, navenv::TaskOrder::random, seed});
+    navenv::StepBuffers b(kEnvs, sc.obs_dim());
+    c.reset(seed);
+    env.reset(0, kEnvs, b.view());
+    int mismatches = 0;
+    for (int t = 0; t < kSteps; ++t) {
+      for (int g = 0; g < kGroups; ++g) {
+        const navenv::GroupArrays& v = c.group(g);
+        const auto first = static_cast<std::size_t>(v.first);
+        mismatches +=
+            std::memcmp(v.out.obs, b.obs.data() + first * v.obs_dim,
+                        sizeof(float) * static_cast<std::size_t>(v.count * v.obs_dim)) != 0;
+        mismatches += std::memcmp(v.out.next_task_id, b.next_task_id.data() + first,
+                                  sizeof(std::int32_t) * static_cast<std::size_t>(v.count)) != 0;
+      }
+      fill_actions(actions.data(), kEnvs, rng);
+      for (int g = 0; g < kGroups; ++g)
+        std::memcpy(c.group(g).actions, actions.data() + 2 * c.group(g).first,
+                    sizeof(float) * 2 * static_cast<std::size_t>(c.group(g).count));
+      c.step();
+      env.step(0, kEnvs, actions.data(), b.view());
+    }
+    CHECK(mismatches == 0);
+  }
+  c.close();
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
 TEST_CASE("server killed mid-step: the client fails naming it, a restart reclaims the segment",
           "[process][faults]") {
   const std::string name = testing::unique_name("kill-server");
