@@ -4,7 +4,6 @@ import os
 import sys
 
 import numpy as np
-import pytest
 
 SOURCE_DIR = os.environ.get("NAVENV_SOURCE_DIR") or os.path.abspath(
     os.path.join(os.path.dirname(__file__), os.pardir, os.pardir))
@@ -21,11 +20,7 @@ try:
 except ImportError as e:
     SKIP_REASON = f"the navenv package is not built in {PACKAGE_DIR} ({e}); build with cmake --build --preset release"
 
-
-def pytest_collection_modifyitems(config, items):
-    if SKIP_REASON:
-        for item in items:
-            item.add_marker(pytest.mark.skip(reason=SKIP_REASON))
+# Test modules skip themselves with SKIP_REASON (pytest.skip(..., allow_module_level=True)).
 
 
 def action_table(steps, num_envs, seed=123):

@@ -13,9 +13,11 @@ import time
 import numpy as np
 import pytest
 
-from conftest import PACKAGE_DIR, SAFETY, SOURCE_DIR, action_table, no_segment
+from conftest import PACKAGE_DIR, SAFETY, SKIP_REASON, SOURCE_DIR, action_table, no_segment
 
-navenv = pytest.importorskip("navenv")
+if SKIP_REASON:
+    pytest.skip(SKIP_REASON, allow_module_level=True)
+import navenv  # noqa: E402
 
 
 def ended_parts(infos):

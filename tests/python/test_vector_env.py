@@ -7,9 +7,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import BIN_DIR, SAFETY, action_table
+from conftest import BIN_DIR, SAFETY, SKIP_REASON, action_table
 
-navenv = pytest.importorskip("navenv")
+if SKIP_REASON:
+    pytest.skip(SKIP_REASON, allow_module_level=True)
+import navenv  # noqa: E402
 
 
 def test_shapes_dtypes_spaces_and_spec():
