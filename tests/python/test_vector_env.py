@@ -3,11 +3,13 @@ programs (navenv-replay) and the step-field table."""
 import json
 import os
 import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
 
-from conftest import BIN_DIR, SAFETY, SKIP_REASON, action_table
+from conftest import BIN_DIR, PACKAGE_DIR, SAFETY, SKIP_REASON, action_table
 
 if SKIP_REASON:
     pytest.skip(SKIP_REASON, allow_module_level=True)
@@ -273,3 +275,30 @@ def test_close_is_idempotent_and_final():
     with navenv.make_vec(SAFETY, 1) as e:
         e.reset()
     assert e.closed
+
+
+def test_uses_gymnasium_when_it_can_be_imported(tmp_path):
+    # Gymnasium is not packaged for Debian 12: a stand-in with its names checks the import path.
+    pkg = tmp_path / "gymnasium"
+    (pkg / "spaces").mkdir(parents=True)
+    (pkg / "vector").mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "spaces" / "__init__.py").write_text(textwrap.dedent("""
+        class Box:
+            def __init__(self, low, high, shape=None, dtype=None, seed=None):
+                self.low, self.high, self.shape, self.dtype = low, high, shape, dtype
+    """))
+    (pkg / "vector" / "__init__.py").write_text(
+        "import enum\nclass AutoresetMode(enum.Enum):\n    SAME_STEP = 'SameStep'\n")
+    code = textwrap.dedent(f"""
+        import sys
+        sys.path[:0] = [{str(tmp_path)!r}, {PACKAGE_DIR!r}]
+        import gymnasium, navenv
+        e = navenv.make_vec({SAFETY!r}, 2)
+        assert navenv.HAVE_GYMNASIUM and type(e.action_space) is gymnasium.spaces.Box
+        assert e.metadata["autoreset_mode"] is gymnasium.vector.AutoresetMode.SAME_STEP
+        assert e.single_observation_space.shape == (e.obs_dim,)
+        print("ok")
+    """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.stdout.strip() == "ok", r.stderr
