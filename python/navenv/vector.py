@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from . import _env
-from .spaces import HAVE_GYMNASIUM, Box
+from .spaces import Box
 
 ServerError = _env.ServerError
 
@@ -25,6 +25,7 @@ _EPISODE = {"episode_return": "r", "episode_cost": "c", "episode_length": "l", "
             "episode_min_clearance": "min_clearance"}
 STEP_FIELDS = tuple(f[0] for f in _env.step_fields())
 INFO_FIELDS = tuple(n for n in STEP_FIELDS if n not in _OWN and n not in _EPISODE)
+_INFO_MASKS = tuple("_" + n for n in INFO_FIELDS)
 _MAX_SEED = 2**64 - 1
 
 
@@ -40,6 +41,13 @@ class _Views:
         self.truncated = fields["truncated"].view(np.bool_)
         self.info = tuple((n, fields[n]) for n in INFO_FIELDS)
         self.episode = tuple((short, fields[n]) for n, short in _EPISODE.items())
+        self._pack()
+
+    def _pack(self):
+        # What copy=True copies, in one call each: every step, and where episodes ended.
+        self.rows = len(self.obs)
+        self.per_step = (self.obs, self.reward, self.terminated, self.truncated, *(a for _, a in self.info))
+        self.ended = (self.final_obs, *(a for _, a in self.episode))
 
     @staticmethod
     def concatenate(parts):
@@ -50,6 +58,7 @@ class _Views:
                        for i, n in enumerate(INFO_FIELDS))
         v.episode = tuple((s, np.concatenate([p.episode[i][1] for p in parts]))
                           for i, s in enumerate(_EPISODE.values()))
+        v._pack()
         return v
 
 
@@ -64,6 +73,7 @@ class VectorEnv:
     render_mode = None
 
     def __init__(self, core, copy=True, where=""):
+        # core: navenv._env.InProcess or Remote; where: how repr() names it.
         self._core = core
         self._copy = bool(copy)
         self._where = where
@@ -78,11 +88,12 @@ class VectorEnv:
         self.observation_space = Box(-np.inf, np.inf, (self.num_envs, self.obs_dim), np.float32)
         self.action_space = Box(np.tile(low, (self.num_envs, 1)), np.tile(high, (self.num_envs, 1)),
                                 (self.num_envs, self.action_dim), np.float32)
-        self.metadata = {"autoreset_mode": SAME_STEP, "gymnasium": HAVE_GYMNASIUM}
+        self.metadata = {"autoreset_mode": SAME_STEP}
         self.groups = tuple(tuple(g) for g in core.groups)
         self.num_groups = len(self.groups)
         self._group_views = [_Views(core.fields(g)) for g in range(self.num_groups)]
-        self._all = _Views(core.fields(-1)) if self.num_groups == 1 or where == "in-process" else None
+        # One view of all envs where their rows are contiguous (in this process; one group).
+        self._all = _Views(core.fields(-1)) if core.contiguous else None
 
     # ---- Gymnasium's VectorEnv ---------------------------------------------------------------
     @property
@@ -190,9 +201,8 @@ class VectorEnv:
 
     def _result(self, v, copy, stepped):
         if copy:
-            obs, rew = v.obs.copy(), v.reward.copy()
-            term, trunc = v.terminated.copy(), v.truncated.copy()
-            infos = {n: a.copy() for n, a in v.info}
+            obs, rew, term, trunc, *info = _env.copies(v.per_step, v.rows)
+            infos = dict(zip(INFO_FIELDS, info))
         else:
             obs, rew, term, trunc = v.obs, v.reward, v.terminated, v.truncated
             infos = dict(v.info)
@@ -204,14 +214,15 @@ class VectorEnv:
 
     def _add_ended(self, infos, v, ended):
         if self._copy:  # rows where no episode ended are zero, not stale (copied or concatenated)
-            infos["final_obs"] = np.where(ended[:, None], v.final_obs, np.float32(0))
-            episode = {s: np.where(ended, a, a.dtype.type(0)) for s, a in v.episode}
+            fo, *ep = _env.masked_copies(v.ended, ended)
+            infos["final_obs"] = fo
+            episode = dict(zip(_EPISODE.values(), ep))
         else:
             infos["final_obs"] = v.final_obs
             episode = dict(v.episode)
         infos["_final_obs"] = ended
-        final_info = {n: infos[n] for n in INFO_FIELDS}
-        final_info.update({"_" + n: ended for n in INFO_FIELDS})
+        final_info = dict.fromkeys(_INFO_MASKS, ended)
+        final_info.update((n, infos[n]) for n in INFO_FIELDS)
         final_info["episode"], final_info["_episode"] = episode, ended
         infos["final_info"], infos["_final_info"] = final_info, ended
         infos["episode"], infos["_episode"] = episode, ended

@@ -14,6 +14,7 @@
 #include <deque>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -66,11 +67,12 @@ py::dict field_views(const navenv::GroupArrays& g, py::handle owner) {
 
 void check_shape(const Actions& a, int rows, int dim, const char* what) {
   if (a.ndim() != 2 || a.shape(0) != rows || a.shape(1) != dim) {
-    std::string got = "(";
-    for (py::ssize_t i = 0; i < a.ndim(); ++i) got += (i ? ", " : "") + std::to_string(a.shape(i));
-    throw py::value_error(std::string(what) + ": actions of shape " + got +
-                          (a.ndim() == 1 ? ",)" : ")") + ", expected (" + std::to_string(rows) +
-                          ", " + std::to_string(dim) + ")");
+    // numpy's spelling of the shape: (8,), (4, 3), ()
+    std::ostringstream msg;
+    msg << what << ": actions of shape (";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) msg << (i ? ", " : "") << a.shape(i);
+    msg << (a.ndim() == 1 ? ",)" : ")") << ", expected (" << rows << ", " << dim << ")";
+    throw py::value_error(msg.str());
   }
 }
 
@@ -104,6 +106,8 @@ class Core {
   const std::string& spec_json() const { return spec_json_; }
   bool closed() const { return closed_; }
   int pending() const { return static_cast<int>(pending_); }
+  /// True if fields(-1), one view of all envs, exists.
+  virtual bool contiguous() const = 0;
 
   /// Views of group g's arrays, or of all envs for g = -1 (where they are contiguous).
   virtual py::dict fields(int g, py::handle self) = 0;
@@ -171,6 +175,8 @@ class InProcess final : public Core {
     actions_.assign(static_cast<std::size_t>(num_envs) * action_dim_, 0.0f);
     spec_json_ = vec_spec(*scenario_, vc, dataset).dump();
   }
+
+  bool contiguous() const override { return true; }
 
   py::dict fields(int g, py::handle self) override {
     navenv::GroupArrays a;
@@ -251,8 +257,9 @@ class InProcess final : public Core {
 class Remote final : public Core {
  public:
   Remote(const std::string& name, double timeout_s) {
-    if (!(timeout_s > 0) || !std::isfinite(timeout_s))
-      throw py::value_error("timeout must be a positive number of seconds");
+    if (!(timeout_s > 0) || !(timeout_s <= 1e6))
+      throw py::value_error("timeout must be a number of seconds in (0, 1e6], got " +
+                            std::to_string(timeout_s));
     proto::ClientOptions o;
     o.connect_timeout = std::chrono::milliseconds(static_cast<std::int64_t>(timeout_s * 1000));
     o.request_timeout = o.connect_timeout;
@@ -267,6 +274,8 @@ class Remote final : public Core {
       groups_.emplace_back(client_->group(g).first, client_->group(g).count);
     spec_json_ = client_->spec().dump();
   }
+
+  bool contiguous() const override { return client_->num_groups() == 1; }
 
   py::dict fields(int g, py::handle self) override {
     if (g < 0) {
@@ -413,6 +422,37 @@ class Child {
   navenv::ChildProcess p_;
 };
 
+// Fresh copies of C-contiguous arrays of `rows` rows; with a mask, the rows where it is false
+// zeroed. copy=True's results in one call each: a numpy call per array, or numpy's masked
+// assignment, costs more than the copying (docs/performance.md, Python).
+py::tuple copies(const py::tuple& arrays, std::size_t rows, const bool* mask) {
+  py::tuple out(arrays.size());
+  std::size_t k = 0;
+  for (const py::handle h : arrays) {
+    const auto a = py::reinterpret_borrow<py::array>(h);
+    if (!(a.flags() & py::array::c_style) || a.ndim() < 1 ||
+        static_cast<std::size_t>(a.shape(0)) != rows)
+      throw py::value_error("copies: expected C-contiguous arrays of " + std::to_string(rows) +
+                            " rows");
+    py::array c(a.dtype(), std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()));
+    const auto bytes = static_cast<std::size_t>(a.nbytes());
+    const auto* src = static_cast<const char*>(a.data());
+    auto* dst = static_cast<char*>(c.mutable_data());
+    if (!mask) {
+      std::memcpy(dst, src, bytes);
+    } else {
+      const std::size_t row = rows ? bytes / rows : 0;
+      for (std::size_t i = 0; i < rows; ++i)
+        if (mask[i])
+          std::memcpy(dst + i * row, src + i * row, row);
+        else
+          std::memset(dst + i * row, 0, row);
+    }
+    out[k++] = c;
+  }
+  return out;
+}
+
 // True once server `name` of process `pid` has published a ready segment.
 bool server_ready(const std::string& name, int pid) {
   std::optional<proto::Segment> seg = proto::Segment::open(name);
@@ -448,6 +488,19 @@ PYBIND11_MODULE(_env, m) {
       "(name, dtype, width 'one' or 'obs', meaning) of every step field, in table order");
   m.def("shm_path", &proto::shm_path, "the segment file of server NAME");
   m.def("server_ready", &server_ready, py::arg("name"), py::arg("pid"));
+  m.def(
+      "copies",
+      [](const py::tuple& arrays, py::ssize_t rows) {
+        return copies(arrays, static_cast<std::size_t>(rows), nullptr);
+      },
+      py::arg("arrays"), py::arg("rows"), "fresh copies of C-contiguous arrays of `rows` rows");
+  m.def(
+      "masked_copies",
+      [](const py::tuple& arrays, const py::array_t<bool, py::array::c_style>& mask) {
+        return copies(arrays, static_cast<std::size_t>(mask.size()), mask.data());
+      },
+      py::arg("arrays"), py::arg("mask"),
+      "fresh copies of the arrays with the rows where mask is false zeroed");
   m.def("remove_segment_if_server", &proto::Segment::remove_if_server, py::arg("name"),
         py::arg("pid"), "removes NAME's segment if server pid created it (a killed server's)");
 
@@ -459,6 +512,7 @@ PYBIND11_MODULE(_env, m) {
       .def_property_readonly("spec_json", &Core::spec_json)
       .def_property_readonly("closed", &Core::closed)
       .def_property_readonly("pending", &Core::pending)
+      .def_property_readonly("contiguous", &Core::contiguous)
       .def(
           "fields", [](py::object self, int g) { return self.cast<Core&>().fields(g, self); },
           py::arg("group"))
