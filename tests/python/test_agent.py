@@ -7,9 +7,13 @@ import os
 import numpy as np
 import pytest
 
-import navenv.agent as agent
+from conftest import SKIP_REASON, SOURCE_DIR
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+if SKIP_REASON:
+    pytest.skip(SKIP_REASON, allow_module_level=True)
+import navenv.agent as agent  # noqa: E402
+
+ROOT = SOURCE_DIR
 PPO = os.path.join(ROOT, "agent", "configs", "ppo.json")
 SHIPPED = os.path.join(ROOT, "agent", "policies", "ppo-safety.json")
 

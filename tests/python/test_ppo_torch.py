@@ -11,18 +11,20 @@ import sys
 
 import numpy as np
 import pytest
-import torch
 
-import navenv
-import navenv.agent
-from navenv import _agent
+from conftest import BIN_DIR, SKIP_REASON, SOURCE_DIR
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+if SKIP_REASON:
+    pytest.skip(SKIP_REASON, allow_module_level=True)
+torch = pytest.importorskip("torch", reason="python3-torch is not installed (scripts/bootstrap.sh installs it)")
+import navenv  # noqa: E402
+import navenv.agent  # noqa: E402
+from navenv import _agent  # noqa: E402
+
+ROOT = SOURCE_DIR
 sys.path.insert(0, os.path.join(ROOT, "agent", "python"))
 import ppo_torch  # noqa: E402
 
-# <build>/python/navenv/__init__.py -> <build>
-BUILD = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(navenv.__file__))))
 torch.set_num_threads(1)
 
 
@@ -325,7 +327,7 @@ def test_navenv_eval_takes_the_torch_policys_actions(tmp_path):
     status, out = run_main(tmp_path, "--in-process")
     assert status == 0
     traj = str(tmp_path / "traj")
-    p = subprocess.run([os.path.join(BUILD, "bin", "navenv-eval"), "--policy", os.path.join(out, "policy.json"),
+    p = subprocess.run([os.path.join(BIN_DIR, "navenv-eval"), "--policy", os.path.join(out, "policy.json"),
                         "--dataset", os.path.join(ROOT, "datasets", "safety.json"), "--split", "val", "--json",
                         "--trajectories", traj], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
