@@ -47,7 +47,7 @@ def import_navenv(build):
     except ImportError:
         sys.path.insert(0, os.path.join(build, "python"))
         try:
-            import navenv.agent
+            import navenv.agent  # noqa: F401 (the package and its agent module)
         except ImportError as e:
             sys.exit(f"ppo_torch.py: cannot import navenv ({e}); build it "
                      f"(cmake --build --preset release) or set PYTHONPATH=<build>/python")
@@ -293,7 +293,7 @@ class EnvSource:
     """The vector env by mode, and the spawned server it may run on (closed in that order)."""
 
     def __init__(self, navenv, a, agent_cfg, env_cfg):
-        self.server = None
+        self.server = self.envs = None
         kw = dict(split="train", order="random", seed=agent_cfg["seed"], config=env_cfg)
         if a.in_process:
             self.mode = "in-process"
@@ -311,7 +311,11 @@ class EnvSource:
             cpu = None if a.cpu is None else (a.cpu + 1) % os.cpu_count()
             self.server = navenv.spawn_server(a.dataset, agent_cfg["num_envs"], groups=agent_cfg["groups"], cpu=cpu,
                                               **kw)
-            self.envs = self.server.__enter__().connect()
+            try:
+                self.envs = self.server.__enter__().connect()
+            except BaseException:  # the server goes with the failed connection
+                self.server.__exit__(None, None, None)
+                raise
         if self.envs.num_envs != agent_cfg["num_envs"]:
             n = self.envs.num_envs
             self.close()
