@@ -613,7 +613,9 @@ def metrics_row(learner, ep, us, rollout_s, iter_s, wall):
             "v_loss": us["v_loss"], "c_loss": us["c_loss"], "entropy": us["entropy"],
             "approx_kl": us["approx_kl"], "clipfrac": us["clipfrac"],
             "explained_variance": us["explained_variance"], "epochs": us["epochs"],
-            "update_samples_per_s": us["samples_per_s"]}
+            "update_samples_per_s": us["samples_per_s"],
+            # One process: the one rank's rate is the run's (navenv-train under mpirun has R).
+            "world_size": 1, "rank_steps_per_s_min": B / iter_s, "rank_steps_per_s_max": B / iter_s}
 
 
 def progress_line(r, iters_total):

@@ -474,6 +474,20 @@ PolicyLossStats Learner::train_minibatch(double lr) {
   mb_lr_ = lr;
   HelperThread* helper = helper_.get();
   assert((helper != nullptr) == (cfg_.update_threads == 2));
+  if (comm_->size() == 1) {
+    // One process: nothing to average, so each network steps as soon as its gradient is known
+    // and the helper thread is handed the critics once per minibatch.
+    if (helper) helper->start(&Learner::critics_train_job, this);
+    const PolicyLossStats ps = actor_gradient();
+    actor_step(lr);
+    if (helper) {
+      helper->wait();
+    } else {
+      critics_gradient();
+      critics_step();
+    }
+    return ps;
+  }
   if (helper) helper->start(&Learner::critics_gradient_job, this);
   PolicyLossStats ps = actor_gradient();
   comm_->average(policy.net.grads().data(), policy.net.grads().size());

@@ -87,7 +87,7 @@ def row(**over):
 def test_metrics_columns_are_the_cpp_table():
     names = [c.name for c in agent.METRICS_COLUMNS]
     assert agent.metrics_csv_header() == ",".join(names)
-    assert names[:3] == ["iteration", "env_steps", "wall_time_s"] and names[-1] == "update_samples_per_s"
+    assert names[:3] == ["iteration", "env_steps", "wall_time_s"] and "update_samples_per_s" in names
     timing = {c.name for c in agent.METRICS_COLUMNS if c.timing}
     assert "wall_time_s" in timing and "success_rate" not in timing
 

@@ -130,6 +130,10 @@ class Learner {
   void critics_step();
   static void critics_gradient_job(void* self) { static_cast<Learner*>(self)->critics_gradient(); }
   static void critics_step_job(void* self) { static_cast<Learner*>(self)->critics_step(); }
+  static void critics_train_job(void* self) {
+    static_cast<Learner*>(self)->critics_gradient();
+    static_cast<Learner*>(self)->critics_step();
+  }
   void start_next_rollout();
   void check_finite(const UpdateStats& st) const;
 
