@@ -411,6 +411,18 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
     if (!wait_on(
             h.server_bell, [&] { return requests.readable(); }, on_slice, opts_.spin))
       break;
+    // A client that keeps the ring full (or wrote garbage indices) must not keep the server from
+    // seeing a stop; and indices no producer could have written end the session.
+    if (stop.load(std::memory_order_relaxed)) {
+      why = "server stopping";
+      break;
+    }
+    if (!requests.consistent()) {
+      why = "client corrupted the request ring (write index " +
+            std::to_string(requests.write_idx.load(std::memory_order_relaxed)) + ", read index " +
+            std::to_string(requests.read_idx.load(std::memory_order_relaxed)) + ")";
+      break;
+    }
     const Request r = *requests.front();
     requests.pop();
     if (r.kind == static_cast<std::uint32_t>(RequestKind::close)) {

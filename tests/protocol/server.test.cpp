@@ -9,6 +9,7 @@
 
 #include "harness.hpp"
 #include "navenv/protocol/client.hpp"
+#include "navenv/protocol/wait.hpp"
 
 using namespace navenv::protocol;
 using Catch::Matchers::Contains;
@@ -300,4 +301,32 @@ TEST_CASE("header bytes a client scribbles after its own close are repaired befo
   good.step();
   good.close();
   CHECK(srv.logged("which a departed client had written to"));
+}
+
+TEST_CASE("a client that writes garbage ring indices loses its session; the server still stops",
+          "[server][sessions]") {
+  // Found by fuzz_server: with a write index far ahead of the read index the ring looked full
+  // of requests forever, and the server, busy refusing them, never saw its stop flag.
+  const std::string name = testing::unique_name("garbage-indices");
+  auto srv = std::make_unique<testing::ThreadServer>(name, 4, 2);
+  {
+    Client bad(name, quick());
+    bad.reset();
+    auto seg = Segment::open(name);
+    REQUIRE(seg);
+    const auto requests = bad.spec().at("layout").at("requests_offset").get<std::uint64_t>();
+    seg->at<RequestRing>(requests)->write_idx.store(0x4040404040404040ULL);
+    ring_bell_always(seg->header().server_bell);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (!srv->logged("session 1 ended") && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    CHECK(srv->logged("session 1 ended: client corrupted the request ring (write index " +
+                      std::to_string(0x4040404040404040ULL)));
+  }
+  Client good(name, quick());
+  good.reset();
+  good.step();
+  CHECK(good.group(0).out.elapsed_step[0] == 1);
+  good.close();
+  srv.reset();  // joins the server thread: it must stop
 }

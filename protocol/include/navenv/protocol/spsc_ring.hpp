@@ -81,6 +81,13 @@ struct ShmRing {
     read_idx_cache = read_idx.load(std::memory_order_acquire);
     return w - read_idx_cache < Capacity;
   }
+  /// False when the indices cannot come from a producer and consumer that keep to the protocol
+  /// (more than Capacity elements between them): a peer wrote over them. Cheap enough to ask
+  /// before every element.
+  bool consistent() const {
+    return write_idx.load(std::memory_order_acquire) - read_idx.load(std::memory_order_relaxed) <=
+           Capacity;
+  }
   /// Number of elements (approximate while the peer runs; exact when it is idle).
   std::size_t size() const {
     return static_cast<std::size_t>(write_idx.load(std::memory_order_acquire) -
