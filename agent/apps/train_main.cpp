@@ -136,6 +136,7 @@ struct Options {
   std::optional<std::uint64_t> seed;
   std::optional<std::int64_t> steps;
   int cpu = -1;
+  double mpi_timeout = 120;  // seconds one collective may wait for the other ranks
 };
 
 // ---- config and run folder ---------------------------------------------------------------
@@ -721,6 +722,11 @@ int main(int argc, char** argv) {
   app.add_flag("--overwrite", o.overwrite,
                "replace an earlier run in --out (without it, or --resume, such an --out is "
                "refused)");
+  app.add_option("--mpi-timeout", o.mpi_timeout,
+                 "under mpirun: seconds one collective call may wait for the other ranks before "
+                 "this rank ends the job, naming itself (a stopped or stuck rank); 0: no limit")
+      ->capture_default_str()
+      ->check(navenv::cli::range(0.0, 1e6));
   NAVENV_CLI_PARSE(app, argc, argv);
 #ifdef NAVENV_HAVE_MPI
   // Only under mpirun: a plain run never initialises MPI.
@@ -733,7 +739,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "navenv-train: error: %s\n", e.what());
       return 1;
     }
-    world = std::make_unique<MpiCollective>();
+    world = std::make_unique<MpiCollective>(o.mpi_timeout);
   }
   Collective& comm = world ? static_cast<Collective&>(*world) : single_process();
 #else

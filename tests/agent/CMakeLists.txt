@@ -32,7 +32,7 @@ if(TARGET navenv_agent_mpi AND MPIEXEC_EXECUTABLE)
            COMMAND ${navenv_mpiexec} $<TARGET_FILE:test_agent_mpi_data_parallel>)
   set(navenv_mpi_tests agent.mpi.data_parallel)
   if(TARGET navenv-train AND TARGET navenv-eval)
-    foreach(script train kill)
+    foreach(script train kill stop)
       add_test(NAME agent.mpi.${script}
                COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/${script}.sh
                        $<TARGET_FILE_DIR:navenv-train> ${PROJECT_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})
