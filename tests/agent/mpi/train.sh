@@ -65,5 +65,10 @@ if run -n 2 "$bin/navenv-train" --config "$tmp/tiny.json" --server shared --out 
   echo "two ranks attached to one server"; exit 1
 fi
 grep -q "put {rank} in the name" "$tmp/srv.log"
-if ls /dev/shm | grep -q "navenv-train-$(hostname)"; then echo "segment left behind"; exit 1; fi
+# The two-rank run's segments are gone (only its own: other tests may be running servers now).
+servers=$(sed -n "s/.*navenv server '\([^']*\)'.*/\1/p" "$tmp/two.log" | sort -u)
+test "$(echo "$servers" | wc -l)" -eq 2
+for s in $servers; do
+  if [ -e "/dev/shm/navenv-$s" ]; then echo "segment of $s left behind"; exit 1; fi
+done
 echo ok
