@@ -2,6 +2,7 @@
 # protocol/, only on navenv::util (Rng, JSON files); the apps below link those.
 add_library(navenv_agent
   src/config.cpp
+  src/gemm.cpp
   src/mlp.cpp
   src/policy.cpp
   src/normalizer.cpp
@@ -24,12 +25,8 @@ target_link_libraries(navenv_agent PUBLIC navenv::util Eigen3::Eigen nlohmann_js
 # while acting or in the update (the PPO ratio is exactly 1 before the first step).
 target_compile_options(navenv_agent PRIVATE -ffp-contract=off)
 
-# The learner's matrix products are most of a training iteration; AVX2 + FMA speed them up.
-# Off by default so the build runs on any x86-64; the same binary always gives the same bytes.
-option(NAVENV_AGENT_AVX2 "Compile the learner with -mavx2 -mfma" OFF)
-if(NAVENV_AGENT_AVX2)
-  target_compile_options(navenv_agent PUBLIC -mavx2 -mfma)
-endif()
+# The learner's matrix products (src/gemm.cpp) pick AVX2 + FMA at run time where cpuid has them,
+# so a default build runs on any x86-64 and is fast on the machines that have them.
 
 # The apps step envs in-process (navenv::env) or in navenv-server (navenv::protocol, when built).
 add_library(navenv_agent_env_stepper STATIC apps/env_stepper.cpp)

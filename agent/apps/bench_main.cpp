@@ -1,6 +1,7 @@
 // navenv-agent-bench: learner speed without envs (synthetic rollouts of the real sizes).
-// Prints one JSON object: update throughput (samples per second per epoch), act() per step of
-// a group, and the deterministic policy's per-observation inference; medians over repeats.
+// Prints one JSON object: update throughput (samples per second per epoch) and the FLOP rate it
+// means against the kernel's measured peak on one and on all threads, act() per step of a group,
+// and the deterministic policy's per-observation inference; medians over repeats.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
@@ -9,6 +10,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <thread>
 #include <vector>
 
 #include "navenv/agent/checkpoint.hpp"
@@ -28,12 +30,34 @@ double median(std::vector<double> v) {
 double secs(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
+// Multiply-adds of one sample through a network {in, hidden..., out} in the update: forward
+// (W a), weight gradient (dz a^T) and, above the first layer, the input gradient (W^T dz).
+double update_flops(const std::vector<int>& sizes) {
+  double f = 0;
+  for (std::size_t l = 0; l + 1 < sizes.size(); ++l) {
+    const double io = static_cast<double>(sizes[l]) * sizes[l + 1];
+    f += 2 * io + 2 * io + (l > 0 ? 2 * io : 0);
+  }
+  return f;
+}
+// The kernel's peak with `threads` threads at once (each on whichever CPU the mask gives it).
+double peak(int threads, double seconds) {
+  std::vector<double> each(static_cast<std::size_t>(threads));
+  std::vector<std::thread> ts;
+  for (int i = 0; i < threads; ++i)
+    ts.emplace_back([&, i] { each[static_cast<std::size_t>(i)] = mlp_kernel_peak_flops(seconds); });
+  for (auto& t : ts) t.join();
+  double sum = 0;
+  for (double x : each) sum += x;
+  return sum;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"navenv-agent-bench: learner update and inference speed (JSON on stdout)"};
   std::string config_path;
   int repeats = 5, obs_dim = 49;
+  double peak_seconds = 0.5;
   app.add_option("--config", config_path, "agent config JSON (default: the built-in defaults)")
       ->check(CLI::ExistingFile);
   app.add_option("--repeats", repeats, "updates to time (median reported)")
@@ -41,6 +65,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--obs-dim", obs_dim, "observation size")
       ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  app.add_option("--peak-seconds", peak_seconds,
+                 "duration of each peak measurement (0: skip it)")
+      ->check(CLI::Range(0.0, 60.0))
       ->capture_default_str();
   NAVENV_CLI_PARSE(app, argc, argv);
   try {
@@ -99,8 +127,26 @@ int main(int argc, char** argv) {
     out["epochs"] = cfg.update_epochs;
     out["actor_hidden"] = cfg.actor_hidden;
     out["critic_hidden"] = cfg.critic_hidden;
+    out["update_threads"] = cfg.update_threads;
+    out["kernel"] = mlp_kernel();
     out["repeats"] = repeats;
     out["update_samples_per_s_median"] = median(update_sps);
+    std::vector<int> actor{obs_dim}, critic{obs_dim};
+    actor.insert(actor.end(), cfg.actor_hidden.begin(), cfg.actor_hidden.end());
+    actor.push_back(2);
+    critic.insert(critic.end(), cfg.critic_hidden.begin(), cfg.critic_hidden.end());
+    critic.push_back(1);
+    const double fps = update_flops(actor) + update_flops(critic) * (cfg.uses_cost() ? 2 : 1);
+    out["update_flops_per_sample"] = fps;
+    out["update_gflops"] = fps * median(update_sps) / 1e9;
+    if (peak_seconds > 0) {
+      const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+      const double p1 = peak(1, peak_seconds), pn = peak(hw, peak_seconds);
+      out["peak_gflops_1_thread"] = p1 / 1e9;
+      out["peak_threads"] = hw;
+      out["peak_gflops_all_threads"] = pn / 1e9;
+      out["update_fraction_of_peak"] = fps * median(update_sps) / (cfg.update_threads > 1 ? pn : p1);
+    }
     out["update_seconds_per_epoch_median"] = cfg.batch_size() / median(update_sps);
     out["act_group_us_median"] = median(act_us);
     out["act_per_env_us_median"] = median(act_us) / g;

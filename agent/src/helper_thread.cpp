@@ -1,48 +1,68 @@
 #include "helper_thread.hpp"
 
 #include <cassert>
+#include <chrono>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
 
 namespace navenv::agent {
+
+namespace {
+// Waits until `a` differs from `old`: spins up to about 200 us, then sleeps in atomic::wait.
+std::uint64_t await_change(const std::atomic<std::uint64_t>& a, std::uint64_t old) {
+  using Clock = std::chrono::steady_clock;
+  const auto until = Clock::now() + std::chrono::microseconds(200);
+  for (unsigned i = 1;; ++i) {
+    const std::uint64_t v = a.load(std::memory_order_acquire);
+    if (v != old) return v;
+#if defined(__x86_64__) || defined(__i386__)
+    _mm_pause();
+#endif
+    if (i % 64 == 0 && Clock::now() > until) break;
+  }
+  for (;;) {
+    a.wait(old, std::memory_order_acquire);
+    const std::uint64_t v = a.load(std::memory_order_acquire);
+    if (v != old) return v;
+  }
+}
+}  // namespace
 
 HelperThread::HelperThread() {
   thread_ = std::thread([this] { loop(); });
 }
 
 HelperThread::~HelperThread() {
-  {
-    std::lock_guard<std::mutex> lk(m_);
-    quit_ = true;
-  }
-  cv_.notify_all();
+  quit_ = true;
+  started_.fetch_add(1, std::memory_order_release);
+  started_.notify_one();
   thread_.join();
 }
 
 void HelperThread::start(void (*job)(void*), void* arg) {
-  {
-    std::lock_guard<std::mutex> lk(m_);
-    assert(!busy_);
-    job_ = job;
-    arg_ = arg;
-    busy_ = true;
-  }
-  cv_.notify_all();
+  assert(finished_.load(std::memory_order_acquire) == started_.load(std::memory_order_relaxed));
+  job_ = job;
+  arg_ = arg;
+  started_.fetch_add(1, std::memory_order_release);
+  started_.notify_one();
 }
 
 void HelperThread::wait() {
-  std::unique_lock<std::mutex> lk(m_);
-  cv_.wait(lk, [this] { return !busy_; });
+  const std::uint64_t want = started_.load(std::memory_order_relaxed);
+  std::uint64_t done = finished_.load(std::memory_order_acquire);
+  while (done != want) done = await_change(finished_, done);
 }
 
 void HelperThread::loop() {
-  std::unique_lock<std::mutex> lk(m_);
+  std::uint64_t seen = 0;
   for (;;) {
-    cv_.wait(lk, [this] { return busy_ || quit_; });
+    seen = await_change(started_, seen);
     if (quit_) return;
-    lk.unlock();
     job_(arg_);
-    lk.lock();
-    busy_ = false;
-    cv_.notify_all();
+    finished_.store(seen, std::memory_order_release);
+    finished_.notify_one();
   }
 }
 

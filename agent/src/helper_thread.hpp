@@ -1,9 +1,11 @@
 #pragma once
 // A second thread that runs one job at a time for its owner: start(), then wait(). The thread
-// starts in the constructor, so it keeps the CPU mask its creator had then.
+// starts in the constructor, so it keeps the CPU mask its creator had then. A minibatch hands
+// it several short jobs, so both sides spin briefly before they sleep: a futex wake-up costs
+// tens of microseconds on a VM, as much as a small network's half of a phase.
 
-#include <condition_variable>
-#include <mutex>
+#include <atomic>
+#include <cstdint>
 #include <thread>
 
 namespace navenv::agent {
@@ -19,11 +21,11 @@ class HelperThread {
 
  private:
   void loop();
-  std::mutex m_;
-  std::condition_variable cv_;
   void (*job_)(void*) = nullptr;
   void* arg_ = nullptr;
-  bool busy_ = false, quit_ = false;
+  std::atomic<std::uint64_t> started_{0};   // jobs handed over (the job, or quit, is published)
+  std::atomic<std::uint64_t> finished_{0};  // jobs done
+  bool quit_ = false;                       // published by started_
   std::thread thread_;
 };
 

@@ -146,6 +146,14 @@ Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low,
   for (auto* v : {&mb_logp_, &mb_adv_, &mb_cadv_, &mb_ret_, &mb_val_, &mb_cret_, &mb_cval_, &mb_dv_,
                   &mb_dcv_})
     v->assign(sz(M), 0.f);
+  mb_mean_.assign(sz(M * A_), 0.f);
+  mb_v_.assign(sz(M), 0.f);
+  mb_cv_.assign(sz(M), 0.f);
+  const int half = static_cast<int>(M - M / 2);  // the larger half
+  for (int i = 0; i < 3; ++i) {
+    for (auto& ws : halves_[i].ws) ws = net(i).make_workspace(half);
+    halves_[i].grads1.assign(net(i).params().size(), 0.f);
+  }
   obs_delta_ = RunningMeanStd(D_);
   ret_delta_ = RunningMeanStd(1);
   restart_rollout();
@@ -467,94 +475,104 @@ void Learner::normalize_advantages(double lambda) {
   if (cost) penalized_advantage(mb_adv_.data(), mb_cadv_.data(), M, lambda, mb_adv_.data());
 }
 
-// The critics read only the minibatch, so they train beside the actor on the helper thread:
-// same bytes either way. Each network's gradient is averaged over the ranks between its
-// backward and its step, by this (the calling) thread: only it talks to the other ranks.
+// Forward of the three networks on both halves, the losses on the whole minibatch, backward on
+// both halves, then each network's gradient is the sum of its halves (averaged over the ranks by
+// this, the calling thread: only it talks to the other ranks), clipped, and stepped.
 PolicyLossStats Learner::train_minibatch(double lr) {
-  mb_lr_ = lr;
-  HelperThread* helper = helper_.get();
-  assert((helper != nullptr) == (cfg_.update_threads == 2));
-  if (comm_->size() == 1) {
-    // One process: nothing to average, so each network steps as soon as its gradient is known
-    // and the helper thread is handed the critics once per minibatch.
-    if (helper) helper->start(&Learner::critics_train_job, this);
-    const PolicyLossStats ps = actor_gradient();
-    actor_step(lr);
-    if (helper) {
-      helper->wait();
-    } else {
-      critics_gradient();
-      critics_step();
-    }
-    return ps;
-  }
-  if (helper) helper->start(&Learner::critics_gradient_job, this);
-  PolicyLossStats ps = actor_gradient();
-  comm_->average(policy.net.grads().data(), policy.net.grads().size());
-  comm_->sum(&ps.approx_kl, 1);  // all ranks stop on the same (global mean) KL
-  ps.approx_kl /= comm_->size();
-  if (helper)
-    helper->wait();
-  else
-    critics_gradient();
-  comm_->average(critic.grads().data(), critic.grads().size());
-  if (cfg_.uses_cost()) comm_->average(cost_critic.grads().data(), cost_critic.grads().size());
-  if (helper) helper->start(&Learner::critics_step_job, this);
-  actor_step(lr);
-  if (helper)
-    helper->wait();
-  else
-    critics_step();
-  return ps;
-}
-
-// Clipped surrogate + entropy bonus: the gradient of the actor and its log-std.
-PolicyLossStats Learner::actor_gradient() {
   const int M = cfg_.minibatch_size();
-  const auto mean = policy.net.forward(mb_obs_.data(), M);
+  mb_lr_ = lr;
+  parallel(Phase::kForward);
   float dlog_std[16];
   assert(A_ <= 16);
-  const PolicyLossStats ps = ppo_policy_loss(mean.data(), policy.log_std(), mb_act_.data(),
-                                             mb_logp_.data(), mb_adv_.data(), A_, M, cfg_.clip_coef,
-                                             cfg_.ent_coef, mb_dmean_.data(), dlog_std);
-  policy.net.zero_grad();
-  policy.net.backward(mb_dmean_.data());
+  PolicyLossStats ps = ppo_policy_loss(mb_mean_.data(), policy.log_std(), mb_act_.data(),
+                                       mb_logp_.data(), mb_adv_.data(), A_, M, cfg_.clip_coef,
+                                       cfg_.ent_coef, mb_dmean_.data(), dlog_std);
+  mb_v_loss_ = value_loss(mb_v_.data(), mb_val_.data(), mb_ret_.data(), M, cfg_.clip_vloss,
+                          cfg_.clip_coef, mb_dv_.data());
+  mb_c_loss_ = cfg_.uses_cost() ? value_loss(mb_cv_.data(), mb_cval_.data(), mb_cret_.data(), M,
+                                             cfg_.clip_vloss, cfg_.clip_coef, mb_dcv_.data())
+                                : 0.0;
+  parallel(Phase::kBackward);
   float* ls_grad = policy.net.extra_grads().data();  // the MLP's backward leaves log-std alone
   for (int k = 0; k < A_; ++k) ls_grad[k] += dlog_std[k];
+  parallel(Phase::kReduce);
+  if (comm_->size() > 1) {
+    for (int i = 0; i < active_nets(); ++i)
+      comm_->average(net(i).grads().data(), net(i).grads().size());
+    comm_->sum(&ps.approx_kl, 1);  // all ranks stop on the same (global mean) KL
+    ps.approx_kl /= comm_->size();
+    parallel(Phase::kNorm);
+  }
+  for (int i = 0; i < active_nets(); ++i) {
+    // clip_grad_norm's rule, on the norm summed from the two ranges.
+    Halves& h = halves_[i];
+    const double n = std::sqrt(h.norm_sq[0] + h.norm_sq[1]);
+    h.grad_scale = cfg_.max_grad_norm > 0 && n > cfg_.max_grad_norm
+                       ? static_cast<float>(cfg_.max_grad_norm / (n + 1e-6))
+                       : 1.0f;
+    opt(i).begin_step();
+  }
+  parallel(Phase::kStep);
   return ps;
 }
 
-// One Adam step on the clipped (averaged) gradient.
-void Learner::actor_step(double lr) {
-  clip_grad_norm<float>(policy.net.grads(), cfg_.max_grad_norm);
-  actor_opt.step(policy.net.params(), policy.net.grads(), lr);
+void Learner::parallel(Phase p) {
+  HelperThread* helper = helper_.get();
+  assert((helper != nullptr) == (cfg_.update_threads == 2));
+  if (helper == nullptr) {
+    run_phase(p, 0);
+    run_phase(p, 1);
+    return;
+  }
+  phase_ = p;
+  helper->start(&Learner::phase_job, this);
+  run_phase(p, 0);
+  helper->wait();
 }
 
-// The value losses' gradients of each critic (the cost critic for LPPO only). May run on the
-// helper thread, as critics_step: they touch only the critics, their optimisers and the
-// minibatch buffers.
-void Learner::critics_gradient() {
+// Part `part` of a phase: a half of the minibatch (forward, backward) or of each network's
+// parameters (reduce, norm, step). Parts touch disjoint memory.
+void Learner::run_phase(Phase p, int part) {
   const int M = cfg_.minibatch_size();
-  auto grad = [&](Mlp<float>& net, const std::vector<float>& old_v, const std::vector<float>& ret,
-                  std::vector<float>& dv) {
-    const auto v = net.forward(mb_obs_.data(), M);
-    const double loss = value_loss(v.data(), old_v.data(), ret.data(), M, cfg_.clip_vloss,
-                                   cfg_.clip_coef, dv.data());
-    net.zero_grad();
-    net.backward(dv.data());
-    return loss;
-  };
-  mb_v_loss_ = grad(critic, mb_val_, mb_ret_, mb_dv_);
-  mb_c_loss_ = cfg_.uses_cost() ? grad(cost_critic, mb_cval_, mb_cret_, mb_dcv_) : 0.0;
-}
-
-void Learner::critics_step() {
-  auto step = [&](Mlp<float>& net, Adam<float>& opt) {
-    clip_grad_norm<float>(net.grads(), cfg_.max_grad_norm);
-    opt.step(net.params(), net.grads(), mb_lr_);
-  };
-  step(critic, critic_opt);
-  if (cfg_.uses_cost()) step(cost_critic, cost_opt);
+  const int first = part == 0 ? 0 : M / 2, count = part == 0 ? M / 2 : M - M / 2;
+  float* outs[3] = {mb_mean_.data(), mb_v_.data(), mb_cv_.data()};
+  const float* dys[3] = {mb_dmean_.data(), mb_dv_.data(), mb_dcv_.data()};
+  for (int i = 0; i < active_nets(); ++i) {
+    Mlp<float>& m = net(i);
+    Halves& h = halves_[i];
+    const std::span<float> g0 = m.grads();
+    const std::size_t P = g0.size(), lo = part == 0 ? 0 : P / 2, hi = part == 0 ? P / 2 : P;
+    const int out = m.out_dim();
+    switch (p) {
+      case Phase::kForward: {
+        if (count == 0) break;
+        const auto y = m.forward(h.ws[part], mb_obs_.data() + static_cast<std::ptrdiff_t>(first) * D_,
+                                 count);
+        std::copy(y.data(), y.data() + y.size(), outs[i] + static_cast<std::ptrdiff_t>(first) * out);
+        break;
+      }
+      case Phase::kBackward: {
+        const std::span<float> g = part == 0 ? g0 : std::span<float>(h.grads1);
+        std::fill(g.begin(), g.end(), 0.f);
+        if (count > 0)
+          m.backward(h.ws[part], dys[i] + static_cast<std::ptrdiff_t>(first) * out, g);
+        break;
+      }
+      case Phase::kReduce:
+      case Phase::kNorm: {
+        double s = 0;
+        for (std::size_t k = lo; k < hi; ++k) {
+          if (p == Phase::kReduce) g0[k] += h.grads1[k];
+          s += static_cast<double>(g0[k]) * static_cast<double>(g0[k]);
+        }
+        h.norm_sq[part] = s;
+        break;
+      }
+      case Phase::kStep:
+        opt(i).update(m.params(), g0, mb_lr_, lo, hi, h.grad_scale);
+        break;
+    }
+  }
 }
 
 // The rollout is trained: the next one starts empty, on the next iteration's RNG stream.

@@ -7,6 +7,8 @@
 
 #include <Eigen/QR>
 
+#include "gemm.hpp"
+
 namespace navenv::agent {
 
 template <class T>
@@ -31,17 +33,35 @@ template <class T>
 void Mlp<T>::set_max_batch(int max_batch) {
   if (max_batch < 1) throw std::invalid_argument("Mlp: max_batch must be >= 1");
   max_batch_ = max_batch;
+  ws_ = make_workspace(max_batch);
+}
+
+template <class T>
+typename Mlp<T>::Workspace Mlp<T>::make_workspace(int max_batch) const {
+  if (max_batch < 1) throw std::invalid_argument("Mlp: max_batch must be >= 1");
+  Workspace ws;
+  ws.max_batch = max_batch;
   const auto mb = static_cast<std::size_t>(max_batch);
-  acts_.resize(sizes_.size());
+  ws.acts.resize(sizes_.size());
   int widest = 0;
+  std::size_t xp = 0, yp = 0;
   for (std::size_t l = 0; l < sizes_.size(); ++l) {
-    acts_[l].assign(static_cast<std::size_t>(sizes_[l]) * mb, T(0));
+    ws.acts[l].assign(static_cast<std::size_t>(sizes_[l]) * mb, T(0));
     widest = std::max(widest, sizes_[l]);
+    if (l + 1 == sizes_.size()) break;
+    const int in = sizes_[l], out = sizes_[l + 1];
+    // forward: W a; backward: dz a^T and W^T dz.
+    xp = std::max({xp, gemm::x_pack_size(out, in), gemm::x_pack_size(out, max_batch),
+                   gemm::x_pack_size(in, out)});
+    yp = std::max({yp, gemm::y_pack_size(max_batch, in), gemm::y_pack_size(in, max_batch),
+                   gemm::y_pack_size(max_batch, out)});
   }
-  delta_a_.assign(static_cast<std::size_t>(widest) * mb, T(0));
-  delta_b_.assign(static_cast<std::size_t>(widest) * mb, T(0));
-  col_.setZero((widest + 15) / 16 * 16);
-  batch_ = 0;
+  ws.delta_a.assign(static_cast<std::size_t>(widest) * mb, T(0));
+  ws.delta_b.assign(static_cast<std::size_t>(widest) * mb, T(0));
+  ws.xpack.assign(xp, T(0));
+  ws.ypack.assign(yp, T(0));
+  ws.col.setZero((widest + 15) / 16 * 16);
+  return ws;
 }
 
 template <class T>
@@ -67,57 +87,55 @@ void Mlp<T>::init_orthogonal(navenv::Rng& rng, double hidden_gain, double out_ga
 }
 
 template <class T>
-typename Mlp<T>::ConstMap Mlp<T>::forward(const T* x, int batch) {
-  assert(batch >= 1 && batch <= max_batch_);
-  batch_ = batch;
-  std::copy(x, x + static_cast<std::ptrdiff_t>(in_dim()) * batch, acts_[0].data());
+typename Mlp<T>::ConstMap Mlp<T>::forward(Workspace& ws, const T* x, int batch) const {
+  assert(batch >= 1 && batch <= ws.max_batch);
+  ws.batch = batch;
+  std::copy(x, x + static_cast<std::ptrdiff_t>(in_dim()) * batch, ws.acts[0].data());
   const int L = num_layers();
-  // One matrix-vector product per sample into an aligned, packet-padded scratch column: a
-  // sample's output is then bit-identical whatever the batch size or its position in the batch
-  // (a batched GEMM or an unaligned tanh tail is not), so the PPO ratio is exactly 1 before the
-  // first update and inference matches training.
   for (int l = 0; l < L; ++l) {
-    ConstMap a(acts_[l].data(), sizes_[l], batch);
-    Map z(acts_[l + 1].data(), sizes_[l + 1], batch);
-    const auto w = weight(l);
+    const int in = sizes_[l], out = sizes_[l + 1];
+    T* z = ws.acts[l + 1].data();
+    gemm::gemm<T>(out, batch, in, {params_.data() + w_off_[l], 1, out}, {ws.acts[l].data(), in, 1},
+                  z, out, false, ws.xpack.data(), ws.ypack.data());
+    // Bias and tanh per column in an aligned, packet-padded scratch column: a sample's output is
+    // then bit-identical whatever the batch size or its position in it (an unaligned tanh tail
+    // is not).
     const auto b = bias(l).col(0);
-    const int out = sizes_[l + 1];
     for (int j = 0; j < batch; ++j) {
-      col_.head(out).noalias() = w * a.col(j);
-      col_.head(out) += b;
-      if (l < L - 1) col_ = col_.array().tanh().matrix();
-      z.col(j) = col_.head(out);
+      Map zj(z + static_cast<std::ptrdiff_t>(j) * out, out, 1);
+      ws.col.head(out) = zj.col(0) + b;
+      if (l < L - 1) ws.col = ws.col.array().tanh().matrix();
+      zj.col(0) = ws.col.head(out);
     }
   }
-  return {acts_[L].data(), out_dim(), batch};
+  return {ws.acts[L].data(), out_dim(), batch};
 }
 
 template <class T>
-void Mlp<T>::backward(const T* dy, T* dx) {
-  assert(batch_ >= 1);
-  const int L = num_layers();
-  T* cur = delta_a_.data();
-  T* nxt = delta_b_.data();
-  std::copy(dy, dy + static_cast<std::ptrdiff_t>(out_dim()) * batch_, cur);
+void Mlp<T>::backward(Workspace& ws, const T* dy, std::span<T> grads, T* dx) const {
+  assert(ws.batch >= 1 && grads.size() == params_.size());
+  const int L = num_layers(), B = ws.batch;
+  T* cur = ws.delta_a.data();
+  T* nxt = ws.delta_b.data();
+  std::copy(dy, dy + static_cast<std::ptrdiff_t>(out_dim()) * B, cur);
   for (int l = L - 1; l >= 0; --l) {
-    Map dz(cur, sizes_[l + 1], batch_);
+    const int in = sizes_[l], out = sizes_[l + 1];
+    Map dz(cur, out, B);
     if (l < L - 1) {  // cur holds dL/d(tanh output); through tanh' = 1 - h^2
-      ConstMap h(acts_[l + 1].data(), sizes_[l + 1], batch_);
+      ConstMap h(ws.acts[l + 1].data(), out, B);
       dz.array() *= (T(1) - h.array().square());
     }
-    ConstMap a(acts_[l].data(), sizes_[l], batch_);
-    Map gw(grads_.data() + w_off_[l], sizes_[l + 1], sizes_[l]);
-    Map gb(grads_.data() + b_off_[l], sizes_[l + 1], 1);
-    gw.noalias() += dz * a.transpose();
+    const T* a = ws.acts[l].data();
+    // dW += dz a^T (summed over the batch), db += row sums of dz.
+    gemm::gemm<T>(out, in, B, {cur, 1, out}, {a, 1, in}, grads.data() + w_off_[l], out, true,
+                  ws.xpack.data(), ws.ypack.data());
+    Map gb(grads.data() + b_off_[l], out, 1);
     gb.col(0).noalias() += dz.rowwise().sum();
-    if (l > 0) {
-      Map da(nxt, sizes_[l], batch_);
-      da.noalias() = weight(l).transpose() * dz;
-      std::swap(cur, nxt);
-    } else if (dx != nullptr) {
-      Map da(dx, sizes_[0], batch_);
-      da.noalias() = weight(0).transpose() * dz;
-    }
+    T* da = l > 0 ? nxt : dx;
+    if (da != nullptr)  // dL/da = W^T dz
+      gemm::gemm<T>(in, B, out, {params_.data() + w_off_[l], out, 1}, {cur, out, 1}, da, in, false,
+                    ws.xpack.data(), ws.ypack.data());
+    if (l > 0) std::swap(cur, nxt);
   }
 }
 
@@ -128,16 +146,23 @@ void Mlp<T>::zero_grad() {
 
 template <class T>
 void Adam<T>::step(std::span<T> params, std::span<const T> grads, double lr) {
-  assert(params.size() == m.size() && grads.size() == m.size());
-  ++t;
+  begin_step();
+  update(params, grads, lr, 0, params.size());
+}
+
+template <class T>
+void Adam<T>::update(std::span<T> params, std::span<const T> grads, double lr, std::size_t first,
+                     std::size_t last, T grad_scale) {
+  assert(params.size() == m.size() && grads.size() == m.size() && t >= 1);
+  assert(first <= last && last <= params.size());
   const double bc1 = 1.0 - std::pow(beta1, static_cast<double>(t));
   const double bc2 = 1.0 - std::pow(beta2, static_cast<double>(t));
   const T b1 = static_cast<T>(beta1), b2 = static_cast<T>(beta2);
   const T step_size = static_cast<T>(lr / bc1);
   const T inv_sqrt_bc2 = static_cast<T>(1.0 / std::sqrt(bc2));
   const T e = static_cast<T>(eps);
-  for (std::size_t i = 0; i < params.size(); ++i) {
-    const T g = grads[i];
+  for (std::size_t i = first; i < last; ++i) {
+    const T g = grad_scale == T(1) ? grads[i] : grads[i] * grad_scale;
     m[i] = b1 * m[i] + (T(1) - b1) * g;
     v[i] = b2 * v[i] + (T(1) - b2) * g * g;
     params[i] -= step_size * m[i] / (std::sqrt(v[i]) * inv_sqrt_bc2 + e);
@@ -160,6 +185,9 @@ double clip_grad_norm(std::span<T> g, double max_norm) {
   }
   return n;
 }
+
+const char* mlp_kernel() { return gemm::kernel_name(); }
+double mlp_kernel_peak_flops(double seconds) { return gemm::peak_flops(seconds); }
 
 template class Mlp<float>;
 template class Mlp<double>;

@@ -2,6 +2,8 @@
 // a run that diverges (the last finite checkpoint is kept), a policy whose actions are NaN.
 #include <catch2/catch.hpp>
 
+#include <cstdlib>
+
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -134,8 +136,12 @@ TEST_CASE("navenv-eval in-process refuses a policy whose actions are not finite"
   for (std::size_t i = 0; i < p.size(); ++i) p[i] = i % 3 == 1 ? -3e38f : 3e38f;
   const fs::path nan_policy = tmp.path / "nan_actions.json";
   navenv::write_json_atomic(policy_to_json(l, j.at("meta")), nan_policy.string());
+  // On the generic kernel: with FMA (avx2-fma) a sum that reached inf stays inf, since
+  // fma(a, b, inf) is inf for finite a and b, so finite weights cannot make a NaN there.
+  ::setenv("NAVENV_KERNEL", "generic", 1);
   const Run r = run("navenv-eval --policy " + nan_policy.string() + " --dataset " + kDataset +
                     " --split val --json");
+  ::unsetenv("NAVENV_KERNEL");
   CHECK(r.code == 1);
   // (The sign of a NaN printed with %g depends on how it was made.)
   CHECK_THAT(r.out, Catch::Contains("navenv-eval: error: env 0 (val task 0, step 1): non-finite "

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <vector>
 
@@ -124,16 +125,16 @@ class Learner {
   void gather_minibatch(int mb);
   void normalize_advantages(double lambda);
   PolicyLossStats train_minibatch(double lr);
-  PolicyLossStats actor_gradient();
-  void actor_step(double lr);
-  void critics_gradient();
-  void critics_step();
-  static void critics_gradient_job(void* self) { static_cast<Learner*>(self)->critics_gradient(); }
-  static void critics_step_job(void* self) { static_cast<Learner*>(self)->critics_step(); }
-  static void critics_train_job(void* self) {
-    static_cast<Learner*>(self)->critics_gradient();
-    static_cast<Learner*>(self)->critics_step();
+  // A minibatch is trained in phases. The parallel ones run part 0 on this thread and part 1
+  // on the helper (or both here, in order, with one update thread): the same bytes either way.
+  enum class Phase { kForward, kBackward, kReduce, kNorm, kStep };
+  void parallel(Phase p);
+  void run_phase(Phase p, int part);
+  static void phase_job(void* self) {
+    auto* l = static_cast<Learner*>(self);
+    l->run_phase(l->phase_, 1);
   }
+  int active_nets() const { return cfg_.uses_cost() ? 3 : 2; }
   void start_next_rollout();
   void check_finite(const UpdateStats& st) const;
 
@@ -158,7 +159,21 @@ class Learner {
   std::vector<std::int32_t> perm_;
   std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_adv_, mb_cadv_, mb_ret_, mb_val_, mb_cret_,
       mb_cval_, mb_dmean_, mb_dv_, mb_dcv_;
-  double mb_lr_ = 0, mb_v_loss_ = 0, mb_c_loss_ = 0;  // critics_step's input and outputs
+  double mb_lr_ = 0, mb_v_loss_ = 0, mb_c_loss_ = 0;
+  // Each network trains on the minibatch's two halves (columns [0, M/2) and [M/2, M)), each
+  // with its workspace and gradient buffer (part 0's is the network's own grads()), summed in
+  // a fixed order; the optimiser steps split the parameters in two fixed ranges.
+  struct Halves {
+    Mlp<float>::Workspace ws[2];
+    std::vector<float> grads1;
+    double norm_sq[2] = {0, 0};
+    float grad_scale = 1;
+  };
+  Halves halves_[3];  // of the actor, the critic and the cost critic (LPPO only)
+  Mlp<float>& net(int i) { return i == 0 ? policy.net : i == 1 ? critic : cost_critic; }
+  Adam<float>& opt(int i) { return i == 0 ? actor_opt : i == 1 ? critic_opt : cost_opt; }
+  std::vector<float> mb_mean_, mb_v_, mb_cv_;  // the networks' outputs on the minibatch
+  Phase phase_ = Phase::kForward;
 
   // Owns the helper thread when update_threads is 2. The thread is not learned state: a copy
   // gets its own idle thread, an assignment keeps the target's.

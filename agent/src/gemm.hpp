@@ -1,0 +1,48 @@
+#pragma once
+// The learner's one matrix product, C (m x n) = [C +] X (m x k) Y^T (n x k), with kernels picked
+// at run time: AVX2 + FMA where cpuid has them, portable code elsewhere (or when NAVENV_KERNEL=
+// generic). Every element is summed over t = 0..k-1 in order, one product at a time, from 0 (or
+// from C), whatever m, n or the element's position. A sample's output is therefore bit-identical
+// in any batch, so acting and the update see the same log-probs. The kernels differ in one thing:
+// avx2-fma rounds once per product-and-add (FMA), generic twice; the bytes of a run depend on
+// the kernel, not on anything else.
+
+#include <cstddef>
+
+namespace navenv::agent::gemm {
+
+/// Element (r, c) of a strided matrix is p[r * rs + c * cs].
+template <class T>
+struct View {
+  const T* p;
+  std::ptrdiff_t rs, cs;
+};
+
+/// Largest register tile of any kernel: packing buffers are sized with these.
+inline constexpr int kMaxRows = 16, kMaxCols = 8;
+
+/// Floats of packing space gemm() needs for X (m x k: one panel of R rows at a time) and Y
+/// (n x k: NR-wide panels, which pad n to at most n + NR - 1), for any kernel.
+inline std::size_t x_pack_size(int /*m*/, int k) {
+  return static_cast<std::size_t>(kMaxRows) * static_cast<std::size_t>(k);
+}
+inline std::size_t y_pack_size(int n, int k) {
+  return static_cast<std::size_t>(n + kMaxCols - 1) * static_cast<std::size_t>(k);
+}
+
+/// C(i, j) = (accumulate ? C(i, j) : 0) + sum_t X(i, t) Y(j, t); C is column-major with leading
+/// dimension ldc. xpack and ypack hold x_pack_size(m, k) and y_pack_size(n, k) values.
+template <class T>
+void gemm(int m, int n, int k, View<T> x, View<T> y, T* c, std::ptrdiff_t ldc, bool accumulate,
+          T* xpack, T* ypack);
+
+/// The float kernel in use: "avx2-fma" or "generic".
+const char* kernel_name();
+/// FLOP/s of one thread running only the kernel's multiply-adds, from registers, for about
+/// `seconds`: the peak the learner's rate is compared with.
+double peak_flops(double seconds);
+/// Picks the float kernel by name ("avx2-fma", "generic" or "auto"); false if this CPU cannot
+/// run it. For tests and benchmarks; not to be called while a product runs.
+bool select_kernel(const char* name);
+
+}  // namespace navenv::agent::gemm
