@@ -3,8 +3,9 @@
 JSON object on stdout (docs/performance.md, "PyTorch learner against the C++ learner").
 
 1. update: update samples/s per epoch on synthetic rollouts of the real sizes (obs 49, 2 actions),
-   navenv-agent-bench against the same loop through ppo_torch.Learner, for the config and for the
-   config with 256x256 networks; the two alternate, PAIRS times each, REPEATS updates per run.
+   navenv-agent-bench against the same loop through ppo_torch.Learner, for the config with each
+   of SIZES (hidden x hidden networks: 64,256,512 by default); the two alternate, PAIRS times
+   each, REPEATS updates per run. The C++ side also reports its FLOP rate and the measured peak.
 2. end_to_end: env steps/s of whole training runs (median over a run's iterations, the first left
    out), navenv-train and ppo_torch.py each spawning its navenv-server, alternating, RUNS times.
 3. to_90 (with --to90 CPP_RUN TORCH_RUN): the first checkpoint whose deterministic policy reached
@@ -15,7 +16,8 @@ libblas.so.3 resolves to (reported: it must be OpenBLAS, not the reference BLAS)
 with its config's update_threads (2). Ratios are C++ / PyTorch, medians of the paired runs.
 
 Usage: scripts/bench_torch.py [--build DIR] [--config agent/configs/ppo.json] [--dataset datasets/safety.json]
-           [--pairs 3] [--repeats 5] [--steps 163840] [--runs 3] [--threads 2] [--to90 CPP_RUN TORCH_RUN]
+           [--pairs 3] [--repeats 5] [--sizes 64,256,512] [--steps 163840] [--runs 3] [--threads 2]
+           [--to90 CPP_RUN TORCH_RUN]
            [--skip-update] [--skip-end-to-end]
 """
 import argparse
@@ -101,9 +103,8 @@ def torch_update_bench(config, repeats, threads, build):
 
 def update_bench(a, tmp):
     out = {}
-    for label, hidden in (("64x64", None), ("256x256", [256, 256])):
-        cfg = a.config if hidden is None else config_copy(a.config, tmp, "wide.json", actor_hidden=hidden,
-                                                            critic_hidden=hidden)
+    for h in (int(x) for x in a.sizes.split(",")):
+        cfg = config_copy(a.config, tmp, f"h{h}.json", actor_hidden=[h, h], critic_hidden=[h, h])
         cpp, tor = [], []
         for _ in range(a.pairs):
             cpp.append(json.loads(run([tool(a.build, "navenv-agent-bench"), "--config", cfg,
@@ -112,10 +113,18 @@ def update_bench(a, tmp):
                                        str(a.repeats), "--threads", str(a.threads), "--build", a.build])))
         c = [x["update_samples_per_s_median"] for x in cpp]
         t = [x["update_samples_per_s_median"] for x in tor]
-        out[label] = {"cpp_update_samples_per_s": statistics.median(c), "cpp_runs": [round(x) for x in c],
-                      "torch_update_samples_per_s": statistics.median(t), "torch_runs": [round(x) for x in t],
-                      "cpp_over_torch_paired_median": statistics.median(x / y for x, y in zip(c, t)),
-                      "torch_blas": tor[0]["blas"], "torch_threads": tor[0]["threads"]}
+        peak = [x.get("peak_gflops_all_threads") for x in cpp]
+        out[f"{h}x{h}"] = {
+            "cpp_update_samples_per_s": statistics.median(c), "cpp_runs": [round(x) for x in c],
+            "torch_update_samples_per_s": statistics.median(t), "torch_runs": [round(x) for x in t],
+            "cpp_over_torch_paired_median": statistics.median(x / y for x, y in zip(c, t)),
+            "cpp_kernel": cpp[0].get("kernel"), "cpp_update_threads": cpp[0].get("update_threads"),
+            "cpp_update_gflops": statistics.median(x["update_gflops"] for x in cpp),
+            "peak_gflops_all_threads": statistics.median(peak) if None not in peak else None,
+            "cpp_fraction_of_peak": statistics.median(x["update_fraction_of_peak"] for x in cpp)
+            if all("update_fraction_of_peak" in x for x in cpp) else None,
+            "torch_update_gflops": statistics.median(t) * cpp[0]["update_flops_per_sample"] / 1e9,
+            "torch_blas": tor[0]["blas"], "torch_threads": tor[0]["threads"]}
     return out
 
 
@@ -169,6 +178,7 @@ def main():
     ap.add_argument("--dataset", default="datasets/safety.json")
     ap.add_argument("--pairs", type=int, default=3, help="alternating update-benchmark runs of each learner")
     ap.add_argument("--repeats", type=int, default=5, help="timed updates per update-benchmark run")
+    ap.add_argument("--sizes", default="64,256,512", help="hidden widths of the update benchmark")
     ap.add_argument("--steps", type=int, default=163840, help="env steps per end-to-end training run")
     ap.add_argument("--runs", type=int, default=3, help="alternating end-to-end runs of each learner")
     ap.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")

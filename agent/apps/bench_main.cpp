@@ -66,8 +66,7 @@ int main(int argc, char** argv) {
   app.add_option("--obs-dim", obs_dim, "observation size")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  app.add_option("--peak-seconds", peak_seconds,
-                 "duration of each peak measurement (0: skip it)")
+  app.add_option("--peak-seconds", peak_seconds, "duration of each peak measurement (0: skip it)")
       ->check(CLI::Range(0.0, 60.0))
       ->capture_default_str();
   NAVENV_CLI_PARSE(app, argc, argv);
@@ -145,7 +144,8 @@ int main(int argc, char** argv) {
       out["peak_gflops_1_thread"] = p1 / 1e9;
       out["peak_threads"] = hw;
       out["peak_gflops_all_threads"] = pn / 1e9;
-      out["update_fraction_of_peak"] = fps * median(update_sps) / (cfg.update_threads > 1 ? pn : p1);
+      out["update_fraction_of_peak"] =
+          fps * median(update_sps) / (cfg.update_threads > 1 ? pn : p1);
     }
     out["update_seconds_per_epoch_median"] = cfg.batch_size() / median(update_sps);
     out["act_group_us_median"] = median(act_us);

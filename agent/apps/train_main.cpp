@@ -532,12 +532,15 @@ std::optional<MetricsRow> iterate(Learner& learner, apps::EnvStepper& stepper,
 
 void print_start(const AgentConfig& cfg, const apps::EnvStepper& stepper, const Options& o,
                  int world_size) {
-  std::printf("navenv-train: %s, %s, %s on %s; %lld iterations of %lld steps (seed %llu) -> %s\n",
-              cfg.uses_cost() ? "LPPO" : "PPO", cfg.lagrangian.c_str(), stepper.describe().c_str(),
-              o.dataset.empty() ? "(server's dataset)" : o.dataset.c_str(),
-              static_cast<long long>(total_iterations(cfg, world_size)),
-              static_cast<long long>(cfg.batch_size() * world_size),
-              static_cast<unsigned long long>(cfg.seed), o.out.c_str());
+  std::printf(
+      "navenv-train: %s, %s, %s on %s; %lld iterations of %lld steps (seed %llu, %d update "
+      "thread%s, kernel %s) -> %s\n",
+      cfg.uses_cost() ? "LPPO" : "PPO", cfg.lagrangian.c_str(), stepper.describe().c_str(),
+      o.dataset.empty() ? "(server's dataset)" : o.dataset.c_str(),
+      static_cast<long long>(total_iterations(cfg, world_size)),
+      static_cast<long long>(cfg.batch_size() * world_size),
+      static_cast<unsigned long long>(cfg.seed), cfg.update_threads,
+      cfg.update_threads == 1 ? "" : "s", agent::mlp_kernel(), o.out.c_str());
   std::fflush(stdout);
 }
 

@@ -21,12 +21,12 @@ namespace {
 // x + t * ldx (R values), Y's packed panel holds NR values per t. The tile is column-major at c
 // (leading dimension ldc); it starts from c when load_c is set, else from 0.
 template <class T>
-using Micro = void (*)(int k, const T* x, std::ptrdiff_t ldx, const T* yp, T* c,
-                       std::ptrdiff_t ldc, bool load_c);
+using Micro = void (*)(int k, const T* x, std::ptrdiff_t ldx, const T* yp, T* c, std::ptrdiff_t ldc,
+                       bool load_c);
 // The same for one column, y(t) at y[t * ys]: the leftover columns and single samples.
 template <class T>
-using Micro1 = void (*)(int k, const T* x, std::ptrdiff_t ldx, const T* y, std::ptrdiff_t ys,
-                        T* c, bool load_c);
+using Micro1 = void (*)(int k, const T* x, std::ptrdiff_t ldx, const T* y, std::ptrdiff_t ys, T* c,
+                        bool load_c);
 
 template <class T>
 struct Kernel {
@@ -184,10 +184,18 @@ float peak_loop_generic(long iters) {
   return sum[0];
 }
 
-constexpr Kernel<float> kGenericF{"generic", 8, 4, micro_generic<float, 8, 4>,
-                                  micro1_generic<float, 8>, micro1w_generic<float, 8>};
-constexpr Kernel<double> kGenericD{"generic", 8, 4, micro_generic<double, 8, 4>,
-                                   micro1_generic<double, 8>, micro1w_generic<double, 8>};
+constexpr Kernel<float> kGenericF{"generic",
+                                  8,
+                                  4,
+                                  micro_generic<float, 8, 4>,
+                                  micro1_generic<float, 8>,
+                                  micro1w_generic<float, 8>};
+constexpr Kernel<double> kGenericD{"generic",
+                                   8,
+                                   4,
+                                   micro_generic<double, 8, 4>,
+                                   micro1_generic<double, 8>,
+                                   micro1w_generic<double, 8>};
 
 const Kernel<float>* kernel_by_name(const std::string& name) {
   if (name == "generic") return &kGenericF;
@@ -248,10 +256,12 @@ void pack_x_panel(int i0, int mr, int k, View<T> x, int R, T* out) {
     }
     return;
   }
-  for (int r = 0; r < R; ++r) {  // a transposed read: along each row, t by t
+  for (int r = 0; r < mr; ++r) {  // a transposed read: along each row, t by t
     const T* src = x.p + (i0 + r) * x.rs;
-    for (int t = 0; t < k; ++t) out[t * R + r] = r < mr ? src[t * x.cs] : T(0);
+    for (int t = 0; t < k; ++t) out[t * R + r] = src[t * x.cs];
   }
+  for (int r = mr; r < R; ++r)
+    for (int t = 0; t < k; ++t) out[t * R + r] = T(0);
 }
 
 // Y (n x k) into ceil(n / NR) panels of k steps of NR values, columns past n zero.
@@ -265,10 +275,12 @@ void pack_y(int n, int k, View<T> y, int NR, T* out) {
         for (int c = 0; c < NR; ++c) out[t * NR + c] = c < nc ? src[c] : T(0);
       }
     } else {
-      for (int c = 0; c < NR; ++c) {
+      for (int c = 0; c < nc; ++c) {
         const T* src = y.p + (j0 + c) * y.rs;
-        for (int t = 0; t < k; ++t) out[t * NR + c] = c < nc ? src[t * y.cs] : T(0);
+        for (int t = 0; t < k; ++t) out[t * NR + c] = src[t * y.cs];
       }
+      for (int c = nc; c < NR; ++c)
+        for (int t = 0; t < k; ++t) out[t * NR + c] = T(0);
     }
   }
 }
@@ -306,7 +318,8 @@ void gemm(int m, int n, int k, View<T> x, View<T> y, T* c, std::ptrdiff_t ldc, b
         continue;
       }
       for (int j = 0; j < NR; ++j)
-        for (int r = 0; r < R; ++r) tile[j * R + r] = accumulate && r < mr ? cij[j * ldc + r] : T(0);
+        for (int r = 0; r < R; ++r)
+          tile[j * R + r] = accumulate && r < mr ? cij[j * ldc + r] : T(0);
       K.micro(k, xp, ldx, yp, tile, R, true);
       for (int j = 0; j < NR; ++j)
         std::memcpy(cij + j * ldc, tile + j * R, sizeof(T) * static_cast<std::size_t>(mr));
@@ -336,8 +349,8 @@ void gemm(int m, int n, int k, View<T> x, View<T> y, T* c, std::ptrdiff_t ldc, b
 
 template void gemm<float>(int, int, int, View<float>, View<float>, float*, std::ptrdiff_t, bool,
                           float*, float*);
-template void gemm<double>(int, int, int, View<double>, View<double>, double*, std::ptrdiff_t,
-                           bool, double*, double*);
+template void gemm<double>(int, int, int, View<double>, View<double>, double*, std::ptrdiff_t, bool,
+                           double*, double*);
 
 const char* kernel_name() { return float_kernel().name; }
 
@@ -358,8 +371,10 @@ double peak_flops(double seconds) {
     const auto t0 = Clock::now();
     run(iters);
     const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
-    if (dt >= seconds || iters > (1L << 40)) return flops_per_iter * static_cast<double>(iters) / dt;
-    iters = static_cast<long>(static_cast<double>(iters) * std::min(8.0, 1.2 * seconds / std::max(dt, 1e-6)));
+    if (dt >= seconds || iters > (1L << 40))
+      return flops_per_iter * static_cast<double>(iters) / dt;
+    iters = static_cast<long>(static_cast<double>(iters) *
+                              std::min(8.0, 1.2 * seconds / std::max(dt, 1e-6)));
   }
 }
 

@@ -546,16 +546,16 @@ void Learner::run_phase(Phase p, int part) {
     switch (p) {
       case Phase::kForward: {
         if (count == 0) break;
-        const auto y = m.forward(h.ws[part], mb_obs_.data() + static_cast<std::ptrdiff_t>(first) * D_,
-                                 count);
-        std::copy(y.data(), y.data() + y.size(), outs[i] + static_cast<std::ptrdiff_t>(first) * out);
+        const auto y =
+            m.forward(h.ws[part], mb_obs_.data() + static_cast<std::ptrdiff_t>(first) * D_, count);
+        std::copy(y.data(), y.data() + y.size(),
+                  outs[i] + static_cast<std::ptrdiff_t>(first) * out);
         break;
       }
       case Phase::kBackward: {
         const std::span<float> g = part == 0 ? g0 : std::span<float>(h.grads1);
         std::fill(g.begin(), g.end(), 0.f);
-        if (count > 0)
-          m.backward(h.ws[part], dys[i] + static_cast<std::ptrdiff_t>(first) * out, g);
+        if (count > 0) m.backward(h.ws[part], dys[i] + static_cast<std::ptrdiff_t>(first) * out, g);
         break;
       }
       case Phase::kReduce:
@@ -568,9 +568,7 @@ void Learner::run_phase(Phase p, int part) {
         h.norm_sq[part] = s;
         break;
       }
-      case Phase::kStep:
-        opt(i).update(m.params(), g0, mb_lr_, lo, hi, h.grad_scale);
-        break;
+      case Phase::kStep: opt(i).update(m.params(), g0, mb_lr_, lo, hi, h.grad_scale); break;
     }
   }
 }

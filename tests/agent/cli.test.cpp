@@ -1,9 +1,9 @@
 // navenv-train and navenv-eval end to end on bad input: configs out of bounds, a reused --out,
-// a run that diverges (the last finite checkpoint is kept), a policy whose actions are NaN.
+// a run that diverges (the last finite checkpoint is kept), a policy whose actions are NaN, an
+// unknown NAVENV_KERNEL.
 #include <catch2/catch.hpp>
 
 #include <cstdlib>
-
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -155,4 +155,19 @@ TEST_CASE("navenv-eval in-process refuses a policy whose actions are not finite"
   CHECK(w.code == 1);
   CHECK_THAT(w.out, Catch::Contains(nan_weights.string() +
                                     ": actor.params: non-finite value nan at index 0"));
+}
+
+TEST_CASE("NAVENV_KERNEL picks the matrix kernel; an unknown name is refused with the choices") {
+  const std::string policy = std::string(NAVENV_SOURCE_DIR) + "/agent/policies/ppo-safety.json";
+  const std::string eval =
+      "navenv-eval --policy " + policy + " --dataset " + kDataset + " --split val --json";
+  ::setenv("NAVENV_KERNEL", "avx512", 1);
+  const Run bad = run(eval);
+  ::setenv("NAVENV_KERNEL", "generic", 1);
+  const Run generic = run(eval);
+  ::unsetenv("NAVENV_KERNEL");
+  CHECK(bad.code == 1);
+  CHECK_THAT(bad.out, Catch::Contains("NAVENV_KERNEL=avx512: expected auto, avx2-fma or generic"));
+  CHECK(generic.code == 0);
+  CHECK_THAT(generic.out, Catch::Contains("\"success_rate\""));
 }

@@ -2,9 +2,11 @@
 // first minibatch, learning, LPPO lowering the cost, determinism, checkpoints.
 #include <catch2/catch.hpp>
 
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "navenv/agent/checkpoint.hpp"
@@ -83,10 +85,17 @@ TEST_CASE("same seed, same bytes; another seed, other bytes", "[learner]") {
   CHECK(run(1) != run(2));
 }
 
-TEST_CASE("the critics on a second update thread give the same bytes as one thread",
+TEST_CASE("two update threads (a minibatch half each) give the same bytes as one thread",
           "[learner][threads]") {
   auto c = synthetic_config();
   c.lagrangian = GENERATE(std::string("none"), std::string("pid"));
+  // Minibatches of 64, of 15 (unequal halves, 7 and 8) and of 1 (the first half empty).
+  const auto [rollout, minibatches] =
+      GENERATE(std::pair{32, 4}, std::pair{30, 16}, std::pair{32, 256});
+  c.rollout_steps = rollout;
+  c.num_minibatches = minibatches;
+  c.total_steps = static_cast<std::int64_t>(c.num_envs) * rollout * 60;
+  INFO("minibatch " << c.minibatch_size());
   auto run = [&](int threads) {
     auto cc = c;
     cc.update_threads = threads;

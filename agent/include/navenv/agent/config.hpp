@@ -28,7 +28,7 @@ struct AgentConfig {
   int rollout_steps = 256;    ///< steps per env per rollout (batch = num_envs * rollout_steps)
   int checkpoint_every = 20;  ///< iterations between checkpoints (the last one is always saved)
   int update_threads =
-      2;  ///< 2: the critics train on a second thread beside the actor (same bytes as 1)
+      2;  ///< 2: each minibatch's two halves train on two threads (same bytes as 1)
 
   // --- networks ---
   std::vector<int> actor_hidden = {64, 64};   ///< tanh hidden layer sizes of the policy mean
