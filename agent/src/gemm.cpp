@@ -77,44 +77,23 @@ void micro1w_generic(int k, const T* x, std::ptrdiff_t ldx, const T* y, std::ptr
 // broadcasts of Y and twelve FMAs, which keeps both FMA ports busy.
 NAVENV_AVX2 void micro_avx2(int k, const float* x, std::ptrdiff_t ldx, const float* yp, float* c,
                             std::ptrdiff_t ldc, bool load_c) {
-  __m256 a0, b0, a1, b1, a2, b2, a3, b3, a4, b4, a5, b5;
-  if (load_c) {
-    a0 = _mm256_loadu_ps(c), b0 = _mm256_loadu_ps(c + 8);
-    a1 = _mm256_loadu_ps(c + ldc), b1 = _mm256_loadu_ps(c + ldc + 8);
-    a2 = _mm256_loadu_ps(c + 2 * ldc), b2 = _mm256_loadu_ps(c + 2 * ldc + 8);
-    a3 = _mm256_loadu_ps(c + 3 * ldc), b3 = _mm256_loadu_ps(c + 3 * ldc + 8);
-    a4 = _mm256_loadu_ps(c + 4 * ldc), b4 = _mm256_loadu_ps(c + 4 * ldc + 8);
-    a5 = _mm256_loadu_ps(c + 5 * ldc), b5 = _mm256_loadu_ps(c + 5 * ldc + 8);
-  } else {
-    a0 = b0 = a1 = b1 = a2 = b2 = a3 = b3 = a4 = b4 = a5 = b5 = _mm256_setzero_ps();
-  }
+  __m256 acc[6][2];  // unrolled below, so it lives in registers
+#pragma GCC unroll 6
+  for (int j = 0; j < 6; ++j)
+    for (int h = 0; h < 2; ++h)
+      acc[j][h] = load_c ? _mm256_loadu_ps(c + j * ldc + 8 * h) : _mm256_setzero_ps();
   for (int t = 0; t < k; ++t, x += ldx, yp += 6) {
     const __m256 xa = _mm256_loadu_ps(x), xb = _mm256_loadu_ps(x + 8);
-    __m256 y = _mm256_broadcast_ss(yp + 0);
-    a0 = _mm256_fmadd_ps(xa, y, a0);
-    b0 = _mm256_fmadd_ps(xb, y, b0);
-    y = _mm256_broadcast_ss(yp + 1);
-    a1 = _mm256_fmadd_ps(xa, y, a1);
-    b1 = _mm256_fmadd_ps(xb, y, b1);
-    y = _mm256_broadcast_ss(yp + 2);
-    a2 = _mm256_fmadd_ps(xa, y, a2);
-    b2 = _mm256_fmadd_ps(xb, y, b2);
-    y = _mm256_broadcast_ss(yp + 3);
-    a3 = _mm256_fmadd_ps(xa, y, a3);
-    b3 = _mm256_fmadd_ps(xb, y, b3);
-    y = _mm256_broadcast_ss(yp + 4);
-    a4 = _mm256_fmadd_ps(xa, y, a4);
-    b4 = _mm256_fmadd_ps(xb, y, b4);
-    y = _mm256_broadcast_ss(yp + 5);
-    a5 = _mm256_fmadd_ps(xa, y, a5);
-    b5 = _mm256_fmadd_ps(xb, y, b5);
+#pragma GCC unroll 6
+    for (int j = 0; j < 6; ++j) {
+      const __m256 y = _mm256_broadcast_ss(yp + j);
+      acc[j][0] = _mm256_fmadd_ps(xa, y, acc[j][0]);
+      acc[j][1] = _mm256_fmadd_ps(xb, y, acc[j][1]);
+    }
   }
-  _mm256_storeu_ps(c, a0), _mm256_storeu_ps(c + 8, b0);
-  _mm256_storeu_ps(c + ldc, a1), _mm256_storeu_ps(c + ldc + 8, b1);
-  _mm256_storeu_ps(c + 2 * ldc, a2), _mm256_storeu_ps(c + 2 * ldc + 8, b2);
-  _mm256_storeu_ps(c + 3 * ldc, a3), _mm256_storeu_ps(c + 3 * ldc + 8, b3);
-  _mm256_storeu_ps(c + 4 * ldc, a4), _mm256_storeu_ps(c + 4 * ldc + 8, b4);
-  _mm256_storeu_ps(c + 5 * ldc, a5), _mm256_storeu_ps(c + 5 * ldc + 8, b5);
+#pragma GCC unroll 6
+  for (int j = 0; j < 6; ++j)
+    for (int h = 0; h < 2; ++h) _mm256_storeu_ps(c + j * ldc + 8 * h, acc[j][h]);
 }
 
 // One column (16 rows: two independent chains).
