@@ -504,12 +504,10 @@ PolicyLossStats Learner::train_minibatch(double lr) {
     parallel(Phase::kNorm);
   }
   for (int i = 0; i < active_nets(); ++i) {
-    // clip_grad_norm's rule, on the norm summed from the two ranges.
+    // The norm clip on the norm summed from the two ranges, applied inside the Adam step.
     Halves& h = halves_[i];
     const double n = std::sqrt(h.norm_sq[0] + h.norm_sq[1]);
-    h.grad_scale = cfg_.max_grad_norm > 0 && n > cfg_.max_grad_norm
-                       ? static_cast<float>(cfg_.max_grad_norm / (n + 1e-6))
-                       : 1.0f;
+    h.grad_scale = static_cast<float>(clip_scale(n, cfg_.max_grad_norm));
     opt(i).begin_step();
   }
   parallel(Phase::kStep);

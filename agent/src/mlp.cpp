@@ -180,7 +180,7 @@ template <class T>
 double clip_grad_norm(std::span<T> g, double max_norm) {
   const double n = grad_norm<T>(g);
   if (max_norm > 0 && n > max_norm) {
-    const T s = static_cast<T>(max_norm / (n + 1e-6));
+    const T s = static_cast<T>(clip_scale(n, max_norm));
     for (T& x : g) x *= s;
   }
   return n;

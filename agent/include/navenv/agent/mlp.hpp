@@ -110,6 +110,11 @@ struct Adam {
 /// L2 norm of a gradient vector, accumulated in double.
 template <class T>
 double grad_norm(std::span<const T> g);
+/// The factor that brings a gradient of L2 norm `norm` to at most max_norm: 1 when it is within
+/// the bound or max_norm <= 0, else max_norm / (norm + 1e-6).
+inline double clip_scale(double norm, double max_norm) {
+  return max_norm > 0 && norm > max_norm ? max_norm / (norm + 1e-6) : 1.0;
+}
 /// Scales g so its L2 norm is at most max_norm (no-op if max_norm <= 0). Returns the norm before.
 template <class T>
 double clip_grad_norm(std::span<T> g, double max_norm);
