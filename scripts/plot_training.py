@@ -1,10 +1,12 @@
 #!/usr/bin/python3
 """Learning curves of navenv-train runs side by side (like Fig. 2 of the paper).
 
-Usage: scripts/plot_training.py [--smooth K] [--title T] -o curves.png RUN [RUN ...]
+Usage: scripts/plot_training.py [--smooth K] [--title T] [--curve val_curve.csv] -o curves.png RUN [RUN ...]
 A RUN is a run directory (runs/X, with metrics.csv) or a metrics.csv file, optionally as
 LABEL=PATH. Plots mean episode return, mean episode cost, success and collision rate (% of the
-episodes that ended in each iteration) against env steps.
+episodes that ended in each iteration) against env steps, and, dashed, the deterministic
+evaluation of the checkpoints from RUN/val_curve.csv (or --curve, e.g. tune_curve.csv; written by
+scripts/eval_checkpoints.py), labelled with the curve's split.
 """
 import argparse
 import csv
@@ -68,7 +70,9 @@ def main():
     ap.add_argument("-o", "--output", required=True, help="PNG file to write")
     ap.add_argument("--smooth", type=int, default=5, help="moving-average window in iterations (default 5)")
     ap.add_argument("--title", default="", help="figure title")
+    ap.add_argument("--curve", default="val_curve.csv", help="checkpoint curve file in each RUN")
     a = ap.parse_args()
+    split = "val" if a.curve == "val_curve.csv" else os.path.splitext(a.curve)[0].replace("_curve", "")
 
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.6))
     for spec in a.runs:
@@ -83,7 +87,7 @@ def main():
             ax.set_xlabel("env steps (millions)")
             ax.grid(alpha=0.3)
         # Deterministic evaluation of the checkpoints (scripts/eval_checkpoints.py), if present.
-        vc = os.path.join(path, "val_curve.csv") if os.path.isdir(path) else ""
+        vc = os.path.join(path, a.curve) if os.path.isdir(path) else ""
         if vc and os.path.isfile(vc):
             with open(vc, newline="") as f:
                 v = list(csv.DictReader(f))
@@ -91,7 +95,7 @@ def main():
             for k in ("success_rate", "collision_rate"):
                 ax = axes[[p[0] for p in PANELS].index(k)]
                 ax.plot(vx, [float(r[k]) for r in v], linestyle="--", marker=".", markersize=3,
-                        color=lines[k].get_color(), linewidth=1.0, label=f"{label} (val, deterministic)")
+                        color=lines[k].get_color(), linewidth=1.0, label=f"{label} ({split}, deterministic)")
     axes[0].legend(fontsize=9)
     axes[2].legend(fontsize=7, loc="lower right")
     for ax in axes[2:]:

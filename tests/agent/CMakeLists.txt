@@ -6,6 +6,9 @@ if(TARGET navenv-train AND TARGET navenv-eval)
   add_test(NAME agent.train_eval_smoke
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/train_eval_smoke.sh $<TARGET_FILE_DIR:navenv-train> ${CMAKE_CURRENT_SOURCE_DIR}/../..)
   set_tests_properties(agent.train_eval_smoke PROPERTIES LABELS agent TIMEOUT 600)
+  add_test(NAME agent.shipped_policies
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/shipped_policies.sh $<TARGET_FILE_DIR:navenv-eval> ${CMAKE_CURRENT_SOURCE_DIR}/../..)
+  set_tests_properties(agent.shipped_policies PROPERTIES LABELS agent TIMEOUT 900 SKIP_RETURN_CODE 77)
   add_dependencies(test_agent_config navenv-train navenv-eval)
   add_dependencies(test_agent_cli navenv-train navenv-eval)
 endif()

@@ -30,6 +30,22 @@ TEST_CASE("the shipped configs parse: PPO holds lambda at 0, LPPO uses a rule", 
   CHECK(lppo.uses_cost());
   CHECK(ppo.num_envs == lppo.num_envs);
   CHECK(ppo.total_steps == lppo.total_steps);
+  // The polamp12 pair: the same PPO settings, LPPO adding only its multiplier keys.
+  const auto ppo12 = load("ppo-polamp12.json");
+  const auto lppo12 = load("lppo-polamp12.json");
+  CHECK(ppo12.lagrangian == "none");
+  CHECK(lppo12.uses_cost());
+  auto j_ppo = to_json(ppo12);
+  auto j_lppo = to_json(lppo12);
+  for (const char* k : {"lagrangian", "cost_limit", "cost_gamma", "norm_cost_adv", "lambda_init",
+                        "lambda_lr", "lambda_max", "pid_kp", "pid_ki", "pid_kd", "pid_d_delay",
+                        "pid_delta_p_ema_alpha", "pid_delta_d_ema_alpha"}) {
+    j_ppo.erase(k);
+    j_lppo.erase(k);
+  }
+  CHECK(j_ppo == j_lppo);
+  CHECK(read_json_file(dir + "ppo-polamp12.json").at("env") ==
+        read_json_file(dir + "lppo-polamp12.json").at("env"));
 }
 
 TEST_CASE("bad config values name the file and the field", "[config]") {

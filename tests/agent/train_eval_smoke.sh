@@ -74,6 +74,35 @@ if [ -x "$bin/navenv-server" ]; then
   kill "$server_pid"
   wait "$server_pid" || true
 fi
+# Picking on a split of its own: eval_checkpoints.py writes the curve under --curve, every 2nd
+# checkpoint; seed_table.py --pick best evaluates the curve's best checkpoint (the earliest of
+# equals) and weights the training collision rate by each iteration's episodes.
+"$src/scripts/eval_checkpoints.py" --build "$bin/.." --dataset "$src/datasets/safety.json" --curve tune_curve.csv \
+  --every 2 "$tmp/a" > /dev/null
+"$src/scripts/seed_table.py" --build "$bin/.." --dataset "$src/datasets/safety.json" --curve tune_curve.csv \
+  --pick best --json A="$tmp/a" > "$tmp/seeds.json"
+/usr/bin/python3 - "$tmp/a" "$tmp/seeds.json" <<'PY'
+import csv, json, sys
+run, rows = sys.argv[1], json.load(open(sys.argv[2]))
+curve = list(csv.DictReader(open(f"{run}/tune_curve.csv")))
+assert [int(c["iteration"]) for c in curve] == [2, 4], curve
+best = max(curve, key=lambda c: (float(c["success_rate"]), -int(c["iteration"])))
+(r,) = rows
+assert r["picked"]["iteration"] == int(best["iteration"]), (r["picked"], best)
+assert r["policy"].endswith(f"checkpoints/iter_{int(best['iteration']):06d}.json"), r["policy"]
+assert abs(r["success_rate"] - float(best["success_rate"])) < 1e-9  # same checkpoint, same split
+m = list(csv.DictReader(open(f"{run}/metrics.csv")))
+eps = sum(int(x["episodes"]) for x in m)
+cr = sum(float(x["collision_rate"]) * int(x["episodes"]) for x in m if int(x["episodes"])) / eps
+assert eps > 0 and cr == cr, (eps, cr)
+assert abs(r["train_collision_all"] - cr) < 1e-9, (r["train_collision_all"], cr)
+PY
+# A wall-time budget that no checkpoint falls in is refused, naming the curve.
+if "$src/scripts/seed_table.py" --build "$bin/.." --dataset "$src/datasets/safety.json" --curve tune_curve.csv \
+  --pick best --minutes 1e-9 A="$tmp/a" > /dev/null 2> "$tmp/err"; then
+  echo "seed_table.py accepted a budget without checkpoints"; exit 1
+fi
+grep -q "tune_curve.csv: no checkpoint within the first 1e-09 minutes" "$tmp/err"
 # Bad input names the field.
 echo '{"gama": 0.9}' > "$tmp/bad.json"
 if "$bin/navenv-train" --config "$tmp/bad.json" --in-process --dataset "$src/datasets/safety.json" --out "$tmp/c" 2> "$tmp/err"; then
