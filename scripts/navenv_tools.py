@@ -14,6 +14,12 @@ def tool(build, name):
              "(build it first)")
 
 
+def curve_split(curve):
+    """The split a checkpoint curve file was evaluated on, for labels: val_curve.csv -> val,
+    tune_curve.csv -> tune (eval_checkpoints.py --curve)."""
+    return "val" if curve == "val_curve.csv" else os.path.splitext(curve)[0].replace("_curve", "")
+
+
 def evaluate(build, policy, dataset, split="val"):
     """navenv-eval --json of one policy (deterministic, every task of the split once), as a dict."""
     p = subprocess.run([tool(build, "navenv-eval"), "--policy", policy, "--dataset", dataset, "--split", split,

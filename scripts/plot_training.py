@@ -19,6 +19,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from navenv_tools import curve_split  # noqa: E402
 
 PANELS = [
     ("mean_return", "mean episode return"),
@@ -72,7 +73,7 @@ def main():
     ap.add_argument("--title", default="", help="figure title")
     ap.add_argument("--curve", default="val_curve.csv", help="checkpoint curve file in each RUN")
     a = ap.parse_args()
-    split = "val" if a.curve == "val_curve.csv" else os.path.splitext(a.curve)[0].replace("_curve", "")
+    split = curve_split(a.curve)
 
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.6))
     for spec in a.runs:

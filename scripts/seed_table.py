@@ -23,7 +23,7 @@ import os
 import statistics
 import sys
 
-from navenv_tools import evaluate, tool
+from navenv_tools import curve_split, evaluate, tool
 
 
 def read_csv(path):
@@ -103,15 +103,15 @@ def main():
     if a.json:
         print(json.dumps(rows, indent=1))
         return
-    curve_split = "val" if a.curve == "val_curve.csv" else os.path.splitext(a.curve)[0].replace("_curve", "")
-    which = "final policy" if a.pick == "final" else f"best checkpoint on {curve_split}"
+    on = curve_split(a.curve)
+    which = "final policy" if a.pick == "final" else f"best checkpoint on {on}"
     if a.minutes is not None:
         which += f" within the first {a.minutes:g} min"
     print(f"{a.dataset}, split {a.split}, {which} of each run (deterministic)\n")
     picked_col = " picked |" if a.pick == "best" else ""
     print(f"| run | env steps | wall time |{picked_col} SR % | CR % | MMC m | {a.split} cost | "
           f"train cost (all / last 20) | train CR all % | train SR last 20 % | "
-          f"first >= {a.target:g} % SR on {curve_split} |")
+          f"first >= {a.target:g} % SR on {on} |")
     print("|---|---|---|" + ("---|" if a.pick == "best" else "") + "---|---|---|---|---|---|---|---|")
     for r in rows:
         mmc = "-" if r["mmc"] is None else f"{r['mmc']:.3f}"
