@@ -38,7 +38,7 @@ for n in "${names[@]}"; do
     grep -E '^stat::number_of_executed_units|^#[0-9]+.*DONE' "$log" | tail -1 || true
   else
     echo "fuzz.sh: fuzz_$n FAILED; log $log" >&2
-    grep -E 'ERROR: |SUMMARY: |Test unit written to|==ERROR' "$log" >&2 || tail -20 "$log" >&2
+    grep -E "^fuzz_$n: |ERROR: |SUMMARY: |Test unit written to|==ERROR" "$log" >&2 || tail -20 "$log" >&2
     failed+=("$n")
   fi
   rm -rf "$work"

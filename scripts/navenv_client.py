@@ -104,6 +104,7 @@ class Client:
             raise ServerError(f"{self.who()} speaks protocol {version} layout {layout:#018x}, this client "
                               f"protocol {PROTOCOL_VERSION} layout {LAYOUT_HASH:#018x}")
         me = os.getpid()
+        self.attached = 0  # our pid once the slot is ours
         told = 0
         while True:  # docs/protocol.md, attach: a slot held by a dead client is waited for
             self.check()
@@ -111,13 +112,15 @@ class Client:
             if _cas4(self.base + 128, ctypes.byref(expected), me, False, SEQ_CST, SEQ_CST):
                 break
             holder = ctypes.c_int32(expected.value).value
-            if _alive(holder, 0):
+            alive = _alive(holder, 0)
+            if alive and _load4(self.base + 132, ACQUIRE) == 1:  # unannounced: attaching, or freed soon
                 raise ServerError(f"{self.who()} already has a client attached (pid {holder}); one client at a time")
+            what = f"pid {holder}, which never attached" if alive else f"dead client pid {holder}"
             if time.monotonic() > deadline:
-                raise ServerError(f"{self.who()} not available after {timeout} s: still held by dead client pid {holder}")
+                raise ServerError(f"{self.who()} not available after {timeout} s: still held by {what}")
             if told != holder and holder > 0:  # -1: the server is repairing the segment
                 told = holder
-                print(f"navenv_client.py: {self.who()}: the client slot is held by dead client pid {holder}; "
+                print(f"navenv_client.py: {self.who()}: the client slot is held by {what}; "
                       "waiting for the server to free it", file=sys.stderr)
             time.sleep(0.01)
         spec_offset, spec_bytes = struct.unpack_from("<QQ", self.mm, 64)
@@ -136,6 +139,9 @@ class Client:
         _store4(self.base + 132, 1, RELEASE)
         _add4(self.base + 192, 1, RELEASE)
         self._wake(self.base + 192)
+        if _load4(self.base + 128, ACQUIRE) != me:  # freed by the server: we took over a second
+            raise ServerError(f"{self.who()} released this client's slot while it attached; try again")
+        self.attached = me
         dims = {"1": 1, "obs_dim": self.spec["obs_dim"], "action_dim": self.spec["action_dim"]}
         self.groups = []
         for g in lay["groups"]:
@@ -155,6 +161,8 @@ class Client:
             raise ServerError(f"{self.who()} shut down")
         if not _alive(self.pid, self.start):
             raise ServerError(f"{self.who()} died")
+        if self.attached and _load4(self.base + 128, ACQUIRE) != self.attached:
+            raise ServerError(f"{self.who()} ended this client's session")
 
     def _wake(self, addr):
         _libc.syscall(SYS_FUTEX, ctypes.c_void_p(addr), FUTEX_WAKE, 0x7FFFFFFF, None, None, 0)

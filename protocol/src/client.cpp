@@ -94,6 +94,10 @@ void Client::check_server() const {
   const Header& h = seg_->header();
   if (h.prefix.state.load(std::memory_order_acquire) == kClosed) fail("shut down");
   if (!process_alive(server_pid_, server_start_)) fail("died");
+  // The server ends a session whose rings the client corrupted, and frees the slot.
+  if (h.client_pid.load(std::memory_order_acquire) != attached_pid_)
+    fail("ended this client's session (slot now held by pid " +
+         std::to_string(h.client_pid.load(std::memory_order_relaxed)) + ")");
 }
 
 Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_(opts) {
@@ -179,12 +183,16 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
     }
     int expected = 0;
     if (!h.client_pid.compare_exchange_strong(expected, my_pid, std::memory_order_acq_rel)) {
-      if (process_alive(expected, 0))
+      // A live holder that has not announced itself is attaching, or is bytes the server
+      // frees within a second: only an announced one is a session.
+      const bool alive = process_alive(expected, 0);
+      if (alive && h.client_ready.load(std::memory_order_acquire) == 1)
         fail("already has a client attached (pid " + std::to_string(expected) +
              "); one client at a time");
       last = expected == kSlotRepairing ? std::string("the server is repairing its segment")
-                                        : "still held by dead client pid " +
-                                              std::to_string(expected);  // the server frees it
+             : alive ? "still held by pid " + std::to_string(expected) + ", which never attached"
+                     : "still held by dead client pid " +
+                           std::to_string(expected);  // the server frees it
       seg_.reset();
       std::this_thread::sleep_for(10ms);
       continue;
@@ -196,6 +204,14 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
     h.client_start_time.store(process_start_time(my_pid), std::memory_order_relaxed);
     h.client_ready.store(1, std::memory_order_release);
     ring_bell_always(h.server_bell);
+    // A server frees a slot held for a second without client_ready: if that was this client
+    // (descheduled between the two stores), the attach did not happen, so try again.
+    if (h.client_pid.load(std::memory_order_acquire) != my_pid) {
+      last = "the server released this client's slot while it attached";
+      seg_.reset();
+      continue;
+    }
+    attached_pid_ = my_pid;
     break;
   }
 

@@ -322,22 +322,28 @@ bool ring_dirty(Ring& r) {
 }  // namespace
 
 // While no client is attached, undoes what a departed client may have written since (requests
-// after its close, header bytes). The slot holds kSlotRepairing meanwhile, so no client attaches
-// halfway (clients retry a slot that holds no live pid).
+// after its close, header bytes). The rings are emptied only under kSlotRepairing, so no client
+// attaches halfway (clients retry a slot that holds no live pid). The server-owned parts are
+// rewritten even while another pid holds the slot: an attaching client only reads them and
+// finds what it expects, and a slot held by bytes (freed after kAttachTimeout) must not keep a
+// scribbled header from being repaired meanwhile.
 void Server::idle_repair() {
   Header& h = seg_->header();
   int expected = 0;
-  if (!h.client_pid.compare_exchange_strong(expected, kSlotRepairing, std::memory_order_acq_rel))
-    return;
-  auto& requests = *seg_->at<RequestRing>(layout_.requests_offset);
-  auto& completions = *seg_->at<CompletionRing>(layout_.completions_offset);
-  const bool rings = ring_dirty(requests) || ring_dirty(completions);
-  if (rings) {
-    requests.reset();
-    completions.reset();
+  const bool locked =
+      h.client_pid.compare_exchange_strong(expected, kSlotRepairing, std::memory_order_acq_rel);
+  bool rings = false;
+  if (locked) {
+    auto& requests = *seg_->at<RequestRing>(layout_.requests_offset);
+    auto& completions = *seg_->at<CompletionRing>(layout_.completions_offset);
+    rings = ring_dirty(requests) || ring_dirty(completions);
+    if (rings) {
+      requests.reset();
+      completions.reset();
+    }
   }
   const bool header = restore_shared(false);
-  h.client_pid.store(0, std::memory_order_release);
+  if (locked) h.client_pid.store(0, std::memory_order_release);
   if (rings || header)
     log("navenv server '" + opts_.name + "': restored the segment's " +
         (rings ? std::string("rings") + (header ? ", " : "") : std::string()) +
@@ -363,26 +369,66 @@ void Server::serve(Backend& backend, const std::atomic<bool>& stop) {
   }
 }
 
+namespace {
+
+// A client takes the slot and announces itself (client_ready) a few microseconds later.
+constexpr std::chrono::milliseconds kAttachTimeout{1000};
+
+}  // namespace
+
 bool Server::wait_for_client(const std::atomic<bool>& stop) {
   Header& h = seg_->header();
   auto ready = [&] { return h.client_ready.load(std::memory_order_acquire) == 1; };
+  // Who holds the slot without having announced itself, and since when: a client attaches in
+  // microseconds, so a slot held for kAttachTimeout is not an attach in progress (a client that
+  // wrote a live pid, say init's, into client_pid would otherwise keep it, and block repairs,
+  // for ever).
+  int holder = 0;
+  auto held_since = std::chrono::steady_clock::now();
   auto on_slice = [&] {
     if (stop.load(std::memory_order_relaxed)) return false;
     check_size();
     idle_repair();
-    // A client that died between taking the pid slot and announcing itself.
     const int pid = h.client_pid.load(std::memory_order_acquire);
-    if (pid != 0 && !ready() && !process_alive(pid, 0)) {
+    if (pid == 0 || pid == kSlotRepairing || ready()) {
+      holder = 0;
+      return true;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (pid != holder) {
+      holder = pid;
+      held_since = now;
+    }
+    const bool dead = !process_alive(pid, 0);
+    if (dead || now - held_since >= kAttachTimeout) {
       int expected = pid;
       if (h.client_pid.compare_exchange_strong(expected, 0))
         log("navenv server '" + opts_.name + "': released the slot of client pid " +
-            std::to_string(pid) + " that died while attaching");
+            std::to_string(pid) +
+            (dead ? " that died while attaching"
+                  : " that held it for " + std::to_string(kAttachTimeout.count()) +
+                        " ms without attaching"));
+      holder = 0;
     }
     return true;
   };
-  if (!wait_on(h.server_bell, ready, on_slice, std::chrono::nanoseconds(0))) return false;
-  client_pid_ = h.client_pid.load(std::memory_order_acquire);
-  client_start_ = h.client_start_time.load(std::memory_order_acquire);
+  while (true) {
+    if (!wait_on(h.server_bell, ready, on_slice, std::chrono::nanoseconds(0))) return false;
+    client_pid_ = h.client_pid.load(std::memory_order_acquire);
+    client_start_ = h.client_start_time.load(std::memory_order_acquire);
+    // A real client wrote its own pid and start time: anything else is bytes a departed client
+    // left, and serving it would be a session with no one (or the wrong process) at the other end.
+    if (client_pid_ > 0 && client_start_ != 0 && process_alive(client_pid_, client_start_)) break;
+    log("navenv server '" + opts_.name + "': ignored an attach by client pid " +
+        std::to_string(client_pid_) + " with start time " + std::to_string(client_start_) +
+        ", which is not a live process");
+    h.client_ready.store(0, std::memory_order_relaxed);
+    h.client_start_time.store(0, std::memory_order_relaxed);
+    int expected = client_pid_;
+    h.client_pid.compare_exchange_strong(expected, 0, std::memory_order_acq_rel);
+    client_pid_ = 0;
+    client_start_ = 0;
+  }
   const std::uint64_t n = sessions_.fetch_add(1, std::memory_order_relaxed) + 1;
   h.session.store(n, std::memory_order_release);
   std::fill(reset_done_.begin(), reset_done_.end(), 0);

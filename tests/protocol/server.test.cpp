@@ -330,3 +330,69 @@ TEST_CASE("a client that writes garbage ring indices loses its session; the serv
   good.close();
   srv.reset();  // joins the server thread: it must stop
 }
+
+TEST_CASE("a live pid written into the slot without an attach is released, then repaired",
+          "[server][sessions]") {
+  // Found by fuzz_server: a client whose session had ended wrote 1 into client_pid (init, which
+  // is always alive) and garbage into the offsets; the slot then looked like an attach in
+  // progress for ever, so the server never repaired the header and no client could connect.
+  const std::string name = testing::unique_name("live-squatter");
+  testing::ThreadServer srv(name, 4, 2);
+  {
+    auto seg = Segment::open(name);
+    REQUIRE(seg);
+    seg->header().client_pid.store(1);
+    seg->header().groups_offset = 1ULL << 40;
+  }
+  {
+    Client good(name, quick());  // a live holder that never attached is waited for
+    good.reset();
+  }
+  {
+    auto seg = Segment::open(name);
+    REQUIRE(seg);
+    seg->header().client_pid.store(1);  // and again, without a corrupt header this time
+  }
+  Client good(name, quick());  // waits about a second for the release and the repair
+  good.reset();
+  good.step();
+  CHECK(good.group(1).out.elapsed_step[0] == 1);
+  CHECK(srv.logged("released the slot of client pid 1 that held it for 1000 ms without attaching"));
+  CHECK(srv.logged("which a departed client had written to"));
+}
+
+TEST_CASE("an attach with no live process behind it is ignored", "[server][sessions]") {
+  // client_ready set by bytes, not by a client: pid 1 is alive but its start time is not 0.
+  const std::string name = testing::unique_name("forged-attach");
+  testing::ThreadServer srv(name, 4, 2);
+  {
+    auto seg = Segment::open(name);
+    REQUIRE(seg);
+    Header& h = seg->header();
+    h.client_pid.store(1);
+    h.client_start_time.store(0);
+    h.client_ready.store(1);
+    ring_bell_always(h.server_bell);
+  }
+  // Until the server has looked, the slot reads as a live attached client (a client refuses).
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (!srv.logged("ignored an attach") && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  CHECK(srv.logged("ignored an attach by client pid 1 with start time 0"));
+  Client good(name, quick());
+  good.reset();
+  good.close();
+  CHECK(srv.logged("session 1: client pid " + std::to_string(::getpid()) + " attached"));
+}
+
+TEST_CASE("a client whose session the server ended is told so at once", "[server][sessions]") {
+  const std::string name = testing::unique_name("ended-session");
+  testing::ThreadServer srv(name, 4, 2);
+  Client bad(name, quick());  // a timeout (10 s) would say "did not answer within"
+  auto seg = Segment::open(name);
+  REQUIRE(seg);
+  const auto requests = bad.spec().at("layout").at("requests_offset").get<std::uint64_t>();
+  seg->at<RequestRing>(requests)->write_idx.store(0x4040404040404040ULL);
+  ring_bell_always(seg->header().server_bell);
+  CHECK_THROWS_WITH(bad.collect(), Contains("ended this client's session"));
+}

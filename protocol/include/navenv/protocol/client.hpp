@@ -45,7 +45,8 @@ class Client {
   /// Connects to server `name`. Throws ServerError if there is none within the timeout, it
   /// speaks another protocol version or layout (both named), it is dead, its segment is
   /// corrupt (every size and offset is checked against the segment's size), or another client
-  /// is attached (naming its pid). A slot held by a dead client is waited for.
+  /// is attached (naming its pid). A slot held by a dead client, or by a live pid that never
+  /// announced itself (the server frees it after a second), is waited for.
   explicit Client(const std::string& name, ClientOptions opts = {});
   ~Client();  ///< close()
   Client(const Client&) = delete;
@@ -114,6 +115,7 @@ class Client {
   nlohmann::json spec_;
   int server_pid_ = 0;
   std::uint64_t server_start_ = 0;
+  int attached_pid_ = 0;  // this process's pid as written into the slot
   int num_envs_ = 0, obs_dim_ = 0, action_dim_ = 0;
   std::vector<GroupArrays> views_;
   std::vector<char> in_flight_;
