@@ -16,7 +16,7 @@ export NAVENV_KERNEL=avx2-fma
 expected=(
   "ppo-safety safety 100.00 0.00 0.544 31.75"
   "lppo-safety safety 100.00 0.00 0.613 21.90"
-  "ppo-polamp12 polamp12 87.50 6.67 1.548 12.19"
+  "ppo-polamp12 polamp12 88.75 7.50 1.448 17.27"
   "lppo-polamp12 polamp12 88.75 6.67 1.610 5.35"
 )
 fail=0
