@@ -113,7 +113,9 @@ class Client:
                 break
             holder = ctypes.c_int32(expected.value).value
             alive = _alive(holder, 0)
-            if alive and _load4(self.base + 132, ACQUIRE) == 1:  # unannounced: attaching, or freed soon
+            # Only an announced holder (client_ready) is a session; an unannounced live one is
+            # attaching, or is bytes that the server frees within a second: wait for it.
+            if alive and _load4(self.base + 132, ACQUIRE) == 1:
                 raise ServerError(f"{self.who()} already has a client attached (pid {holder}); one client at a time")
             what = f"pid {holder}, which never attached" if alive else f"dead client pid {holder}"
             if time.monotonic() > deadline:
