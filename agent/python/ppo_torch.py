@@ -540,6 +540,8 @@ class Learner:
                 loss.backward()
                 self._clip(self.actor_params)
                 self.opt_actor.step()
+                with torch.no_grad():  # actions are clipped: the entropy bonus alone would grow the std
+                    ag.actor_logstd.clamp_(max=cfg["log_std_max"])
                 st["v_loss"] = self._fit(ag.critic, self.opt_critic, mb_obs, b_val[idx], b_ret[idx])
                 st["c_loss"] = (self._fit(ag.cost_critic, self.opt_cost, mb_obs, b_cval[idx], b_cret[idx])
                                 if self.uses_cost else 0.0)

@@ -511,6 +511,9 @@ PolicyLossStats Learner::train_minibatch(double lr) {
     opt(i).begin_step();
   }
   parallel(Phase::kStep);
+  // A projection after the step, so both update_threads settings see the same bytes.
+  float* ls = policy.net.extra().data();
+  for (int k = 0; k < A_; ++k) ls[k] = std::min(ls[k], static_cast<float>(cfg_.log_std_max));
   return ps;
 }
 

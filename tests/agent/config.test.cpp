@@ -80,6 +80,9 @@ TEST_CASE("values that can only be mistakes are refused with their bound", "[con
   CHECK(err({{"init_log_std", -6}}) == "a.json: init_log_std: must be in [-5, 5]");
   CHECK(err({{"clip_coef", 5}}) == "a.json: clip_coef: must be in (0, 1]");
   CHECK(err({{"ent_coef", 2}}) == "a.json: ent_coef: must be in [0, 1]");
+  CHECK(err({{"log_std_max", 6}}) == "a.json: log_std_max: must be in [-5, 5]");
+  CHECK(err({{"init_log_std", 0.5}, {"log_std_max", 0}}) ==
+        "a.json: init_log_std: must be <= log_std_max");
   CHECK(err({{"lambda_lr", 10}}) == "a.json: lambda_lr: must be in (0, 1]");
   CHECK(err({{"lambda_max", 1e7}}) == "a.json: lambda_max: must be <= 1e6");
   CHECK(err({{"pid_kp", -1}}) == "a.json: pid_kp: must be in [0, 1000]");

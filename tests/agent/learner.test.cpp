@@ -47,6 +47,24 @@ TEST_CASE("PPO learns the synthetic task", "[learner]") {
   CHECK(l.lambda() == 0.0);
 }
 
+TEST_CASE("the entropy bonus grows the log std up to log_std_max and no further", "[learner]") {
+  // Clipped actions hide a wide std from the surrogate, so a strong bonus drives the log std up.
+  auto c = synthetic_config();
+  c.ent_coef = 0.5;
+  c.init_log_std = -1.0;
+  const auto grown = [&](double ceiling) {
+    c.log_std_max = ceiling;
+    Learner l = make(c);
+    SyntheticEnv env(c.num_envs, 3);
+    for (int it = 0; it < 20; ++it) iterate(l, env);
+    return static_cast<double>(l.policy.log_std()[0]);
+  };
+  const double free = grown(5.0), held = grown(-0.5);
+  INFO("log std after 20 iterations: no ceiling " << free << ", ceiling -0.5 " << held);
+  CHECK(free > -0.3);
+  CHECK(held == static_cast<double>(-0.5f));
+}
+
 TEST_CASE("LPPO lowers the cost below PPO's on the synthetic task", "[learner]") {
   auto c = synthetic_config();
   Learner ppo = make(c);

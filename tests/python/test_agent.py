@@ -138,6 +138,25 @@ def test_rewriting_the_shipped_policy_gives_its_bytes(tmp_path):
         assert a.read() == b.read()
 
 
+# Each committed policy and the config file that docs/results.md trains it with.
+SHIPPED_CONFIGS = [("ppo-safety", "ppo"), ("lppo-safety", "lppo"), ("ppo-safety-torch", "ppo"),
+                   ("ppo-polamp12", "ppo-polamp12"), ("lppo-polamp12", "lppo-polamp12")]
+
+
+@pytest.mark.parametrize("policy,config", SHIPPED_CONFIGS)
+def test_a_shipped_policy_was_trained_with_its_config_file(policy, config):
+    """The config record in the policy is the file's: training from the file reproduces it.
+    update_threads is left out: the bytes do not depend on it (tests/agent/learner.test.cpp)."""
+    with open(os.path.join(ROOT, "agent", "policies", policy + ".json")) as f:
+        p = json.load(f)
+    want, env = agent.load_config(os.path.join(ROOT, "agent", "configs", config + ".json"))
+    got = dict(p["config"])
+    got.pop("update_threads")
+    want.pop("update_threads")
+    assert got == want
+    assert p["meta"]["env_config"] == env
+
+
 def small_policy(rng, obs_dim=5, hidden=(4, 3), act_dim=2):
     sizes = [obs_dim, *hidden, act_dim]
     layers = [(rng.normal(size=(sizes[k + 1], sizes[k])).astype(np.float32),

@@ -34,6 +34,8 @@ struct AgentConfig {
   std::vector<int> actor_hidden = {64, 64};   ///< tanh hidden layer sizes of the policy mean
   std::vector<int> critic_hidden = {64, 64};  ///< tanh hidden layer sizes of both critics
   double init_log_std = 0.0;                  ///< initial state-independent log std
+  double log_std_max = 5.0;  ///< ceiling on the log std after each step: actions are clipped to
+                             ///< [-1, 1], so the entropy bonus would grow the std without bound
 
   // --- PPO ---
   double learning_rate = 3e-4;  ///< Adam step size of actor and critics
