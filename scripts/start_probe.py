@@ -6,8 +6,8 @@ The car cannot reverse (v_min = 0) and turns its wheels at most omega_max (0.26 
 facing an obstacle a few centimetres away may be one that no policy can drive out of. Each task is
 probed with three manoeuvres that move as little as possible while they turn the wheels: creep at
 0.1 m/s for 3 s with the steering rate at +omega_max, -omega_max or 0, then drive on at 1 m/s with
-the wheels held, up to 12 s. A task is "boxed in" when all three collide; the step of the first of
-the three collisions to come last (`escape_steps`) says how soon: at 0.1 m/s, 10 steps are 10 cm.
+the wheels held, up to 12 s. A task is "boxed in" when all three collide; the latest of the three
+collision steps (`escape_steps`) says how soon: at 0.1 m/s, 10 steps are 10 cm.
 The probe proves nothing the other way: a boxed-in task may still have a way out (a weave no
 constant manoeuvre finds), and one that is not may still be infeasible further on.
 
@@ -23,7 +23,7 @@ import numpy as np
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), os.pardir))
 CREEP_STEPS, PROBE_STEPS = 30, 120
-DT = 0.1  # the env config's default step (spec section 2), which make_vec uses here
+DT = 0.1  # the env config's default step (spec section 1), which make_vec uses here
 MANOEUVRES = (("left", 1.0), ("right", -1.0), ("straight", 0.0))
 
 
