@@ -4,8 +4,8 @@
 Both files are navenv dataset JSON (navenv-dataset generate / import-polamp), so both hold
 rear-axle states. Prints Markdown tables: clearance of the start and goal car bodies, positions
 (integer grid, ranges), start-goal distances between rear and between front axles, headings
-(offsets from the start-goal line between front axles, their joint distribution),
-and for the safety layout the goal regions per type.
+(offsets from the start-goal line between front axles, their joint distribution), whether
+the straight start-goal line passes through or near an obstacle, and for the safety layout the goal regions per type.
 
   navenv-dataset import-polamp ../shared/polamp/safety -o /tmp/ref-safety.json
   /usr/bin/python3 scripts/compare_tasks.py datasets/safety.json /tmp/ref-safety.json
@@ -68,6 +68,17 @@ def clearance(st, obstacles):
     return min(rect_distance(car, o) for o in obstacles)
 
 
+def segment_distance(a, b, rect):
+    """Distance from the segment a-b to a rectangle given by corners; 0 when they meet."""
+    if overlap(np.array([a, b, b, a]), rect):
+        return 0.0
+    d = min(point_segment(v, a, b) for v in rect)
+    for i in range(4):
+        d = min(d, point_segment(a, rect[i], rect[(i + 1) % 4]),
+                point_segment(b, rect[i], rect[(i + 1) % 4]))
+    return d
+
+
 def front(st):
     return (st["x"] + L * math.cos(st["theta"]), st["y"] + L * math.sin(st["theta"]))
 
@@ -117,6 +128,12 @@ def stats(tasks, maps):
         s[which + "_off"] = np.abs(off)
         s[which + "_off5"] = np.mean(np.abs(off - 5 * np.round(off / 5)) < 1e-6)
     s["goal_v"] = np.array([t["goal"]["v"] for t in tasks])
+    # How close the straight line between the rear axles comes to an obstacle: 0 when a wall
+    # stands between start and goal; under 1 m (half the car's width) the car cannot drive it.
+    s["line_clear"] = np.array([
+        min(segment_distance(np.array([t["start"]["x"], t["start"]["y"]]),
+                             np.array([t["goal"]["x"], t["goal"]["y"]]), o)
+            for o in maps[t["map"]]) for t in tasks])
     return s
 
 
@@ -203,6 +220,9 @@ def table(gen, ref, names):
         ("abs(goal - start offset) > 75 deg", pct(change75(gen)), pct(change75(ref))),
         ("goal speed, m/s: mean", "{:.2f}".format(gen["goal_v"].mean()),
          "{:.2f}".format(ref["goal_v"].mean())),
+        ("straight start-goal line (rear axles) through an obstacle / within 1 m of one",
+         "{:.1%} / {:.1%}".format(np.mean(gen["line_clear"] == 0), np.mean(gen["line_clear"] < 1)),
+         "{:.1%} / {:.1%}".format(np.mean(ref["line_clear"] == 0), np.mean(ref["line_clear"] < 1))),
     ]
     out = ["| | {} | {} |".format(*names), "|---|---|---|"]
     out += ["| {} | {} | {} |".format(*r) for r in rows]

@@ -9,6 +9,15 @@ if(TARGET navenv-train AND TARGET navenv-eval)
   add_test(NAME agent.shipped_policies
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/shipped_policies.sh $<TARGET_FILE_DIR:navenv-eval> ${CMAKE_CURRENT_SOURCE_DIR}/../..)
   set_tests_properties(agent.shipped_policies PROPERTIES LABELS agent TIMEOUT 900 SKIP_RETURN_CODE 77)
+  # The polamp12 policies on the reference's own tasks (../shared/polamp/maps), as the [ref] tests.
+  add_test(NAME agent.shipped_policies.ref
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/shipped_policies.sh $<TARGET_FILE_DIR:navenv-eval>
+                   ${CMAKE_CURRENT_SOURCE_DIR}/../.. ${NAVENV_SHARED_DIR})
+  set_tests_properties(agent.shipped_policies.ref PROPERTIES LABELS "agent;reference" TIMEOUT 900
+                       SKIP_RETURN_CODE 77)
+  if(NOT NAVENV_HAVE_POLAMP_REF)
+    set_tests_properties(agent.shipped_policies.ref PROPERTIES DISABLED TRUE)
+  endif()
   add_dependencies(test_agent_config navenv-train navenv-eval)
   add_dependencies(test_agent_cli navenv-train navenv-eval)
 endif()
