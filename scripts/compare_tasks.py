@@ -4,8 +4,9 @@
 Both files are navenv dataset JSON (navenv-dataset generate / import-polamp), so both hold
 rear-axle states. Prints Markdown tables: clearance of the start and goal car bodies, positions
 (integer grid, ranges), start-goal distances between rear and between front axles, headings
-(offsets from the start-goal line between front axles, their joint distribution), whether
-the straight start-goal line passes through or near an obstacle, and for the safety layout the goal regions per type.
+(offsets from the start-goal line between front axles, their joint distribution), whether the
+straight start-goal line passes through or near an obstacle, and for the safety layout the goal
+regions per type.
 
   navenv-dataset import-polamp ../shared/polamp/safety -o /tmp/ref-safety.json
   /usr/bin/python3 scripts/compare_tasks.py datasets/safety.json /tmp/ref-safety.json
