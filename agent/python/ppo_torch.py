@@ -9,7 +9,8 @@ C++ learner in agent/ (docs/agent.md), so that the two can be compared on the sa
 - tanh MLPs for the policy mean and the reward and cost critics, orthogonal init (gain sqrt 2,
   policy output 0.01, critic outputs 1), zero biases, a state-independent log-std;
 - actions u ~ N(mean, exp(log_std)) stored unclipped, clipped to [-1, 1] and mapped affinely to
-  the env's physical bounds;
+  the env's physical bounds (with noise_correlation > 0 the noise is AR(1) per env, restarted at
+  each episode and rollout; log_std held in [log_std_min, log_std_max]);
 - a running observation normaliser (updated with each step's observations before they are
   normalised) and reward scaling by the running std of each env's discounted return;
 - GAE over the rollout, truncated episodes bootstrapped from V(final_obs), terminated ones not;
@@ -434,6 +435,9 @@ class Learner:
         self.term = np.zeros((T, N), dtype=bool)
         self.trunc = np.zeros((T, N), dtype=bool)
         self.t = 0
+        # noise_correlation: each env's AR(1) noise, restarted at a rollout's and an episode's start
+        self.noise = np.zeros((N, A), dtype=np.float32)
+        self.noise_fresh = np.ones(N, dtype=bool)
 
     def _values(self, net, obs_n):
         return net(self.torch.from_numpy(obs_n)).squeeze(-1).numpy()
@@ -448,7 +452,15 @@ class Learner:
         with torch.no_grad():
             on_t = torch.from_numpy(on)
             mean = ag.actor_mean(on_t)
-            u = mean + ag.actor_logstd.exp() * torch.randn(mean.shape)
+            xi = torch.randn(mean.shape)
+            rho = self.cfg["noise_correlation"]
+            if rho > 0:  # the marginal stays N(0, 1): the log-prob below is still the action's
+                xi = xi.numpy()
+                self.noise = np.where(self.noise_fresh[:, None], xi,
+                                      np.float32(rho) * self.noise + np.float32(np.sqrt(1 - rho * rho)) * xi)
+                self.noise_fresh[:] = False
+                xi = torch.from_numpy(self.noise)
+            u = mean + ag.actor_logstd.exp() * xi
             self.logp[t] = gaussian_log_prob(torch, mean, ag.actor_logstd, u).numpy()
             self.act[t] = u.numpy()
             self.val[t] = ag.critic(on_t).squeeze(-1).numpy()
@@ -465,6 +477,7 @@ class Learner:
         t = self.t
         term, trunc = np.asarray(terminated, dtype=bool), np.asarray(truncated, dtype=bool)
         self.cost[t], self.term[t], self.trunc[t] = cost, term, trunc
+        self.noise_fresh |= term | trunc
         self.rew[t] = self.rew_scaler.scale(reward, term | trunc)
         self.fval[t] = 0.0
         self.fcval[t] = 0.0
@@ -490,6 +503,7 @@ class Learner:
         """Drops a partial rollout (its steps are not trained on)."""
         self.global_step -= self.t * self.N
         self.t = 0
+        self.noise_fresh[:] = True
 
     def _clip(self, params):
         if self.cfg["max_grad_norm"] > 0:
@@ -541,7 +555,7 @@ class Learner:
                 self._clip(self.actor_params)
                 self.opt_actor.step()
                 with torch.no_grad():  # actions are clipped: the entropy bonus alone would grow the std
-                    ag.actor_logstd.clamp_(max=cfg["log_std_max"])
+                    ag.actor_logstd.clamp_(min=cfg["log_std_min"], max=cfg["log_std_max"])
                 st["v_loss"] = self._fit(ag.critic, self.opt_critic, mb_obs, b_val[idx], b_ret[idx])
                 st["c_loss"] = (self._fit(ag.cost_critic, self.opt_cost, mb_obs, b_cval[idx], b_cret[idx])
                                 if self.uses_cost else 0.0)
@@ -566,6 +580,7 @@ class Learner:
         out["samples_per_s"] = minibatches * M / out["seconds"]
         self.iteration += 1
         self.t = 0
+        self.noise_fresh[:] = True
         return out
 
     def _fit(self, net, opt, obs, old_v, ret):

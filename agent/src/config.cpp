@@ -15,7 +15,8 @@ namespace {
 // clang-format off
 #define NAVENV_AGENT_FIELDS(X) \
   X(seed) X(total_steps) X(num_envs) X(groups) X(rollout_steps) X(checkpoint_every) \
-  X(update_threads) X(actor_hidden) X(critic_hidden) X(init_log_std) X(log_std_max) \
+  X(update_threads) X(actor_hidden) X(critic_hidden) X(init_log_std) X(log_std_min) \
+  X(log_std_max) X(noise_correlation) \
   X(learning_rate) X(anneal_lr) \
   X(gamma) X(gae_lambda) X(num_minibatches) X(update_epochs) X(clip_coef) X(clip_vloss) \
   X(ent_coef) X(max_grad_norm) X(target_kl) X(norm_adv) X(norm_obs) X(obs_clip) \
@@ -95,7 +96,11 @@ void validate(const AgentConfig& c, const std::string& src) {
   need(c.update_threads == 1 || c.update_threads == 2, "update_threads", "must be 1 or 2");
   need(std::abs(c.init_log_std) <= 5, "init_log_std", "must be in [-5, 5]");
   need(std::abs(c.log_std_max) <= 5, "log_std_max", "must be in [-5, 5]");
+  need(std::abs(c.log_std_min) <= 5, "log_std_min", "must be in [-5, 5]");
   need(c.init_log_std <= c.log_std_max, "init_log_std", "must be <= log_std_max");
+  need(c.init_log_std >= c.log_std_min, "init_log_std", "must be >= log_std_min");
+  need(c.noise_correlation >= 0 && c.noise_correlation < 1, "noise_correlation",
+       "must be in [0, 1)");
   need(c.learning_rate > 0 && c.learning_rate <= 1, "learning_rate", "must be in (0, 1]");
   need(c.gamma > 0 && c.gamma <= 1, "gamma", "must be in (0, 1]");
   need(c.cost_gamma > 0 && c.cost_gamma <= 1, "cost_gamma", "must be in (0, 1]");

@@ -125,6 +125,8 @@ Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low,
   const long long B = static_cast<long long>(T_) * N_, M = cfg_.minibatch_size();
   step_.assign(sz(N_), 0);
   boot_.assign(sz(N_), 0);
+  noise_.assign(sz(static_cast<long long>(N_) * A_), 0.f);
+  noise_fresh_.assign(sz(N_), 1);
   obs_n_.assign(sz(B * D_), 0.f);
   act_u_.assign(sz(B * A_), 0.f);
   logp_.assign(sz(B), 0.f);
@@ -169,6 +171,7 @@ void Learner::restart_rollout() {
   global_step_ -= pending_steps();
   std::fill(step_.begin(), step_.end(), 0);
   std::fill(boot_.begin(), boot_.end(), 0);
+  std::fill(noise_fresh_.begin(), noise_fresh_.end(), 1);
   obs_base_ = policy.norm.rms;
   ret_base_ = reward_scaler.rms;
   obs_delta_.clear();
@@ -238,11 +241,26 @@ void Learner::act(int first, int count, const float* obs, float* actions) {
   const auto mean = policy.net.forward(on, count);
   const float* log_std = policy.log_std();
   float* u = act_u_.data() + col * A_;
+  const auto rho = static_cast<float>(cfg_.noise_correlation);
+  const float innov = std::sqrt(1.0f - rho * rho);
   for (int j = 0; j < count; ++j) {
     const float* mu = mean.data() + static_cast<std::ptrdiff_t>(j) * A_;
     float* uj = u + static_cast<std::ptrdiff_t>(j) * A_;
-    for (int k = 0; k < A_; ++k)
-      uj[k] = mu[k] + std::exp(log_std[k]) * static_cast<float>(rng_.normal());
+    if (rho == 0.0f) {
+      for (int k = 0; k < A_; ++k)
+        uj[k] = mu[k] + std::exp(log_std[k]) * static_cast<float>(rng_.normal());
+    } else {
+      // The marginal of e is N(0, 1) at every step, so the log-prob below is the action's
+      // (the approximation gSDE makes when it holds its noise for several steps).
+      float* e = noise_.data() + static_cast<std::ptrdiff_t>(first + j) * A_;
+      const bool fresh = noise_fresh_[sz(first + j)] != 0;
+      for (int k = 0; k < A_; ++k) {
+        const auto xi = static_cast<float>(rng_.normal());
+        e[k] = fresh ? xi : rho * e[k] + innov * xi;
+        uj[k] = mu[k] + std::exp(log_std[k]) * e[k];
+      }
+      noise_fresh_[sz(first + j)] = 0;
+    }
     logp_[sz(col + j)] = gaussian_log_prob(mu, log_std, uj, A_);
   }
   policy.to_env(u, count, actions);
@@ -264,6 +282,7 @@ void Learner::record(int first, int count, const float* reward, const float* cos
   int n_boot = 0;
   for (int j = 0; j < count; ++j) {
     scratch_done_[sz(j)] = static_cast<std::uint8_t>(terminated[j] || truncated[j]);
+    if (scratch_done_[sz(j)]) noise_fresh_[sz(first + j)] = 1;
     term_[sz(col + j)] = terminated[j] ? 1 : 0;
     trunc_[sz(col + j)] = truncated[j] ? 1 : 0;
     cost_[sz(col + j)] = cost[j];
@@ -513,7 +532,9 @@ PolicyLossStats Learner::train_minibatch(double lr) {
   parallel(Phase::kStep);
   // A projection after the step, so both update_threads settings see the same bytes.
   float* ls = policy.net.extra().data();
-  for (int k = 0; k < A_; ++k) ls[k] = std::min(ls[k], static_cast<float>(cfg_.log_std_max));
+  for (int k = 0; k < A_; ++k)
+    ls[k] = std::clamp(ls[k], static_cast<float>(cfg_.log_std_min),
+                       static_cast<float>(cfg_.log_std_max));
   return ps;
 }
 
@@ -578,6 +599,7 @@ void Learner::run_phase(Phase p, int part) {
 void Learner::start_next_rollout() {
   std::fill(step_.begin(), step_.end(), 0);
   std::fill(boot_.begin(), boot_.end(), 0);
+  std::fill(noise_fresh_.begin(), noise_fresh_.end(), 1);
   ++iteration_;
   seed_rng();
 }

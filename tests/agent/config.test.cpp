@@ -83,6 +83,11 @@ TEST_CASE("values that can only be mistakes are refused with their bound", "[con
   CHECK(err({{"log_std_max", 6}}) == "a.json: log_std_max: must be in [-5, 5]");
   CHECK(err({{"init_log_std", 0.5}, {"log_std_max", 0}}) ==
         "a.json: init_log_std: must be <= log_std_max");
+  CHECK(err({{"log_std_min", -6}}) == "a.json: log_std_min: must be in [-5, 5]");
+  CHECK(err({{"init_log_std", -1}, {"log_std_min", -0.5}}) ==
+        "a.json: init_log_std: must be >= log_std_min");
+  CHECK(err({{"noise_correlation", 1.0}}) == "a.json: noise_correlation: must be in [0, 1)");
+  CHECK(err({{"noise_correlation", -0.1}}) == "a.json: noise_correlation: must be in [0, 1)");
   CHECK(err({{"lambda_lr", 10}}) == "a.json: lambda_lr: must be in (0, 1]");
   CHECK(err({{"lambda_max", 1e7}}) == "a.json: lambda_max: must be <= 1e6");
   CHECK(err({{"pid_kp", -1}}) == "a.json: pid_kp: must be in [0, 1000]");

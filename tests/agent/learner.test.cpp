@@ -19,6 +19,14 @@ using navenv::write_json_atomic;
 
 namespace {
 Learner make(const AgentConfig& c) { return Learner(c, SyntheticEnv::obs_dim, {-2.0f}, {2.0f}); }
+
+// The log std of the first action after 20 iterations on the synthetic task.
+double log_std_after_20(const AgentConfig& c) {
+  Learner l = make(c);
+  SyntheticEnv env(c.num_envs, 3);
+  for (int it = 0; it < 20; ++it) iterate(l, env);
+  return static_cast<double>(l.policy.log_std()[0]);
+}
 }  // namespace
 
 TEST_CASE("the PPO ratio is exactly 1 on the first minibatch of every update", "[learner]") {
@@ -52,17 +60,22 @@ TEST_CASE("the entropy bonus grows the log std up to log_std_max and no further"
   auto c = synthetic_config();
   c.ent_coef = 0.5;
   c.init_log_std = -1.0;
-  const auto grown = [&](double ceiling) {
-    c.log_std_max = ceiling;
-    Learner l = make(c);
-    SyntheticEnv env(c.num_envs, 3);
-    for (int it = 0; it < 20; ++it) iterate(l, env);
-    return static_cast<double>(l.policy.log_std()[0]);
-  };
-  const double free = grown(5.0), held = grown(-0.5);
+  const double free = log_std_after_20(c);
+  c.log_std_max = -0.5;
+  const double held = log_std_after_20(c);
   INFO("log std after 20 iterations: no ceiling " << free << ", ceiling -0.5 " << held);
   CHECK(free > -0.3);
   CHECK(held == static_cast<double>(-0.5f));
+}
+
+TEST_CASE("without a bonus the log std shrinks, down to log_std_min and no further", "[learner]") {
+  auto c = synthetic_config();  // ent_coef 0: the surrogate alone narrows the policy
+  const double free = log_std_after_20(c);
+  c.log_std_min = -0.1;
+  const double held = log_std_after_20(c);
+  INFO("log std after 20 iterations: no floor " << free << ", floor -0.1 " << held);
+  CHECK(free < -0.3);
+  CHECK(held == static_cast<double>(-0.1f));
 }
 
 TEST_CASE("LPPO lowers the cost below PPO's on the synthetic task", "[learner]") {
@@ -279,4 +292,50 @@ TEST_CASE("checkpoints with non-finite weights or an unknown kind are refused", 
                       path + ": act_low[0], act_high[0]: expected finite bounds with low < high");
   }
   std::remove(path.c_str());
+}
+
+TEST_CASE("noise_correlation makes each env's exploration noise AR(1) within an episode",
+          "[learner]") {
+  // Each action's noise e = (a - mean) / std, recovered from the physical action; the synthetic
+  // episodes last 5 steps, so pairs of steps within one and across a boundary can be told apart.
+  auto c = synthetic_config();
+  c.rollout_steps = 600;
+  c.init_log_std = -3.0;  // std 0.05: no action reaches the clip
+  const double rho = GENERATE(0.0, 0.9);
+  c.noise_correlation = rho;
+  Learner l = make(c);
+  SyntheticEnv env(c.num_envs, 5);
+  const int n = c.num_envs;
+  std::vector<float> a(static_cast<std::size_t>(n)), mean(static_cast<std::size_t>(n));
+  std::vector<std::vector<double>> e(static_cast<std::size_t>(n));
+  const double scale = 2.0 * std::exp(static_cast<double>(l.policy.log_std()[0]));
+  for (int s = 0; s < c.rollout_steps; ++s) {
+    const std::vector<float> obs = env.obs;
+    l.act(0, n, obs.data(), a.data());
+    l.policy.act_mean(obs.data(), n, mean.data());  // the normaliser act() used
+    for (int i = 0; i < n; ++i) e[static_cast<std::size_t>(i)].push_back((a[i] - mean[i]) / scale);
+    env.step(0, n, a.data());
+    l.record(0, n, env.reward.data(), env.cost.data(), env.term.data(), env.trunc.data(),
+             env.final_obs.data());
+  }
+  // Sample correlation of (e_t, e_t+1) over pairs within an episode and over pairs across one.
+  const auto corr = [&](bool within) {
+    double sxy = 0, sxx = 0, syy = 0;
+    for (const auto& ei : e)
+      for (std::size_t t = 0; t + 1 < ei.size(); ++t) {
+        if (((t + 1) % SyntheticEnv::episode != 0) != within) continue;
+        sxy += ei[t] * ei[t + 1];
+        sxx += ei[t] * ei[t];
+        syy += ei[t + 1] * ei[t + 1];
+      }
+    return sxy / std::sqrt(sxx * syy);
+  };
+  double var = 0;
+  for (const auto& ei : e)
+    for (double x : ei) var += x * x;
+  var /= static_cast<double>(n * c.rollout_steps);
+  INFO("rho " << rho << ": within " << corr(true) << ", across " << corr(false) << ", var " << var);
+  CHECK(std::abs(corr(true) - rho) < 0.05);  // 3,840 pairs: standard error about 0.02
+  CHECK(std::abs(corr(false)) < 0.1);        // 952 pairs: a new episode starts afresh
+  CHECK(std::abs(var - 1.0) < 0.1);          // each action is still N(mean, std)
 }

@@ -272,6 +272,30 @@ def test_ppo_learns_the_synthetic_task(tmp_path):
     np.testing.assert_allclose(p.act_mean(obs), learner.act_mean(obs), atol=4e-5)
 
 
+@pytest.mark.parametrize("rho", [0.0, 0.9])
+def test_noise_correlation_makes_the_noise_ar1_within_an_episode(rho):
+    """As tests/agent/learner.test.cpp: e = (u - mean) / std per step, with the 5-step episodes."""
+    cfg = cpp_config(**dict(SYNTHETIC, rollout_steps=600, init_log_std=-3.0, noise_correlation=rho))
+    torch.manual_seed(1)
+    learner = ppo_torch.Learner(torch, cfg, 3, [-2.0], [2.0])
+    env = SyntheticEnv(cfg["num_envs"], 5)
+    for _ in range(learner.T):
+        reward, cost, term, trunc, final = env.step(learner.act_step(env.obs))
+        learner.record(reward, cost, term, trunc, final)
+    with torch.no_grad():
+        mean = learner.agent.actor_mean(torch.from_numpy(learner.obs)).numpy()
+    e = ((learner.act - mean) / math.exp(-3.0))[:, :, 0]  # (T, N)
+    within = (np.arange(learner.T - 1) + 1) % 5 != 0
+    x, y = e[:-1], e[1:]
+
+    def corr(m):
+        return float(np.sum(x[m] * y[m]) / math.sqrt(np.sum(x[m] ** 2) * np.sum(y[m] ** 2)))
+
+    assert abs(corr(within) - rho) < 0.05
+    assert abs(corr(~within)) < 0.1  # a new episode starts afresh
+    assert abs(float(np.mean(e ** 2)) - 1.0) < 0.1
+
+
 def test_lppo_lowers_the_cost_below_ppo():
     ppo = train(cpp_config(**SYNTHETIC))
     lppo = train(cpp_config(**SYNTHETIC, lagrangian="pid", cost_limit=0.5, pid_ki=0.05))

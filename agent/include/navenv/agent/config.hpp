@@ -34,8 +34,14 @@ struct AgentConfig {
   std::vector<int> actor_hidden = {64, 64};   ///< tanh hidden layer sizes of the policy mean
   std::vector<int> critic_hidden = {64, 64};  ///< tanh hidden layer sizes of both critics
   double init_log_std = 0.0;                  ///< initial state-independent log std
-  double log_std_max = 5.0;  ///< ceiling on the log std after each step: actions are clipped to
-                             ///< [-1, 1], so the entropy bonus would grow the std without bound
+  double log_std_max = 5.0;   ///< ceiling on the log std after each step: actions are clipped to
+                              ///< [-1, 1], so the entropy bonus would grow the std without bound
+  double log_std_min = -5.0;  ///< floor on the log std after each step (= log_std_max holds it):
+                              ///< correlated noise makes exploring costly, and PPO shrinks it
+  double noise_correlation = 0.0;  ///< rho of the AR(1) exploration noise per env and action:
+                                   ///< e_t = rho e_(t-1) + sqrt(1 - rho^2) xi_t, each action
+                                   ///< still N(mean, std), but a steering offset lasts about
+                                   ///< 1 / (1 - rho) steps; 0: independent per step
 
   // --- PPO ---
   double learning_rate = 3e-4;  ///< Adam step size of actor and critics

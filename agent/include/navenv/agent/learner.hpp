@@ -148,6 +148,10 @@ class Learner {
       rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
   int T_, N_, A_, D_;
   std::vector<int> step_, boot_;  // per env: records this rollout, bootstrapped flag
+  // Correlated exploration (noise_correlation > 0): each env's last standard-normal noise, and
+  // whether its next one starts afresh (at a rollout's and an episode's first step).
+  std::vector<float> noise_;
+  std::vector<std::uint8_t> noise_fresh_;
   // Rollout storage (time-major columns).
   std::vector<float> obs_n_, act_u_, logp_, values_, cvalues_, final_values_, final_cvalues_;
   std::vector<float> rew_, cost_, adv_, ret_, cadv_, cret_;
