@@ -246,21 +246,16 @@ void Learner::act(int first, int count, const float* obs, float* actions) {
   for (int j = 0; j < count; ++j) {
     const float* mu = mean.data() + static_cast<std::ptrdiff_t>(j) * A_;
     float* uj = u + static_cast<std::ptrdiff_t>(j) * A_;
-    if (rho == 0.0f) {
-      for (int k = 0; k < A_; ++k)
-        uj[k] = mu[k] + std::exp(log_std[k]) * static_cast<float>(rng_.normal());
-    } else {
-      // The marginal of e is N(0, 1) at every step, so the log-prob below is the action's
-      // (the approximation gSDE makes when it holds its noise for several steps).
-      float* e = noise_.data() + static_cast<std::ptrdiff_t>(first + j) * A_;
-      const bool fresh = noise_fresh_[sz(first + j)] != 0;
-      for (int k = 0; k < A_; ++k) {
-        const auto xi = static_cast<float>(rng_.normal());
-        e[k] = fresh ? xi : rho * e[k] + innov * xi;
-        uj[k] = mu[k] + std::exp(log_std[k]) * e[k];
-      }
-      noise_fresh_[sz(first + j)] = 0;
+    // The marginal of e is N(0, 1) at every step, so the log-prob below is the action's (the
+    // approximation gSDE makes when it holds its noise for several steps). rho = 0 draws afresh.
+    float* e = noise_.data() + static_cast<std::ptrdiff_t>(first + j) * A_;
+    const bool fresh = rho == 0.0f || noise_fresh_[sz(first + j)] != 0;
+    for (int k = 0; k < A_; ++k) {
+      const auto xi = static_cast<float>(rng_.normal());
+      e[k] = fresh ? xi : rho * e[k] + innov * xi;
+      uj[k] = mu[k] + std::exp(log_std[k]) * e[k];
     }
+    noise_fresh_[sz(first + j)] = 0;
     logp_[sz(col + j)] = gaussian_log_prob(mu, log_std, uj, A_);
   }
   policy.to_env(u, count, actions);
