@@ -8,6 +8,9 @@ probed with three manoeuvres that move as little as possible while they turn the
 0.1 m/s for 3 s with the steering rate at +omega_max, -omega_max or 0, then drive on at 1 m/s with
 the wheels held, up to 12 s. A task is "boxed in" when all three collide; the latest of the three
 collision steps (`escape_steps`) says how soon: at 0.1 m/s, 10 steps are 10 cm.
+The generator's creep check (navenv::start_can_creep, dataset version 3) is the probe's first 3 s:
+a polamp12 start whose three probes all collide within 30 steps is drawn again, so on a v3 dataset
+every boxed-in start has escape_steps above 30.
 The probe proves nothing the other way: a boxed-in task may still have a way out (a weave no
 constant manoeuvre finds), and one that is not may still be infeasible further on.
 

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -17,9 +18,12 @@ namespace {
 // Rejection sampling gives up after this many draws for one task (the layouts need a few).
 constexpr int kMaxAttempts = 100000;
 
-// Train and val draw from separate streams of the seed.
+// Train and val draw from separate streams of the seed, and so do their redraws of a start
+// the car cannot leave (below): the other tasks stay those the stream gave before the rule.
 constexpr std::uint64_t kTrainStream = 0;
 constexpr std::uint64_t kValStream = 1;
+constexpr std::uint64_t kTrainRedrawStream = 2;
+constexpr std::uint64_t kValRedrawStream = 3;
 
 // A goal region of the safety layout: x and y ranges and a fixed heading.
 struct GoalType {
@@ -136,46 +140,81 @@ double goal_coordinate(Rng& rng, bool lattice) {
   return lattice ? 5.0 * uniform_int(rng, 1, 6) : uniform_int(rng, 3, 37);
 }
 
-std::vector<Task> polamp12_tasks(const std::vector<Map>& maps, int n, Rng& rng, const char* split) {
+// One candidate task on map m, or nothing when the draw is out of the distance range.
+std::optional<Task> draw_polamp12_task(Rng& rng, int m, const VehicleConfig& vc) {
+  // Front-axle poses, as in the reference files; moved to the rear axle below.
+  CarState start{uniform_int(rng, 3, 37), uniform_int(rng, 3, 37), 0, 0, 0};
+  const bool lattice = rng.uniform() < kLatticeGoalShare;
+  CarState goal{goal_coordinate(rng, lattice), goal_coordinate(rng, lattice), 0, 0, 0};
+  // Squared distance of grid points is an exact integer: no rounding at 10 m and 37 m.
+  const double dx = goal.x - start.x, dy = goal.y - start.y;
+  const double d2 = dx * dx + dy * dy;
+  if (d2 < 10 * 10 || d2 > 37 * 37) return std::nullopt;
+  const double line = std::atan2(dy, dx);
+  int start_steps = 0, goal_steps = 0;
+  draw_offsets(rng, start_steps, goal_steps);
+  start.theta = wrap_angle(line + start_steps * kHeadingStep);
+  goal.theta = wrap_angle(line + goal_steps * kHeadingStep);
+  start.gamma = uniform_int(rng, -10, 10) * kPi / 180.0;
+  goal.v = uniform_int(rng, 0, 10) / 3.6;  // km/h -> m/s
+  Task t;
+  t.map = m;
+  t.start = polamp_to_rear_axle(start, vc);
+  t.goal = polamp_to_rear_axle(goal, vc);
+  return t;
+}
+
+std::vector<Task> polamp12_tasks(const std::vector<Map>& maps, int n, Rng& rng, Rng& redraw_rng,
+                                 const char* split) {
   const VehicleConfig vc;
   std::vector<Task> tasks;
   tasks.reserve(static_cast<std::size_t>(n));
   const std::vector<int> per_map = spread_evenly(n, static_cast<int>(maps.size()));
   for (std::size_t m = 0; m < maps.size(); ++m) {
+    const Map& map = maps[m];
+    const auto is_clear = [&](const std::optional<Task>& t) {
+      return t && clear(vc, map, t->start) && clear(vc, map, t->goal);
+    };
+    const auto can_leave = [&](const std::optional<Task>& t) {
+      return is_clear(t) && start_can_creep(vc, map, t->start);
+    };
     for (int i = 0; i < per_map[m]; ++i) {
-      bool placed = false;
-      for (int attempt = 0; attempt < kMaxAttempts && !placed; ++attempt) {
-        // Front-axle poses, as in the reference files; moved to the rear axle below.
-        CarState start{uniform_int(rng, 3, 37), uniform_int(rng, 3, 37), 0, 0, 0};
-        const bool lattice = rng.uniform() < kLatticeGoalShare;
-        CarState goal{goal_coordinate(rng, lattice), goal_coordinate(rng, lattice), 0, 0, 0};
-        // Squared distance of grid points is an exact integer: no rounding at 10 m and 37 m.
-        const double dx = goal.x - start.x, dy = goal.y - start.y;
-        const double d2 = dx * dx + dy * dy;
-        if (d2 < 10 * 10 || d2 > 37 * 37) continue;
-        const double line = std::atan2(dy, dx);
-        int start_steps = 0, goal_steps = 0;
-        draw_offsets(rng, start_steps, goal_steps);
-        start.theta = wrap_angle(line + start_steps * kHeadingStep);
-        goal.theta = wrap_angle(line + goal_steps * kHeadingStep);
-        start.gamma = uniform_int(rng, -10, 10) * kPi / 180.0;
-        goal.v = uniform_int(rng, 0, 10) / 3.6;  // km/h -> m/s
-        Task t;
-        t.map = static_cast<int>(m);
-        t.start = polamp_to_rear_axle(start, vc);
-        t.goal = polamp_to_rear_axle(goal, vc);
-        if (clear(vc, maps[m], t.start) && clear(vc, maps[m], t.goal)) {
-          tasks.push_back(t);
-          placed = true;
-        }
+      std::optional<Task> t;
+      for (int attempt = 0; attempt < kMaxAttempts && !is_clear(t); ++attempt)
+        t = draw_polamp12_task(rng, static_cast<int>(m), vc);
+      // A start the car cannot creep out of is drawn again from the redraw stream, so that the
+      // main stream, and so every other task, stays what it was in version 2.
+      if (is_clear(t) && !can_leave(t)) {
+        t.reset();
+        for (int attempt = 0; attempt < kMaxAttempts && !can_leave(t); ++attempt)
+          t = draw_polamp12_task(redraw_rng, static_cast<int>(m), vc);
       }
-      if (!placed) give_up("polamp12", split, static_cast<int>(tasks.size()));
+      if (!can_leave(t)) give_up("polamp12", split, static_cast<int>(tasks.size()));
+      tasks.push_back(*t);
     }
   }
   return tasks;
 }
 
 }  // namespace
+
+bool start_can_creep(const VehicleConfig& vc, const Map& map, const CarState& start) {
+  for (const double sign : {1.0, -1.0, 0.0}) {
+    CarState s = start;
+    s.v = 0;
+    bool hit = false;
+    for (int k = 0; k < kCreepSteps && !hit; ++k) {
+      double a = 0, om = 0;
+      bool over_speed = false, over_steer = false;
+      // One step of kCreepSpeed / dt brings v to kCreepSpeed; a = 0 then holds it.
+      s = integrate(vc, s, k == 0 ? kCreepSpeed / vc.dt : 0.0, sign * vc.omega_max, &a, &om,
+                    &over_speed, &over_steer);
+      hit = car_collides(vc, map, s);
+    }
+    if (!hit) return true;
+  }
+  return false;
+}
 
 const char* layout_name(Layout l) {
   switch (l) {
@@ -238,11 +277,14 @@ Dataset generate_dataset(GenerateOptions opt) {
 
   Dataset d;
   d.name = layout_name(opt.layout);
-  // polamp12 v2: the reference's heading rule and front-axle grid (v1 drew headings uniformly).
-  d.version = opt.layout == Layout::polamp12 ? 2 : 1;
+  // polamp12 v2: the reference's heading rule and front-axle grid (v1 drew headings uniformly);
+  // v3: a start must pass start_can_creep (v2 had starts 1 cm from a wall the car faced).
+  d.version = opt.layout == Layout::polamp12 ? 3 : 1;
   d.provenance = generate_command(opt);
   Rng train_rng(opt.seed, kTrainStream);
   Rng val_rng(opt.seed, kValStream);
+  Rng train_redraw(opt.seed, kTrainRedrawStream);
+  Rng val_redraw(opt.seed, kValRedrawStream);
   switch (opt.layout) {
     case Layout::safety:
       d.maps = {safety_map()};
@@ -251,8 +293,8 @@ Dataset generate_dataset(GenerateOptions opt) {
       break;
     case Layout::polamp12:
       d.maps = polamp12_maps(opt.bounds);
-      d.train = polamp12_tasks(d.maps, opt.train, train_rng, "train");
-      d.val = polamp12_tasks(d.maps, opt.val, val_rng, "val");
+      d.train = polamp12_tasks(d.maps, opt.train, train_rng, train_redraw, "train");
+      d.val = polamp12_tasks(d.maps, opt.val, val_rng, val_redraw, "val");
       break;
   }
   return d;

@@ -23,8 +23,8 @@ datasets=$src/datasets
 expected=(
   "ppo-safety safety 100.00 0.00 0.544 31.75"
   "lppo-safety safety 100.00 0.00 0.613 21.90"
-  "ppo-polamp12 polamp12 88.75 7.50 1.448 17.27"
-  "lppo-polamp12 polamp12 88.75 6.67 1.610 5.35"
+  "ppo-polamp12 polamp12 91.25 5.00 1.442 17.97"
+  "lppo-polamp12 polamp12 91.25 4.58 1.603 5.59"
 )
 if [ -n "$shared" ]; then
   datasets=$(mktemp -d)

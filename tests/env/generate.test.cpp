@@ -150,6 +150,20 @@ TEST_CASE("polamp12 layout: the same rectangles as the reference maps/ folder", 
   for (std::size_t m = 0; m < 12; ++m) require_same_obstacles(maps[m], imp.dataset.maps[m]);
 }
 
+TEST_CASE("every reference maps/ start passes the creep check that v3 starts must pass", "[ref]") {
+  if (!navenv::test::have_polamp_ref()) return;
+  const auto imp = import_polamp(navenv::test::kPolampRef + "/maps");
+  const VehicleConfig vc;
+  int tasks = 0;
+  for (const Split split : {Split::train, Split::val})
+    for (const Task& t : imp.dataset.tasks(split)) {
+      INFO(split_name(split) << " task on map " << t.map);
+      CHECK(start_can_creep(vc, imp.dataset.maps[static_cast<std::size_t>(t.map)], t.start));
+      ++tasks;
+    }
+  CHECK(tasks == 1200);  // 100 training tasks per map; the folder has no val files
+}
+
 TEST_CASE("safety tasks: start row, seven goal types grouped in order, all clear") {
   GenerateOptions opt;
   opt.layout = Layout::safety;
@@ -207,7 +221,7 @@ TEST_CASE("polamp12 tasks: front-axle grid, headings off the line, even over map
   GenerateOptions opt{Layout::polamp12, 11, 1200, 240, bounds};
   const Dataset d = generate_dataset(opt);
   CHECK(d.name == "polamp12");
-  CHECK(d.version == 2);  // v1 drew uniform headings at the rear axle
+  CHECK(d.version == 3);  // v1 drew uniform headings at the rear axle; v2 had no creep check
   CHECK(d.provenance == std::string("navenv-dataset generate --layout polamp12 --seed 11 --train "
                                     "1200 --val 240") +
                             (bounds ? " --bounds" : ""));
@@ -281,6 +295,7 @@ TEST_CASE("polamp12 tasks: front-axle grid, headings off the line, even over map
       const Map& map = d.maps[static_cast<std::size_t>(t.map)];
       CHECK_FALSE(car_collides(vc, map, t.start));
       CHECK_FALSE(car_collides(vc, map, t.goal));
+      CHECK(start_can_creep(vc, map, t.start));
     }
     CHECK(per_map == std::vector<int>(12, split == Split::train ? 100 : 20));
   }
@@ -302,6 +317,32 @@ TEST_CASE("polamp12 tasks: front-axle grid, headings off the line, even over map
   const double median = distances[distances.size() / 2];
   CHECK(median > 16);
   CHECK(median < 24);
+}
+
+TEST_CASE("start_can_creep: a car facing a wall a few cm away cannot, one with room can") {
+  const VehicleConfig vc;
+  Map map;
+  map.obstacles.push_back(Rect{20, 20, 0, 5, 5});     // x in [15, 25]
+  const double front = vc.length - vc.rear_overhang;  // rear axle to the front bumper
+  // Facing the wall square on, the front bumper `gap` metres from it.
+  const auto facing = [&](double gap, double theta = 0) {
+    return CarState{15 - gap - front * std::cos(theta), 20 - front * std::sin(theta), theta, 0, 0};
+  };
+  REQUIRE_FALSE(car_collides(vc, map, facing(0.05)));
+  CHECK_FALSE(start_can_creep(vc, map, facing(0.05)));
+  CHECK_FALSE(start_can_creep(vc, map, facing(0.25)));  // the straight creep covers 0.3 m
+  CHECK(start_can_creep(vc, map, facing(0.35)));
+  // The same place turned away from the wall.
+  const CarState away{15 - 0.05 - vc.rear_overhang - 1e-3, 20, kPi, 0, 0};
+  REQUIRE_FALSE(car_collides(vc, map, away));
+  CHECK(start_can_creep(vc, map, away));
+  // Bounds count as a wall: the car's nose 5 cm from xmax.
+  Map open;
+  open.bounds = Bounds{0, 0, 40, 40};
+  const CarState at_edge{40 - 0.05 - front, 20, 0, 0, 0};
+  REQUIRE_FALSE(car_collides(vc, open, at_edge));
+  CHECK_FALSE(start_can_creep(vc, open, at_edge));
+  CHECK(start_can_creep(vc, open, CarState{20, 20, 0, 0, 0}));
 }
 
 TEST_CASE("generation is deterministic: same seed same bytes, other seed other bytes") {

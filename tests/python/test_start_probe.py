@@ -1,5 +1,6 @@
 """Tests of scripts/start_probe.py: a start a centimetre from a wall, facing it, is boxed in; one
-in the open is not; the probe drives the env's own collision test."""
+in the open is not; the probe drives the env's own collision test and agrees with the generator's creep
+check on the shipped polamp12 dataset."""
 import importlib.util
 import json
 import os
@@ -43,3 +44,12 @@ def test_a_start_facing_a_wall_is_boxed_in_and_one_in_the_open_is_not(tmp_path):
     c = rows[2]["collides"]
     assert c["straight"] is not None and c["straight"] > start_probe.CREEP_STEPS
     assert c["left"] is None and c["right"] is None and not rows[2]["boxed_in"]
+
+
+def test_no_shipped_polamp12_start_is_stuck_within_the_creep_that_the_generator_checks():
+    # The generator (version 3) draws again any start whose three manoeuvres all touch a block
+    # within the creep; the probe drives the same manoeuvres through the env, so it must agree.
+    for split in ("train", "val"):
+        rows = start_probe.probe(navenv, os.path.join(SOURCE_DIR, "datasets", "polamp12.json"), split)
+        stuck = [r["task"] for r in rows if r["boxed_in"] and r["escape_steps"] <= start_probe.CREEP_STEPS]
+        assert stuck == [], f"{split} tasks {stuck} cannot creep out of their starts"

@@ -40,11 +40,23 @@ inline constexpr int kSafetyGoalTypes = 7;
 /// remainder: (70, 7) -> 10 each, (9, 7) -> 2,2,1,1,1,1,1.
 std::vector<int> spread_evenly(int n, int groups);
 
+/// Steps and speed of the creep that start_can_creep tries.
+inline constexpr int kCreepSteps = 30;
+inline constexpr double kCreepSpeed = 0.1;  ///< [m/s]
+
+/// Whether the car can creep away from `start` (its speed taken as 0): true when at least one
+/// of three manoeuvres drives kCreepSteps steps at kCreepSpeed (3 s, 30 cm) without touching
+/// an obstacle or the bounds: wheels turning at +omega_max, at -omega_max, or held. The car
+/// has no reverse, so a start where all three touch faces a wall it very likely cannot leave;
+/// polamp12 tasks (version 3) must pass. Pure; the env's integrator and collision test.
+bool start_can_creep(const VehicleConfig& vc, const Map& map, const CarState& start);
+
 /// The command line that generate_dataset records in Dataset::provenance for `opt`.
 std::string generate_command(const GenerateOptions& opt);
 
 /// Generates a dataset: name = layout name, provenance = generate_command(opt). Start and goal
-/// car rectangles (default VehicleConfig) are clear of obstacles by rejection sampling.
+/// car rectangles (default VehicleConfig) are clear of obstacles by rejection sampling, and a
+/// polamp12 start passes start_can_creep (safety's face along a 6 m corridor).
 /// Train and val tasks come from separate RNG streams of `seed`, so changing one count does not
 /// change the other split. Throws std::invalid_argument on train < 1 (a dataset needs training
 /// tasks), val < 0, or bounds with the safety layout.
