@@ -325,9 +325,7 @@ TEST_CASE("start_can_creep: a car facing a wall a few cm away cannot, one with r
   map.obstacles.push_back(Rect{20, 20, 0, 5, 5});     // x in [15, 25]
   const double front = vc.length - vc.rear_overhang;  // rear axle to the front bumper
   // Facing the wall square on, the front bumper `gap` metres from it.
-  const auto facing = [&](double gap, double theta = 0) {
-    return CarState{15 - gap - front * std::cos(theta), 20 - front * std::sin(theta), theta, 0, 0};
-  };
+  const auto facing = [&](double gap) { return CarState{15 - gap - front, 20, 0, 0, 0}; };
   REQUIRE_FALSE(car_collides(vc, map, facing(0.05)));
   CHECK_FALSE(start_can_creep(vc, map, facing(0.05)));
   CHECK_FALSE(start_can_creep(vc, map, facing(0.25)));  // the straight creep covers 0.3 m
