@@ -30,5 +30,14 @@ foreach(src ${NAVENV_PY_SOURCES})
     DEPENDS ${src} VERBATIM)
   list(APPEND NAVENV_PY_COPIES ${NAVENV_PY_DIR}/${fname})
 endforeach()
+# The shipped datasets, as package data (navenv.dataset_path("safety700")).
+file(GLOB NAVENV_DATASETS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/datasets/*.json)
+foreach(src ${NAVENV_DATASETS})
+  get_filename_component(fname ${src} NAME)
+  add_custom_command(OUTPUT ${NAVENV_PY_DIR}/data/${fname}
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different ${src} ${NAVENV_PY_DIR}/data/${fname}
+    DEPENDS ${src} VERBATIM)
+  list(APPEND NAVENV_PY_COPIES ${NAVENV_PY_DIR}/data/${fname})
+endforeach()
 add_custom_target(navenv_py_package ALL DEPENDS ${NAVENV_PY_COPIES})
 add_dependencies(navenv_py_package navenv_py_env navenv_py_agent)

@@ -2,7 +2,9 @@
 """The Python vector env against the C++ figures, alternated in one run, random actions
 (a table drawn before timing, uniform over the action box, cycled, as navenv-bench does):
 
-  in-process: navenv.make_vec(...).step() on --cpu against `navenv-bench env` on the same CPU;
+  in-process: navenv.make_vec(...).step() on --cpu against `navenv-bench env` on the same CPU,
+              in same-step and next-step autoreset, and (with Gymnasium, --gymnasium) next-step
+              under Gymnasium's RecordEpisodeStatistics and ClipAction wrappers;
   server:     navenv.spawn_server(..., cpu=--server-cpu) driven from this process on
               --client-cpu against `navenv-bench shm` with the same CPUs (its served rate):
               one group with step(), and two groups of N/2 with send/recv (double buffering).
@@ -12,6 +14,7 @@ ratio of each repeat's pair, the load average); progress lines go to stderr.
 
 Usage: /usr/bin/python3 scripts/bench_python.py [--build build/release] [--num-envs 64]
        [--seconds 2] [--repeats 5] [--cpu 1] [--server-cpu 0] [--client-cpu 1]
+       [--gymnasium ../shared/thirdparty/gymnasium-1.3.0] [--skip-server]
 """
 import argparse
 import json
@@ -89,8 +92,13 @@ def main():
     ap.add_argument("--server-cpu", type=int, default=0)
     ap.add_argument("--client-cpu", type=int, default=1)
     ap.add_argument("--skip-server", action="store_true", help="in-process only")
+    default_gym = os.path.join(ROOT, os.pardir, "shared", "thirdparty", "gymnasium-1.3.0")
+    ap.add_argument("--gymnasium", default=default_gym if os.path.isdir(default_gym) else "",
+                    help="a Gymnasium source folder for the wrapper phase ('' to skip it; default %(default)s)")
     a = ap.parse_args()
     sys.path.insert(0, os.path.join(a.build, "python"))
+    if a.gymnasium:
+        sys.path.insert(0, a.gymnasium)
     import navenv
 
     bin_dir = os.path.join(a.build, "bin")
@@ -103,22 +111,49 @@ def main():
               "cpu": a.cpu, "server_cpu": a.server_cpu, "client_cpu": a.client_cpu,
               "load_average_start": os.getloadavg()[0]}
 
-    # In-process: Python and navenv-bench env alternate on the same CPU.
+    # In-process: each Python variant alternates with navenv-bench env on the same CPU.
+    # (autoreset mode, copy, wrappers): "" none; "gymnasium" Gymnasium's RecordEpisodeStatistics
+    # and ClipAction; "navenv" the same with navenv.wrappers.ClipAction (the batch in one call).
+    variants = [("same-step", True, ""), ("same-step", False, ""), ("next-step", True, ""),
+                ("next-step", False, "")]
+    if navenv.HAVE_GYMNASIUM:
+        variants += [("next-step", True, "gymnasium"), ("next-step", True, "navenv")]
+        from gymnasium.wrappers import vector as W
+
+        import navenv.wrappers
+        result["gymnasium"] = __import__("gymnasium").__version__
+
+    def make(mode, copy, wrapped):
+        envs = navenv.make_vec(a.dataset, n, copy=copy, autoreset_mode=mode)
+        if not wrapped:
+            return envs
+        clip = W.ClipAction if wrapped == "gymnasium" else navenv.wrappers.ClipAction
+        return clip(W.RecordEpisodeStatistics(envs))
+
+    def wrapper_names(wrapped):
+        return {"": [], "gymnasium": ["RecordEpisodeStatistics", "ClipAction"],
+                "navenv": ["RecordEpisodeStatistics", "navenv.wrappers.ClipAction"]}[wrapped]
+
+    def label(mode, copy, wrapped):
+        return f"{mode}, copy={copy}" + (f", {'+'.join(wrapper_names(wrapped))}" if wrapped else "")
+
     own = os.sched_getaffinity(0)
     os.sched_setaffinity(0, {a.cpu})
-    pairs = {True: [], False: []}
+    pairs = {v: [] for v in variants}
     for rep in range(a.repeats):
-        for copy in (True, False):
+        for v in variants:
             c = cpp(["env", "--dataset", a.dataset, "--num-envs", str(n), "--seconds", str(a.seconds),
                      "--repeats", "1", "--cpu", str(a.cpu)], bin_dir)["steps_per_second"]
-            with navenv.make_vec(a.dataset, n, copy=copy) as envs:
-                p = python_rate(envs, table, a.seconds)
-            pairs[copy].append((p, c))
-            print(f"in-process repeat {rep + 1}/{a.repeats} copy={copy}: Python {p:,.0f} steps/s, "
+            envs = make(*v)
+            p = python_rate(envs, table, a.seconds)
+            envs.close()
+            pairs[v].append((p, c))
+            print(f"in-process repeat {rep + 1}/{a.repeats} {label(*v)}: Python {p:,.0f} steps/s, "
                   f"navenv-bench env {c:,.0f} (ratio {p / c:.3f}); load {os.getloadavg()[0]:.2f}",
                   file=sys.stderr)
-    result["in_process"] = {"copy": summary(pairs[True]), "no_copy": summary(pairs[False]),
-                            "cpp": "navenv-bench env"}
+    result["in_process"] = {"cpp": "navenv-bench env",
+                            "variants": [{"autoreset": m, "copy": cp, "wrappers": wrapper_names(w),
+                                          **summary(pairs[(m, cp, w)])} for m, cp, w in variants]}
 
     # Over a server: Python's client against navenv-bench shm's, same CPUs; one group of n
     # (step()) and two groups of n / 2 (send/recv, double-buffered).
@@ -132,8 +167,8 @@ def main():
                              "--groups", str(groups), "--seconds", str(a.seconds), "--repeats", "1",
                              "--server-cpu", str(a.server_cpu), "--client-cpu", str(a.client_cpu)],
                             bin_dir)["steps_per_second"]
-                    with navenv.spawn_server(a.dataset, n // groups * groups, groups=groups,
-                                             cpu=a.server_cpu) as srv, srv.connect(copy=copy) as envs:
+                    with navenv.spawn_server(a.dataset, n // groups * groups, groups=groups, cpu=a.server_cpu,
+                                             autoreset_mode="same-step") as srv, srv.connect(copy=copy) as envs:
                         p = (python_rate if groups == 1 else python_rate_groups)(envs, table, a.seconds)
                     pairs[copy].append((p, c))
                     print(f"server G={groups} repeat {rep + 1}/{a.repeats} copy={copy}: Python {p:,.0f} "

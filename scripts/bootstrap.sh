@@ -6,6 +6,8 @@ pkgs=(build-essential cmake ninja-build pkg-config
       python3-numpy python3-matplotlib clang-format-14
       clang-14 libclang-rt-14-dev  # the libFuzzer targets (scripts/fuzz.sh)
       pybind11-dev python3-dev python3-pytest  # the Python package (python/) and its tests
+      python3-venv python3-setuptools python3-wheel python3-pip  # pip install . (setup.py) and its test
+      python3-cloudpickle python3-pandas python3-typing-extensions  # Gymnasium and SB3 (../shared/thirdparty) in the tests
       python3-torch libopenblas0-pthread  # the PyTorch learner, on OpenBLAS rather than the reference BLAS
       libopenmpi-dev openmpi-bin  # data-parallel training (mpirun navenv-train)
       chromium)  # only for the test of navenv-render's HTML animation (tests/env/render_html.test.sh)

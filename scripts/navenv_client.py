@@ -18,15 +18,15 @@ import time
 
 import numpy as np
 
-PROTOCOL_VERSION = 2
-LAYOUT_HASH = 0xF746309C6B4C83AA  # layout_hash() of protocol v2 (the spec's "layout_hash")
+PROTOCOL_VERSION = 3
+LAYOUT_HASH = 0xB1E1D450E586F2F3  # layout_hash() of protocol v3 (the spec's "layout_hash")
 MAGIC = 0x4D53564E4556414E
 RELAXED, ACQUIRE, RELEASE, SEQ_CST = 0, 2, 3, 5
 SYS_FUTEX, FUTEX_WAIT, FUTEX_WAKE = 202, 0, 1
 RING_SLOTS, SLICE_S, SPIN_S = 128, 0.05, 0.0001
-STEP, RESET, CLOSE, RESET_SEEDED = 1, 2, 3, 4
+STEP, RESET, CLOSE, RESET_SEEDED, RESET_SOME = 1, 2, 3, 4, 5
 REQUEST_BYTES = 24  # {u32 kind, i32 group, u64 seq, u64 seed}
-TYPES = {"f32": np.float32, "i32": np.int32, "u8": np.uint8}
+TYPES = {"f32": np.float32, "i32": np.int32, "u8": np.uint8, "u64": np.uint64}
 
 _libc = ctypes.CDLL(None, use_errno=True)
 _atomic = ctypes.CDLL("libatomic.so.1")
@@ -195,8 +195,14 @@ class Client:
             self._push(RESET_SEEDED, g, seed)
         self.pending += 1
 
+    def submit_reset_some(self, g):
+        """New episodes in the envs of group g whose reset_op is 1 (2: reseeded from reset_seed
+        first); the others keep running (protocol v3)."""
+        self._push(RESET_SOME, g)
+        self.pending += 1
+
     def collect(self, timeout=30.0):
-        """Next completed group; raises RuntimeError on a refused request, ServerError if the server died."""
+        """Next completed group (its request's kind in self.last_kind); raises RuntimeError on a refused request, ServerError if the server died."""
         ring = self.base + self.completions
         r = _load8(ring + 64, RELAXED)
         ready = lambda: _load8(ring, ACQUIRE) != r
@@ -221,6 +227,7 @@ class Client:
         message = bytes(self.mm[off + 24:off + 256]).split(b"\0", 1)[0].decode()
         _store8(ring + 64, r + 1, RELEASE)
         self.pending -= 1
+        self.last_kind = kind
         if status != 0:
             raise RuntimeError(f"{self.who()} refused request of group {group}: {message}")
         return group
@@ -247,8 +254,12 @@ def main():
         c = Client(a.name, a.connect_timeout)
         low, high = np.array(c.spec["action_low"]), np.array(c.spec["action_high"])
         outcomes = c.spec["outcomes"]
+        # same-step: an ended env's row already holds the next episode; next-step: its next
+        # step starts it; disabled: this client resets it (reset_some).
+        disabled = c.spec["autoreset"] == "disabled"
         rng = np.random.default_rng(a.seed)
-        print(f"connected to {c.who()}: {c.spec['num_envs']} envs in {len(c.groups)} groups, obs_dim {c.spec['obs_dim']}")
+        print(f"connected to {c.who()}: {c.spec['num_envs']} envs in {len(c.groups)} groups, "
+              f"obs_dim {c.spec['obs_dim']}, autoreset {c.spec['autoreset']}")
         for g in range(len(c.groups)):
             c.submit_reset(g, a.reset_seed)
         while c.pending:
@@ -261,15 +272,25 @@ def main():
         while c.pending:
             g = c.collect()
             v = c.groups[g]
-            for i in np.flatnonzero(v["terminated"] | v["truncated"]):
+            if c.last_kind == RESET_SOME:
+                v["actions"][:] = rng.uniform(low, high, v["actions"].shape)
+                c.submit_step(g)
+                continue
+            ended = v["terminated"] | v["truncated"]
+            for i in np.flatnonzero(ended):
                 name = outcomes[v["outcome"][i]]
                 counts[name] += 1
                 print(f"env {v['env_id'][i]} task {v['task_id'][i]}: {name} after {v['episode_length'][i]} steps, "
                       f"return {v['episode_return'][i]:.2f}, cost {v['episode_cost'][i]:.2f}")
             done[g] += 1
-            if done[g] < a.steps:
-                v["actions"][:] = rng.uniform(low, high, v["actions"].shape)
-                c.submit_step(g)
+            if done[g] >= a.steps:
+                continue
+            if disabled and ended.any():  # its next step follows once this reset is back
+                v["reset_op"][:] = ended
+                c.submit_reset_some(g)
+                continue
+            v["actions"][:] = rng.uniform(low, high, v["actions"].shape)
+            c.submit_step(g)
         print(f"{a.steps} steps per env, {c.spec['num_envs']} envs: {sum(counts.values())} episodes "
               + ", ".join(f"{n} {k}" for k, n in counts.items()))
         c.close()

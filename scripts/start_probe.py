@@ -39,7 +39,8 @@ def probe(navenv, dataset, split):
     n = len(tasks)
     hit = {}
     for name, sign in MANOEUVRES:
-        with navenv.make_vec(dataset, n, split=split, order="ordered") as env:
+        # Next-step autoreset: the ending step reports the collision at the top level of info.
+        with navenv.make_vec(dataset, n, split=split, order="ordered", autoreset_mode="next-step") as env:
             env.reset()
             omega = float(env.single_action_space.high[1])
             ended = np.zeros(n, bool)

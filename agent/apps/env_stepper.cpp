@@ -73,6 +73,13 @@ class ServerStepper final : public EnvStepper {
       throw std::runtime_error("navenv server '" + name + "': action_dim " +
                                std::to_string(client_.action_dim()) +
                                ", this learner drives 2 (a, omega)");
+    // The learners read a step's obs as the next episode's first where one ended (same-step);
+    // a next-step server would feed them reset steps as transitions, a disabled one refuse.
+    const std::string autoreset = client_.spec().value("autoreset", std::string("same-step"));
+    if (autoreset != "same-step")
+      throw std::runtime_error("navenv server '" + name + "': autoreset " + autoreset +
+                               "; this learner needs same-step (start the server with "
+                               "--autoreset same-step, the default)");
   }
   int num_envs() const override { return client_.num_envs(); }
   int num_groups() const override { return client_.num_groups(); }

@@ -295,18 +295,21 @@ class EnvSource:
 
     def __init__(self, navenv, a, agent_cfg, env_cfg):
         self.server = self.envs = None
-        kw = dict(split="train", order="random", seed=agent_cfg["seed"], config=env_cfg)
+        # Same-step autoreset, as navenv-train steps: an ended episode's last step is in final_info.
+        kw = dict(split="train", order="random", seed=agent_cfg["seed"], config=env_cfg, autoreset_mode="same-step")
         if a.in_process:
             self.mode = "in-process"
             self.envs = navenv.make_vec(a.dataset, agent_cfg["num_envs"], **kw)
         elif a.server:
             self.mode = "server"
             self.envs = navenv.connect(a.server, timeout=10.0)
-            split = self.envs.spec.get("split", "train")
-            if split != "train":
+            split = self.envs.navenv_spec.get("split", "train")
+            autoreset = self.envs.navenv_spec.get("autoreset")
+            if split != "train" or autoreset != "same-step":
                 self.envs.close()
-                raise ValueError(f"server '{a.server}' serves the {split} split; training draws from train "
-                                 "(start it with --split train)")
+                raise ValueError(f"server '{a.server}' serves the {split} split with autoreset {autoreset}; training "
+                                 "draws from train with same-step autoreset (start it with --split train "
+                                 "--autoreset same-step, its defaults)")
         else:
             self.mode = "spawn-server"
             cpu = None if a.cpu is None else (a.cpu + 1) % os.cpu_count()
@@ -332,7 +335,8 @@ class EnvSource:
 
 
 class EpisodeStats:
-    """The episodes that ended during one iteration (infos["episode"] where infos["_episode"])."""
+    """The episodes that ended during one iteration (same-step infos: the episode_* fields of
+    infos["final_info"] where infos["_final_info"])."""
 
     def __init__(self, outcome_names):
         self.names = list(outcome_names)
@@ -340,10 +344,10 @@ class EpisodeStats:
         self.ret = self.cost = self.length = self.min_clearance = 0.0
 
     def add(self, infos):
-        mask = infos.get("_episode")
+        mask = infos.get("_final_info")
         if mask is None or not np.any(mask):
             return
-        ep = infos["episode"]
+        ep = infos["final_info"]
         mask = np.asarray(mask, dtype=bool)
         outcomes = np.asarray(ep["outcome"])[mask]
         if outcomes.dtype.kind in "iu":
@@ -353,10 +357,10 @@ class EpisodeStats:
             self.success += o == "success"
             self.collision += o == "collision"
             self.timeout += o == "timeout"
-        self.ret += float(np.asarray(ep["r"], dtype=np.float64)[mask].sum())
-        self.cost += float(np.asarray(ep["c"], dtype=np.float64)[mask].sum())
-        self.length += float(np.asarray(ep["l"], dtype=np.float64)[mask].sum())
-        self.min_clearance += float(np.asarray(ep["min_clearance"], dtype=np.float64)[mask].sum())
+        self.ret += float(np.asarray(ep["episode_return"], dtype=np.float64)[mask].sum())
+        self.cost += float(np.asarray(ep["episode_cost"], dtype=np.float64)[mask].sum())
+        self.length += float(np.asarray(ep["episode_length"], dtype=np.float64)[mask].sum())
+        self.min_clearance += float(np.asarray(ep["episode_min_clearance"], dtype=np.float64)[mask].sum())
 
     def mean(self, s):
         return s / self.n if self.n else math.nan
@@ -670,7 +674,7 @@ def main(argv=None):
     envs = src.envs
     space = envs.single_action_space
     learner = Learner(torch, cfg, envs.single_observation_space.shape[0], space.low, space.high)
-    outcome_names = envs.spec.get("outcomes", ["none", "success", "collision", "timeout"])
+    outcome_names = envs.navenv_spec.get("outcomes", ["none", "success", "collision", "timeout"])
     meta = {"env_config": env_cfg, "dataset": a.dataset or "", "backend": src.mode,
             "learner": "agent/python/ppo_torch.py"}
     command = " ".join([sys.executable, sys.argv[0]] + (sys.argv[1:] if argv is None else list(argv)))
@@ -696,7 +700,10 @@ def main(argv=None):
             for _ in range(T):
                 actions = learner.act_step(next_obs)
                 next_obs, reward, term, trunc, infos = envs.step(actions)
-                learner.record(reward, infos["cost"], term, trunc, infos.get("final_obs"))
+                cost = infos["cost"]  # an ended env's last cost is its final_info's (same-step)
+                if "final_info" in infos:
+                    cost = np.where(infos["_final_info"], infos["final_info"]["cost"], cost)
+                learner.record(reward, cost, term, trunc, infos.get("final_obs"))
                 ep.add(infos)
                 if stop:
                     raise Stop()

@@ -10,7 +10,7 @@ namespace navenv {
 StepOutputs StepOutputs::rows_from(std::ptrdiff_t first, int obs_dim) const {
   StepOutputs o;
   auto at = [](auto* p, std::ptrdiff_t n) { return p ? p + n : p; };
-#define NAVENV_X(name, type, width, meaning) \
+#define NAVENV_X(name, type, width, info, meaning) \
   o.name = at(name, StepFieldWidth::width == StepFieldWidth::obs ? first * obs_dim : first);
   NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
@@ -19,7 +19,7 @@ StepOutputs StepOutputs::rows_from(std::ptrdiff_t first, int obs_dim) const {
 
 StepBuffers::StepBuffers(int n, int dim) : count(n), obs_dim(dim) {
   const auto rows = static_cast<std::size_t>(n);
-#define NAVENV_X(name, type, width, meaning)                                                      \
+#define NAVENV_X(name, type, width, info, meaning)                                                \
   name.resize(StepFieldWidth::width == StepFieldWidth::obs ? rows * static_cast<std::size_t>(dim) \
                                                            : rows);
   NAVENV_STEP_FIELDS(NAVENV_X)
@@ -28,7 +28,7 @@ StepBuffers::StepBuffers(int n, int dim) : count(n), obs_dim(dim) {
 
 StepOutputs StepBuffers::view() {
   StepOutputs o;
-#define NAVENV_X(name, type, width, meaning) o.name = name.data();
+#define NAVENV_X(name, type, width, info, meaning) o.name = name.data();
   NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
   return o;
@@ -40,6 +40,22 @@ inline void put(T* p, int i, V v) {
   if (p) p[i] = static_cast<T>(v);
 }
 }  // namespace
+
+const char* autoreset_name(AutoresetMode m) {
+  switch (m) {
+    case AutoresetMode::next_step: return "next-step";
+    case AutoresetMode::disabled: return "disabled";
+    case AutoresetMode::same_step: break;
+  }
+  return "same-step";
+}
+
+AutoresetMode parse_autoreset(std::string_view name) {
+  for (auto m : {AutoresetMode::same_step, AutoresetMode::next_step, AutoresetMode::disabled})
+    if (name == autoreset_name(m)) return m;
+  throw std::invalid_argument("autoreset mode '" + std::string(name) +
+                              "': expected 'next-step', 'same-step' or 'disabled'");
+}
 
 VecEnv::VecEnv(const Scenario& sc, VecEnvConfig cfg) : sc_(sc), cfg_(cfg) {
   if (cfg_.num_envs < 1) throw std::invalid_argument("num_envs must be >= 1");
@@ -54,6 +70,7 @@ VecEnv::VecEnv(const Scenario& sc, VecEnvConfig cfg) : sc_(sc), cfg_(cfg) {
   }
   episodes_.assign(cfg_.num_envs, 0);
   forced_task_.assign(cfg_.num_envs, -1);
+  ended_.assign(cfg_.num_envs, 0);
 }
 
 void VecEnv::check_range(int first, int count, const char* what) const {
@@ -95,29 +112,60 @@ void VecEnv::reseed(int first, int count, std::uint64_t seed) {
   }
 }
 
+void VecEnv::seed_env(int env, std::uint64_t seed) {
+  check_range(env, 1, "seed_env");
+  rngs_[env] = Rng(seed, 0);
+  episodes_[env] = 0;
+  forced_task_[env] = -1;
+}
+
+// A new episode in env e, written to row i of `out`.
+void VecEnv::reset_one(int i, int e, const StepOutputs& out) {
+  EnvState& st = states_[e];
+  const int task = draw_task(e);
+  const double mc =
+      reset_env(sc_, st, cfg_.split, task, out.obs + static_cast<std::ptrdiff_t>(i) * obs_dim());
+  ended_[e] = 0;
+  put(out.reward, i, 0.0f);
+  put(out.cost, i, 0.0f);
+  put(out.terminated, i, 0);
+  put(out.truncated, i, 0);
+  put(out.env_id, i, e);
+  put(out.task_id, i, task);
+  put(out.next_task_id, i, task);
+  put(out.elapsed_step, i, 0);
+  put(out.min_clearance, i, mc);
+  put(out.collision, i, 0);
+  put(out.goal_reached, i, 0);
+  put(out.over_speed, i, 0);
+  put(out.over_steer, i, 0);
+  put(out.outcome, i, 0);
+}
+
 void VecEnv::reset(int first, int count, const StepOutputs& out) {
   check_range(first, count, "reset");
-  const int d = obs_dim();
+  for (int i = 0; i < count; ++i) reset_one(i, first + i, out);
+}
+
+void VecEnv::reset_some(int first, int count, const std::uint8_t* ops, const std::uint64_t* seeds,
+                        const StepOutputs& out) {
+  check_range(first, count, "reset_some");
   for (int i = 0; i < count; ++i) {
-    const int e = first + i;
-    EnvState& st = states_[e];
-    const int task = draw_task(e);
-    const double mc =
-        reset_env(sc_, st, cfg_.split, task, out.obs + static_cast<std::ptrdiff_t>(i) * d);
-    put(out.reward, i, 0.0f);
-    put(out.cost, i, 0.0f);
-    put(out.terminated, i, 0);
-    put(out.truncated, i, 0);
-    put(out.env_id, i, e);
-    put(out.task_id, i, task);
-    put(out.next_task_id, i, task);
-    put(out.elapsed_step, i, 0);
-    put(out.min_clearance, i, mc);
-    put(out.collision, i, 0);
-    put(out.goal_reached, i, 0);
-    put(out.over_speed, i, 0);
-    put(out.over_steer, i, 0);
-    put(out.outcome, i, 0);
+    if (ops[i] > static_cast<std::uint8_t>(ResetOp::reseed))
+      throw std::invalid_argument("env " + std::to_string(first + i) + ": reset op " +
+                                  std::to_string(ops[i]) +
+                                  " is not 0 (keep), 1 (reset) or 2 (reseed); reset refused");
+    if (ops[i] == static_cast<std::uint8_t>(ResetOp::reseed) && !seeds)
+      throw std::invalid_argument("reset_some: env " + std::to_string(first + i) +
+                                  " is to be reseeded but no seeds were given");
+  }
+  for (int i = 0; i < count; ++i) {
+    // One read per op: were `ops` memory someone rewrites meanwhile, a value changed since the
+    // check above would still do one of the three things (the server passes its own copy).
+    const std::uint8_t op = ops[i];
+    if (op == static_cast<std::uint8_t>(ResetOp::keep)) continue;
+    if (op == static_cast<std::uint8_t>(ResetOp::reseed)) seed_env(first + i, seeds[i]);
+    reset_one(i, first + i, out);
   }
 }
 
@@ -133,6 +181,10 @@ void VecEnv::check_actions(int first, int count, const float* actions) const {
     }
     if (states_[first + i].task < 0)
       throw std::invalid_argument("env " + std::to_string(first + i) + ": step before reset");
+    if (ended_[first + i] && cfg_.autoreset == AutoresetMode::disabled)
+      throw std::invalid_argument("env " + std::to_string(first + i) +
+                                  ": its episode has ended and autoreset is disabled; reset it "
+                                  "first (reset_mask); step refused");
   }
 }
 
@@ -141,6 +193,10 @@ void VecEnv::step(int first, int count, const float* actions, const StepOutputs&
   const int d = obs_dim();
   for (int i = 0; i < count; ++i) {
     const int e = first + i;
+    if (ended_[e]) {  // next_step: this step starts the next episode instead
+      reset_one(i, e, out);
+      continue;
+    }
     EnvState& st = states_[e];
     float* obs = out.obs + static_cast<std::ptrdiff_t>(i) * d;
     const StepResult r = step_env(sc_, st, cfg_.split, actions[2 * i], actions[2 * i + 1], obs);
@@ -173,6 +229,11 @@ void VecEnv::step(int first, int count, const float* actions, const StepOutputs&
     put(out.episode_cost, i, st.episode_cost);
     put(out.episode_length, i, st.elapsed);
     put(out.episode_min_clearance, i, st.episode_min_clearance);
+    if (cfg_.autoreset != AutoresetMode::same_step) {
+      ended_[e] = 1;  // obs stays the last observation; the reset comes later
+      put(out.next_task_id, i, st.task);
+      continue;
+    }
     // Same-step autoreset: the slot now holds the first observation of the next episode.
     const int next = draw_task(e);
     reset_env(sc_, st, cfg_.split, next, obs);

@@ -1,6 +1,7 @@
 // navenv-random-agent: the smallest learner. Connects to any running navenv-server through the
 // client library only (no env code), drives every env with uniform random actions within the
 // spec's bounds, double-buffered over the server's groups, and prints each episode's outcome.
+// With a server run with --autoreset disabled it resets the ended envs itself (reset_some).
 #include <CLI/CLI.hpp>
 
 #include <chrono>
@@ -37,6 +38,8 @@ int run(const Options& o) {
       static_cast<int>(high.size()) != client.action_dim())
     throw std::runtime_error("server spec: action_low/action_high do not have action_dim entries");
   const std::vector<std::string> outcomes = spec.value("outcomes", std::vector<std::string>{});
+  // same-step and next-step servers reset ended envs themselves; a disabled one waits for us.
+  const bool disabled = spec.value("autoreset", std::string("same-step")) == "disabled";
   std::printf(
       "connected to navenv server '%s' (pid %d): %d envs in %d groups, obs_dim %d, dataset %s\n",
       o.name.c_str(), client.server_pid(), client.num_envs(), client.num_groups(), client.obs_dim(),
@@ -57,6 +60,7 @@ int run(const Options& o) {
   client.reset();
   long long episodes = 0, successes = 0, collisions = 0, timeouts = 0;
   std::vector<long long> done(static_cast<std::size_t>(client.num_groups()), 0);
+  std::vector<char> resetting(static_cast<std::size_t>(client.num_groups()), 0);
   for (int g = 0; g < client.num_groups(); ++g) {
     fill(g);
     client.submit_step(g);
@@ -71,9 +75,18 @@ int run(const Options& o) {
                    o.steps, episodes);
     }
     const navenv::GroupArrays& v = client.group(g);
+    if (resetting[static_cast<std::size_t>(g)]) {  // its ended envs restarted: step on
+      resetting[static_cast<std::size_t>(g)] = 0;
+      fill(g);
+      client.submit_step(g);
+      continue;
+    }
+    bool any_ended = false;
     for (int i = 0; i < v.count; ++i) {
       const auto u = static_cast<std::size_t>(i);
-      if (!(v.out.terminated[u] || v.out.truncated[u])) continue;
+      v.reset_op[u] = v.out.terminated[u] || v.out.truncated[u];
+      if (!v.reset_op[u]) continue;
+      any_ended = true;
       ++episodes;
       const int oc = v.out.outcome[u];
       successes += oc == 1;
@@ -90,6 +103,11 @@ int run(const Options& o) {
             static_cast<double>(v.out.episode_min_clearance[u]));
     }
     if (++done[static_cast<std::size_t>(g)] < o.steps) {
+      if (disabled && any_ended) {  // reset_op is 1 exactly where an episode ended
+        resetting[static_cast<std::size_t>(g)] = 1;
+        client.submit_reset_some(g);
+        continue;
+      }
       fill(g);
       client.submit_step(g);
     }

@@ -123,6 +123,15 @@ class VecEnvBackend : public proto::Backend {
     env_.reseed(g.first, g.count, seed);
   }
 
+  void reset_some(const navenv::GroupArrays& g, const std::uint8_t* ops,
+                  const std::uint64_t* seeds) override {
+    // The server checked every op, so no slice can refuse after another has reset.
+    pool_.run([&](int part) {
+      const auto [off, n] = slice(g.count, part);
+      if (n > 0) env_.reset_some(g.first + off, n, ops + off, seeds + off, outputs(g, off));
+    });
+  }
+
   void step(const navenv::GroupArrays& g) override {
     // Refuse the whole group before any slice moves.
     if (pool_.size() > 1) env_.check_actions(g.first, g.count, g.actions);
@@ -150,7 +159,7 @@ class VecEnvBackend : public proto::Backend {
 };
 
 struct Options {
-  std::string name, dataset, config, split = "train", order;
+  std::string name, dataset, config, split = "train", order, autoreset = "same-step";
   int num_envs = 16, groups = 1, threads = 1, cpu = -1, spin_us = 100;
   std::uint64_t seed = 0;
 };
@@ -165,7 +174,8 @@ int run(const Options& o) {
   navenv::Scenario sc(navenv::load_dataset(o.dataset, cfg.vehicle), cfg);
   navenv::VecEnv env(
       sc, {o.num_envs, split,
-           order == "random" ? navenv::TaskOrder::random : navenv::TaskOrder::ordered, o.seed});
+           order == "random" ? navenv::TaskOrder::random : navenv::TaskOrder::ordered, o.seed,
+           navenv::parse_autoreset(o.autoreset)});
 
   proto::ServerOptions so;
   so.name = o.name;
@@ -177,15 +187,7 @@ int run(const Options& o) {
   so.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   const navenv::Dataset& ds = sc.dataset();
   // The env describes itself; the server adds what it serves of it.
-  so.env_spec = navenv::env_spec_json(sc);
-  so.env_spec["dataset"] = {{"name", ds.name},
-                            {"version", ds.version},
-                            {"hash", navenv::dataset_hash(ds)},
-                            {"path", o.dataset},
-                            {"num_tasks", ds.tasks(split).size()}};
-  so.env_spec["split"] = navenv::split_name(split);
-  so.env_spec["order"] = order;
-  so.env_spec["seed"] = o.seed;
+  so.env_spec = navenv::vec_env_spec_json(env, o.dataset);
   so.env_spec["threads"] = o.threads;
 
   struct sigaction sa {};
@@ -200,10 +202,11 @@ int run(const Options& o) {
   std::fprintf(
       stderr,
       "navenv server '%s' (pid %d): serving %d envs in %d groups of dataset '%s' (%s, %zu tasks, "
-      "order %s, seed %llu), obs_dim %d; segment %s\n",
+      "order %s, seed %llu, autoreset %s), obs_dim %d; segment %s\n",
       o.name.c_str(), static_cast<int>(::getpid()), o.num_envs, o.groups, ds.name.c_str(),
       navenv::split_name(split), ds.tasks(split).size(), order.c_str(),
-      static_cast<unsigned long long>(o.seed), sc.obs_dim(), proto::shm_path(o.name).c_str());
+      static_cast<unsigned long long>(o.seed), navenv::autoreset_name(env.config().autoreset),
+      sc.obs_dim(), proto::shm_path(o.name).c_str());
   server.serve(backend, g_stop);
   std::fprintf(stderr, "navenv server '%s' (pid %d): stopped after %llu sessions\n", o.name.c_str(),
                static_cast<int>(::getpid()), static_cast<unsigned long long>(server.sessions()));
@@ -242,6 +245,12 @@ int main(int argc, char** argv) {
   app.add_option("--order", o.order,
                  "task order: random (default for train) or ordered (default for val)")
       ->check(CLI::IsMember({"random", "ordered"}));
+  app.add_option("--autoreset", o.autoreset,
+                 "what follows an episode's end: same-step (the ending step starts the next "
+                 "episode; navenv-train's), next-step (the env's next step does; Gymnasium's "
+                 "default) or disabled (the client resets it)")
+      ->check(CLI::IsMember({"same-step", "next-step", "disabled"}))
+      ->capture_default_str();
   app.add_option("--threads", o.threads, "threads that split a group's step (disjoint env ranges)")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();

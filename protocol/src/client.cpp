@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <thread>
@@ -282,6 +283,8 @@ void Client::submit_reset(int g) { submit(g, RequestKind::reset, 0); }
 
 void Client::submit_reset(int g, std::uint64_t seed) { submit(g, RequestKind::reset_seeded, seed); }
 
+void Client::submit_reset_some(int g) { submit(g, RequestKind::reset_some, 0); }
+
 int Client::take(const Completion& c) {
   const int g = c.group;
   if (g >= 0 && g < num_groups() && in_flight_[static_cast<std::size_t>(g)]) {
@@ -289,11 +292,12 @@ int Client::take(const Completion& c) {
     --pending_;
   }
   if (c.status != static_cast<std::uint32_t>(Status::ok)) {
-    const char* kind = c.kind == static_cast<std::uint32_t>(RequestKind::step)    ? "step"
-                       : c.kind == static_cast<std::uint32_t>(RequestKind::reset) ? "reset"
-                       : c.kind == static_cast<std::uint32_t>(RequestKind::reset_seeded)
-                           ? "seeded reset"
-                           : "request";
+    const char* kind =
+        c.kind == static_cast<std::uint32_t>(RequestKind::step)           ? "step"
+        : c.kind == static_cast<std::uint32_t>(RequestKind::reset)        ? "reset"
+        : c.kind == static_cast<std::uint32_t>(RequestKind::reset_seeded) ? "seeded reset"
+        : c.kind == static_cast<std::uint32_t>(RequestKind::reset_some)   ? "partial reset"
+                                                                          : "request";
     throw RequestError(who() + " refused " + kind + " of group " + std::to_string(g) + ": " +
                            std::string(c.message, strnlen(c.message, kMessageBytes)),
                        g);
@@ -356,6 +360,15 @@ void Client::reset() {
 
 void Client::reset(std::uint64_t seed) {
   for (int g = 0; g < num_groups(); ++g) submit_reset(g, seed);
+  collect_all();
+}
+
+void Client::reset_some() {
+  for (int g = 0; g < num_groups(); ++g) {
+    const GroupArrays& v = views_[static_cast<std::size_t>(g)];
+    if (std::any_of(v.reset_op, v.reset_op + v.count, [](std::uint8_t op) { return op != 0; }))
+      submit_reset_some(g);
+  }
   collect_all();
 }
 

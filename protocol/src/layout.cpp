@@ -12,6 +12,7 @@ const char* field_type_name(FieldType t) {
     case FieldType::f32: return "f32";
     case FieldType::i32: return "i32";
     case FieldType::u8: return "u8";
+    case FieldType::u64: return "u64";
   }
   return "?";
 }
@@ -115,7 +116,9 @@ GroupArrays group_arrays(std::byte* base, const GroupDesc& d, int group, int obs
   a.obs_dim = obs_dim;
   a.action_dim = action_dim;
   a.actions = reinterpret_cast<float*>(base + d.offset[f_actions]);
-#define NAVENV_X(name, type, width, meaning) \
+  a.reset_op = reinterpret_cast<std::uint8_t*>(base + d.offset[f_reset_op]);
+  a.reset_seed = reinterpret_cast<std::uint64_t*>(base + d.offset[f_reset_seed]);
+#define NAVENV_X(name, type, width, info, meaning) \
   a.out.name = reinterpret_cast<type*>(base + d.offset[f_##name]);
   NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X

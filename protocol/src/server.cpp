@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <cstring>
@@ -30,6 +31,7 @@ const char* kind_name(std::uint32_t k) {
     case RequestKind::reset: return "reset";
     case RequestKind::close: return "close";
     case RequestKind::reset_seeded: return "seeded reset";
+    case RequestKind::reset_some: return "partial reset";
   }
   return "unknown request";
 }
@@ -141,6 +143,10 @@ void Backend::reseed(const GroupArrays&, std::uint64_t) {
   throw std::invalid_argument("this server's envs cannot be reseeded");
 }
 
+void Backend::reset_some(const GroupArrays&, const std::uint8_t*, const std::uint64_t*) {
+  throw std::invalid_argument("this server's envs cannot be reset one by one");
+}
+
 Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
   if (!opts_.log) opts_.log = [](const std::string& s) { std::fprintf(stderr, "%s\n", s.c_str()); };
   const int pid = static_cast<int>(::getpid());
@@ -217,6 +223,11 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
   new (seg_->at<RequestRing>(layout_.requests_offset)) RequestRing();
   new (seg_->at<CompletionRing>(layout_.completions_offset)) CompletionRing();
   reset_done_.assign(static_cast<std::size_t>(layout_.num_groups), 0);
+  int most = 0;
+  for (int g = 0; g < layout_.num_groups; ++g)
+    most = std::max(most, layout_.groups[static_cast<std::size_t>(g)].count);
+  reset_ops_.assign(static_cast<std::size_t>(most), 0);
+  reset_seeds_.assign(static_cast<std::size_t>(most), 0);
   auto* bus = new BusEntry;
   bus->base = base;
   bus->size = seg_->size();
@@ -492,6 +503,8 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
           backend.reseed(groups_[g], r.seed);
         backend.reset(groups_[g]);
         reset_done_[g] = 1;
+      } else if (r.kind == static_cast<std::uint32_t>(RequestKind::reset_some)) {
+        reset_some(backend, g);
       } else if (r.kind == static_cast<std::uint32_t>(RequestKind::step)) {
         if (!reset_done_[g])
           throw std::invalid_argument("group " + std::to_string(r.group) +
@@ -524,6 +537,29 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
     return;
   }
   end_session(line, why != "closed by client");
+}
+
+void Server::reset_some(Backend& backend, std::size_t g) {
+  // The client may rewrite its arrays while the server works: copy them once, then check.
+  const GroupArrays& a = groups_[g];
+  const auto n = static_cast<std::size_t>(a.count);
+  std::memcpy(reset_ops_.data(), a.reset_op, n);
+  std::memcpy(reset_seeds_.data(), a.reset_seed, n * sizeof(std::uint64_t));
+  bool all = true, any = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (reset_ops_[i] > static_cast<std::uint8_t>(ResetOp::reseed))
+      throw std::invalid_argument("env " + std::to_string(a.first + static_cast<int>(i)) +
+                                  ": reset_op " + std::to_string(reset_ops_[i]) +
+                                  " is not 0 (keep), 1 (reset) or 2 (reseed)");
+    all = all && reset_ops_[i] != 0;
+    any = any || reset_ops_[i] != 0;
+  }
+  if (!any) return;
+  if (!all && !reset_done_[g])
+    throw std::invalid_argument("group " + std::to_string(g) +
+                                " reset in part before its first reset of this session");
+  backend.reset_some(a, reset_ops_.data(), reset_seeds_.data());
+  if (all) reset_done_[g] = 1;
 }
 
 void Server::end_session(const std::string& line, bool client_dead) {

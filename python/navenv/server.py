@@ -7,21 +7,23 @@ import tempfile
 import time
 
 from . import _env
-from .vector import ServerError, _config_args, _seed_arg, connect
+from .datasets import dataset_path
+from .vector import _MODE_NAMES, AutoresetMode, ServerError, _config_args, _seed_arg, connect, parse_autoreset_mode
 
 _names = itertools.count()
 
 
 def server_binary(path=None):
-    """The navenv-server to start: `path`, else $NAVENV_SERVER, else the one of this build
+    """The navenv-server to start: `path`, else $NAVENV_SERVER, else the one installed with the
+    package (<package>/bin/navenv-server, pip install), else the one of this build
     (<build>/python/navenv -> <build>/bin/navenv-server)."""
     here = os.path.dirname(os.path.abspath(__file__))
     candidates = [path] if path else [os.environ["NAVENV_SERVER"]] if os.environ.get("NAVENV_SERVER") else [
-        os.path.join(here, os.pardir, os.pardir, "bin", "navenv-server")]
+        os.path.join(here, "bin", "navenv-server"), os.path.join(here, os.pardir, os.pardir, "bin", "navenv-server")]
     for c in candidates:
         if os.path.isfile(c) and os.access(c, os.X_OK):
             return os.path.normpath(c)
-    raise FileNotFoundError(f"navenv-server not found at {os.path.normpath(candidates[0])} "
+    raise FileNotFoundError(f"navenv-server not found at {' or '.join(os.path.normpath(c) for c in candidates)} "
                             "(build it, or pass server= or set NAVENV_SERVER)")
 
 
@@ -58,12 +60,14 @@ class SpawnedServer:
 
 @contextlib.contextmanager
 def spawn_server(dataset, num_envs, groups=1, seed=0, split="train", order="random", config=None,
-                 threads=None, name=None, server=None, cpu=None, timeout=10.0, log=None):
+                 threads=None, name=None, server=None, cpu=None, timeout=10.0, log=None,
+                 autoreset_mode=AutoresetMode.NEXT_STEP):
     """Starts navenv-server on `dataset` with num_envs envs in `groups` groups, waits until it
     serves, and yields a SpawnedServer; on exit stops it and leaves no segment behind.
 
-    The arguments are navenv-server's flags (config a dict or a JSON file, threads/cpu as
-    --threads/--cpu). name: the server name (default: a fresh one). server: the binary (see
+    The arguments are navenv-server's flags (dataset a file or a shipped dataset's name, config
+    a dict or a JSON file, threads/cpu as --threads/--cpu, autoreset_mode as --autoreset; the
+    default is Gymnasium's NEXT_STEP, navenv-server's own default is same-step). name: the server name (default: a fresh one). server: the binary (see
     server_binary). log: where its stderr goes (default: a temporary file, removed after a clean
     stop). A server that exits or is not serving within `timeout` s raises ServerError with the
     end of its log. Spawn from a thread that outlives the server (the main thread): the server
@@ -71,8 +75,9 @@ def spawn_server(dataset, num_envs, groups=1, seed=0, split="train", order="rand
     binary = server_binary(server)
     name = name or f"py{os.getpid()}-{next(_names)}"
     _env.shm_path(name)  # validates the name (ValueError)
-    args = ["--name", name, "--dataset", os.fspath(dataset), "--num-envs", str(num_envs),
-            "--groups", str(groups), "--seed", str(_seed_arg(seed)), "--split", split, "--order", order]
+    args = ["--name", name, "--dataset", dataset_path(dataset), "--num-envs", str(num_envs),
+            "--groups", str(groups), "--seed", str(_seed_arg(seed)), "--split", split, "--order", order,
+            "--autoreset", _MODE_NAMES[parse_autoreset_mode(autoreset_mode)]]
     config_json, config_path = _config_args(config)
     tmp = []
     if config_json:

@@ -1,13 +1,18 @@
-"""The Box space: gymnasium.spaces.Box when Gymnasium can be imported, otherwise an equivalent
+"""The Box space: gymnasium.spaces.Box when Gymnasium (>= 1.0) can be imported, otherwise an equivalent
 with the same attributes and methods the package and learners use (shape, dtype, low, high,
 sample, contains, seed)."""
 import numpy as np
 
 try:
-    from gymnasium.spaces import Box  # noqa: F401
-    HAVE_GYMNASIUM = True
+    import gymnasium
+    # The 1.x vector API (VectorEnv, infos with _key masks) is what navenv follows.
+    HAVE_GYMNASIUM = int(gymnasium.__version__.split(".")[0]) >= 1
 except ImportError:
     HAVE_GYMNASIUM = False
+
+if HAVE_GYMNASIUM:
+    from gymnasium.spaces import Box  # noqa: F401
+else:
 
     class Box:
         """A box in R^n: values of `dtype` in [low, high] elementwise (bounds may be infinite)."""

@@ -1,99 +1,188 @@
-"""navenv.VectorEnv: N navigation envs behind Gymnasium's VectorEnv contract (1.x, same-step
-autoreset), in this process (make_vec) or in a navenv-server (connect). The arrays come from
-the C++ side (navenv._env) and the names of the step fields from its table
-(NAVENV_STEP_FIELDS); docs/python.md describes the API."""
+"""navenv.VectorEnv: N navigation envs as a Gymnasium vector env (a gymnasium.vector.VectorEnv
+when Gymnasium >= 1.0 can be imported), in this process (make_vec) or in a navenv-server
+(connect). The arrays come from the C++ side (navenv._env); the names of the step fields, and
+where a Gymnasium env reports each, from its table (NAVENV_STEP_FIELDS). docs/python.md
+describes the API."""
+import enum
 import json
 import os
 
 import numpy as np
 
 from . import _env
-from .spaces import Box
+from .datasets import dataset_path
+from .spaces import HAVE_GYMNASIUM, Box
 
 ServerError = _env.ServerError
 
-try:
-    from gymnasium.vector import AutoresetMode
-    SAME_STEP = AutoresetMode.SAME_STEP
-except ImportError:
-    SAME_STEP = "SameStep"  # the value of gymnasium.vector.AutoresetMode.SAME_STEP
+if HAVE_GYMNASIUM:
+    import gymnasium
+    from gymnasium.utils import seeding as _seeding
+    _Base = gymnasium.vector.VectorEnv
+else:
+    _seeding = None
+    _Base = object
 
-# The step fields that the VectorEnv returns under names of its own; every other field of the
-# table goes into infos under its own name (cost, env_id, task_id, min_clearance, ...).
-_OWN = {"obs", "final_obs", "reward", "terminated", "truncated"}
-_EPISODE = {"episode_return": "r", "episode_cost": "c", "episode_length": "l", "outcome": "outcome",
-            "episode_min_clearance": "min_clearance"}
-STEP_FIELDS = tuple(f[0] for f in _env.step_fields())
-INFO_FIELDS = tuple(n for n in STEP_FIELDS if n not in _OWN and n not in _EPISODE)
-_INFO_MASKS = tuple("_" + n for n in INFO_FIELDS)
+try:
+    from gymnasium.vector import AutoresetMode  # Gymnasium 1.1 and later
+except ImportError:
+    class AutoresetMode(enum.Enum):
+        """Gymnasium's gymnasium.vector.AutoresetMode (1.1+), for older or no Gymnasium."""
+        NEXT_STEP = "NextStep"
+        SAME_STEP = "SameStep"
+        DISABLED = "Disabled"
+
+# The C++ names of the modes (VecEnv's AutoresetMode, navenv-server --autoreset).
+_MODE_NAMES = {AutoresetMode.NEXT_STEP: "next-step", AutoresetMode.SAME_STEP: "same-step",
+               AutoresetMode.DISABLED: "disabled"}
+_MODES = {**{m.value: m for m in _MODE_NAMES}, **{n: m for m, n in _MODE_NAMES.items()}}
+
+# The step-field table, with the column that says where a Gymnasium env reports each field.
+_TABLE = tuple(_env.step_fields())  # (name, dtype, width, info, meaning)
+STEP_FIELDS = tuple(f[0] for f in _TABLE)
+_KIND = {f[0]: f[3] for f in _TABLE}
+# The keys of a step's info, in table order (a reset's info has the `reset` ones only), and
+# those added where an episode ended.
+INFO_FIELDS = tuple(n for n in STEP_FIELDS if _KIND[n] in ("reset", "step", "flag"))
+RESET_FIELDS = tuple(n for n in STEP_FIELDS if _KIND[n] == "reset")
+END_FIELDS = tuple(n for n in STEP_FIELDS if _KIND[n] == "end")
+_STEP_ONLY = tuple(n for n in INFO_FIELDS if _KIND[n] != "reset")
+# The value a reset field has in the env now, after any autoreset: the vector's own column.
+# (task_id names the task of the step, which for an episode that ended is the old one.)
+_NOW = {"task_id": "next_task_id"}
+assert set(_NOW) == set(RESET_FIELDS), "a new `reset` step field needs its column here"
 _MAX_SEED = 2**64 - 1
 
 
+def parse_autoreset_mode(mode):
+    """The AutoresetMode of `mode`: an AutoresetMode, its value ("NextStep", ...) or the
+    C++ name ("next-step", "same-step", "disabled")."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    if isinstance(mode, enum.Enum):
+        mode = mode.value
+    if isinstance(mode, str) and mode in _MODES:
+        return _MODES[mode]
+    raise ValueError(f"autoreset_mode {mode!r}: expected one of {sorted(_MODES)} or an AutoresetMode")
+
+
+def _read_only(a):
+    a.flags.writeable = False
+    return a
+
+
 class _Views:
-    """The arrays of one row range (a group, or all envs) as the VectorEnv hands them out."""
+    """The arrays of one row range (a group, or all envs) as the VectorEnv reads them."""
 
     def __init__(self, fields):
-        self.actions = fields["actions"]
-        self.obs = fields["obs"]
-        self.final_obs = fields["final_obs"]
-        self.reward = fields["reward"]
-        self.terminated = fields["terminated"].view(np.bool_)
-        self.truncated = fields["truncated"].view(np.bool_)
-        self.info = tuple((n, fields[n]) for n in INFO_FIELDS)
-        self.episode = tuple((short, fields[n]) for n, short in _EPISODE.items())
+        self.f = {n: (a.view(np.bool_) if _KIND.get(n) in ("flag", "own") and a.dtype == np.uint8 else a)
+                  for n, a in fields.items()}
         self._pack()
 
     def _pack(self):
-        # What copy=True copies, in one call each: every step, and where episodes ended.
-        self.rows = len(self.obs)
-        self.per_step = (self.obs, self.reward, self.terminated, self.truncated, *(a for _, a in self.info))
-        self.ended = (self.final_obs, *(a for _, a in self.episode))
+        f = self.f
+        self.rows = len(f["obs"])
+        # What one step hands out, in one C++ copy: the tuple values, then the step's info.
+        self.per_step = (f["obs"], f["reward"], f["terminated"], f["truncated"],
+                         *(f[_NOW.get(n, n)] for n in INFO_FIELDS))
+        self.final = (f["final_obs"], *(f[n] for n in INFO_FIELDS), *(f[n] for n in END_FIELDS))
+        self.end = tuple(f[n] for n in END_FIELDS)
+        self.now = tuple(f[_NOW[n]] for n in RESET_FIELDS)
+        # What _env.episode_flags reads: did an episode end, did an env restart.
+        self.flag_arrays = (f["terminated"].view(np.uint8), f["truncated"].view(np.uint8), f["elapsed_step"])
 
     @staticmethod
     def concatenate(parts):
         v = _Views.__new__(_Views)
-        for k in ("actions", "obs", "final_obs", "reward", "terminated", "truncated"):
-            setattr(v, k, np.concatenate([getattr(p, k) for p in parts]))
-        v.info = tuple((n, np.concatenate([p.info[i][1] for p in parts]))
-                       for i, n in enumerate(INFO_FIELDS))
-        v.episode = tuple((s, np.concatenate([p.episode[i][1] for p in parts]))
-                          for i, s in enumerate(_EPISODE.values()))
+        v.f = {n: np.concatenate([p.f[n] for p in parts]) for n in parts[0].f}
         v._pack()
         return v
 
 
-class VectorEnv:
+def _seed_list(seed, n):
+    """Gymnasium's per-env seeds: None (none), an int S (env i: S + i) or a list of n entries
+    (each an int or None) -> (uint64 seeds, bool seeded) or None."""
+    if seed is None:
+        return None
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
+        if not 0 <= int(seed) <= _MAX_SEED - (n - 1):
+            raise ValueError(f"reset(): seed {seed} outside [0, 2**64 - {n}] (env i gets seed + i)")
+        return np.arange(n, dtype=np.uint64) + np.uint64(int(seed)), np.ones(n, np.bool_)
+    if isinstance(seed, (list, tuple, np.ndarray)):
+        if len(seed) != n:
+            raise ValueError(f"reset(): {len(seed)} seeds for {n} envs (one per env, or an int)")
+        out, seeded = np.zeros(n, np.uint64), np.zeros(n, np.bool_)
+        for i, s in enumerate(seed):
+            if s is None:
+                continue
+            if isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer)) or not 0 <= int(s) <= _MAX_SEED:
+                raise ValueError(f"reset(): seed of env {i} must be None or an integer in [0, 2**64) (got {s!r})")
+            out[i], seeded[i] = int(s), True
+        return out, seeded
+    raise ValueError(f"reset(): seed must be None, an integer or a list of {n} seeds (got {type(seed).__name__})")
+
+
+def _reset_mask(options, n):
+    """The reset_mask of reset()'s options (a bool array of n entries), or None."""
+    if not options:
+        return None
+    if not isinstance(options, dict):
+        raise ValueError(f"reset(): options must be a dict (got {type(options).__name__})")
+    unknown = sorted(set(options) - {"reset_mask"})
+    if unknown:
+        raise ValueError(f"reset(): options {unknown} are not supported (navenv takes reset_mask only)")
+    mask = options["reset_mask"]
+    if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,):
+        raise ValueError(f"reset(): options['reset_mask'] must be a bool numpy array of shape ({n},)")
+    if not mask.any():
+        raise ValueError("reset(): options['reset_mask'] selects no env")
+    return mask
+
+
+class VectorEnv(_Base):
     """num_envs navigation envs, stepped together (step) or by group (send/recv).
 
-    Made by navenv.make_vec (in this process) or navenv.connect (a navenv-server). With
-    copy=False the arrays returned are views of the env's own buffers (or of the server's shared
-    memory): valid until the next reset/step of the same rows (send of that group), never after
-    close(). With copy=True (the default) they are fresh arrays."""
+    Made by navenv.make_vec (in this process), navenv.connect (a navenv-server) or
+    gymnasium.make_vec("navenv/Safety-v0", num_envs=N). autoreset_mode (metadata
+    ["autoreset_mode"]) is fixed when it is made. With copy=False the arrays returned are views
+    of the env's own buffers (or of the server's shared memory): valid until the next
+    reset/step of the same rows (send of that group), never after close(). With copy=True (the
+    default) they are fresh arrays."""
 
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    spec = None  # an EnvSpec when made by gymnasium.make_vec
     render_mode = None
+    closed = False
+    _np_random = None
+    _np_random_seed = None
 
-    def __init__(self, core, copy=True, where=""):
-        # core: navenv._env.InProcess or Remote; where: how repr() names it.
+    def __init__(self, core, copy=True, where="", remake=None):
+        # core: navenv._env.InProcess or Remote; where: how repr() names it; remake: (function,
+        # kwargs) that make an equal env again (pickling).
         self._core = core
         self._copy = bool(copy)
         self._where = where
+        self._remake = remake
         self.closed = False
         self.num_envs = core.num_envs
-        self.spec = json.loads(core.spec_json)
+        self.navenv_spec = json.loads(core.spec_json)
+        self._mode = parse_autoreset_mode(self.navenv_spec["autoreset"])
+        self.metadata = {"render_modes": [], "autoreset_mode": self._mode}
         self.obs_dim, self.action_dim = core.obs_dim, core.action_dim
-        low = np.asarray(self.spec["action_low"], np.float32)
-        high = np.asarray(self.spec["action_high"], np.float32)
-        self.single_observation_space = Box(-np.inf, np.inf, (self.obs_dim,), np.float32)
-        self.single_action_space = Box(low, high, (self.action_dim,), np.float32)
-        self.observation_space = Box(-np.inf, np.inf, (self.num_envs, self.obs_dim), np.float32)
-        self.action_space = Box(np.tile(low, (self.num_envs, 1)), np.tile(high, (self.num_envs, 1)),
+        self.single_observation_space, self.single_action_space = spaces_of(self.navenv_spec)
+        self.observation_space = Box(np.tile(self.single_observation_space.low, (self.num_envs, 1)),
+                                     np.tile(self.single_observation_space.high, (self.num_envs, 1)),
+                                     (self.num_envs, self.obs_dim), np.float32)
+        self.action_space = Box(np.tile(self.single_action_space.low, (self.num_envs, 1)),
+                                np.tile(self.single_action_space.high, (self.num_envs, 1)),
                                 (self.num_envs, self.action_dim), np.float32)
-        self.metadata = {"autoreset_mode": SAME_STEP}
         self.groups = tuple(tuple(g) for g in core.groups)
         self.num_groups = len(self.groups)
         self._group_views = [_Views(core.fields(g)) for g in range(self.num_groups)]
         # One view of all envs where their rows are contiguous (in this process; one group).
         self._all = _Views(core.fields(-1)) if core.contiguous else None
+        # Masks of info keys present in every env: one read-only array for all of them.
+        self._true = {}
 
     # ---- Gymnasium's VectorEnv ---------------------------------------------------------------
     @property
@@ -105,28 +194,82 @@ class VectorEnv:
         """True if results are fresh arrays, False if they are views (see the class doc)."""
         return self._copy
 
-    def reset(self, seed=None, options=None):
-        """New episodes in every env: (obs, infos). reset(seed=S) first gives env i the task
-        stream that a VectorEnv made with seed=S gives env i (in this process and over a server
-        alike); reset() without a seed goes on with the current streams."""
-        if options:
-            raise ValueError(f"reset(): options {sorted(options)} are not supported (navenv takes none)")
-        self._core.reset(self._seed(seed))
-        obs, _, _, _, infos = self._result(*self._all_views(), stepped=False)
+    @property
+    def autoreset_mode(self):
+        return self._mode
+
+    @property
+    def np_random(self):
+        """A numpy Generator for the caller's own draws (Gymnasium's; the envs' task draws use
+        navenv's streams, not it). Seeded by reset(seed=int)."""
+        if self._np_random is None:
+            self._np_random, self._np_random_seed = _np_random(None)
+        return self._np_random
+
+    @np_random.setter
+    def np_random(self, value):
+        self._np_random, self._np_random_seed = value, -1
+
+    @property
+    def np_random_seed(self):
+        if self._np_random_seed is None:
+            self._np_random, self._np_random_seed = _np_random(None)
+        return self._np_random_seed
+
+    def reset(self, *, seed=None, options=None):
+        """New episodes: (obs, infos). seed: None (each env goes on with its task stream), an
+        int S (env i is seeded with S + i) or a list of num_envs ints or Nones; an env seeded
+        with s runs what navenv.Env reset with seed s runs (Gymnasium's semantics).
+        options={"reset_mask": mask} resets only the envs where the bool array mask is True
+        (the others' obs rows are returned as they are)."""
+        seeds = _seed_list(seed, self.num_envs)
+        mask = _reset_mask(options, self.num_envs)
+        if mask is None and seeds is None:
+            self._core.reset(None)
+        else:
+            ops = np.ones(self.num_envs, np.uint8) if mask is None else mask.astype(np.uint8)
+            vals = np.zeros(self.num_envs, np.uint64)
+            if seeds is not None:
+                vals, seeded = seeds
+                ops[seeded & (ops == 1)] = 2
+            self._core.reset_some(ops, vals)
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
+            self._np_random, self._np_random_seed = _np_random(int(seed))
+        v, copy = self._all_views()
+        obs = _env.copies((v.f["obs"],), v.rows)[0] if copy else v.f["obs"]
+        if mask is None:
+            now = _env.copies(v.now, v.rows) if copy else v.now
+            infos = dict(zip(RESET_FIELDS, now))
+            infos.update(self._all_true(RESET_FIELDS, v.rows))
+        else:
+            now = _env.masked_copies(v.now, mask) if copy else v.now
+            infos = dict(zip(RESET_FIELDS, now))
+            m = _read_only(mask.copy())
+            infos.update(("_" + n, m) for n in RESET_FIELDS)
         return obs, infos
 
     def step(self, actions):
-        """Steps every env with actions (num_envs, action_dim), physical units, clipped to
-        the action bounds: (obs, rewards, terminations, truncations, infos)."""
+        """Steps every env with actions (num_envs, action_dim), physical units, clipped to the
+        action bounds: (obs, rewards, terminations, truncations, infos). Where an episode ended,
+        autoreset_mode says what obs holds and when the next episode starts."""
         self._core.step(self._actions(actions, "step()"))
-        return self._result(*self._all_views(), stepped=True)
+        return self._result(*self._all_views())
 
-    def close(self):
+    def render(self):
+        """navenv renders no frames (render_mode None); navenv-render draws tasks and
+        trajectories as SVG."""
+        return None
+
+    def close(self, **kwargs):
         """Ends the envs (over a server: the session, so the server takes its next client).
-        Idempotent; views handed out before must not be used after it."""
+        Idempotent; views handed out before must not be used after it. kwargs are accepted and
+        ignored, as Gymnasium's close(**kwargs)."""
         if not self.closed:
             self.closed = True
             self._core.close()
+
+    def close_extras(self, **kwargs):
+        self.close()
 
     def __enter__(self):
         return self
@@ -143,8 +286,16 @@ class VectorEnv:
                 pass
 
     def __repr__(self):
-        return (f"navenv.VectorEnv({self.num_envs} envs, {self.num_groups} groups, {self._where}, "
-                f"copy={self._copy}{', closed' if self.closed else ''})")
+        name = f"{self.spec.id}, " if self.spec is not None else ""
+        return (f"navenv.VectorEnv({name}{self.num_envs} envs, {self.num_groups} groups, {self._where}, "
+                f"{_MODE_NAMES[self._mode]}, copy={self._copy}{', closed' if self.closed else ''})")
+
+    def __reduce__(self):
+        # A pickled env is made again from its arguments: the same envs, not the same state.
+        if self._remake is None:
+            raise TypeError("this navenv.VectorEnv cannot be pickled (it was not made by make_vec or connect)")
+        fn, kwargs = self._remake
+        return (_remake, (fn, kwargs))
 
     # ---- the group pair ----------------------------------------------------------------------
     def send(self, group, actions):
@@ -159,7 +310,7 @@ class VectorEnv:
         arrays of that group's rows (envs groups[group][0] ... + count). Groups come back in the
         order they were sent."""
         g = self._core.recv()
-        return (g,) + self._result(self._group_views[g], self._copy, stepped=True)
+        return (g,) + self._result(self._group_views[g], self._copy)
 
     @property
     def in_flight(self):
@@ -173,21 +324,20 @@ class VectorEnv:
         return self.groups[group]
 
     def _all_views(self):
-        """(views of all envs, whether to copy them): a server's groups are concatenated (one
-        copy, so no second one)."""
+        """(views of all envs, whether to copy them): a server's groups are concatenated, and
+        then copied like copy=True's (the concatenation's arrays are shared by the step's tuple
+        and its final_info, whose rows are zeroed apart)."""
         if self._all is not None:
             return self._all, self._copy
-        return _Views.concatenate(self._group_views), False
+        return _Views.concatenate(self._group_views), True
 
-    @staticmethod
-    def _seed(seed):
-        if seed is None:
-            return None
-        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
-            raise ValueError(f"reset(): seed must be an integer in [0, 2**64) (got {seed!r})")
-        if not 0 <= int(seed) <= _MAX_SEED:
-            raise ValueError(f"reset(): seed {seed} outside [0, 2**64)")
-        return int(seed)
+    def _all_true(self, names, rows):
+        """{"_name": an all-True read-only mask} for names (one array shared by all)."""
+        key = (names, rows)
+        if key not in self._true:
+            t = _read_only(np.ones(rows, np.bool_))
+            self._true[key] = {"_" + n: t for n in names}
+        return self._true[key]
 
     @staticmethod
     def _actions(actions, what):
@@ -199,33 +349,70 @@ class VectorEnv:
                 a = a.astype(np.float32)
         return a
 
-    def _result(self, v, copy, stepped):
-        if copy:
-            obs, rew, term, trunc, *info = _env.copies(v.per_step, v.rows)
-            infos = dict(zip(INFO_FIELDS, info))
+    def _result(self, v, copy):
+        """The step's tuple with Gymnasium's infos: every key with its `_key` mask; the rows
+        under a False mask are 0 when copied (stale views otherwise)."""
+        out = _env.copies(v.per_step, v.rows) if copy else v.per_step
+        obs, rew, term, trunc = out[:4]
+        info = out[4:]
+        flags = _env.episode_flags(*v.flag_arrays)
+        any_ended = flags & 1
+        ended = (term | trunc) if any_ended else None
+        gone = None
+        if self._mode is AutoresetMode.NEXT_STEP:
+            # An env that starts its next episode in this step reports only a reset's info.
+            if flags & 2:
+                gone = v.f["elapsed_step"] == 0
+        elif any_ended and self._mode is AutoresetMode.SAME_STEP:
+            gone = ended
+        infos = dict(zip(INFO_FIELDS, info))
+        if gone is None:
+            infos.update(self._all_true(INFO_FIELDS, v.rows))
         else:
-            obs, rew, term, trunc = v.obs, v.reward, v.terminated, v.truncated
-            infos = dict(v.info)
-        if stepped:
-            ended = term | trunc
-            if ended.any():
-                self._add_ended(infos, v, ended)
+            keep = _read_only(~gone)
+            infos.update(("_" + n, keep) for n in _STEP_ONLY)
+            infos.update(self._all_true(RESET_FIELDS, v.rows))
+            if copy:
+                _env.zero_rows(tuple(infos[n] for n in _STEP_ONLY), keep)
+        if not any_ended:
+            return obs, rew, term, trunc, infos
+        mask = _read_only(ended.copy())
+        if self._mode is AutoresetMode.SAME_STEP:
+            # The ended envs' last step goes to final_obs/final_info (their top-level info is
+            # the new episode's reset info), as Gymnasium's SyncVectorEnv puts it.
+            fo, *fin = _env.masked_copies(v.final, ended) if copy else v.final
+            final_info = dict(zip(INFO_FIELDS + END_FIELDS, fin))
+            final_info.update(("_" + n, mask) for n in INFO_FIELDS + END_FIELDS)
+            infos["final_obs"], infos["_final_obs"] = fo, mask
+            infos["final_info"], infos["_final_info"] = final_info, mask
+        else:
+            end = _env.masked_copies(v.end, ended) if copy else v.end
+            infos.update(zip(END_FIELDS, end))
+            infos.update(("_" + n, mask) for n in END_FIELDS)
         return obs, rew, term, trunc, infos
 
-    def _add_ended(self, infos, v, ended):
-        if self._copy:  # rows where no episode ended are zero, not stale (copied or concatenated)
-            fo, *ep = _env.masked_copies(v.ended, ended)
-            infos["final_obs"] = fo
-            episode = dict(zip(_EPISODE.values(), ep))
-        else:
-            infos["final_obs"] = v.final_obs
-            episode = dict(v.episode)
-        infos["_final_obs"] = ended
-        final_info = dict.fromkeys(_INFO_MASKS, ended)
-        final_info.update((n, infos[n]) for n in INFO_FIELDS)
-        final_info["episode"], final_info["_episode"] = episode, ended
-        infos["final_info"], infos["_final_info"] = final_info, ended
-        infos["episode"], infos["_episode"] = episode, ended
+
+def spaces_of(spec):
+    """(observation space, action space) of one env from a navenv spec (its obs_low/obs_high,
+    null for an infinite bound, and action_low/action_high)."""
+    def bound(values, inf):
+        return np.array([inf if x is None else x for x in values], np.float32)
+    d = spec["obs_dim"]
+    obs = Box(bound(spec["obs_low"], -np.inf), bound(spec["obs_high"], np.inf), (d,), np.float32)
+    act = Box(np.float32(spec["action_low"]), np.float32(spec["action_high"]), (spec["action_dim"],), np.float32)
+    return obs, act
+
+
+def _np_random(seed):
+    if _seeding is not None:
+        return _seeding.np_random(seed)
+    if seed is None:
+        seed = int(np.random.SeedSequence().entropy) % 2**63
+    return np.random.default_rng(seed), seed
+
+
+def _remake(fn, kwargs):
+    return fn(**kwargs)
 
 
 def _config_args(config):
@@ -245,26 +432,53 @@ def _seed_arg(seed):
     return int(seed)
 
 
-def make_vec(dataset, num_envs, split="train", order="random", seed=0, config=None, copy=True, groups=1):
-    """num_envs envs of `dataset` (a dataset JSON file) in this process.
+def _int_arg(name, val):
+    if isinstance(val, bool) or not isinstance(val, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer (got {val!r})")
+    return int(val)
 
-    split: "train" or "val"; order: "random" (each env draws tasks from its own stream of
-    `seed`) or "ordered" (env i runs tasks i, i + N, ...); config: the env config as a dict
-    or a JSON file (the "env" key of navenv-train's config, navenv-server's --config); copy:
-    see VectorEnv; groups: how send/recv split the envs (as navenv-server --groups does).
-    Bad arguments and bad files raise ValueError with the loader's message."""
-    for nm, val in (("num_envs", num_envs), ("groups", groups)):
-        if isinstance(val, bool) or not isinstance(val, (int, np.integer)):
-            raise ValueError(f"{nm} must be an integer (got {val!r})")
+
+def in_process_core(dataset, num_envs, split="train", order="random", seed=0, config=None,
+                    autoreset_mode=AutoresetMode.NEXT_STEP, groups=1):
+    """navenv._env.InProcess over the dataset (a path or a shipped dataset's name)."""
     config_json, config_path = _config_args(config)
-    core = _env.InProcess(os.fspath(dataset), int(num_envs), int(groups), str(split), str(order),
-                          _seed_arg(seed), config_json, config_path)
-    return VectorEnv(core, copy, "in-process")
+    return _env.InProcess(dataset_path(dataset), _int_arg("num_envs", num_envs), _int_arg("groups", groups),
+                          str(split), str(order), _seed_arg(seed),
+                          _MODE_NAMES[parse_autoreset_mode(autoreset_mode)], config_json, config_path)
+
+
+def make_vec(dataset, num_envs, split="train", order="random", seed=0, config=None, copy=True, groups=1,
+             autoreset_mode=AutoresetMode.NEXT_STEP):
+    """num_envs envs of `dataset` (a dataset JSON file, or a shipped dataset's name: "safety",
+    "safety700", "polamp12") in this process.
+
+    split: "train" or "val"; order: "random" (env i draws tasks from stream (seed, i), as
+    navenv-train and navenv-server --seed do) or "ordered" (env i runs tasks i, i + N, ...);
+    config: the env config as a dict or a JSON file (the "env" key of navenv-train's config,
+    navenv-server's --config); copy: see VectorEnv; groups: how send/recv split the envs (as
+    navenv-server --groups does); autoreset_mode: NEXT_STEP (Gymnasium's default), SAME_STEP
+    (navenv-train's) or DISABLED. Bad arguments and bad files raise ValueError with the
+    loader's message."""
+    kwargs = dict(dataset=os.fspath(dataset), num_envs=num_envs, split=split, order=order, seed=seed,
+                  config=config, copy=copy, groups=groups, autoreset_mode=parse_autoreset_mode(autoreset_mode))
+    core = in_process_core(dataset, num_envs, split, order, seed, config, autoreset_mode, groups)
+    return VectorEnv(core, copy, "in-process", remake=(make_vec, kwargs))
 
 
 def connect(name, timeout=5.0, copy=True):
     """The envs of the running navenv-server `name` (its segment /dev/shm/navenv-NAME), one
-    client at a time. Waits up to `timeout` seconds for it to appear or be free, and as long for
-    any one answer later: a server that died, shut down or stopped answering raises
-    navenv.ServerError naming it."""
-    return VectorEnv(_env.Remote(str(name), float(timeout)), copy, f"server '{name}'")
+    client at a time, in the server's autoreset mode (navenv-server --autoreset). Waits up to
+    `timeout` seconds for it to appear or be free, and as long for any one answer later: a
+    server that died, shut down or stopped answering raises navenv.ServerError naming it."""
+    kwargs = dict(name=name, timeout=timeout, copy=copy)
+    return VectorEnv(_env.Remote(str(name), float(timeout)), copy, f"server '{name}'", remake=(connect, kwargs))
+
+
+def _make_vec_entry(num_envs, dataset="safety700", split="train", config=None, seed=0, order="random",
+                    autoreset_mode=AutoresetMode.NEXT_STEP, copy=True, groups=1, **unknown):
+    """gymnasium.make_vec's vector_entry_point of the registered ids."""
+    if unknown:
+        raise ValueError(f"navenv: unknown arguments {sorted(unknown)} (dataset, split, config, seed, order, "
+                         "autoreset_mode, copy, groups)")
+    return make_vec(dataset, num_envs, split=split, order=order, seed=seed, config=config, copy=copy,
+                    groups=groups, autoreset_mode=autoreset_mode)

@@ -36,6 +36,8 @@ namespace proto = navenv::protocol;
 namespace {
 
 using Actions = py::array_t<float, py::array::c_style | py::array::forcecast>;
+using ResetOps = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
+using Seeds = py::array_t<std::uint64_t, py::array::c_style | py::array::forcecast>;
 
 py::object g_server_error;  // navenv._env.ServerError (navenv.ServerError)
 
@@ -56,9 +58,9 @@ py::array view(T* p, int rows, int width, py::handle owner) {
 py::dict field_views(const navenv::GroupArrays& g, py::handle owner) {
   py::dict d;
   d["actions"] = view(g.actions, g.count, g.action_dim, owner);
-#define NAVENV_X(name, type, width, meaning) \
-  d[#name] =                                 \
-      view(g.out.name, g.count,              \
+#define NAVENV_X(name, type, width, info, meaning) \
+  d[#name] =                                       \
+      view(g.out.name, g.count,                    \
            navenv::StepFieldWidth::width == navenv::StepFieldWidth::obs ? g.obs_dim : 0, owner);
   NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
@@ -74,25 +76,6 @@ void check_shape(const Actions& a, int rows, int dim, const char* what) {
     msg << (a.ndim() == 1 ? ",)" : ")") << ", expected (" << rows << ", " << dim << ")";
     throw py::value_error(msg.str());
   }
-}
-
-// The envs' description as a VecEnv of this process has it; the server adds the same keys.
-nlohmann::json vec_spec(const navenv::Scenario& sc, const navenv::VecEnvConfig& c,
-                        const std::string& dataset_path) {
-  nlohmann::json j = navenv::env_spec_json(sc);
-  const navenv::Dataset& ds = sc.dataset();
-  j["dataset"] = {{"name", ds.name},
-                  {"version", ds.version},
-                  {"hash", navenv::dataset_hash(ds)},
-                  {"path", dataset_path},
-                  {"num_tasks", ds.tasks(c.split).size()}};
-  j["split"] = navenv::split_name(c.split);
-  j["order"] = c.order == navenv::TaskOrder::random ? "random" : "ordered";
-  j["seed"] = c.seed;
-  j["num_envs"] = c.num_envs;
-  j["obs_dim"] = sc.obs_dim();
-  j["action_dim"] = navenv::VecEnv::action_dim;
-  return j;
 }
 
 /// What navenv.VectorEnv drives: reset and step of all envs, and the group pair send/recv.
@@ -112,6 +95,8 @@ class Core {
   /// Views of group g's arrays, or of all envs for g = -1 (where they are contiguous).
   virtual py::dict fields(int g, py::handle self) = 0;
   virtual void reset(std::optional<std::uint64_t> seed) = 0;
+  /// VecEnv::reset_some over all envs: ops (num_envs,) ResetOp codes, seeds (num_envs,).
+  virtual void reset_some(const ResetOps& ops, const Seeds& seeds) = 0;
   virtual void step(const Actions& a) = 0;
   virtual void send(int g, const Actions& a) = 0;
   virtual int recv() = 0;
@@ -126,6 +111,12 @@ class Core {
       throw std::runtime_error(std::string("navenv: ") + what + " while " +
                                std::to_string(pending_) +
                                " groups are in flight (recv() them first)");
+  }
+  void check_reset_arrays(const ResetOps& ops, const Seeds& seeds) const {
+    if (ops.ndim() != 1 || ops.shape(0) != num_envs_ || seeds.ndim() != 1 ||
+        seeds.shape(0) != num_envs_)
+      throw py::value_error("reset_some: ops and seeds must have shape (" +
+                            std::to_string(num_envs_) + ",)");
   }
   void check_group(int g) const {
     if (g < 0 || g >= static_cast<int>(groups_.size()))
@@ -145,8 +136,8 @@ class Core {
 class InProcess final : public Core {
  public:
   InProcess(const std::string& dataset, int num_envs, int num_groups, const std::string& split,
-            const std::string& order, std::uint64_t seed, const std::string& config_json,
-            const std::string& config_path) {
+            const std::string& order, std::uint64_t seed, const std::string& autoreset,
+            const std::string& config_json, const std::string& config_path) {
     navenv::EnvConfig cfg;
     if (!config_path.empty())
       cfg = navenv::load_env_config(config_path);
@@ -159,6 +150,7 @@ class InProcess final : public Core {
       throw std::invalid_argument("order '" + order + "': expected 'random' or 'ordered'");
     vc.order = order == "random" ? navenv::TaskOrder::random : navenv::TaskOrder::ordered;
     vc.seed = seed;
+    vc.autoreset = navenv::parse_autoreset(autoreset);
     if (num_envs < 1)
       throw std::invalid_argument("num_envs must be >= 1 (got " + std::to_string(num_envs) + ")");
     // The server's split of envs into groups, so that recv() hands out the same rows.
@@ -173,10 +165,18 @@ class InProcess final : public Core {
                            l.groups[static_cast<std::size_t>(g)].count);
     buffers_ = std::make_unique<navenv::StepBuffers>(num_envs, obs_dim_);
     actions_.assign(static_cast<std::size_t>(num_envs) * action_dim_, 0.0f);
-    spec_json_ = vec_spec(*scenario_, vc, dataset).dump();
+    spec_json_ = navenv::vec_env_spec_json(*env_, dataset).dump();
   }
 
   bool contiguous() const override { return true; }
+
+  /// The map of every task of the split, in task order.
+  std::vector<int> task_maps() const {
+    std::vector<int> m;
+    for (const navenv::Task& t : scenario_->dataset().tasks(env_->config().split))
+      m.push_back(t.map);
+    return m;
+  }
 
   py::dict fields(int g, py::handle self) override {
     navenv::GroupArrays a;
@@ -196,6 +196,14 @@ class InProcess final : public Core {
     py::gil_scoped_release nogil;
     if (seed) env_->reseed(0, num_envs_, *seed);
     env_->reset(0, num_envs_, buffers_->view());
+  }
+
+  void reset_some(const ResetOps& ops, const Seeds& seeds) override {
+    check_open("reset()");
+    check_idle("reset()");
+    check_reset_arrays(ops, seeds);
+    py::gil_scoped_release nogil;
+    env_->reset_some(0, num_envs_, ops.data(), seeds.data(), buffers_->view());
   }
 
   void step(const Actions& a) override {
@@ -273,6 +281,7 @@ class Remote final : public Core {
     for (int g = 0; g < client_->num_groups(); ++g)
       groups_.emplace_back(client_->group(g).first, client_->group(g).count);
     spec_json_ = client_->spec().dump();
+    disabled_ = client_->spec().value("autoreset", "") == "disabled";
   }
 
   bool contiguous() const override { return client_->num_groups() == 1; }
@@ -301,11 +310,28 @@ class Remote final : public Core {
     });
   }
 
+  void reset_some(const ResetOps& ops, const Seeds& seeds) override {
+    check_open("reset()");
+    check_idle("reset()");
+    check_reset_arrays(ops, seeds);
+    for (int g = 0; g < client_->num_groups(); ++g) {
+      const navenv::GroupArrays& v = client_->group(g);
+      std::memcpy(v.reset_op, ops.data() + v.first, static_cast<std::size_t>(v.count));
+      std::memcpy(v.reset_seed, seeds.data() + v.first,
+                  sizeof(std::uint64_t) * static_cast<std::size_t>(v.count));
+    }
+    guard([&] {
+      py::gil_scoped_release nogil;
+      client_->reset_some();
+    });
+  }
+
   void step(const Actions& a) override {
     check_open("step()");
     check_idle("step()");
     check_shape(a, num_envs_, action_dim_, "step()");
     check_finite(a.data(), 0, num_envs_);
+    for (int g = 0; g < client_->num_groups(); ++g) check_not_ended(client_->group(g));
     for (int g = 0; g < client_->num_groups(); ++g) {
       const navenv::GroupArrays& v = client_->group(g);
       std::memcpy(v.actions, a.data() + static_cast<std::ptrdiff_t>(v.first) * action_dim_,
@@ -326,6 +352,7 @@ class Remote final : public Core {
                                " is already in flight (recv() it first)");
     check_shape(a, v.count, action_dim_, "send()");
     check_finite(a.data(), v.first, v.count);
+    check_not_ended(v);
     std::memcpy(v.actions, a.data(),
                 sizeof(float) * static_cast<std::size_t>(v.count) * action_dim_);
     guard([&] { client_->submit_step(g); });
@@ -369,6 +396,17 @@ class Remote final : public Core {
         }
   }
 
+  // Autoreset disabled: the server refuses to step an ended env, but only in that env's group,
+  // so a step of several groups is refused here, before any group moves (VecEnv's message).
+  void check_not_ended(const navenv::GroupArrays& v) const {
+    if (!disabled_) return;
+    for (int i = 0; i < v.count; ++i)
+      if (v.out.terminated[i] || v.out.truncated[i])
+        throw py::value_error("env " + std::to_string(v.first + i) +
+                              ": its episode has ended and autoreset is disabled; reset it first "
+                              "(reset_mask); step refused");
+  }
+
   // A refused request is the caller's error (ValueError); a dead or silent server is a
   // ServerError, and the env is unusable after it.
   template <class F>
@@ -393,6 +431,7 @@ class Remote final : public Core {
 
   std::unique_ptr<proto::Client> client_;
   std::string broken_;
+  bool disabled_ = false;  // the server's autoreset mode is disabled
 };
 
 /// util::ChildProcess for navenv.spawn_server: the one child helper (dies with its parent).
@@ -453,6 +492,40 @@ py::tuple copies(const py::tuple& arrays, std::size_t rows, const bool* mask) {
   return out;
 }
 
+// Zeroes, in place, the rows of C-contiguous arrays of mask.size() rows where mask is false
+// (the values under a False `_key` mask of a copied info, as Gymnasium leaves them).
+void zero_rows(const py::tuple& arrays, const py::array_t<bool, py::array::c_style>& mask) {
+  const auto rows = static_cast<std::size_t>(mask.size());
+  const bool* m = mask.data();
+  for (const py::handle h : arrays) {
+    auto a = py::reinterpret_borrow<py::array>(h);
+    if (!(a.flags() & py::array::c_style) || !a.writeable() || a.ndim() < 1 ||
+        static_cast<std::size_t>(a.shape(0)) != rows)
+      throw py::value_error("zero_rows: expected writeable C-contiguous arrays of " +
+                            std::to_string(rows) + " rows");
+    const std::size_t row = rows ? static_cast<std::size_t>(a.nbytes()) / rows : 0;
+    auto* p = static_cast<char*>(a.mutable_data());
+    for (std::size_t i = 0; i < rows; ++i)
+      if (!m[i]) std::memset(p + i * row, 0, row);
+  }
+}
+
+// Bit 0: some row has terminated or truncated set; bit 1: some row has elapsed_step 0 (an env
+// that started its next episode in this step, next-step autoreset). One pass, no temporaries:
+// numpy's `(term | trunc).any()` and `(elapsed == 0).any()` cost more than the check.
+int episode_flags(const py::array_t<std::uint8_t, py::array::c_style>& term,
+                  const py::array_t<std::uint8_t, py::array::c_style>& trunc,
+                  const py::array_t<std::int32_t, py::array::c_style>& elapsed) {
+  const auto n = static_cast<std::size_t>(term.size());
+  if (static_cast<std::size_t>(trunc.size()) != n || static_cast<std::size_t>(elapsed.size()) != n)
+    throw py::value_error("episode_flags: arrays of different lengths");
+  const std::uint8_t *a = term.data(), *b = trunc.data();
+  const std::int32_t* e = elapsed.data();
+  int flags = 0;
+  for (std::size_t i = 0; i < n; ++i) flags |= ((a[i] | b[i]) ? 1 : 0) | (e[i] == 0 ? 2 : 0);
+  return flags;
+}
+
 // True once server `name` of process `pid` has published a ready segment.
 bool server_ready(const std::string& name, int pid) {
   std::optional<proto::Segment> seg = proto::Segment::open(name);
@@ -477,15 +550,16 @@ PYBIND11_MODULE(_env, m) {
       "step_fields",
       [] {
         py::list l;
-#define NAVENV_X(name, type, width, meaning) \
-  l.append(py::make_tuple(                   \
-      #name, py::dtype::of<type>(),          \
-      navenv::StepFieldWidth::width == navenv::StepFieldWidth::obs ? "obs" : "one", meaning));
+#define NAVENV_X(name, type, width, info, meaning)                                                 \
+  l.append(                                                                                        \
+      py::make_tuple(#name, py::dtype::of<type>(),                                                 \
+                     navenv::StepFieldWidth::width == navenv::StepFieldWidth::obs ? "obs" : "one", \
+                     #info, meaning));
         NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
         return l;
       },
-      "(name, dtype, width 'one' or 'obs', meaning) of every step field, in table order");
+      "(name, dtype, width 'one' or 'obs', info, meaning) of every step field, in table order");
   m.def("shm_path", &proto::shm_path, "the segment file of server NAME");
   m.def("server_ready", &server_ready, py::arg("name"), py::arg("pid"));
   m.def(
@@ -501,6 +575,10 @@ PYBIND11_MODULE(_env, m) {
       },
       py::arg("arrays"), py::arg("mask"),
       "fresh copies of the arrays with the rows where mask is false zeroed");
+  m.def("episode_flags", &episode_flags, py::arg("terminated"), py::arg("truncated"),
+        py::arg("elapsed_step"), "bit 0: an episode ended; bit 1: an env restarted (elapsed 0)");
+  m.def("zero_rows", &zero_rows, py::arg("arrays"), py::arg("mask"),
+        "zeroes, in place, the rows of the arrays where mask is false");
   m.def("remove_segment_if_server", &proto::Segment::remove_if_server, py::arg("name"),
         py::arg("pid"), "removes NAME's segment if server pid created it (a killed server's)");
 
@@ -517,6 +595,7 @@ PYBIND11_MODULE(_env, m) {
           "fields", [](py::object self, int g) { return self.cast<Core&>().fields(g, self); },
           py::arg("group"))
       .def("reset", &Core::reset, py::arg("seed") = py::none())
+      .def("reset_some", &Core::reset_some, py::arg("ops"), py::arg("seeds"))
       .def("step", &Core::step, py::arg("actions"))
       .def("send", &Core::send, py::arg("group"), py::arg("actions"))
       .def("recv", &Core::recv)
@@ -524,17 +603,20 @@ PYBIND11_MODULE(_env, m) {
   py::class_<InProcess, Core>(m, "InProcess")
       .def(py::init([](const std::string& dataset, int num_envs, int groups,
                        const std::string& split, const std::string& order, std::uint64_t seed,
-                       const std::string& config_json, const std::string& config_path) {
+                       const std::string& autoreset, const std::string& config_json,
+                       const std::string& config_path) {
              // Bad files and values are the caller's input: ValueError with the C++ message.
              try {
                return std::make_unique<InProcess>(dataset, num_envs, groups, split, order, seed,
-                                                  config_json, config_path);
+                                                  autoreset, config_json, config_path);
              } catch (const std::exception& e) {
                throw py::value_error(e.what());
              }
            }),
            py::arg("dataset"), py::arg("num_envs"), py::arg("groups"), py::arg("split"),
-           py::arg("order"), py::arg("seed"), py::arg("config_json"), py::arg("config_path"));
+           py::arg("order"), py::arg("seed"), py::arg("autoreset"), py::arg("config_json"),
+           py::arg("config_path"))
+      .def_property_readonly("task_maps", &InProcess::task_maps);
   py::class_<Remote, Core>(m, "Remote")
       .def(py::init<const std::string&, double>(), py::arg("name"), py::arg("timeout"));
   py::class_<Child>(m, "Child")

@@ -6,7 +6,10 @@
 // anything else aborts (and AddressSanitizer catches reads and writes outside the mapping).
 //
 // Input: a sequence of 4-byte ops {op, a, b, c}:
-//   op % 4 == 0: request {kind = a % 5, group = (int8_t)b, seed = c} (send_raw)
+//   op % 8 == 0: request {kind = a % 5, group = (int8_t)b, seed = c} (send_raw)
+//   op % 8 == 4: a reset_some request (kind 5) of group (int8_t)b; where that is a group, its
+//                reset_op first gets 2 bits of c per env (0 keep, 1 reset, 2 reseed, 3 refused)
+//                and its reset_seed c + env
 //   op % 4 == 1: write byte c at offset (a | b << 8) % region of the client-writable parts
 //   op % 4 == 2: collect one completion (or give up after a 20 ms request timeout)
 //   op % 4 == 3: write 8 bytes of c at a ring index (op / 4 picks which)
@@ -94,9 +97,22 @@ void misbehave(const std::string& name, const std::uint8_t* data, std::size_t si
     const std::uint8_t op = data[i], a = data[i + 1], b = data[i + 2], c = data[i + 3];
     try {
       switch (op % 4) {
-        case 0:
-          bad.send_raw({static_cast<std::uint32_t>(a % 5), static_cast<std::int8_t>(b), c, c});
+        case 0: {
+          const int group = static_cast<std::int8_t>(b);
+          if ((op & 4) == 0) {
+            bad.send_raw({static_cast<std::uint32_t>(a % 5), group, c, c});
+            break;
+          }
+          if (group >= 0 && group < kGroups) {
+            const navenv::GroupArrays& v = bad.group(group);
+            for (int k = 0; k < v.count; ++k) {
+              v.reset_op[k] = static_cast<std::uint8_t>((c >> (2 * (k % 4))) & 3);
+              v.reset_seed[k] = static_cast<std::uint64_t>(c) + static_cast<std::uint64_t>(k);
+            }
+          }
+          bad.send_raw({static_cast<std::uint32_t>(proto::RequestKind::reset_some), group, a, 0});
           break;
+        }
         case 1: {
           const std::uint64_t off =
               (a | static_cast<std::uint64_t>(b) << 8) % (header_part + table_part);
@@ -150,6 +166,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       for (int k = 0; k < v.count; ++k)
         if (v.out.env_id[k] != v.first + k || v.out.elapsed_step[k] != 1)
           die("group " + std::to_string(g) + " row " + std::to_string(k) + " is wrong");
+    }
+    // A partial reset (whatever the misbehaving client left in reset_op): env 0 of each group
+    // starts over, the others run on.
+    for (int g = 0; g < kGroups; ++g) {
+      const auto& v = good.group(g);
+      for (int k = 0; k < v.count; ++k) v.reset_op[k] = k == 0 ? 1 : 0;
+    }
+    good.reset_some();
+    for (int g = 0; g < kGroups; ++g) {
+      const auto& v = good.group(g);
+      for (int k = 0; k < v.count; ++k)
+        if (v.out.elapsed_step[k] != (k == 0 ? 0 : 1))
+          die("group " + std::to_string(g) + " row " + std::to_string(k) +
+              " is wrong after reset_some");
     }
     good.close();
   } catch (const std::exception& e) {

@@ -71,6 +71,8 @@ class ThreadServer {
     return false;
   }
   navenv::protocol::Server& server() { return *server_; }
+  /// The toy env; set its knobs before the request they affect (the ring orders the accesses).
+  toy::Backend& backend() { return backend_; }
 
  private:
   toy::Backend backend_;

@@ -63,6 +63,6 @@ TEST_CASE("bad shapes are refused", "[layout]") {
 TEST_CASE("the layout hash is pinned: a layout change must be deliberate", "[layout]") {
   // Changing any shared struct, the ring capacity or the field table changes this hash: bump
   // kProtocolVersion, then update this value, docs/protocol.md and scripts/navenv_client.py.
-  CHECK(layout_hash() == 0xF746309C6B4C83AAULL);
-  CHECK(kProtocolVersion == 2);
+  CHECK(layout_hash() == 0xB1E1D450E586F2F3ULL);
+  CHECK(kProtocolVersion == 3);
 }

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -165,7 +166,7 @@ TEST_CASE("a served rollout gives the same bytes as the in-process vector env",
         env.step(v.first, v.count, actions.data(), b.view());
       }
       bool same = true;
-#define NAVENV_X(name, type, width, meaning) same = same && same_bytes(v.out.name, b.name);
+#define NAVENV_X(name, type, width, info, meaning) same = same && same_bytes(v.out.name, b.name);
       NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
       mismatches += !same;
@@ -450,6 +451,217 @@ TEST_CASE("a learner in another language: the Python client of scripts/ drives t
   CHECK(server.wait() == 0);
 }
 
+// ---- protocol v3: autoreset modes and reset_some ----------------------------------------------
+
+namespace {
+
+std::vector<std::string> with_autoreset(std::vector<std::string> args, const std::string& mode) {
+  args.push_back("--autoreset");
+  args.push_back(mode);
+  return args;
+}
+
+/// Every step field of group v in the segment equals the local buffers' (all rows).
+bool same_group(const navenv::GroupArrays& v, const navenv::StepBuffers& b) {
+  bool same = true;
+#define NAVENV_X(name, type, width, info, meaning) same = same && same_bytes(v.out.name, b.name);
+  NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
+  return same;
+}
+
+/// The request count of a session's end line ("... (client pid P, N requests)"), or -1.
+long session_requests(const std::string& log, int session) {
+  const std::string key = "session " + std::to_string(session) + " ended: ";
+  const auto at = log.find(key);
+  if (at == std::string::npos) return -1;
+  const auto comma = log.find(", ", at);
+  const auto end = log.find(" requests)", at);
+  if (comma == std::string::npos || end == std::string::npos || end < comma) return -1;
+  return std::stol(log.substr(comma + 2, end - comma - 2));
+}
+
+}  // namespace
+
+TEST_CASE("next-step and disabled servers give the in-process bytes, with reset_some and reseeds",
+          "[process][determinism][reset_some]") {
+  const std::string mode = GENERATE("next-step", "disabled");
+  const int threads = GENERATE(1, 2);
+  CAPTURE(mode, threads);
+  const bool disabled = mode == "disabled";
+  const std::string name = testing::unique_name("autoreset");
+  SegmentGuard guard{name};
+  constexpr int kEnvs = 7, kGroups = 2, kSteps = 800, kSeed = 5;
+  Proc server(with_autoreset(server_args(name, kEnvs, kGroups, kSeed, threads), mode));
+  Client c(name, opts(10000ms));
+  REQUIRE(c.spec().at("autoreset") == mode);
+  REQUIRE(c.spec().at("obs_low").size() == static_cast<std::size_t>(c.obs_dim()));
+  CHECK(server.wait_output("autoreset " + mode));
+
+  const navenv::Scenario sc(navenv::load_dataset(kDataset), navenv::EnvConfig{});
+  navenv::VecEnv env(sc, {kEnvs, navenv::Split::train, navenv::TaskOrder::random, kSeed,
+                          navenv::parse_autoreset(mode)});
+  std::vector<navenv::StepBuffers> local;
+  for (int g = 0; g < kGroups; ++g) local.emplace_back(c.group(g).count, sc.obs_dim());
+
+  // A partial reset cannot start a session.
+  c.group(0).reset_op[0] = 1;
+  for (int i = 1; i < c.group(0).count; ++i) c.group(0).reset_op[i] = 0;
+  c.submit_reset_some(0);
+  CHECK_THROWS_WITH(c.collect(), Contains("refused partial reset of group 0") &&
+                                     Contains("group 0 reset in part before its first reset"));
+
+  c.reset();
+  for (int g = 0; g < kGroups; ++g)
+    env.reset(c.group(g).first, c.group(g).count, local[static_cast<std::size_t>(g)].view());
+  std::mt19937_64 pick(3);
+  std::uint64_t rng = 41;
+  int mismatches = 0, episodes = 0, resets = 0, reseeds = 0, refused_steps = 0;
+  bool refused_op = false;
+  std::vector<float> actions;
+  std::vector<std::uint8_t> ops;
+  std::vector<std::uint64_t> seeds;
+  for (int t = 0; t < kSteps; ++t) {
+    for (int g = 0; g < kGroups; ++g) {
+      const navenv::GroupArrays& v = c.group(g);
+      auto& b = local[static_cast<std::size_t>(g)];
+      const auto n = static_cast<std::size_t>(v.count);
+      bool any_ended = false;
+      for (int i = 0; i < v.count; ++i) any_ended = any_ended || env.ended(v.first + i);
+      if (disabled && any_ended && refused_steps < 3) {
+        // Stepping an ended env is refused naming it; nothing changes (the bytes stay equal).
+        int e = v.first;
+        while (!env.ended(e)) ++e;
+        c.submit_step(g);
+        CHECK_THROWS_WITH(c.collect(),
+                          Contains("refused step of group " + std::to_string(g)) &&
+                              Contains("env " + std::to_string(e) +
+                                       ": its episode has ended and autoreset is disabled"));
+        CHECK_THROWS_AS(env.check_actions(v.first, v.count, v.actions), std::invalid_argument);
+        mismatches += !same_group(v, b);
+        ++refused_steps;
+      }
+      // Ended envs (disabled: all of them) and now and then a running one are reset or
+      // reseeded; the others are kept.
+      ops.assign(n, 0);
+      seeds.assign(n, 0);
+      for (std::size_t i = 0; i < n; ++i) {
+        const bool ended = env.ended(v.first + static_cast<int>(i));
+        if ((disabled && ended) || pick() % 50 == 0) {
+          ops[i] = static_cast<std::uint8_t>(1 + pick() % 2);
+          seeds[i] = pick() % 1000;
+        }
+      }
+      if (g == 1 && t == 50) {  // one bad op: refused naming the env, nothing changes
+        std::memcpy(v.reset_op, ops.data(), n);
+        v.reset_op[n - 1] = 3;
+        c.submit_reset_some(g);
+        CHECK_THROWS_WITH(
+            c.collect(), Contains("env " + std::to_string(v.first + v.count - 1) + ": reset_op 3"));
+        mismatches += !same_group(v, b);
+        refused_op = true;
+      }
+      if (std::any_of(ops.begin(), ops.end(), [](std::uint8_t op) { return op != 0; })) {
+        std::memcpy(v.reset_op, ops.data(), n);
+        std::memcpy(v.reset_seed, seeds.data(), n * sizeof(std::uint64_t));
+        c.submit_reset_some(g);
+        REQUIRE(c.collect() == g);
+        env.reset_some(v.first, v.count, ops.data(), seeds.data(), b.view());
+        mismatches += !same_group(v, b);
+        for (std::uint8_t op : ops) {
+          resets += op == 1;
+          reseeds += op == 2;
+        }
+      }
+      actions.resize(n * static_cast<std::size_t>(v.action_dim));
+      fill_actions(actions.data(), v.count, rng);
+      std::memcpy(v.actions, actions.data(), sizeof(float) * actions.size());
+      c.submit_step(g);
+      REQUIRE(c.collect() == g);
+      env.step(v.first, v.count, actions.data(), b.view());
+      mismatches += !same_group(v, b);
+      for (std::size_t i = 0; i < n; ++i) episodes += v.out.outcome[i] != 0;
+    }
+  }
+  CHECK(mismatches == 0);
+  CHECK(episodes > 5);
+  CHECK(resets > 5);
+  CHECK(reseeds > 5);
+  CHECK(refused_op);
+  if (disabled) CHECK(refused_steps == 3);
+  c.close();
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
+TEST_CASE("navenv-server --autoreset takes same-step, next-step or disabled", "[process]") {
+  const std::string name = testing::unique_name("autoreset-cli");
+  SegmentGuard guard{name};
+  for (const char* bad : {"next_step", "none", ""}) {
+    CAPTURE(bad);
+    Proc server(with_autoreset(server_args(name, 2, 1), bad));
+    CHECK(server.wait() == 2);  // a usage error, as in every program
+    CHECK_THAT(server.output(), Contains("--autoreset") && Contains("same-step") &&
+                                    Contains("next-step") && Contains("disabled"));
+  }
+  CHECK_FALSE(testing::shm_exists(name));
+  Proc help({NAVENV_SERVER_BIN, "--help"});
+  CHECK(help.wait() == 0);
+  CHECK_THAT(help.output(), Contains("--autoreset"));
+}
+
+TEST_CASE("navenv-random-agent drives next-step and disabled servers", "[process][reset_some]") {
+  const std::string mode = GENERATE("next-step", "disabled");
+  CAPTURE(mode);
+  const std::string name = testing::unique_name("agent-autoreset");
+  SegmentGuard guard{name};
+  Proc server(with_autoreset(server_args(name, 4, 2), mode));
+  { Client probe(name, opts()); }
+  Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "300", "--quiet",
+              "--connect-timeout", "20"});
+  CHECK(agent.wait(60s) == 0);
+  CHECK_THAT(agent.output(), Contains("300 steps per env, 4 envs: ") && !Contains(": 0 episodes"));
+  REQUIRE(server.wait_output("session 2 ended: closed by client (client pid " +
+                             std::to_string(agent.pid())));
+  const long requests = session_requests(server.output(), 2);
+  if (mode == "next-step")
+    CHECK(requests == 602);
+  else
+    CHECK(requests > 602);  // a reset_some after each group step that ended an episode
+  CHECK_THAT(server.output(), !Contains("refused"));
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
+TEST_CASE("the Python client of scripts/ drives next-step and disabled servers",
+          "[process][python][reset_some]") {
+  const std::string mode = GENERATE("next-step", "disabled");
+  CAPTURE(mode);
+  const std::string name = testing::unique_name("python-autoreset");
+  SegmentGuard guard{name};
+  Proc server(with_autoreset(server_args(name, 6, 2), mode));
+  Client probe(name, opts());
+  probe.close();
+  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py",
+           "--name", name, "--steps", "300"});
+  CHECK(py.wait(60s) == 0);
+  const std::string out = py.output();
+  CHECK_THAT(out, Contains("autoreset " + mode) && Contains("300 steps per env, 6 envs"));
+  CHECK_THAT(out, !Contains(" 0 episodes"));  // every env ends at least once (250-step limit)
+  REQUIRE(server.wait_output("session 2 ended: closed by client (client pid " +
+                             std::to_string(py.pid())));
+  const long requests = session_requests(server.output(), 2);
+  // Two resets and 300 steps per group; with autoreset disabled, a reset_some per group step
+  // that ended an episode on top.
+  if (mode == "next-step")
+    CHECK(requests == 602);
+  else
+    CHECK(requests > 602);
+  CHECK_THAT(server.output(), !Contains("refused"));
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
+}
+
 // ---- issue 12: hardening -------------------------------------------------------------------
 
 namespace {
@@ -701,6 +913,25 @@ TEST_CASE("navenv-train's spawned server killed: the trainer fails naming it, no
   CHECK_THAT(run.train->output(), Contains("navenv server '" + run.segment + "' (pid " +
                                            std::to_string(run.server_pid) + ") died"));
   CHECK_FALSE(testing::shm_exists(run.segment));
+}
+
+TEST_CASE("navenv-train refuses a server whose autoreset is not same-step", "[process][train]") {
+  const std::string mode = GENERATE("next-step", "disabled");
+  const std::string name = testing::unique_name("train-autoreset");
+  SegmentGuard guard{name};
+  Proc server(with_autoreset(server_args(name, 4, 2), mode));
+  { Client probe(name, opts()); }
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("navenv-train-autoreset-" + std::to_string(::getpid()) + "-" + mode);
+  Proc train({NAVENV_TRAIN_BIN, "--config",
+              std::string(NAVENV_SOURCE_DIR) + "/agent/configs/ppo.json", "--server", name, "--out",
+              (dir / "run").string(), "--quiet"});
+  CHECK(train.wait(60s) == 1);
+  CHECK_THAT(train.output(), Contains("navenv server '" + name + "': autoreset " + mode +
+                                      "; this learner needs same-step"));
+  std::filesystem::remove_all(dir);
+  server.signal(SIGTERM);
+  CHECK(server.wait() == 0);
 }
 
 TEST_CASE("navenv-train killed: its spawned server ends and its segment goes",

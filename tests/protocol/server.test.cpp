@@ -396,3 +396,177 @@ TEST_CASE("a client whose session the server ended is told so at once", "[server
   ring_bell_always(seg->header().server_bell);
   CHECK_THROWS_WITH(bad.collect(), Contains("ended this client's session"));
 }
+
+// ---- reset_some (protocol v3) ----------------------------------------------------------------
+
+namespace {
+
+void set_ops(const navenv::GroupArrays& v, std::initializer_list<int> ops,
+             std::initializer_list<std::uint64_t> seeds = {}) {
+  int i = 0;
+  for (int op : ops) v.reset_op[i++] = static_cast<std::uint8_t>(op);
+  i = 0;
+  for (std::uint64_t s : seeds) v.reset_seed[i++] = s;
+}
+
+}  // namespace
+
+TEST_CASE("reset_some resets the envs whose op says so; the other rows are not written",
+          "[server][reset_some]") {
+  const std::string name = testing::unique_name("reset-some");
+  testing::ThreadServer srv(name, 5, 2);  // groups [0, 3) and [3, 5)
+  Client c(name, quick());
+  c.reset();
+  for (int t = 0; t < 2; ++t) {
+    fill_actions(c.group(0), 1.0f, 0.0f);
+    fill_actions(c.group(1), 1.0f, 0.0f);
+    c.step();
+  }
+  const navenv::GroupArrays& v = c.group(0);
+  CHECK(v.obs_row(1)[2] == 2.0f);
+  v.out.reward[0] = v.out.reward[1] = v.out.reward[2] = 55.0f;  // sentinels the server keeps
+  set_ops(v, {0, 1, 2}, {0, 0, 123});
+  c.submit_reset_some(0);
+  CHECK(c.collect() == 0);
+  CHECK(v.obs_row(0)[2] == 2.0f);  // kept: its episode runs on, its row untouched
+  CHECK(v.out.reward[0] == 55.0f);
+  CHECK(v.obs_row(1)[2] == 0.0f);  // reset
+  CHECK(v.out.reward[1] == 0.0f);
+  CHECK(v.obs_row(2)[2] == 0.0f);  // reseeded (the toy reports the seed as its task)
+  CHECK(v.out.task_id[2] == 123);
+  CHECK(c.group(1).obs_row(0)[2] == 2.0f);  // the other group: untouched
+  fill_actions(c.group(0), 1.0f, 0.0f);
+  fill_actions(c.group(1), 1.0f, 0.0f);
+  c.step();
+  CHECK(v.out.elapsed_step[0] == 3);
+  CHECK(v.out.elapsed_step[1] == 1);
+
+  SECTION("all keep: accepted, nothing happens") {
+    set_ops(c.group(1), {0, 0});
+    const int served = srv.backend().partial_resets_served;
+    c.submit_reset_some(1);
+    CHECK(c.collect() == 1);
+    CHECK(srv.backend().partial_resets_served == served);
+    CHECK(c.group(1).out.elapsed_step[0] == 3);
+  }
+  SECTION("Client::reset_some submits only the groups with an op") {
+    set_ops(c.group(0), {0, 0, 0});
+    set_ops(c.group(1), {1, 0});
+    const int served = srv.backend().partial_resets_served;
+    c.reset_some();
+    CHECK(srv.backend().partial_resets_served == served + 1);
+    CHECK(c.group(1).out.elapsed_step[0] == 0);
+    CHECK(c.group(1).out.elapsed_step[1] == 3);
+  }
+}
+
+TEST_CASE("reset_some is refused whole: a bad op, a partial reset before the first reset",
+          "[server][reset_some][errors]") {
+  const std::string name = testing::unique_name("reset-some-errors");
+  testing::ThreadServer srv(name, 5, 2);
+  Client c(name, quick());
+
+  SECTION("a partial reset before the group's first reset of the session") {
+    set_ops(c.group(1), {1, 0});
+    c.submit_reset_some(1);
+    try {
+      c.collect();
+      FAIL("expected an error completion");
+    } catch (const RequestError& e) {
+      CHECK(e.group() == 1);
+      CHECK_THAT(e.what(), Contains("refused partial reset of group 1") &&
+                               Contains("group 1 reset in part before its first reset"));
+    }
+    CHECK(srv.backend().partial_resets_served == 0);
+    CHECK(srv.logged("refused partial reset of group 1"));
+    c.submit_step(1);  // still not reset
+    CHECK_THROWS_WITH(c.collect(), Contains("before its first reset"));
+    // Every env reset (with a reseed among them) is a full reset: stepping may follow.
+    set_ops(c.group(1), {2, 1}, {9, 0});
+    c.submit_reset_some(1);
+    CHECK(c.collect() == 1);
+    c.submit_step(1);
+    CHECK(c.collect() == 1);
+    CHECK(c.group(1).out.elapsed_step[0] == 1);
+    c.submit_step(0);  // group 0 was never reset
+    CHECK_THROWS_WITH(c.collect(), Contains("group 0 stepped before its first reset"));
+  }
+
+  SECTION("an op above 2 refuses the request, naming the env; nothing changes") {
+    c.reset();
+    fill_actions(c.group(1), 1.0f, 0.0f);
+    c.submit_step(1);
+    c.collect();
+    const navenv::GroupArrays& v = c.group(1);
+    const std::vector<float> before(v.out.obs, v.out.obs + v.count * v.obs_dim);
+    set_ops(v, {1, 3});
+    c.submit_reset_some(1);
+    try {
+      c.collect();
+      FAIL("expected an error completion");
+    } catch (const RequestError& e) {
+      CHECK(e.group() == 1);
+      CHECK_THAT(e.what(), Contains("refused partial reset of group 1") &&
+                               Contains("env 4: reset_op 3 is not 0 (keep), 1 (reset) or 2"));
+    }
+    CHECK(srv.backend().partial_resets_served == 0);  // the backend never saw it
+    CHECK(std::equal(before.begin(), before.end(), v.out.obs));
+    set_ops(v, {200, 0});
+    c.submit_reset_some(1);
+    CHECK_THROWS_WITH(c.collect(), Contains("env 3: reset_op 200"));
+    c.submit_step(1);  // the session goes on, the envs where they were
+    CHECK(c.collect() == 1);
+    CHECK(v.out.elapsed_step[0] == 2);
+  }
+
+  SECTION("a backend without partial resets refuses them") {
+    c.reset();
+    srv.backend().partial_resets = false;
+    set_ops(c.group(0), {1, 1, 1});
+    c.submit_reset_some(0);
+    CHECK_THROWS_WITH(c.collect(), Contains("refused partial reset of group 0") &&
+                                       Contains("cannot be reset one by one"));
+  }
+}
+
+TEST_CASE("reset_some reads the client's arrays once: rewriting them meanwhile changes nothing",
+          "[server][reset_some]") {
+  // The backend runs while the request is in flight; here it rewrites the segment's reset_op
+  // and reset_seed itself (as a racing client would) before it acts. It must be handed the
+  // server's copies, taken and checked before, so op 3 never reaches it.
+  const std::string name = testing::unique_name("reset-some-copy");
+  testing::ThreadServer srv(name, 4, 1);
+  Client c(name, quick());
+  c.reset();
+  const navenv::GroupArrays& v = c.group(0);
+  bool copies = false;
+  std::vector<int> ops_seen;
+  std::vector<std::uint64_t> seeds_seen;
+  srv.backend().on_reset_some = [&](const navenv::GroupArrays& g, const std::uint8_t* ops,
+                                    const std::uint64_t* seeds) {
+    copies = ops != g.reset_op && seeds != g.reset_seed;
+    for (int i = 0; i < g.count; ++i) {
+      g.reset_op[i] = 3;
+      g.reset_seed[i] = 1000 + static_cast<std::uint64_t>(i);
+    }
+    ops_seen.assign(ops, ops + g.count);
+    seeds_seen.assign(seeds, seeds + g.count);
+  };
+  fill_actions(v, 1.0f, 0.0f);
+  c.step();
+  set_ops(v, {2, 0, 1, 2}, {7, 0, 0, 8});
+  c.submit_reset_some(0);
+  CHECK(c.collect() == 0);
+  CHECK(copies);
+  CHECK(ops_seen == std::vector<int>{2, 0, 1, 2});
+  CHECK(seeds_seen[0] == 7);
+  CHECK(seeds_seen[3] == 8);
+  CHECK(v.out.task_id[0] == 7);  // the toy: a reseeded env reports its seed
+  CHECK(v.out.task_id[3] == 8);
+  CHECK(v.out.elapsed_step[1] == 1);  // kept
+  CHECK(v.obs_row(2)[2] == 0.0f);
+  CHECK(v.reset_op[0] == 3);  // what the "racing client" left behind
+  srv.backend().on_reset_some = nullptr;
+  c.submit_reset_some(0);  // now read: refused
+  CHECK_THROWS_WITH(c.collect(), Contains("env 0: reset_op 3"));
+}

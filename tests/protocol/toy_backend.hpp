@@ -23,18 +23,21 @@ class Backend : public navenv::protocol::Backend {
         episode_len_(episode_len) {}
 
   void reset(const navenv::GroupArrays& g) override {
+    for (int i = 0; i < g.count; ++i) reset_row(g, i, g.first + i);
+  }
+
+  void reset_some(const navenv::GroupArrays& g, const std::uint8_t* ops,
+                  const std::uint64_t* seeds) override {
+    if (!partial_resets) {
+      navenv::protocol::Backend::reset_some(g, ops, seeds);  // the default: refused
+      return;
+    }
+    ++partial_resets_served;
+    if (on_reset_some) on_reset_some(g, ops, seeds);
     for (int i = 0; i < g.count; ++i) {
-      const int e = g.first + i;
-      start(e);
-      write_obs(g.out.obs + i * kObsDim, e);
-      g.out.env_id[i] = e;
-      g.out.task_id[i] = e;
-      g.out.next_task_id[i] = e;
-      g.out.elapsed_step[i] = 0;
-      g.out.reward[i] = 0;
-      g.out.cost[i] = 0;
-      g.out.terminated[i] = g.out.truncated[i] = 0;
-      g.out.outcome[i] = 0;
+      if (ops[i] == 0) continue;
+      reset_row(g, i, g.first + i);
+      if (ops[i] == 2) g.out.task_id[i] = g.out.next_task_id[i] = static_cast<int>(seeds[i]);
     }
   }
 
@@ -73,8 +76,27 @@ class Backend : public navenv::protocol::Backend {
   }
 
   int steps_served = 0;
+  int partial_resets_served = 0;
+  /// false: reset_some is the base class's (refused).
+  bool partial_resets = true;
+  /// Called at the start of each reset_some with the server's copies of the inputs (tests:
+  /// a client rewriting the segment's arrays meanwhile).
+  std::function<void(const navenv::GroupArrays&, const std::uint8_t*, const std::uint64_t*)>
+      on_reset_some;
 
  private:
+  void reset_row(const navenv::GroupArrays& g, int i, int e) {
+    start(e);
+    write_obs(g.out.obs + i * kObsDim, e);
+    g.out.env_id[i] = e;
+    g.out.task_id[i] = e;
+    g.out.next_task_id[i] = e;
+    g.out.elapsed_step[i] = 0;
+    g.out.reward[i] = 0;
+    g.out.cost[i] = 0;
+    g.out.terminated[i] = g.out.truncated[i] = 0;
+    g.out.outcome[i] = 0;
+  }
   void start(int e) {
     pos_[static_cast<std::size_t>(e)] = 0;
     steps_[static_cast<std::size_t>(e)] = 0;

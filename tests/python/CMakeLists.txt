@@ -7,12 +7,35 @@ if(navenv_no_pytest)
                   "(bash scripts/bootstrap.sh installs python3-pytest)")
   return()
 endif()
+# The files that test against the real Gymnasium and Stable-Baselines3 run once per Gymnasium
+# version of ../shared/thirdparty (on NAVENV_PYTHONPATH, read by conftest.py); without that folder
+# they run once and skip with a message.
+set(NAVENV_THIRDPARTY ${NAVENV_SHARED_DIR}/thirdparty)
+set(NAVENV_THIRDPARTY_TESTS test_gymnasium test_sb3 test_examples test_docs)
 file(GLOB NAVENV_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
 foreach(file ${NAVENV_PY_TESTS})
   get_filename_component(stem ${file} NAME_WE)
-  add_test(NAME python.${stem}
-           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${file}
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(python.${stem} PROPERTIES LABELS python TIMEOUT 300
-    ENVIRONMENT "NAVENV_BUILD_DIR=${PROJECT_BINARY_DIR};NAVENV_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
+  set(variants "plain")
+  if(stem IN_LIST NAVENV_THIRDPARTY_TESTS AND EXISTS ${NAVENV_THIRDPARTY}/gymnasium-1.3.0)
+    set(variants gymnasium-1.0.0 gymnasium-1.3.0)
+  endif()
+  foreach(variant ${variants})
+    set(name python.${stem})
+    set(pypath "")
+    if(NOT variant STREQUAL "plain")
+      set(name python.${stem}.${variant})
+      set(pypath "${NAVENV_THIRDPARTY}/${variant}:${NAVENV_THIRDPARTY}/stable-baselines3-2.4.1")
+    endif()
+    add_test(NAME ${name}
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${file}
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(${name} PROPERTIES LABELS python TIMEOUT 300
+      ENVIRONMENT "NAVENV_BUILD_DIR=${PROJECT_BINARY_DIR};NAVENV_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1;NAVENV_PYTHONPATH=${pypath}")
+  endforeach()
 endforeach()
+# pip install . into a fresh venv compiles the package from scratch (2-4 minutes on 2 cores):
+# a longer timeout, its own label, and run serially, as its -j(nproc) build would starve the
+# tests beside it.
+if(TEST python.test_pip_install)
+  set_tests_properties(python.test_pip_install PROPERTIES LABELS "python;pip" TIMEOUT 1200 RUN_SERIAL ON)
+endif()

@@ -1,6 +1,6 @@
 """navenv.connect and navenv.spawn_server: the same bytes as in this process, every failure of
 the server reported (ServerError, never a hang), the server freed and no segment left behind;
-and scripts/navenv_client.py (protocol v2) against a real server."""
+and scripts/navenv_client.py (protocol v3) against a real server."""
 import gc
 import os
 import signal
@@ -13,71 +13,93 @@ import time
 import numpy as np
 import pytest
 
-from conftest import PACKAGE_DIR, SAFETY, SKIP_REASON, SOURCE_DIR, action_table, no_segment
+from conftest import PACKAGE_DIR, SAFETY, SKIP_REASON, SOURCE_DIR, action_table, as_bytes, no_segment, rollout
 
 if SKIP_REASON:
     pytest.skip(SKIP_REASON, allow_module_level=True)
 import navenv  # noqa: E402
 
 
-def ended_parts(infos):
-    """final_obs and the episode arrays, rows where nothing ended zeroed (views keep stale rows)."""
-    if "final_obs" not in infos:
-        return []
-    m = infos["_final_obs"]
-    return [np.where(m[:, None], infos["final_obs"], 0).tobytes(),
-            *(np.where(m, v, 0).tobytes() for _, v in sorted(infos["episode"].items()))]
+def merge(infos, counts):
+    """One infos dict from the infos of consecutive row groups: a key absent in a group (an
+    episode ended elsewhere) is zeros there, masks False, as one whole step would have it."""
+    out = {}
+    for k in sorted(set().union(*infos)):
+        proto = next(i[k] for i in infos if k in i)
+        if isinstance(proto, dict):
+            out[k] = merge([i.get(k, {}) for i in infos], counts)
+            continue
+        out[k] = np.concatenate([i[k] if k in i else np.zeros((c,) + proto.shape[1:], proto.dtype)
+                                 for i, c in zip(infos, counts)])
+    return out
 
 
-def rollout(envs, table, seed=None, groups=False):
-    """Every returned byte of a rollout (step(), or send/recv of each group if groups)."""
-    obs, infos = envs.reset(seed=seed)
-    out = [obs.tobytes(), *(v.tobytes() for _, v in sorted(infos.items()))]
+def group_rollout(envs, table):
+    """as_bytes of a rollout driven by send/recv of each group, reassembled into whole steps."""
+    out = [as_bytes(envs.reset(seed=5))]
+    counts = [c for _, c in envs.groups]
     for a in table:
-        if groups:
-            for g, (first, count) in enumerate(envs.groups):
-                envs.send(g, a[first:first + count])
-            parts = sorted((envs.recv() for _ in envs.groups), key=lambda r: r[0])
-            res = [np.concatenate([p[i] for p in parts]) for i in range(1, 5)]
-            infos = {k: np.concatenate([p[5][k] for p in parts]) for k in navenv.INFO_FIELDS}
-            if any("final_obs" in p[5] for p in parts):  # reassemble the whole step's
-                fin = [p[5] if "final_obs" in p[5] else None for p in parts]
-                infos["_final_obs"] = np.concatenate([p[3] | p[4] for p in parts])
-                infos["final_obs"] = np.concatenate(
-                    [f["final_obs"] if f else np.zeros((len(p[1]), envs.obs_dim), np.float32)
-                     for f, p in zip(fin, parts)])
-                infos["episode"] = {k: np.concatenate(
-                    [f["episode"][k] if f else np.zeros(len(p[1]), v.dtype) for f, p in zip(fin, parts)])
-                    for k, v in next(f for f in fin if f)["episode"].items()}
-        else:
-            *res, infos = envs.step(a)
-        out += [r.tobytes() for r in res]
-        out += [infos[k].tobytes() for k in navenv.INFO_FIELDS]
-        out += ended_parts(infos)
+        for g, (first, count) in enumerate(envs.groups):
+            envs.send(g, a[first:first + count])
+        parts = sorted((envs.recv() for _ in envs.groups), key=lambda r: r[0])
+        res = tuple(np.concatenate([p[i] for p in parts]) for i in range(1, 5))
+        out.append(as_bytes(res + (merge([p[5] for p in parts], counts),)))
     return out
 
 
 @pytest.mark.parametrize("groups, threads", [(1, 1), (3, 2)])
-def test_server_gives_the_bytes_of_the_process(groups, threads):
+@pytest.mark.parametrize("mode", ["next-step", "same-step", "disabled"])
+def test_server_gives_the_bytes_of_the_process(groups, threads, mode):
     table = action_table(200, 6, seed=9)
-    local = rollout(navenv.make_vec(SAFETY, 6, seed=2), table)
-    local_seeded = rollout(navenv.make_vec(SAFETY, 6, seed=11), table)
-    with navenv.spawn_server(SAFETY, 6, groups=groups, seed=2, threads=threads) as srv:
+    disabled = mode == "disabled"
+    local = rollout(navenv.make_vec(SAFETY, 6, seed=2, autoreset_mode=mode), table, reset_disabled=disabled)
+    local_seeded = rollout(navenv.make_vec(SAFETY, 6, seed=2, autoreset_mode=mode), table, seed=11,
+                           reset_disabled=disabled)
+    listed = [4, None, 2**64 - 1, 0, None, 9]
+    twin = navenv.make_vec(SAFETY, 6, seed=2, autoreset_mode=mode)
+    twin.reset(seed=3)
+    local_listed = rollout(twin, table, seed=listed, reset_disabled=disabled)
+    with navenv.spawn_server(SAFETY, 6, groups=groups, seed=2, threads=threads, autoreset_mode=mode) as srv:
         with srv.connect() as envs:
-            assert envs.num_groups == groups and envs.spec["seed"] == 2
-            assert envs.spec["protocol_version"] == navenv.protocol_version == 2
-            assert rollout(envs, table) == local
-            assert rollout(envs, table, seed=11) == local_seeded  # reset(seed) over the server
-            if groups > 1:
-                assert rollout(envs, table, seed=2, groups=True) == local
+            assert envs.num_groups == groups and envs.navenv_spec["seed"] == 2
+            assert envs.navenv_spec["protocol_version"] == navenv.protocol_version == 3
+            assert envs.metadata["autoreset_mode"] is navenv.parse_autoreset_mode(mode)
+            assert rollout(envs, table, reset_disabled=disabled) == local
+            assert rollout(envs, table, seed=11, reset_disabled=disabled) == local_seeded  # per-env seeds
         with srv.connect(copy=False) as envs:
-            assert rollout(envs, table, seed=2) == local
+            # Views of the segment: compare only what a mask says is there.
+            r = envs.reset(seed=11)
+            assert as_bytes(r[0]) == as_bytes(navenv.make_vec(SAFETY, 6, autoreset_mode=mode).reset(seed=11)[0])
+        with srv.connect() as envs:  # seeds for some envs; the others go on with their streams
+            envs.reset(seed=3)
+            assert rollout(envs, table, seed=listed, reset_disabled=disabled) == local_listed
+    if groups > 1 and not disabled:
+        local_groups = group_rollout(navenv.make_vec(SAFETY, 6, seed=2, groups=groups, autoreset_mode=mode), table)
+        with navenv.spawn_server(SAFETY, 6, groups=groups, seed=2, autoreset_mode=mode) as srv, srv.connect() as envs:
+            assert group_rollout(envs, table) == local_groups
+
+
+def test_reset_mask_over_the_server():
+    table = action_table(150, 5, seed=2)
+    local = navenv.make_vec(SAFETY, 5, seed=1, autoreset_mode="disabled")
+    with navenv.spawn_server(SAFETY, 5, groups=2, seed=1, autoreset_mode="disabled") as srv, srv.connect() as envs:
+        assert as_bytes(envs.reset(seed=[1, 2, 3, 4, 5])) == as_bytes(local.reset(seed=[1, 2, 3, 4, 5]))
+        for t, a in enumerate(table):
+            r1, r2 = envs.step(a), local.step(a)
+            assert as_bytes(r1) == as_bytes(r2)
+            ended = r1[2] | r1[3]
+            if ended.any():
+                with pytest.raises(ValueError, match="its episode has ended and autoreset is disabled"):
+                    envs.step(a)
+                seeds = [t if e else None for e in ended]
+                opts = {"reset_mask": ended.copy()}
+                assert as_bytes(envs.reset(seed=seeds, options=opts)) == as_bytes(local.reset(seed=seeds, options=opts))
 
 
 def test_spec_matches_in_process():
-    local = navenv.make_vec(SAFETY, 3, split="val", order="ordered", seed=4).spec
+    local = navenv.make_vec(SAFETY, 3, split="val", order="ordered", seed=4).navenv_spec
     with navenv.spawn_server(SAFETY, 3, split="val", order="ordered", seed=4) as srv, srv.connect() as envs:
-        remote = envs.spec
+        remote = envs.navenv_spec
     for k, v in local.items():
         assert remote[k] == v, k
 
@@ -226,14 +248,14 @@ def test_server_dies_with_the_python_process():
     assert no_segment(name)  # it got SIGTERM and removed its segment
 
 
-def test_navenv_client_script_speaks_protocol_v2():
-    with navenv.spawn_server(SAFETY, 4, groups=2, seed=1) as srv:
+def test_navenv_client_script_speaks_protocol_v3():
+    with navenv.spawn_server(SAFETY, 4, groups=2, seed=1, autoreset_mode="same-step") as srv:
         r = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "scripts", "navenv_client.py"),
                             "--name", srv.name, "--steps", "300", "--reset-seed", "7"],
                            capture_output=True, text=True, timeout=60)
         assert r.returncode == 0, r.stderr
         assert "300 steps per env, 4 envs:" in r.stdout
-    # Its seeded reset is the package's: each env's first episode runs seed 7's first task.
+    # Its seeded reset (protocol v2's, navenv-server --seed's streams) is that of a VecEnv of seed 7.
     _, local = navenv.make_vec(SAFETY, 4, seed=7).reset()
     first = {}
     for line in r.stdout.splitlines():

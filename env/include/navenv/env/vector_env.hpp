@@ -2,10 +2,12 @@
 /// @file vector_env.hpp
 /// N environments in one process: the unit the server serves. Steps all envs or a contiguous
 /// group [first, first + count) and writes results into caller-owned arrays (struct of arrays),
-/// so the server can point them straight at shared memory. Same-step autoreset.
+/// so the server can point them straight at shared memory. Three autoreset modes, as
+/// Gymnasium's vector envs have them (AutoresetMode).
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "navenv/env/env.hpp"
@@ -20,11 +22,28 @@ enum class TaskOrder : std::uint8_t {
   ordered = 1,  ///< evaluation: env i runs tasks i, i+N, i+2N, ... (mod split size)
 };
 
+/// What happens to an env whose episode ended (Gymnasium's gymnasium.vector.AutoresetMode).
+enum class AutoresetMode : std::uint8_t {
+  /// The ending step starts the next episode at once: obs is its first observation, final_obs
+  /// the ended episode's last (navenv-train's mode).
+  same_step = 0,
+  /// The ending step returns the last observation; the env's next step() starts the next
+  /// episode instead of stepping (its action is ignored) and reports reward 0, no flags.
+  next_step = 1,
+  /// The env waits for reset() or reset_some(); a step() that includes it is refused.
+  disabled = 2,
+};
+/// "same-step", "next-step", "disabled".
+const char* autoreset_name(AutoresetMode m);
+/// The inverse of autoreset_name; throws std::invalid_argument naming the accepted values.
+AutoresetMode parse_autoreset(std::string_view name);
+
 struct VecEnvConfig {
   int num_envs = 1;
   Split split = Split::train;
   TaskOrder order = TaskOrder::random;
   std::uint64_t seed = 0;
+  AutoresetMode autoreset = AutoresetMode::same_step;
 };
 
 class VecEnv {
@@ -42,14 +61,23 @@ class VecEnv {
   /// env_id, task_id, next_task_id, elapsed_step (0), min_clearance; flags and rewards 0.
   void reset(int first, int count, const StepOutputs& out);
 
+  /// reset() of the envs first + i whose ops[i] (a ResetOp) is not keep; reseed uses seeds[i]
+  /// (which may be null when no op is reseed). Rows of kept envs are not written. An op outside
+  /// ResetOp refuses the whole call with std::invalid_argument naming the env, before any
+  /// state changes.
+  void reset_some(int first, int count, const std::uint8_t* ops, const std::uint64_t* seeds,
+                  const StepOutputs& out);
+
   /// Steps envs [first, first+count) with `actions` (count x 2 raw physical actions).
   /// A non-finite action anywhere in the range refuses the whole call with
-  /// std::invalid_argument naming the env id, before any state changes.
+  /// std::invalid_argument naming the env id, before any state changes. Where an episode
+  /// ends, config().autoreset says what follows.
   void step(int first, int count, const float* actions, const StepOutputs& out);
 
   /// The check step() makes first: throws std::invalid_argument naming the env when an action
-  /// in the range is non-finite, or an env has not been reset. Callers that split one request
-  /// over threads run it on the whole range so that no part steps before a refusal.
+  /// in the range is non-finite, an env has not been reset, or (autoreset disabled) an env's
+  /// episode has ended. Callers that split one request over threads run it on the whole range
+  /// so that no part steps before a refusal.
   void check_actions(int first, int count, const float* actions) const;
 
   /// Overwrites env i's RNG stream and episode so that its next reset starts task `task`
@@ -62,6 +90,16 @@ class VecEnv {
   /// keeps the construction seed. Throws std::invalid_argument on a range outside the vector.
   void reseed(int first, int count, std::uint64_t seed);
 
+  /// Gives env `env` the task stream (seed, 0), the stream env 0 of a VecEnv built with seed
+  /// `seed` has (so with TaskOrder::random env i seeded with s runs what a one-env VecEnv of
+  /// seed s runs: Gymnasium's per-env seeds), restarts its ordered walk (task env, env + N, ...)
+  /// and drops any set_next_task; takes effect at its next reset.
+  void seed_env(int env, std::uint64_t seed);
+
+  /// True while env `env`'s episode has ended and it waits for its reset (next_step: its next
+  /// step; disabled: reset/reset_some). Never true in same_step mode.
+  bool ended(int env) const { return ended_[env] != 0; }
+
   const EnvState& state(int env) const { return states_[env]; }
   /// Steps truncated because the state became non-finite (spec: counted, logged).
   std::int64_t nonfinite_count() const { return nonfinite_; }
@@ -69,6 +107,7 @@ class VecEnv {
  private:
   int draw_task(int env);
   void check_range(int first, int count, const char* what) const;
+  void reset_one(int i, int e, const StepOutputs& out);
 
   const Scenario& sc_;
   VecEnvConfig cfg_;
@@ -76,6 +115,7 @@ class VecEnv {
   std::vector<Rng> rngs_;
   std::vector<std::int64_t> episodes_;  // episodes started per env (ordered task choice)
   std::vector<int> forced_task_;        // -1 or the task of the next reset
+  std::vector<std::uint8_t> ended_;     // episode over, reset pending (next_step, disabled)
   std::int64_t nonfinite_ = 0;
 };
 

@@ -73,6 +73,11 @@ class Client {
   /// Queues a seeded reset of group g: its envs get the task streams a server started with
   /// --seed `seed` gives them, then new episodes (protocol version 2).
   void submit_reset(int g, std::uint64_t seed);
+  /// Queues a partial reset of group g (protocol version 3): its envs whose group(g).reset_op
+  /// is ResetOp::reset get new episodes, those with ResetOp::reseed are reseeded from
+  /// group(g).reset_seed first (VecEnv::seed_env), the rest keep running and their rows are
+  /// not written.
+  void submit_reset_some(int g);
   /// Waits for the next completed group and returns its index. Throws RequestError if the
   /// server refused that request, ServerError if the server died or timed out.
   int collect();
@@ -85,6 +90,9 @@ class Client {
   void reset();
   /// Seeded resets of every group (submit_reset(g, seed)), waiting for all of them.
   void reset(std::uint64_t seed);
+  /// submit_reset_some of every group with a nonzero reset_op (ops already written), waiting
+  /// for all of them.
+  void reset_some();
   /// Steps every group (actions already written) and waits for all of them.
   void step();
 

@@ -22,7 +22,9 @@ namespace navenv::protocol {
 inline constexpr std::uint64_t kMagic = 0x4D53564E4556414EULL;
 /// Bumped on any change of the layout or the message semantics.
 /// Version 2: Request gained `seed` (24 bytes) and the kind reset_seeded.
-inline constexpr std::uint32_t kProtocolVersion = 2;
+/// Version 3: the client-written arrays reset_op (u8) and reset_seed (u64) after `actions`,
+/// the kind reset_some, and the spec's "autoreset" (same-step, next-step or disabled).
+inline constexpr std::uint32_t kProtocolVersion = 3;
 inline constexpr int kMaxGroups = 64;
 /// Requests in flight are at most one per group plus a close, so the rings never fill up
 /// with a well-behaved peer.
@@ -30,8 +32,16 @@ inline constexpr std::size_t kRingCapacity = 128;
 inline constexpr std::size_t kMessageBytes = 232;
 
 /// reset_seeded: reseed the group's envs from `seed` (env i gets the task stream a server
-/// started with --seed seed gives env i), then reset them.
-enum class RequestKind : std::uint32_t { step = 1, reset = 2, close = 3, reset_seeded = 4 };
+/// started with --seed seed gives env i), then reset them. reset_some: reset the group's envs
+/// whose reset_op is 1, reseed from reset_seed then reset those whose reset_op is 2 (ResetOp;
+/// Gymnasium's reset_mask and per-env seeds); the other rows are not written.
+enum class RequestKind : std::uint32_t {
+  step = 1,
+  reset = 2,
+  close = 3,
+  reset_seeded = 4,
+  reset_some = 5
+};
 
 /// Client -> server. `group` indexes the group table.
 struct Request {
@@ -55,7 +65,7 @@ struct Completion {
 };
 
 /// Element type of a field array.
-enum class FieldType : std::uint8_t { f32 = 0, i32 = 1, u8 = 2 };
+enum class FieldType : std::uint8_t { f32 = 0, i32 = 1, u8 = 2, u64 = 3 };
 /// Elements per env of a field: 1, obs_dim or action_dim.
 enum class FieldWidth : std::uint8_t { one = 0, obs = 1, action = 2 };
 
@@ -76,24 +86,34 @@ constexpr FieldType field_type_of() {
                                            : FieldType::u8;
 }
 
-/// The per-group arrays, in segment order: `actions`, written by the client, then the env's
-/// step fields (navenv/env/step_fields.hpp), written by the server.
+/// The per-group arrays, in segment order: the inputs written by the client (`actions`, and
+/// `reset_op`/`reset_seed` for reset_some), then the env's step fields
+/// (navenv/env/step_fields.hpp), written by the server.
 enum Field : int {
   f_actions,
-#define NAVENV_X(name, type, width, meaning) f_##name,
+  f_reset_op,
+  f_reset_seed,
+#define NAVENV_X(name, type, width, info, meaning) f_##name,
   NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
       kNumFields
 };
+/// Fields before this index are written by the client.
+inline constexpr int kNumInputFields = f_reset_seed + 1;
 
 inline constexpr std::array<FieldDesc, kNumFields> kFields{
     {{"actions", FieldType::f32, FieldWidth::action},
-#define NAVENV_X(name, type, width, meaning) {#name, field_type_of<type>(), FieldWidth::width},
+     {"reset_op", FieldType::u8, FieldWidth::one},
+     {"reset_seed", FieldType::u64, FieldWidth::one},
+#define NAVENV_X(name, type, width, info, meaning) \
+  {#name, field_type_of<type>(), FieldWidth::width},
      NAVENV_STEP_FIELDS(NAVENV_X)
 #undef NAVENV_X
     }};
 
-constexpr std::size_t field_type_bytes(FieldType t) { return t == FieldType::u8 ? 1 : 4; }
+constexpr std::size_t field_type_bytes(FieldType t) {
+  return t == FieldType::u8 ? 1 : t == FieldType::u64 ? 8 : 4;
+}
 const char* field_type_name(FieldType t);
 
 /// One group: envs [first, first + count) and the byte offset of each field array.

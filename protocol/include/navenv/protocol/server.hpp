@@ -31,6 +31,12 @@ class Backend {
   /// reset_seeded request: reseed, then reset). Throws to refuse; the default refuses, for
   /// backends that have no seeds.
   virtual void reseed(const GroupArrays& g, std::uint64_t seed);
+  /// A reset_some request: new episodes in the group's envs first + i whose ops[i] is
+  /// ResetOp::reset, or ResetOp::reseed (reseeded from seeds[i] first); the other envs' rows
+  /// are not written. ops and seeds are the server's own copies, checked (every op is a
+  /// ResetOp). Throws to refuse, changing nothing; the default refuses.
+  virtual void reset_some(const GroupArrays& g, const std::uint8_t* ops,
+                          const std::uint64_t* seeds);
 };
 
 struct ServerOptions {
@@ -90,13 +96,16 @@ class Server {
   bool restore_shared(bool log_repair);
   void idle_repair();
   void check_size() const;
+  void reset_some(Backend& backend, std::size_t g);
 
   ServerOptions opts_;
   Layout layout_;
   nlohmann::json spec_;
   std::optional<Segment> seg_;
   std::vector<GroupArrays> groups_;
-  std::vector<char> reset_done_;  // per group: reset in this session
+  std::vector<char> reset_done_;         // per group: reset in this session
+  std::vector<std::uint8_t> reset_ops_;  // reset_some's private copy of a group's inputs
+  std::vector<std::uint64_t> reset_seeds_;
   int client_pid_ = 0;
   std::uint64_t client_start_ = 0;
   // The server's own copies of what no client may change in the segment.
