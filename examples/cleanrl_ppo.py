@@ -12,7 +12,16 @@ What it changes from CleanRL's defaults, and why:
 - next-step autoreset (Gymnasium's default, which NormalizeObservation needs): the step after
   an episode's end only starts the next one, so that row is kept out of the losses, and the
   ending row bootstraps a truncation from the obs it returns (the episode's last);
-- observation and reward normalisation as CleanRL does them (its wrappers, clipped at 10).
+- observations normalised by Gymnasium's NormalizeObservation, clipped at 10, as CleanRL does;
+- rewards normalised by each env's discounted return restarted at every episode end
+  (NormalizeEpisodeReward below, navenv-train's and SB3's rule): Gymnasium's NormalizeReward
+  restarts it at terminations only and carries an episode's last reward (the goal's +200, a
+  collision's -20) into the next episode's return;
+- the gradient norm clipped per network (actor, critic), as navenv-train clips it, not one norm
+  over both.
+Without the last two (--reward-norm gymnasium --clip-per-network false, CleanRL's own) seed 1
+levels off at 85.7 % val; with one of them alone it stays near 43-57 % for millions of steps;
+with both it passes 90 % (docs/results.md, "Gymnasium and SB3 recipes").
 
 Writes <out>/curve.csv (iteration, env steps, training seconds without evaluation, the val
 figures, the training episodes' success rate).
@@ -32,6 +41,7 @@ import numpy as np
 import torch
 import torch.nn as nn
 from gymnasium.wrappers import vector as W
+from gymnasium.wrappers.utils import RunningMeanStd
 from torch.distributions.normal import Normal
 
 import navenv
@@ -69,6 +79,10 @@ class Args:
     """value loss weight"""
     max_grad_norm: float = 0.5
     """gradient-norm clip"""
+    reward_norm: str = "episodic"
+    """'episodic' (each env's discounted return restarted at every episode end, as navenv-train and SB3's VecNormalize keep it) or 'gymnasium' (Gymnasium's NormalizeReward)"""
+    clip_per_network: bool = True
+    """clip the actor's and the critic's gradient norms apart (navenv-train's), not together (CleanRL's)"""
     eval_every: int = 5
     """iterations between val evaluations"""
     stop_at: float = None
@@ -82,10 +96,44 @@ class Args:
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    def boolean(text):
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+        return text.lower() in ("true", "1")
+
     for name, field in Args.__dataclass_fields__.items():
-        ap.add_argument("--" + name.replace("_", "-"), type=float if field.type in (float, "float") else
-                        int if field.type in (int, "int") else str, default=field.default)
+        kind = {bool: boolean, float: float, int: int}.get(field.type, str)
+        ap.add_argument("--" + name.replace("_", "-"), type=kind, default=field.default,
+                        help=f"(default {field.default})")
     return Args(**vars(ap.parse_args(argv)))
+
+
+class NormalizeEpisodeReward(gym.vector.VectorWrapper):
+    """Rewards divided by the running std of each env's discounted return, the return restarted
+    at every episode end, as navenv-train and SB3's VecNormalize keep it. Gymnasium's
+    NormalizeReward restarts it at terminations only, and an episode's last reward (the goal's
+    200, the collision's -20) carries into the next episode's return."""
+
+    def __init__(self, env, gamma, epsilon=1e-8):
+        super().__init__(env)
+        self.gamma, self.epsilon = gamma, epsilon
+        self.returns = np.zeros(self.num_envs)
+        self.return_rms = RunningMeanStd(shape=())
+        self.restarting = np.zeros(self.num_envs, bool)
+
+    def reset(self, **kwargs):
+        self.returns[:] = 0
+        self.restarting[:] = False
+        return self.env.reset(**kwargs)
+
+    def step(self, actions):
+        obs, reward, term, trunc, infos = self.env.step(actions)
+        live = ~self.restarting  # next-step: a restarting env's row is no step of an episode
+        self.returns[live] = self.returns[live] * self.gamma + reward[live]
+        self.return_rms.update(self.returns[live])
+        self.restarting = term | trunc
+        self.returns[self.restarting] = 0
+        return obs, reward / np.sqrt(self.return_rms.var + self.epsilon), term, trunc, infos
 
 
 def make_envs(args):
@@ -95,7 +143,12 @@ def make_envs(args):
     envs = W.RecordEpisodeStatistics(envs)
     envs = W.NormalizeObservation(envs)
     envs = W.TransformObservation(envs, lambda obs: np.clip(obs, -10, 10))
-    envs = W.NormalizeReward(envs, gamma=args.gamma)
+    if args.reward_norm == "gymnasium":
+        envs = W.NormalizeReward(envs, gamma=args.gamma)
+    elif args.reward_norm == "episodic":
+        envs = NormalizeEpisodeReward(envs, gamma=args.gamma)
+    else:
+        raise SystemExit(f"cleanrl_ppo.py: --reward-norm {args.reward_norm!r}: expected episodic or gymnasium")
     envs = W.TransformReward(envs, lambda reward: np.clip(reward, -10, 10))
     return envs
 
@@ -146,6 +199,7 @@ def main(argv=None):
     low, high = base.single_action_space.low, base.single_action_space.high
     agent = Agent(obs_dim, act_dim)
     optimizer = torch.optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
+    actor_params = list(agent.actor_mean.parameters()) + [agent.actor_logstd]
 
     def policy(raw_obs):  # the deterministic action on raw observations, as navenv-eval takes it
         o = np.clip((raw_obs - norm.obs_rms.mean) / np.sqrt(norm.obs_rms.var + norm.epsilon), -10, 10)
@@ -229,7 +283,13 @@ def main(argv=None):
                 loss = pg_loss - args.ent_coef * entropy.mean() + v_loss * args.vf_coef
                 optimizer.zero_grad()
                 loss.backward()
-                nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
+                # One norm per network, as navenv-train clips: with CleanRL's single norm over
+                # both, the critic's large gradients shrink the actor's step.
+                if args.clip_per_network:
+                    nn.utils.clip_grad_norm_(actor_params, args.max_grad_norm)
+                    nn.utils.clip_grad_norm_(agent.critic.parameters(), args.max_grad_norm)
+                else:
+                    nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
                 optimizer.step()
         train_s += time.perf_counter() - t0
 

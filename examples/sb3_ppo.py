@@ -108,8 +108,8 @@ def main(argv=None):
             if self.num_timesteps > 0:
                 self.iteration_done(final=False)
 
-        def _on_training_end(self):
-            if self.num_timesteps > self.logged:
+        def _on_training_end(self):  # the last update, unless --stop-at cut a rollout short
+            if self.num_timesteps > self.logged and not self.stop:
                 self.iteration_done(final=True)
 
         def iteration_done(self, final):

@@ -63,7 +63,7 @@ def main():
         ax.set_ylabel("val SR (%)")
         ax.set_ylim(0, 101)
         ax.grid(alpha=0.3)
-    axes[0].legend()
+    axes[1].legend(loc="lower right", fontsize=8)
     fig.suptitle(a.title)
     fig.tight_layout()
     fig.savefig(a.output, dpi=110)

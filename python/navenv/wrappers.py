@@ -1,6 +1,6 @@
 """navenv.wrappers: Gymnasium vector wrappers that do in one numpy call what Gymnasium's own do
 env by env. Gymnasium's vector ClipAction (1.0-1.3) applies the single-env wrapper's np.clip to
-each sub-env's action in a Python loop, about 4 us per env on this machine, several times a
+each sub-env's action in a Python loop, 3.4 us per env on this machine, over twice a
 navenv step: ClipAction here clips the whole batch at once, with the same spaces and results
 (tests/python/test_gymnasium.py compares the two). Needs Gymnasium."""
 import gymnasium
