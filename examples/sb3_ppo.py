@@ -12,7 +12,8 @@ VecNormalize. Actions are SB3's in [-1, 1], mapped onto the env's bounds as nave
 its own (navenv.sb3.VecEnv(unit_actions=True)).
 
 Writes <out>/curve.csv (iteration, env steps, training seconds without evaluation, the val
-figures, the training episodes' success rate) and <out>/model.zip + vecnormalize.pkl.
+figures, the training episodes' success rate), <out>/model.zip + vecnormalize.pkl and SB3's own
+log, <out>/sb3/progress.csv.
 
 Usage: PYTHONPATH=build/release/python:<gymnasium>:<stable-baselines3> /usr/bin/python3 \\
            examples/sb3_ppo.py [--steps 16000000] [--stop-at 90] [--out runs/sb3-ppo]
@@ -51,6 +52,7 @@ def main(argv=None):
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecNormalize
 
     import navenv
@@ -75,6 +77,9 @@ def main(argv=None):
         target_kl=cfg["target_kl"] or None, seed=cfg["seed"], device="cpu",
         policy_kwargs=dict(net_arch=dict(pi=list(cfg["actor_hidden"]), vf=list(cfg["critic_hidden"])),
                            activation_fn=torch.nn.Tanh, log_std_init=cfg["init_log_std"], ortho_init=True))
+
+    # SB3's own log (progress.csv) in the run folder, not in a fresh folder of /tmp per run.
+    model.set_logger(configure(os.path.join(a.out, "sb3"), ["csv"]))
 
     def policy(obs):  # the deterministic action, as navenv-eval takes it
         act, _ = model.predict(venv.normalize_obs(obs), deterministic=True)

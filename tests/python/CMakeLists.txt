@@ -29,7 +29,9 @@ foreach(file ${NAVENV_PY_TESTS})
     add_test(NAME ${name}
              COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${file}
              WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-    set_tests_properties(${name} PROPERTIES LABELS python TIMEOUT 300
+    # pytest exits 5 when a file collects no test, which a module-level skip does (no
+    # ../shared/thirdparty): CTest reports it as skipped, with pytest's reason in the output.
+    set_tests_properties(${name} PROPERTIES LABELS python TIMEOUT 300 SKIP_RETURN_CODE 5
       ENVIRONMENT "NAVENV_BUILD_DIR=${PROJECT_BINARY_DIR};NAVENV_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1;NAVENV_PYTHONPATH=${pypath}")
   endforeach()
 endforeach()

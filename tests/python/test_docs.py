@@ -43,7 +43,8 @@ def test_block_runs(code, tmp_path):
             pytest.skip(f"needs {lib}, which is not importable here (../shared/thirdparty)")
     script = tmp_path / "block.py"
     script.write_text(code)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([PACKAGE_DIR, os.environ.get("NAVENV_PYTHONPATH", "")]))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([PACKAGE_DIR, os.environ.get("NAVENV_PYTHONPATH", "")]),
+               SB3_LOGDIR=str(tmp_path / "sb3"))  # SB3 makes a log folder per learn(), in /tmp by default
     r = subprocess.run([sys.executable, str(script)], cwd=SOURCE_DIR, capture_output=True, text=True, env=env,
                        timeout=240)
     assert r.returncode == 0, r.stderr[-3000:]

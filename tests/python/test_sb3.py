@@ -96,13 +96,15 @@ def test_refuses_an_env_that_does_not_autoreset_in_the_same_step():
         navenv.sb3.VecEnv(navenv.make_vec(SAFETY, 2))
 
 
-def test_ppo_learns_through_it_under_vec_normalize():
+def test_ppo_learns_through_it_under_vec_normalize(tmp_path):
     import torch
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import configure
     torch.set_num_threads(1)
     venv = VecNormalize(VecMonitor(navenv.sb3.make_vec_env(SAFETY, 8, seed=1)), gamma=0.995)
     model = PPO("MlpPolicy", venv, n_steps=64, batch_size=128, n_epochs=2, gamma=0.995, seed=1,
                 policy_kwargs=dict(net_arch=dict(pi=[32, 32], vf=[32, 32])))
+    model.set_logger(configure(str(tmp_path), []))  # not SB3's default folder in /tmp
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(3 * 8 * 64)
     assert model.num_timesteps == 3 * 8 * 64
