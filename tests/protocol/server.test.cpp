@@ -542,6 +542,7 @@ TEST_CASE("reset_some reads the client's arrays once: rewriting them meanwhile c
   bool copies = false;
   std::vector<int> ops_seen;
   std::vector<std::uint64_t> seeds_seen;
+  std::unique_lock<std::mutex> hook(srv.backend().hook_mutex);
   srv.backend().on_reset_some = [&](const navenv::GroupArrays& g, const std::uint8_t* ops,
                                     const std::uint64_t* seeds) {
     copies = ops != g.reset_op && seeds != g.reset_seed;
@@ -552,11 +553,13 @@ TEST_CASE("reset_some reads the client's arrays once: rewriting them meanwhile c
     ops_seen.assign(ops, ops + g.count);
     seeds_seen.assign(seeds, seeds + g.count);
   };
+  hook.unlock();
   fill_actions(v, 1.0f, 0.0f);
   c.step();
   set_ops(v, {2, 0, 1, 2}, {7, 0, 0, 8});
   c.submit_reset_some(0);
   CHECK(c.collect() == 0);
+  hook.lock();
   CHECK(copies);
   CHECK(ops_seen == std::vector<int>{2, 0, 1, 2});
   CHECK(seeds_seen[0] == 7);
@@ -567,6 +570,7 @@ TEST_CASE("reset_some reads the client's arrays once: rewriting them meanwhile c
   CHECK(v.obs_row(2)[2] == 0.0f);
   CHECK(v.reset_op[0] == 3);  // what the "racing client" left behind
   srv.backend().on_reset_some = nullptr;
+  hook.unlock();
   c.submit_reset_some(0);  // now read: refused
   CHECK_THROWS_WITH(c.collect(), Contains("env 0: reset_op 3"));
 }

@@ -3,7 +3,10 @@
 // action's first component moves the position, episodes end after `episode_len` steps or when
 // the position leaves [-10, 10]. Enough to check that every field lands in the right row.
 
+#include <atomic>
 #include <cmath>
+#include <functional>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -33,7 +36,10 @@ class Backend : public navenv::protocol::Backend {
       return;
     }
     ++partial_resets_served;
-    if (on_reset_some) on_reset_some(g, ops, seeds);
+    {
+      std::lock_guard<std::mutex> lock(hook_mutex);
+      if (on_reset_some) on_reset_some(g, ops, seeds);
+    }
     for (int i = 0; i < g.count; ++i) {
       if (ops[i] == 0) continue;
       reset_row(g, i, g.first + i);
@@ -75,10 +81,15 @@ class Backend : public navenv::protocol::Backend {
     ++steps_served;
   }
 
-  int steps_served = 0;
-  int partial_resets_served = 0;
+  // The test thread reads and sets these while the server thread serves. The ring orders the
+  // accesses, but through the segment's two mappings (client and server), which ThreadSanitizer
+  // cannot follow: hence atomics and a mutex.
+  std::atomic<int> steps_served{0};
+  std::atomic<int> partial_resets_served{0};
   /// false: reset_some is the base class's (refused).
-  bool partial_resets = true;
+  std::atomic<bool> partial_resets{true};
+  /// Guards on_reset_some and whatever it records.
+  std::mutex hook_mutex;
   /// Called at the start of each reset_some with the server's copies of the inputs (tests:
   /// a client rewriting the segment's arrays meanwhile).
   std::function<void(const navenv::GroupArrays&, const std::uint8_t*, const std::uint64_t*)>
