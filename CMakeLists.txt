@@ -59,11 +59,12 @@ endif()
 if(NAVENV_BUILD_AGENT)
   add_subdirectory(agent)
 endif()
-# The Python package (python/: bindings over env, protocol and agent). Not built with
-# sanitizers or for fuzzing: an instrumented extension needs the runtime preloaded into python.
+# The Python package (python/: bindings over env, protocol and agent). Built under ASan/UBSan
+# too, for the tests that run python with the runtime preloaded (tests/python/CMakeLists.txt);
+# not under TSan (it cannot follow CPython's own locks) nor for fuzzing.
 option(NAVENV_BUILD_PYTHON "Build the Python package navenv into <build>/python" ON)
-if(NAVENV_BUILD_PYTHON AND NAVENV_BUILD_PROTOCOL AND NAVENV_BUILD_AGENT AND NOT NAVENV_SANITIZE
-   AND NOT NAVENV_FUZZ)
+if(NAVENV_BUILD_PYTHON AND NAVENV_BUILD_PROTOCOL AND NAVENV_BUILD_AGENT
+   AND (NOT NAVENV_SANITIZE OR NAVENV_SANITIZE STREQUAL "address,undefined") AND NOT NAVENV_FUZZ)
   set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python the package is built for")
   add_subdirectory(python)
 endif()

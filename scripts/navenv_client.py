@@ -71,8 +71,12 @@ class ServerError(RuntimeError):
 
 
 class Client:
+    """One session with a server. It is the connecting process's: a fork()ed child's copy
+    refuses every request (RuntimeError) and its close() leaves the parent's session alone."""
+
     def __init__(self, name, timeout=5.0):
         self.name, self.pid = name, 0
+        self.owner = os.getpid()
         path = f"/dev/shm/navenv-{name}"
         deadline = time.monotonic() + timeout
         while True:
@@ -158,6 +162,12 @@ class Client:
     def who(self):
         return f"navenv server '{self.name}'" + (f" (pid {self.pid})" if self.pid else "")
 
+    def check_owner(self):
+        """Raises RuntimeError in a forked child: the session and the segment are the parent's."""
+        if os.getpid() != self.owner:
+            raise RuntimeError(f"this client of {self.who()} was made by pid {self.owner}; a forked child "
+                               f"(pid {os.getpid()}) cannot use it: connect a new client in the child")
+
     def check(self):
         if _load4(self.base, ACQUIRE) == 2:
             raise ServerError(f"{self.who()} shut down")
@@ -170,6 +180,7 @@ class Client:
         _libc.syscall(SYS_FUTEX, ctypes.c_void_p(addr), FUTEX_WAKE, 0x7FFFFFFF, None, None, 0)
 
     def _push(self, kind, group, seed=0):
+        self.check_owner()
         ring = self.base + self.requests
         w = _load8(ring, RELAXED)
         while w - _load8(ring + 64, ACQUIRE) >= RING_SLOTS:
@@ -203,6 +214,7 @@ class Client:
 
     def collect(self, timeout=30.0):
         """Next completed group (its request's kind in self.last_kind); raises RuntimeError on a refused request, ServerError if the server died."""
+        self.check_owner()
         ring = self.base + self.completions
         r = _load8(ring + 64, RELAXED)
         ready = lambda: _load8(ring, ACQUIRE) != r
@@ -233,6 +245,8 @@ class Client:
         return group
 
     def close(self, timeout=5.0):
+        if os.getpid() != self.owner:  # a forked child's copy: nothing of it is ours
+            return
         if _load4(self.base, ACQUIRE) != 1 or not _alive(self.pid, self.start):
             return
         self._push(CLOSE, -1)

@@ -3,7 +3,9 @@
 add_library(navenv_util
   src/atomic_file.cpp
   src/child_process.cpp
+  src/input_file.cpp
   src/json_file.cpp
+  src/run_lock.cpp
 )
 add_library(navenv::util ALIAS navenv_util)
 target_include_directories(navenv_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

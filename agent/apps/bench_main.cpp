@@ -59,21 +59,22 @@ int main(int argc, char** argv) {
   int repeats = 5, obs_dim = 49;
   double peak_seconds = 0.5;
   app.add_option("--config", config_path, "agent config JSON (default: the built-in defaults)")
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
   app.add_option("--repeats", repeats, "updates to time (median reported)")
-      ->check(CLI::Range(1, 1000))
+      ->check(navenv::cli::integer(1, 1000))
       ->capture_default_str();
   app.add_option("--obs-dim", obs_dim, "observation size")
-      ->check(CLI::Range(1, 100000))
+      ->check(navenv::cli::integer(1, 100000))
       ->capture_default_str();
   app.add_option("--peak-seconds", peak_seconds, "duration of each peak measurement (0: skip it)")
-      ->check(CLI::Range(0.0, 60.0))
+      ->check(navenv::cli::range(0.0, 60.0))
       ->capture_default_str();
   NAVENV_CLI_PARSE(app, argc, argv);
   try {
     AgentConfig cfg;
     if (!config_path.empty()) {
-      auto j = navenv::read_json_file(config_path);
+      auto j = navenv::read_json_file(config_path, "agent config");
       j.erase("env");
       cfg = agent_config_from_json(j, config_path);
     }

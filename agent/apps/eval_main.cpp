@@ -226,20 +226,24 @@ int main(int argc, char** argv) {
   app.add_option("--policy", policy_path,
                  "checkpoint or policy file (runs/X/policy.json, agent/policies/*.json)")
       ->required()
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
   auto* ds_opt = app.add_option("--dataset", dataset_path,
                                 "dataset JSON (with --server: checked against the server's)")
+                     ->check(navenv::cli::non_empty_path())
                      ->check(CLI::ExistingFile);
   app.add_option("--split", split_text, "train or val")
       ->capture_default_str()
       ->check(CLI::IsMember({"train", "val"}));
   auto* cfg_opt = app.add_option("--config", config_path,
                                  "env config JSON (default: the one stored with the policy)")
+                      ->check(navenv::cli::non_empty_path())
                       ->check(CLI::ExistingFile);
   app.add_flag("--json", as_json, "print one JSON object instead of the table");
-  auto* traj_opt = app.add_option(
-      "--trajectories", traj_dir,
-      "write <DIR>/<split>_task<NNN>.jsonl per task (navenv-replay lines, for navenv-render)");
+  auto* traj_opt = app.add_option("--trajectories", traj_dir,
+                                  "write <DIR>/<split>_task<NNN>.jsonl per task (navenv-replay "
+                                  "lines, for navenv-render)")
+                       ->check(navenv::cli::non_empty_path());
   auto* srv_opt = app.add_option(
       "--server", server,
       "evaluate on a running navenv-server (started with --split SPLIT --order ordered) "

@@ -20,8 +20,10 @@ int main(int argc, char** argv) {
   int repeats = 2000;
   app.add_option("--floats", sizes,
                  "buffer sizes in floats (default: the actor's and a critic's gradient with the "
-                 "shipped configs, 7492 and 7425)");
-  app.add_option("--repeats", repeats, "allreduces per size")->check(navenv::cli::positive());
+                 "shipped configs, 7492 and 7425)")
+      ->check(navenv::cli::integer(1, 1 << 28));
+  app.add_option("--repeats", repeats, "allreduces per size")
+      ->check(navenv::cli::integer(1, 1'000'000'000));
   NAVENV_CLI_PARSE(app, argc, argv);
   if (!launched_by_mpi()) {
     std::fprintf(stderr, "navenv-mpi-bench: error: run it with mpirun -np R\n");

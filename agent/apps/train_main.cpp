@@ -11,9 +11,11 @@
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -33,6 +35,7 @@
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env.hpp"
 #include "navenv/util/child_process.hpp"
+#include "navenv/util/run_lock.hpp"
 #ifdef NAVENV_HAVE_PROTOCOL
 #include "navenv/protocol/segment.hpp"
 #endif
@@ -45,6 +48,9 @@ namespace fs = std::filesystem;
 using namespace navenv;
 using namespace navenv::agent;
 using Clock = std::chrono::steady_clock;
+
+// The learner's bound on num_envs is the vector env's (the agent library cannot include it).
+static_assert(navenv::agent::kMaxNumEnvs == navenv::kMaxEnvs);
 
 namespace {
 
@@ -148,7 +154,7 @@ struct Configs {
 
 /// The agent's fields of --config (command-line overrides applied) and its optional "env" object.
 Configs load_configs(const Options& o) {
-  nlohmann::json j = read_json_file(o.config);
+  nlohmann::json j = read_json_file(o.config, "agent config");
   if (!j.is_object()) throw std::runtime_error(o.config + ": expected a JSON object");
   nlohmann::json env_j = nlohmann::json::object();
   if (j.contains("env")) {
@@ -161,6 +167,17 @@ Configs load_configs(const Options& o) {
   validate(c.agent, "command line");
   c.env = env_config_from_json(env_j, o.config + ": env");
   return c;
+}
+
+/// What the ranks of one run must agree on: the agent config (--seed and --steps applied: each
+/// rank's own seed is derived from it) and the env config. Not what may differ per rank: the
+/// update threads (same bytes with one or two), --server names ({rank}), --cpu, --out and
+/// --resume (read by rank 0 only), --dataset's path (it may lie elsewhere on another machine).
+nlohmann::json rank_settings(const Configs& c) {
+  nlohmann::json j = to_json(c.agent);
+  j.erase("update_threads");
+  j["env"] = to_json(c.env);
+  return j;
 }
 
 /// The files of a run in `out` (none when it is new).
@@ -377,33 +394,62 @@ void write_resolved_config(const fs::path& out, const Configs& c, const Options&
   write_json_atomic(resolved, (out / "config.json").string());
 }
 
-/// metrics.csv, new with its header, or appended to when resuming a run that has one.
-std::ofstream open_metrics_csv(const fs::path& path, bool resuming) {
-  const bool fresh = !resuming || !fs::exists(path);
-  std::ofstream csv(path, fresh ? std::ios::trunc : std::ios::app);
-  if (!csv) throw std::runtime_error(path.string() + ": cannot write");
-  if (fresh) csv << metrics_csv_header() << '\n';
-  return csv;
-}
-
-/// checkpoint.json and policy.json after every iteration, checkpoints/iter_N.json every
-/// checkpoint_every iterations.
+/// checkpoint.json (what --resume reads) and policy.json after every iteration,
+/// checkpoints/iter_N.json every checkpoint_every iterations.
 struct Checkpoints {
   fs::path out;
   nlohmann::json meta;
   int every = 1;
 
-  void save(const Learner& learner, bool final_save) const {
+  void save_checkpoint(const Learner& learner) const {
     write_json_atomic(checkpoint_to_json(learner, meta), (out / "checkpoint.json").string());
+  }
+  void save_copies(const Learner& learner, bool final_save) const {
+    write_json_atomic(policy_to_json(learner, meta), (out / "policy.json").string());
     if (!final_save && learner.iteration() % every == 0) {
       char name[64];
       std::snprintf(name, sizeof name, "iter_%06lld.json",
                     static_cast<long long>(learner.iteration()));
       write_json_atomic(checkpoint_to_json(learner, meta), (out / "checkpoints" / name).string());
     }
-    write_json_atomic(policy_to_json(learner, meta), (out / "policy.json").string());
+  }
+  void save(const Learner& learner, bool final_save) const {
+    save_checkpoint(learner);
+    save_copies(learner, final_save);
   }
 };
+
+/// An iteration's files could not be written; checkpoint.json and metrics.csv keep the last
+/// iteration they both hold.
+struct SaveFailed : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// The iteration's metrics row and checkpoint: the row stays only if checkpoint.json holds its
+/// iteration, so that a resumed run neither repeats nor skips one (MetricsFile).
+void commit(const Learner& learner, const MetricsRow& row, const Checkpoints& checkpoints,
+            MetricsFile& csv, std::int64_t& committed) {
+  const std::string keeps = " (" + (checkpoints.out / "checkpoint.json").string() + " and " +
+                            csv.path() + " keep iteration ";
+  try {
+    csv.append(metrics_csv_row(row));
+    try {
+      checkpoints.save_checkpoint(learner);
+    } catch (...) {
+      csv.retract();
+      throw;
+    }
+  } catch (const std::exception& e) {
+    throw SaveFailed("iteration " + std::to_string(learner.iteration()) +
+                     " not saved: " + e.what() + keeps + std::to_string(committed) + ")");
+  }
+  committed = learner.iteration();
+  try {
+    checkpoints.save_copies(learner, false);
+  } catch (const std::exception& e) {
+    throw SaveFailed(e.what() + keeps + std::to_string(committed) + ")");
+  }
+}
 
 // ---- the iterations ----------------------------------------------------------------------
 
@@ -556,11 +602,11 @@ void print_progress(const MetricsRow& r, std::int64_t iters_total) {
 }
 
 /// Iterates until total_steps, writing a metrics row and the checkpoints after each update;
-/// true if a signal stopped it.
+/// true if a signal stopped it. `committed` is the last iteration both hold.
 /// Only rank 0 writes (csv is not open on the others).
 bool train(Learner& learner, apps::EnvStepper& stepper, const AgentConfig& cfg,
-           const Checkpoints& checkpoints, std::ofstream& csv, bool quiet,
-           Clock::time_point t_start) {
+           const Checkpoints& checkpoints, std::optional<MetricsFile>& csv, bool quiet,
+           Clock::time_point t_start, std::int64_t& committed) {
   std::vector<int> steps_done(static_cast<std::size_t>(stepper.num_groups()), 0);
   const Collective& comm = learner.collective();
   while (learner.global_step() < cfg.total_steps) {
@@ -569,10 +615,8 @@ bool train(Learner& learner, apps::EnvStepper& stepper, const AgentConfig& cfg,
     if (!row) return true;
     if (comm.size() > 1) check_ranks_agree(learner);
     if (comm.rank() == 0) {
-      csv << metrics_csv_row(*row) << '\n';
-      csv.flush();
+      commit(learner, *row, checkpoints, *csv, committed);
       if (!quiet) print_progress(*row, total_iterations(cfg, comm.size()));
-      checkpoints.save(learner, false);
     }
     if (stop || (comm.size() == 1 && g_stop.load())) return true;
   }
@@ -610,10 +654,13 @@ int checkpoint_world_size(const nlohmann::json& j) {
 
 int run(const Options& o, Collective& comm, int argc, char** argv) {
   const Configs c = load_configs(o);
+  check_same_settings(comm, rank_settings(c));  // before any rank touches a file
   const AgentConfig& cfg = c.agent;
   const fs::path out(o.out);
   const bool lead = comm.rank() == 0;  // writes the run folder
+  RunLock lock;  // one trainer per run folder, whatever --resume or --overwrite say
   if (lead) {
+    lock = RunLock(o.out, "--out");
     claim_run_folder(o);
     prepare_run_folder(out, c.env);
   }
@@ -632,7 +679,7 @@ int run(const Options& o, Collective& comm, int argc, char** argv) {
   // After the learner started its update helper, which stays free to run on any CPU.
   navenv::pin_this_thread(o.cpu);
   if (!o.resume.empty() && lead) {
-    const nlohmann::json j = read_json_file(o.resume);
+    const nlohmann::json j = read_json_file(o.resume, "checkpoint");
     load_checkpoint(learner, j, o.resume);
     if (checkpoint_world_size(j) != comm.size())
       std::printf(
@@ -641,13 +688,15 @@ int run(const Options& o, Collective& comm, int argc, char** argv) {
           o.resume.c_str(), checkpoint_world_size(j), comm.size());
   }
   broadcast_state(learner);  // rank 0's parameters (fresh or resumed) on every rank
-  std::ofstream csv;
+  std::optional<MetricsFile> csv;
   nlohmann::json meta = {
       {"env_config", to_json(c.env)}, {"dataset", o.dataset}, {"backend", envs.mode}};
   if (comm.size() > 1) meta["world_size"] = comm.size();
   if (lead) {
     write_resolved_config(out, c, o, envs, comm.size(), argc, argv);
-    csv = open_metrics_csv(out / "metrics.csv", !o.resume.empty());
+    // Resumed: the rows after the checkpoint's iteration had no checkpoint; they go.
+    csv.emplace((out / "metrics.csv").string(),
+                o.resume.empty() ? std::nullopt : std::optional<std::int64_t>(learner.iteration()));
   }
   install_stop_handlers();
   const Checkpoints checkpoints{out, meta, cfg.checkpoint_every};
@@ -656,10 +705,13 @@ int run(const Options& o, Collective& comm, int argc, char** argv) {
   const auto t_start = Clock::now();
   stepper.reset_all();
   bool interrupted = false;
+  std::int64_t committed = learner.iteration();
   try {
-    interrupted = train(learner, stepper, cfg, checkpoints, csv, o.quiet, t_start);
+    interrupted = train(learner, stepper, cfg, checkpoints, csv, o.quiet, t_start, committed);
   } catch (const RanksDiverged&) {
     throw;
+  } catch (const SaveFailed&) {
+    throw;  // saving again would write an iteration metrics.csv does not hold
   } catch (const NonFiniteError& e) {
     // The diverged weights are not saved: the files keep the last finite iteration.
     throw std::runtime_error(std::string(e.what()) + "; not saved, " +
@@ -672,6 +724,9 @@ int run(const Options& o, Collective& comm, int argc, char** argv) {
     // A dead server or a refused step: keep what was learned up to the last update.
     learner.restart_rollout();
     if (!lead) throw;
+    if (learner.iteration() != committed)  // updated, but its row and checkpoint not written
+      throw std::runtime_error(std::string(e.what()) + " (" + (out / "checkpoint.json").string() +
+                               " keeps iteration " + std::to_string(committed) + ")");
     checkpoints.save(learner, true);
     throw std::runtime_error(std::string(e.what()) + " (checkpoint of iteration " +
                              std::to_string(learner.iteration()) + " saved to " +
@@ -696,6 +751,7 @@ int main(int argc, char** argv) {
   Options o;
   app.add_option("--config", o.config, "agent config JSON (agent/configs/ppo.json or lppo.json)")
       ->required()
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
   auto* server = app.add_option("--server", o.server, "attach to a running navenv-server by name");
   auto* spawn =
@@ -708,19 +764,24 @@ int main(int argc, char** argv) {
   spawn->excludes(inproc);
   app.add_option("--dataset", o.dataset,
                  "dataset JSON (datasets/safety.json); required unless --server")
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
-  app.add_option("--out", o.out, "run directory (runs/X)")->required();
+  app.add_option("--out", o.out, "run directory (runs/X)")
+      ->required()
+      ->check(navenv::cli::non_empty_path());
   app.add_option("--seed", o.seed, "override the config's seed")
       ->check(navenv::cli::unsigned_integer());
   app.add_option("--steps", o.steps, "override the config's total_steps")
-      ->check(navenv::cli::positive());
+      ->check(navenv::cli::integer<std::int64_t>(1, std::numeric_limits<std::int64_t>::max()));
   app.add_option("--resume", o.resume, "full checkpoint to continue from (runs/X/checkpoint.json)")
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
   app.add_option("--cpu", o.cpu,
                  "pin the learner's main thread to this CPU (a spawned server gets the next one; "
                  "the second update thread is not pinned)")
-      ->check(navenv::cli::non_negative());
-  app.add_option("--server-bin", o.server_bin, "navenv-server binary for --spawn-server");
+      ->check(navenv::cli::cpu(false));
+  app.add_option("--server-bin", o.server_bin, "navenv-server binary for --spawn-server")
+      ->check(navenv::cli::non_empty_path());
   app.add_flag("--quiet", o.quiet, "no progress lines");
   app.add_flag("--overwrite", o.overwrite,
                "replace an earlier run in --out (without it, or --resume, such an --out is "

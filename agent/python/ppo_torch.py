@@ -75,14 +75,20 @@ def parse_args(argv=None):
     p.add_argument("--overwrite", action="store_true", help="replace an earlier run in --out")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     a = p.parse_args(argv)
-    if a.steps is not None and a.steps <= 0:
-        p.error("--steps must be > 0")
-    if a.seed is not None and a.seed < 0:
-        p.error("--seed must be >= 0")
+    # As navenv-train's validators (navenv/util/cli.hpp): no empty path, no number out of range.
+    for opt in ("config", "dataset", "out", "build"):
+        if getattr(a, opt) == "":
+            p.error(f"--{opt}: empty path")
+    if a.steps is not None and not 0 < a.steps < 2**63:
+        p.error("--steps must be in [1, 2^63 - 1]")
+    if a.seed is not None and not 0 <= a.seed < 2**64:
+        p.error("--seed must be in [0, 2^64 - 1]")
     if a.threads < 1:
         p.error("--threads must be >= 1")
-    if a.cpu is not None and not 0 <= a.cpu < os.cpu_count():
-        p.error(f"--cpu must be in [0, {os.cpu_count()})")
+    allowed = sorted(os.sched_getaffinity(0))
+    if a.cpu is not None and a.cpu not in allowed:
+        p.error(f"--cpu: expected one of the CPUs this process may run on ({', '.join(map(str, allowed))}), "
+                f"got {a.cpu}")
     if not a.server and not a.dataset:
         p.error("--dataset is required unless --server")
     return a
@@ -655,6 +661,7 @@ def main(argv=None):
     torch.set_num_threads(a.threads)
     try:
         cfg, env_cfg = navenv.agent.load_config(a.config, seed=a.seed, total_steps=a.steps)
+        lock = navenv.agent.RunLock(a.out)  # noqa: F841 (one trainer per folder, held until main returns)
         claim_run_folder(a.out, a.overwrite)
     except (ValueError, OSError) as e:
         print(f"ppo_torch.py: error: {e}", file=sys.stderr)
@@ -692,6 +699,7 @@ def main(argv=None):
     metrics = navenv.agent.MetricsWriter(os.path.join(a.out, "metrics.csv"))
     t_start = time.perf_counter()
     status, message, save = 0, "done", True
+    committed = 0  # the last iteration both policy.json and metrics.csv hold
     try:
         next_obs, _ = envs.reset(seed=seed)
         while learner.global_step < cfg["total_steps"]:
@@ -712,10 +720,16 @@ def main(argv=None):
             us = learner.update(ep.mean(ep.cost) if ep.n else None)
             now = time.perf_counter()
             row = metrics_row(learner, ep, us, rollout_s, now - t_iter, now - t_start)
+            # The row stays only if policy.json holds its iteration (navenv.agent.MetricsWriter).
             metrics.write(row)
+            try:
+                learner.save_policy(navenv, os.path.join(a.out, "policy.json"), meta)
+            except BaseException:
+                metrics.retract()
+                raise
+            committed = learner.iteration
             if not a.quiet:
                 print(progress_line(row, iters_total), flush=True)
-            learner.save_policy(navenv, os.path.join(a.out, "policy.json"), meta)
             if learner.iteration % cfg["checkpoint_every"] == 0:
                 name = f"iter_{learner.iteration:06d}.json"
                 learner.save_policy(navenv, os.path.join(a.out, "checkpoints", name), meta)
@@ -728,7 +742,11 @@ def main(argv=None):
         message = f"{e}; not saved, {a.out}/policy.json keeps iteration {learner.iteration}"
     except Exception as e:  # a dead server or a refused step: the last update's policy is kept
         status = 1
-        message = f"{type(e).__name__}: {e} (policy of iteration {learner.iteration} saved to {a.out}/policy.json)"
+        if learner.iteration != committed:  # updated, but its row and policy not written
+            save = False
+            message = f"{type(e).__name__}: {e} ({a.out}/policy.json and metrics.csv keep iteration {committed})"
+        else:
+            message = f"{type(e).__name__}: {e} (policy of iteration {learner.iteration} saved to {a.out}/policy.json)"
     finally:
         metrics.close()
         src.close()

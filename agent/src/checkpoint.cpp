@@ -83,30 +83,78 @@ void decode(const nlohmann::json& j, std::span<T> out, const std::string& what) 
                                " at index " + std::to_string(i));
 }
 
-nlohmann::json rms_json(const RunningMeanStd& r) {
+// The rules of a stored normaliser and step counter. Every writer checks what it is about to
+// write with them and every loader what it read, so no file is written that a loader refuses
+// and no loader takes what a writer would not write (a negative variance evaluates as NaN
+// actions, a negative global_step prints as "trained_steps: -3").
+void check_rms(const RunningMeanStd& r, const std::string& what) {
+  if (!std::isfinite(r.count) || r.count < 0)
+    throw std::runtime_error(what + ".count: expected a finite number >= 0");
+  for (std::size_t k = 0; k < r.mean.size(); ++k)
+    if (!std::isfinite(r.mean[k]))
+      throw std::runtime_error(what + ".mean: non-finite value " + std::to_string(r.mean[k]) +
+                               " at index " + std::to_string(k));
+  for (std::size_t k = 0; k < r.var.size(); ++k)
+    if (!std::isfinite(r.var[k]) || r.var[k] < 0)
+      throw std::runtime_error(what + ".var: expected finite values >= 0, got " +
+                               std::to_string(r.var[k]) + " at index " + std::to_string(k));
+}
+void check_counter(std::int64_t v, const std::string& what) {
+  if (v < 0)
+    throw std::runtime_error(what + ": expected a whole number >= 0, got " + std::to_string(v));
+}
+// A counter as stored: an integer in [0, 2^63 - 1] (nlohmann would wrap 2^64 - 1 to -1 and
+// truncate 3.5 to 3).
+std::int64_t read_counter(const nlohmann::json& v, const std::string& what) {
+  if (!v.is_number_integer() ||
+      (v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(INT64_MAX)))
+    throw std::runtime_error(what + ": expected a whole number in [0, 2^63 - 1], got " + v.dump());
+  const auto n = v.get<std::int64_t>();
+  check_counter(n, what);
+  return n;
+}
+
+void check_lagrange(const Lagrange& g, int pid_d_delay, const std::string& what) {
+  check_counter(g.adam_t, what + ".adam_t");
+  // The PID rule reads cost_ds.front() and keeps at most pid_d_delay entries.
+  const std::size_t max_ds = static_cast<std::size_t>(std::max(1, pid_d_delay));
+  if (g.cost_ds.empty() || g.cost_ds.size() > max_ds)
+    throw std::runtime_error(what + ".cost_ds: expected 1 to " + std::to_string(max_ds) +
+                             " values");
+  const double scalars[] = {g.lambda, g.adam_m, g.adam_v, g.pid_i, g.delta_p, g.cost_d};
+  bool finite = true;
+  for (double x : scalars) finite = finite && std::isfinite(x);
+  for (double x : g.cost_ds) finite = finite && std::isfinite(x);
+  if (!finite) throw std::runtime_error(what + ": non-finite state");
+}
+
+nlohmann::json rms_json(const RunningMeanStd& r, const std::string& what) {
+  check_rms(r, what);
   return {{"count", r.count}, {"mean", encode<double>(r.mean)}, {"var", encode<double>(r.var)}};
 }
 void rms_load(RunningMeanStd& r, const nlohmann::json& j, const std::string& what) {
   r.count = j.at("count").get<double>();
-  if (!std::isfinite(r.count) || r.count < 0)
-    throw std::runtime_error(what + ".count: expected a finite number >= 0");
   decode<double>(j.at("mean"), r.mean, what + ".mean");
   decode<double>(j.at("var"), r.var, what + ".var");
+  check_rms(r, what);
 }
 
 template <class T>
-nlohmann::json adam_json(const Adam<T>& a) {
+nlohmann::json adam_json(const Adam<T>& a, const std::string& what) {
+  check_counter(a.t, what + ".t");
   return {{"t", a.t}, {"m", encode<T>(a.m)}, {"v", encode<T>(a.v)}};
 }
 template <class T>
 void adam_load(Adam<T>& a, const nlohmann::json& j, const std::string& what) {
-  a.t = j.at("t").get<std::int64_t>();
+  a.t = read_counter(j.at("t"), what + ".t");
   decode<T>(j.at("m"), a.m, what + ".m");
   decode<T>(j.at("v"), a.v, what + ".v");
 }
 
 nlohmann::json policy_part(const Learner& l, const char* kind, const nlohmann::json& meta) {
   const Policy& p = l.policy;
+  check_counter(l.global_step() - l.pending_steps(), "global_step");
+  check_counter(l.iteration(), "iteration");
   return {{"format", kCheckpointFormat},
           {"meta", meta},
           {"format_version", kCheckpointFormatVersion},
@@ -118,7 +166,7 @@ nlohmann::json policy_part(const Learner& l, const char* kind, const nlohmann::j
           {"global_step", l.global_step() - l.pending_steps()},  // trained steps only
           {"iteration", l.iteration()},
           {"actor", {{"sizes", p.net.sizes()}, {"params", encode<float>(p.net.params())}}},
-          {"obs_rms", rms_json(p.norm.rms)}};
+          {"obs_rms", rms_json(p.norm.rms, "obs_rms")}};
 }
 
 void check_header(const nlohmann::json& j, const std::string& src) {
@@ -161,15 +209,16 @@ nlohmann::json checkpoint_to_json(const Learner& l, const nlohmann::json& meta) 
   j["critic"] = {{"sizes", l.critic.sizes()}, {"params", encode<float>(l.critic.params())}};
   j["cost_critic"] = {{"sizes", l.cost_critic.sizes()},
                       {"params", encode<float>(l.cost_critic.params())}};
-  j["adam"] = {{"actor", adam_json(l.actor_opt)},
-               {"critic", adam_json(l.critic_opt)},
-               {"cost_critic", adam_json(l.cost_opt)}};
+  j["adam"] = {{"actor", adam_json(l.actor_opt, "adam.actor")},
+               {"critic", adam_json(l.critic_opt, "adam.critic")},
+               {"cost_critic", adam_json(l.cost_opt, "adam.cost_critic")}};
   const Lagrange& g = l.lagrange;
+  check_lagrange(g, l.config().pid_d_delay, "lagrange");
   j["lagrange"] = {{"lambda", g.lambda}, {"adam_m", g.adam_m},  {"adam_v", g.adam_v},
                    {"adam_t", g.adam_t}, {"pid_i", g.pid_i},    {"delta_p", g.delta_p},
                    {"cost_d", g.cost_d}, {"cost_ds", g.cost_ds}};
   j["reward_scaler"] = {{"returns", encode<double>(l.reward_scaler.returns)},
-                        {"rms", rms_json(l.reward_scaler.rms)}};
+                        {"rms", rms_json(l.reward_scaler.rms, "reward_scaler.rms")}};
   return j;
 }
 
@@ -179,20 +228,14 @@ nlohmann::json policy_to_json(const Policy& p, const AgentConfig& config, std::i
   validate(config, "config");
   if (p.hidden != config.actor_hidden)
     throw std::runtime_error("policy: hidden layers differ from config.actor_hidden");
-  if (global_step < 0 || iteration < 0)
-    throw std::runtime_error("policy: global_step and iteration must be >= 0");
+  check_counter(global_step, "policy: global_step");
+  check_counter(iteration, "policy: iteration");
   check_env_fields(p.obs_dim(), p.low, p.high, "policy");
   // A file that load_policy would refuse is not written.
   const auto params = p.net.params();
   for (std::size_t i = 0; i < params.size(); ++i)
     if (!std::isfinite(params[i]))
       throw std::runtime_error("policy: actor parameter " + std::to_string(i) + " is non-finite");
-  const RunningMeanStd& r = p.norm.rms;
-  bool rms_ok = std::isfinite(r.count) && r.count >= 0;
-  for (std::size_t k = 0; k < r.mean.size(); ++k)
-    rms_ok = rms_ok && std::isfinite(r.mean[k]) && std::isfinite(r.var[k]) && r.var[k] >= 0;
-  if (!rms_ok)
-    throw std::runtime_error("policy: obs normaliser: non-finite or negative count or variance");
   return {{"format", kCheckpointFormat},
           {"meta", meta},
           {"format_version", kCheckpointFormatVersion},
@@ -204,7 +247,7 @@ nlohmann::json policy_to_json(const Policy& p, const AgentConfig& config, std::i
           {"global_step", global_step},
           {"iteration", iteration},
           {"actor", {{"sizes", p.net.sizes()}, {"params", encode<float>(p.net.params())}}},
-          {"obs_rms", rms_json(p.norm.rms)}};
+          {"obs_rms", rms_json(p.norm.rms, "policy: obs_rms")}};
 }
 
 void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src) {
@@ -238,29 +281,17 @@ void load_checkpoint(Learner& l, const nlohmann::json& j, const std::string& src
     tmp.lagrange.lambda = g.at("lambda").get<double>();
     tmp.lagrange.adam_m = g.at("adam_m").get<double>();
     tmp.lagrange.adam_v = g.at("adam_v").get<double>();
-    tmp.lagrange.adam_t = g.at("adam_t").get<std::int64_t>();
+    tmp.lagrange.adam_t = read_counter(g.at("adam_t"), src + ": lagrange.adam_t");
     tmp.lagrange.pid_i = g.at("pid_i").get<double>();
     tmp.lagrange.delta_p = g.at("delta_p").get<double>();
     tmp.lagrange.cost_d = g.at("cost_d").get<double>();
     tmp.lagrange.cost_ds = g.at("cost_ds").get<std::vector<double>>();
-    // The PID rule reads cost_ds.front() and keeps at most pid_d_delay entries.
-    const std::size_t max_ds = static_cast<std::size_t>(std::max(1, l.config().pid_d_delay));
-    if (tmp.lagrange.cost_ds.empty() || tmp.lagrange.cost_ds.size() > max_ds)
-      throw std::runtime_error(src + ": lagrange.cost_ds: expected 1 to " + std::to_string(max_ds) +
-                               " values");
-    const double scalars[] = {tmp.lagrange.lambda, tmp.lagrange.adam_m,  tmp.lagrange.adam_v,
-                              tmp.lagrange.pid_i,  tmp.lagrange.delta_p, tmp.lagrange.cost_d};
-    bool finite = tmp.lagrange.adam_t >= 0;
-    for (double x : scalars) finite = finite && std::isfinite(x);
-    for (double x : tmp.lagrange.cost_ds) finite = finite && std::isfinite(x);
-    if (!finite) throw std::runtime_error(src + ": lagrange: non-finite or negative state");
+    check_lagrange(tmp.lagrange, l.config().pid_d_delay, src + ": lagrange");
     decode<double>(j.at("reward_scaler").at("returns"), tmp.reward_scaler.returns,
                    src + ": reward_scaler.returns");
     rms_load(tmp.reward_scaler.rms, j.at("reward_scaler").at("rms"), src + ": reward_scaler.rms");
-    const auto global_step = j.at("global_step").get<std::int64_t>();
-    const auto iteration = j.at("iteration").get<std::int64_t>();
-    if (global_step < 0 || iteration < 0)
-      throw std::runtime_error(src + ": global_step and iteration must be >= 0");
+    const auto global_step = read_counter(j.at("global_step"), src + ": global_step");
+    const auto iteration = read_counter(j.at("iteration"), src + ": iteration");
     tmp.set_counters(global_step, iteration);
     tmp.restart_rollout();
     l = std::move(tmp);
@@ -279,7 +310,7 @@ void broadcast_state(Learner& l) {
 }
 
 LoadedPolicy load_policy(const std::string& path, int max_batch) {
-  const nlohmann::json j = read_json_file(path);
+  const nlohmann::json j = read_json_file(path, "policy or checkpoint");
   try {
     check_header(j, path);
     LoadedPolicy out;
@@ -309,8 +340,8 @@ LoadedPolicy load_policy(const std::string& path, int max_batch) {
                                           out.config.obs_clip, max_batch);
     decode<float>(j.at("actor").at("params"), out.policy->net.params(), path + ": actor.params");
     rms_load(out.policy->norm.rms, j.at("obs_rms"), path + ": obs_rms");
-    out.global_step = j.at("global_step").get<std::int64_t>();
-    out.iteration = j.at("iteration").get<std::int64_t>();
+    out.global_step = read_counter(j.at("global_step"), path + ": global_step");
+    out.iteration = read_counter(j.at("iteration"), path + ": iteration");
     out.meta = j.value("meta", nlohmann::json::object());
     return out;
   } catch (const nlohmann::json::exception& e) {

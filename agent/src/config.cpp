@@ -80,7 +80,7 @@ void validate(const AgentConfig& c, const std::string& src) {
   // Upper bounds: values past them can only be mistakes (a typo'd exponent), and they end in
   // NaN weights or an allocation of terabytes rather than in a run.
   need(c.total_steps > 0, "total_steps", "must be > 0");
-  need(c.num_envs >= 1 && c.num_envs <= kMaxNumEnvs, "num_envs", "must be in [1, 1048576]");
+  need(c.num_envs >= 1 && c.num_envs <= kMaxNumEnvs, "num_envs", "must be in [1, 65536]");
   need(c.groups >= 1 && c.num_envs % c.groups == 0, "groups", "must be >= 1 and divide num_envs");
   need(c.rollout_steps >= 1 && c.rollout_steps <= kMaxRolloutSteps, "rollout_steps",
        "must be in [1, 1048576]");

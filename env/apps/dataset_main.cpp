@@ -92,7 +92,8 @@ int cmd_info(const std::string& file) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  constexpr int kMaxTasks = 10'000'000;
+  // The generator writes only what load_dataset reads back.
+  constexpr int kMaxTasks = navenv::kMaxTasksPerSplit;
   CLI::App app{
       "navenv-dataset: generate, import, validate and describe navenv datasets "
       "(JSON, see docs/datasets.md)"};
@@ -111,26 +112,35 @@ int main(int argc, char** argv) {
       ->required()
       ->check(navenv::cli::unsigned_integer());
   gen->add_option("--train", train, "Training tasks (default: 70 safety, 1200 polamp12)")
-      ->check(CLI::Range(1, kMaxTasks));
+      ->check(navenv::cli::integer(1, kMaxTasks));
   gen->add_option("--val", val, "Validation tasks (default: 35 safety, 240 polamp12)")
-      ->check(CLI::Range(0, kMaxTasks));
+      ->check(navenv::cli::integer(0, kMaxTasks));
   gen->add_flag("--bounds", bounds, "polamp12: give every map the bounds (0, 0, 40, 40)");
-  gen->add_option("-o,--output", out, "Output JSON file (written atomically)")->required();
+  gen->add_option("-o,--output", out, "Output JSON file (written atomically)")
+      ->required()
+      ->check(navenv::cli::non_empty_path());
 
   auto* imp = app.add_subcommand("import-polamp",
                                  "Import a POLAMP task folder (obstacle_map{i}.txt, "
                                  "train_map{i}.txt, optional val_map{i}.txt)");
-  imp->add_option("DIR", dir, "POLAMP folder")->required()->check(CLI::ExistingDirectory);
-  imp->add_option("-o,--output", out, "Output JSON file (written atomically)")->required();
+  imp->add_option("DIR", dir, "POLAMP folder")
+      ->required()
+      ->check(navenv::cli::non_empty_path())
+      ->check(CLI::ExistingDirectory);
+  imp->add_option("-o,--output", out, "Output JSON file (written atomically)")
+      ->required()
+      ->check(navenv::cli::non_empty_path());
   imp->add_option("--name", name, "Dataset name (default: the folder's name)");
 
   auto* validate =
       app.add_subcommand("validate", "Load and validate a dataset; prints OK with counts");
-  validate->add_option("FILE", file, "Dataset JSON")->required();
+  validate->add_option("FILE", file, "Dataset JSON")
+      ->required()
+      ->check(navenv::cli::non_empty_path());
 
   auto* info = app.add_subcommand(
       "info", "Describe a dataset: name, version, hash, maps, splits, provenance");
-  info->add_option("FILE", file, "Dataset JSON")->required();
+  info->add_option("FILE", file, "Dataset JSON")->required()->check(navenv::cli::non_empty_path());
 
   NAVENV_CLI_PARSE(app, argc, argv);
 

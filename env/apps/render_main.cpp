@@ -28,23 +28,27 @@ int main(int argc, char** argv) {
   navenv::AnimationOptions anim;
   bool no_lidar = false;
 
-  app.add_option("--dataset", dataset_path, "Dataset JSON")->required();
+  app.add_option("--dataset", dataset_path, "Dataset JSON")
+      ->required()
+      ->check(navenv::cli::non_empty_path());
   app.add_option("--split", split_text, "Split: train or val")
       ->capture_default_str()
       ->check(CLI::IsMember({"train", "val"}));
   app.add_option("--task", task, "Task index in the split")
       ->capture_default_str()
-      ->check(CLI::Range(0, 1'000'000'000));
+      ->check(navenv::cli::integer(0, 1'000'000'000));
   app.add_option(
          "--trajectory", trajectory_paths,
          "JSON lines from navenv-replay (x, y, theta per line); repeat for several policies")
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
   app.add_option("--label", labels, "Label of the trajectory in the same position (repeatable)");
   app.add_option("--config", config_path, "Env config JSON (vehicle, lidar, r_safety)")
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
   app.add_option("--every", opt.car_every, "Draw the car every N poses")
       ->capture_default_str()
-      ->check(CLI::Range(1, 1'000'000));
+      ->check(navenv::cli::integer(1, 1'000'000));
   app.add_option("--scale", opt.pixels_per_metre, "Pixels per metre")
       ->capture_default_str()
       ->check(navenv::cli::range(1.0, 200.0));
@@ -56,7 +60,8 @@ int main(int argc, char** argv) {
   app.add_option("-o,--output", out,
                  "Output file, written atomically: NAME.svg (a picture) or NAME.html (an animation "
                  "of one --trajectory)")
-      ->required();
+      ->required()
+      ->check(navenv::cli::non_empty_path());
 
   try {
     app.parse(argc, argv);

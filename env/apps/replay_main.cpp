@@ -4,7 +4,6 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -13,6 +12,8 @@
 #include "navenv/env/env.hpp"
 #include "navenv/env/trajectory.hpp"
 #include "navenv/util/cli.hpp"
+#include "navenv/util/input_file.hpp"
+#include "navenv/util/number.hpp"
 
 namespace {
 
@@ -27,8 +28,7 @@ std::string trim(std::string s) {
 }
 
 std::vector<Action> read_actions(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open actions CSV");
+  std::istringstream in(navenv::read_input_file(path, "actions CSV"));
   std::string line;
   if (!std::getline(in, line) || trim(line) != "a,omega")
     throw std::runtime_error(path + ":1: expected the header 'a,omega'");
@@ -39,19 +39,19 @@ std::vector<Action> read_actions(const std::string& path) {
     const auto comma = line.find(',');
     if (comma == std::string::npos || line.find(',', comma + 1) != std::string::npos)
       throw std::runtime_error(path + ":" + std::to_string(ln) + ": expected two values 'a,omega'");
-    Action act{};
-    try {
-      std::size_t pa = 0, pw = 0;
-      const std::string sa = trim(line.substr(0, comma)), sw = trim(line.substr(comma + 1));
-      act.a = std::stod(sa, &pa);
-      act.omega = std::stod(sw, &pw);
-      if (pa != sa.size() || pw != sw.size()) throw std::invalid_argument("trailing text");
-    } catch (const std::exception&) {
-      throw std::runtime_error(path + ":" + std::to_string(ln) + ": not a number: '" + line + "'");
+    // Exactly what Python's float() reads and a float32 action holds: no hex, inf, nan or 1e39.
+    const std::string cell[2] = {trim(line.substr(0, comma)), trim(line.substr(comma + 1))};
+    double value[2] = {};
+    for (int k = 0; k < 2; ++k) {
+      const auto v = navenv::parse_decimal_float(cell[k]);
+      if (!v)
+        throw std::runtime_error(path + ":" + std::to_string(ln) + ": " + (k ? "omega" : "a") +
+                                 ": expected a finite decimal number within the float32 range, "
+                                 "got '" +
+                                 cell[k] + "'");
+      value[k] = *v;
     }
-    if (!std::isfinite(act.a) || !std::isfinite(act.omega))
-      throw std::runtime_error(path + ":" + std::to_string(ln) +
-                               ": non-finite action refused (spec section 8)");
+    const Action act{value[0], value[1]};
     out.push_back(act);
   }
   return out;
@@ -63,12 +63,18 @@ int main(int argc, char** argv) {
   CLI::App app{"Replay one episode of a navenv task with given actions; prints JSON lines."};
   std::string dataset_path, split_str = "val", actions_path, config_path;
   int task = 0;
-  app.add_option("--dataset", dataset_path, "dataset JSON file")->required();
+  app.add_option("--dataset", dataset_path, "dataset JSON file")
+      ->required()
+      ->check(navenv::cli::non_empty_path());
   app.add_option("--split", split_str, "train or val")->check(CLI::IsMember({"train", "val"}));
-  app.add_option("--task", task, "task index in the split")->required();
+  app.add_option("--task", task, "task index in the split")
+      ->required()
+      ->check(navenv::cli::integer(0, std::numeric_limits<int>::max()));
   app.add_option("--actions", actions_path, "CSV with header 'a,omega', one action per line")
-      ->required();
-  app.add_option("--config", config_path, "env config JSON (defaults of the spec otherwise)");
+      ->required()
+      ->check(navenv::cli::non_empty_path());
+  app.add_option("--config", config_path, "env config JSON (defaults of the spec otherwise)")
+      ->check(navenv::cli::non_empty_path());
   NAVENV_CLI_PARSE(app, argc, argv);
 
   try {

@@ -34,6 +34,15 @@ double bounded(const json& v, const std::string& src, const std::string& p) {
   return d;
 }
 
+// Refuses an array longer than a size limit of dataset.hpp before any of it is validated.
+void check_count(const json& arr, int limit, const char* what, const std::string& src,
+                 const std::string& p) {
+  if (arr.size() > static_cast<std::size_t>(limit))
+    json_fail(src, p,
+              std::to_string(arr.size()) + " " + what + ", more than the limit of " +
+                  std::to_string(limit));
+}
+
 Rect parse_rect(const json& j, const std::string& src, const std::string& p) {
   check_keys(j, {"cx", "cy", "theta", "half_length", "half_width"}, src, p);
   Rect r;
@@ -75,6 +84,7 @@ std::vector<Task> parse_split(const json& splits, const char* name, const Datase
   const std::string sp = std::string("splits.") + name;
   const json& arr = require(splits, name, src, "splits");
   if (!arr.is_array()) json_fail(src, sp, "expected an array of tasks");
+  check_count(arr, kMaxTasksPerSplit, "tasks", src, sp);
   std::vector<Task> tasks;
   tasks.reserve(arr.size());
   for (std::size_t i = 0; i < arr.size(); ++i) {
@@ -144,12 +154,14 @@ Dataset dataset_from_json(const json& j, const std::string& src, const VehicleCo
   const json& maps = require(j, "maps", src, "");
   if (!maps.is_array() || maps.empty())
     json_fail(src, "maps", "expected a non-empty array of maps");
+  check_count(maps, kMaxMaps, "maps", src, "maps");
   for (std::size_t m = 0; m < maps.size(); ++m) {
     const std::string p = "maps[" + std::to_string(m) + "]";
     check_keys(maps[m], {"obstacles", "bounds"}, src, p);
     Map map;
     const json& obs = require(maps[m], "obstacles", src, p);
     if (!obs.is_array()) json_fail(src, p + ".obstacles", "expected an array of rectangles");
+    check_count(obs, kMaxObstaclesPerMap, "obstacles", src, p + ".obstacles");
     for (std::size_t k = 0; k < obs.size(); ++k)
       map.obstacles.push_back(parse_rect(obs[k], src, p + ".obstacles[" + std::to_string(k) + "]"));
     if (auto it = maps[m].find("bounds"); it != maps[m].end() && !it->is_null())

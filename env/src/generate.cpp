@@ -272,6 +272,10 @@ Dataset generate_dataset(GenerateOptions opt) {
   if (opt.val < 0)
     throw std::invalid_argument("generate: --val must be at least 0 (got " +
                                 std::to_string(opt.val) + ")");
+  if (opt.train > kMaxTasksPerSplit || opt.val > kMaxTasksPerSplit)
+    throw std::invalid_argument("generate: --train and --val must be at most " +
+                                std::to_string(kMaxTasksPerSplit) +
+                                " (the dataset limit of tasks per split)");
   if (opt.bounds && opt.layout != Layout::polamp12)
     throw std::invalid_argument("generate: --bounds applies to the polamp12 layout only");
 

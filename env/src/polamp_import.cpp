@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
@@ -13,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "navenv/env/scenario.hpp"
+#include "navenv/util/input_file.hpp"
 
 namespace navenv {
 
@@ -75,11 +75,9 @@ double parse_number(std::string_view field, const fs::path& file, int line, int 
 // Reads a POLAMP file: first line a count, then exactly that many rows of `columns` numbers.
 // Trailing blank lines are allowed; a blank line before the last row is an error.
 std::vector<Row> read_table(const fs::path& file, std::size_t columns) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) fail(file, 0, "cannot open file");
+  std::istringstream in(read_input_file(file.string(), "POLAMP file"));
   std::vector<std::string> lines;
   for (std::string l; std::getline(in, l);) lines.push_back(std::move(l));
-  if (in.bad()) fail(file, 0, "read error");
   while (!lines.empty() && trim(lines.back()).empty()) lines.pop_back();
   if (lines.empty()) fail(file, 1, "empty file (expected a count on the first line)");
 

@@ -3,13 +3,16 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
-#include <fstream>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
+
+#include "navenv/util/input_file.hpp"
+#include "navenv/util/json_file.hpp"
 
 namespace navenv {
 
@@ -29,17 +32,66 @@ std::string num(double v) {
   return buf;
 }
 
+// The one escaping of every text the SVG and HTML carry (titles, labels, outcomes, dataset
+// names). What XML 1.0 does not allow, control characters and bytes that are not UTF-8, becomes
+// U+FFFD, so a label like $'a\x01b' cannot make the file ill-formed.
 std::string xml_escape(const std::string& s) {
+  static const char kReplacement[] = "\xEF\xBF\xBD";  // U+FFFD in UTF-8
   std::string out;
-  for (char c : s) {
+  for (std::size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        ++i;
+        continue;
+      case '<':
+        out += "&lt;";
+        ++i;
+        continue;
+      case '>':
+        out += "&gt;";
+        ++i;
+        continue;
+      case '"':
+        out += "&quot;";
+        ++i;
+        continue;
+      case '\'':
+        out += "&apos;";
+        ++i;
+        continue;
+      default: break;
     }
+    if (c < 0x80) {
+      if (c >= 0x20 || c == '\t' || c == '\n' || c == '\r')
+        out += static_cast<char>(c);
+      else
+        out += kReplacement;
+      ++i;
+      continue;
+    }
+    // A multi-byte UTF-8 sequence: its length from the lead byte, then continuation bytes.
+    const std::size_t len = c >= 0xF0 && c <= 0xF4   ? 4
+                            : c >= 0xE0 && c <= 0xEF ? 3
+                            : c >= 0xC2 && c <= 0xDF ? 2
+                                                     : 0;
+    std::uint32_t cp = len == 4 ? c & 0x07u : len == 3 ? c & 0x0Fu : c & 0x1Fu;
+    std::size_t k = 1;
+    for (; len && k < len && i + k < s.size(); ++k) {
+      const auto cc = static_cast<unsigned char>(s[i + k]);
+      if ((cc & 0xC0) != 0x80) break;
+      cp = (cp << 6) | (cc & 0x3Fu);
+    }
+    // Overlong forms, surrogates, U+FFFE/U+FFFF and beyond U+10FFFF are not allowed either.
+    const bool ok = len && k == len && !(len == 3 && cp < 0x800) && !(len == 4 && cp < 0x10000) &&
+                    !(cp >= 0xD800 && cp <= 0xDFFF) && cp != 0xFFFE && cp != 0xFFFF &&
+                    cp <= 0x10FFFF;
+    if (ok)
+      out.append(s, i, len);
+    else
+      out += kReplacement;
+    i += ok ? len : std::max<std::size_t>(k, 1);
   }
   return out;
 }
@@ -158,12 +210,7 @@ Trajectory parse_trajectory_jsonl(const std::string& text, const std::string& so
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     const std::string where = source + ": line " + std::to_string(line_no);
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(line);
-    } catch (const nlohmann::json::parse_error& e) {
-      throw std::runtime_error(where + ": invalid JSON: " + e.what());
-    }
+    const nlohmann::json j = parse_json_text(line, where);
     if (!j.is_object()) throw std::runtime_error(where + ": expected a JSON object");
     CarState s;
     s.x = field(j, "x", where, true);
@@ -182,11 +229,7 @@ Trajectory parse_trajectory_jsonl(const std::string& text, const std::string& so
 }
 
 Trajectory load_trajectory_jsonl(const std::string& path, const std::string& label) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot open trajectory");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_trajectory_jsonl(ss.str(), path, label);
+  return parse_trajectory_jsonl(read_input_file(path, "trajectory"), path, label);
 }
 
 namespace {

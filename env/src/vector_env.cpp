@@ -57,8 +57,14 @@ AutoresetMode parse_autoreset(std::string_view name) {
                               "': expected 'next-step', 'same-step' or 'disabled'");
 }
 
+void check_num_envs(long long num_envs) {
+  if (num_envs < 1 || num_envs > kMaxEnvs)
+    throw std::invalid_argument("num_envs must be >= 1 and <= " + std::to_string(kMaxEnvs) +
+                                " (got " + std::to_string(num_envs) + ")");
+}
+
 VecEnv::VecEnv(const Scenario& sc, VecEnvConfig cfg) : sc_(sc), cfg_(cfg) {
-  if (cfg_.num_envs < 1) throw std::invalid_argument("num_envs must be >= 1");
+  check_num_envs(cfg_.num_envs);
   if (sc_.dataset().tasks(cfg_.split).empty())
     throw std::invalid_argument("dataset '" + sc_.dataset().name + "': split " +
                                 split_name(cfg_.split) + " is empty");

@@ -421,46 +421,55 @@ int main(int argc, char** argv) {
   EnvBenchOptions eo;
   CLI::App* env =
       app.add_subcommand("env", "vector env stepped in-process, random actions, one core");
-  env->add_option("--dataset", eo.dataset, "dataset JSON")->required();
-  env->add_option("--config", eo.config, "env config JSON");
-  env->add_option("--num-envs", eo.num_envs, "envs in the vector")->check(CLI::Range(1, 1 << 20));
+  env->add_option("--dataset", eo.dataset, "dataset JSON")
+      ->required()
+      ->check(navenv::cli::non_empty_path());
+  env->add_option("--config", eo.config, "env config JSON")->check(navenv::cli::non_empty_path());
+  env->add_option("--num-envs", eo.num_envs, "envs in the vector")
+      ->check(navenv::cli::integer(1, 1 << 20));
   env->add_option("--seconds", eo.seconds, "total measuring time")->check(navenv::cli::positive());
   env->add_option("--repeats", eo.repeats, "repeats (the median is reported)")
-      ->check(CLI::Range(1, 1000));
+      ->check(navenv::cli::integer(1, 1000));
   env->add_option("--seed", eo.seed, "seed of tasks and actions")
       ->check(navenv::cli::unsigned_integer());
-  env->add_option("--cpu", eo.cpu, "pin to this CPU");
+  env->add_option("--cpu", eo.cpu, "pin to this CPU")->check(navenv::cli::cpu(false));
   env->add_option("--steps", eo.steps,
                   "fixed env steps per repeat instead of --seconds (for instruction counts under "
-                  "callgrind)");
+                  "callgrind)")
+      ->check(navenv::cli::integer<std::int64_t>(0, std::int64_t{1} << 50));
   env->add_flag("--json", eo.json, "print one JSON object");
   ShmBenchOptions so;
   CLI::App* shm =
       app.add_subcommand("shm", "the vector env served over shared memory vs in-process, same run");
-  shm->add_option("--dataset", so.dataset, "dataset JSON")->required();
-  shm->add_option("--config", so.config, "env config JSON");
+  shm->add_option("--dataset", so.dataset, "dataset JSON")
+      ->required()
+      ->check(navenv::cli::non_empty_path());
+  shm->add_option("--config", so.config, "env config JSON")->check(navenv::cli::non_empty_path());
   shm->add_option("--group-size", so.group_size, "envs per group")
-      ->check(CLI::Range(1, 1 << 16))
+      ->check(navenv::cli::integer(1, 1 << 16))
       ->capture_default_str();
   shm->add_option("--groups", so.groups, "groups (1: synchronous, 2: double buffering)")
-      ->check(CLI::Range(1, navenv::protocol::kMaxGroups))
+      ->check(navenv::cli::integer(1, navenv::protocol::kMaxGroups))
       ->capture_default_str();
   shm->add_option("--seconds", so.seconds, "total measuring time (in-process, served, round trip)")
       ->check(navenv::cli::positive())
       ->capture_default_str();
   shm->add_option("--repeats", so.repeats, "repeats (medians are reported)")
-      ->check(CLI::Range(1, 1000))
+      ->check(navenv::cli::integer(1, 1000))
       ->capture_default_str();
   shm->add_option("--seed", so.seed, "seed of tasks and actions")
       ->check(navenv::cli::unsigned_integer());
   shm->add_option("--server-cpu", so.server_cpu,
                   "pin the server (and the in-process baseline) to this CPU (-1: no pinning)")
+      ->check(navenv::cli::cpu(true))
       ->capture_default_str();
   shm->add_option("--client-cpu", so.client_cpu,
                   "pin the client to this CPU (-1: no pinning); the in-process baseline runs on "
                   "the server's CPU and, for comparison, on this one")
+      ->check(navenv::cli::cpu(true))
       ->capture_default_str();
   shm->add_option("--spin-us", so.spin_us, "busy-wait of server and client before sleeping")
+      ->check(navenv::cli::integer(0, 1000000))
       ->capture_default_str();
   shm->add_flag("--json", so.json, "print one JSON object");
   NAVENV_CLI_PARSE(app, argc, argv);

@@ -126,7 +126,7 @@ int main(int argc, char** argv) {
   Options o;
   app.add_option("--name", o.name, "server name (as given to navenv-server --name)")->required();
   app.add_option("--steps", o.steps, "steps per env")
-      ->check(CLI::Range(1LL, 1LL << 40))
+      ->check(navenv::cli::integer(1LL, 1LL << 40))
       ->capture_default_str();
   app.add_option("--seed", o.seed, "seed of the random actions")
       ->check(navenv::cli::unsigned_integer())
@@ -135,9 +135,8 @@ int main(int argc, char** argv) {
   app.add_option("--connect-timeout", o.connect_timeout, "seconds to wait for the server")
       ->check(CLI::Validator(
           [](std::string& s) -> std::string {
-            char* end = nullptr;
-            const double v = std::strtod(s.c_str(), &end);
-            if (!s.empty() && *end == '\0' && std::isfinite(v) && v > 0 && v <= 1e6) return "";
+            const auto v = navenv::parse_decimal(s);
+            if (v && *v > 0 && *v <= 1e6) return "";
             return "--connect-timeout must be a number of seconds in (0, 1e6], got " + s;
           },
           "SECONDS in (0, 1e6]"))

@@ -226,21 +226,23 @@ int main(int argc, char** argv) {
   app.add_option("--name", o.name, "server name; the segment is /dev/shm/navenv-NAME")->required();
   app.add_option("--dataset", o.dataset, "dataset JSON (e.g. datasets/safety.json)")
       ->required()
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
   app.add_option("--split", o.split, "task split")
       ->check(CLI::IsMember({"train", "val"}))
       ->capture_default_str();
   app.add_option("--num-envs", o.num_envs, "envs in the vector")
-      ->check(CLI::Range(1, 1 << 20))
+      ->check(navenv::cli::integer<int>(1, navenv::kMaxEnvs))
       ->capture_default_str();
   app.add_option("--groups", o.groups,
                  "contiguous groups the client submits separately (>= 2: double buffering)")
-      ->check(CLI::Range(1, proto::kMaxGroups))
+      ->check(navenv::cli::integer(1, proto::kMaxGroups))
       ->capture_default_str();
   app.add_option("--seed", o.seed, "seed of the envs' task draws")
       ->check(navenv::cli::unsigned_integer())
       ->capture_default_str();
   app.add_option("--config", o.config, "env config JSON (defaults of the spec otherwise)")
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
   app.add_option("--order", o.order,
                  "task order: random (default for train) or ordered (default for val)")
@@ -252,11 +254,13 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"same-step", "next-step", "disabled"}))
       ->capture_default_str();
   app.add_option("--threads", o.threads, "threads that split a group's step (disjoint env ranges)")
-      ->check(CLI::Range(1, 256))
+      ->check(navenv::cli::integer(1, 256))
       ->capture_default_str();
-  app.add_option("--cpu", o.cpu, "pin the serving thread to this CPU (worker i to CPU + i)");
+  app.add_option("--cpu", o.cpu,
+                 "pin the serving thread to this CPU (worker i to CPU + i; -1: no pinning)")
+      ->check(navenv::cli::cpu(true));
   app.add_option("--spin-us", o.spin_us, "busy-wait this long for a request before sleeping")
-      ->check(CLI::Range(0, 1000000))
+      ->check(navenv::cli::integer(0, 1000000))
       ->capture_default_str();
   NAVENV_CLI_PARSE(app, argc, argv);
   try {

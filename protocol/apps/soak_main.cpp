@@ -228,7 +228,8 @@ int run(const Options& o) {
   seg.reset();
 
   const navenv::ExitStatus st = server.stop(std::chrono::seconds(10));
-  if (st.signaled() && st.signal() == SIGKILL) proto::Segment::remove(name);
+  // A killed server leaves its segment; only its own is removed.
+  if (st.signaled() && st.signal() == SIGKILL) proto::Segment::remove_if_server(name, server_pid);
   const std::vector<long long> per_session = session_requests(log);
   long long logged = 0;
   for (long long r : per_session) logged += r;
@@ -339,39 +340,42 @@ int main(int argc, char** argv) {
   Options o;
   app.add_option("--dataset", o.dataset, "dataset JSON (e.g. datasets/safety.json)")
       ->required()
+      ->check(navenv::cli::non_empty_path())
       ->check(CLI::ExistingFile);
-  app.add_option("--config", o.config, "env config JSON")->check(CLI::ExistingFile);
+  app.add_option("--config", o.config, "env config JSON")
+      ->check(navenv::cli::non_empty_path())
+      ->check(CLI::ExistingFile);
   app.add_option("--steps", o.steps, "env steps in total")
-      ->check(CLI::Range(1LL, 1LL << 50))
+      ->check(navenv::cli::integer(1LL, 1LL << 50))
       ->capture_default_str();
   app.add_option("--reconnect-every", o.reconnect_every,
                  "env steps per client session (a new client connects after each)")
-      ->check(CLI::Range(1LL, 1LL << 50))
+      ->check(navenv::cli::integer(1LL, 1LL << 50))
       ->capture_default_str();
   app.add_option("--sample-every", o.sample_every, "env steps between RSS/fd samples (0: steps/50)")
-      ->check(CLI::Range(0LL, 1LL << 50))
+      ->check(navenv::cli::integer(0LL, 1LL << 50))
       ->capture_default_str();
   app.add_option("--num-envs", o.num_envs, "envs served")
-      ->check(CLI::Range(1, 1 << 16))
+      ->check(navenv::cli::integer(1, 1 << 16))
       ->capture_default_str();
   app.add_option("--groups", o.groups, "groups in flight")
-      ->check(CLI::Range(1, proto::kMaxGroups))
+      ->check(navenv::cli::integer(1, proto::kMaxGroups))
       ->capture_default_str();
   app.add_option("--seed", o.seed, "seed of the envs and the actions")
       ->check(navenv::cli::unsigned_integer())
       ->capture_default_str();
   app.add_option("--server-cpu", o.server_cpu, "pin the server to this CPU (-1: no pinning)")
-      ->check(CLI::Range(-1, 4095))
+      ->check(navenv::cli::cpu(true))
       ->capture_default_str();
   app.add_option("--client-cpu", o.client_cpu, "pin the client to this CPU (-1: no pinning)")
-      ->check(CLI::Range(-1, 4095))
+      ->check(navenv::cli::cpu(true))
       ->capture_default_str();
   app.add_option("--spin-us", o.spin_us, "busy-wait of server and client before sleeping")
-      ->check(CLI::Range(0, 1000000))
+      ->check(navenv::cli::integer(0, 1000000))
       ->capture_default_str();
   app.add_option("--max-rss-growth-mb", o.max_rss_growth_mb,
                  "largest RSS growth of either process that passes [MB]")
-      ->check(CLI::Range(0.0, 1e6))
+      ->check(navenv::cli::range(0.0, 1e6))
       ->capture_default_str();
   app.add_flag("--json", o.json, "print one JSON object (samples and verdict) on stdout");
   if (const auto code = navenv::cli::parse(app, argc, argv)) return *code;

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "navenv/protocol/wait.hpp"
+#include "navenv/util/json_file.hpp"
 
 namespace navenv::protocol {
 
@@ -36,6 +37,21 @@ std::string Client::who() const {
 }
 
 void Client::fail(const std::string& what) const { throw ServerError(who() + " " + what); }
+
+void Client::check_owner() const {
+  owner_.check("this client of " + who(), "connect a new client in the child");
+}
+
+// A wait the caller gives up (Ctrl-C) counts as a timed-out one: close() does not wait again.
+void Client::poll_interrupt() {
+  if (!opts_.interrupt) return;
+  try {
+    opts_.interrupt();
+  } catch (...) {
+    unresponsive_ = true;
+    throw;
+  }
+}
 
 // Checks every size and offset of the header and the group table against the segment's size
 // and against the layout both sides compute from the dims, so that a segment a misbehaving
@@ -107,7 +123,9 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
   const int my_pid = static_cast<int>(::getpid());
   std::string last = "no segment " + shm_path(name);
   clock_type::time_point first_mismatch{};  // of a mismatch still seen; {} if none
-  while (true) {
+  // Every retry below sleeps 10 ms first; the interrupt hook runs once per retry.
+  for (bool retry = false;; retry = true) {
+    if (retry) poll_interrupt();
     if (clock_type::now() > deadline) {
       if (last.rfind("died", 0) == 0) fail(last);
       server_pid_ = 0;
@@ -137,13 +155,11 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
       std::this_thread::sleep_for(10ms);
       continue;
     }
-    std::string mismatch;
-    if (h.prefix.magic != kMagic)
-      mismatch = "segment " + shm_path(name) + " is not a navenv segment (bad magic)";
-    else if (h.prefix.version != kProtocolVersion)
+    std::string mismatch = seg_->not_navenv();
+    if (mismatch.empty() && h.prefix.version != kProtocolVersion)
       mismatch = "speaks protocol version " + std::to_string(h.prefix.version) +
                  ", this client speaks version " + std::to_string(kProtocolVersion);
-    else if (h.prefix.layout_hash != layout_hash())
+    else if (mismatch.empty() && h.prefix.layout_hash != layout_hash())
       mismatch = "has layout " + hex(h.prefix.layout_hash) + ", this client has layout " +
                  hex(layout_hash()) + " (both protocol version " +
                  std::to_string(kProtocolVersion) + ": rebuild one of them)";
@@ -223,10 +239,12 @@ Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_
   requests_ = seg_->at<RequestRing>(layout_.requests_offset);
   completions_ = seg_->at<CompletionRing>(layout_.completions_offset);
   try {
-    spec_ = nlohmann::json::parse(
+    // The shared reader: what another process wrote is held to the files' depth limit too.
+    spec_ = parse_json_text(
         std::string(reinterpret_cast<const char*>(seg_->base() + layout_.spec_offset),
-                    static_cast<std::size_t>(layout_.spec_bytes)));
-  } catch (const nlohmann::json::exception& e) {
+                    static_cast<std::size_t>(layout_.spec_bytes)),
+        "spec");
+  } catch (const std::exception& e) {
     close();
     fail(std::string("has an unreadable spec: ") + e.what());
   }
@@ -245,12 +263,14 @@ Client::~Client() {
 }
 
 void Client::push(const Request& r) {
+  check_owner();
   if (closed_) throw std::logic_error("navenv client: " + who() + " connection is closed");
   Header& h = seg_->header();
   auto& requests = *requests_;
   if (!requests.try_push(r)) {
     const auto deadline = clock_type::now() + opts_.request_timeout;
     auto on_slice = [&] {
+      poll_interrupt();
       check_server();
       if (clock_type::now() > deadline) {
         unresponsive_ = true;
@@ -268,6 +288,7 @@ void Client::push(const Request& r) {
 void Client::send_raw(const Request& r) { push(r); }
 
 void Client::submit(int g, RequestKind kind, std::uint64_t seed) {
+  check_owner();
   if (g < 0 || g >= num_groups())
     throw std::out_of_range("navenv client: group " + std::to_string(g) + " out of range");
   if (in_flight_[static_cast<std::size_t>(g)])
@@ -306,6 +327,7 @@ int Client::take(const Completion& c) {
 }
 
 std::optional<int> Client::try_collect() {
+  check_owner();
   if (closed_) throw std::logic_error("navenv client: " + who() + " connection is closed");
   auto& completions = *completions_;
   const Completion* c = completions.front();
@@ -319,11 +341,13 @@ std::optional<int> Client::try_collect() {
 }
 
 int Client::collect() {
+  check_owner();
   if (closed_) throw std::logic_error("navenv client: " + who() + " connection is closed");
   Header& h = seg_->header();
   auto& completions = *completions_;
   const auto deadline = clock_type::now() + opts_.request_timeout;
   auto on_slice = [&] {
+    poll_interrupt();
     check_server();
     if (clock_type::now() > deadline) {
       unresponsive_ = true;
@@ -354,16 +378,19 @@ void Client::collect_all() {
 }
 
 void Client::reset() {
+  check_owner();
   for (int g = 0; g < num_groups(); ++g) submit_reset(g);
   collect_all();
 }
 
 void Client::reset(std::uint64_t seed) {
+  check_owner();
   for (int g = 0; g < num_groups(); ++g) submit_reset(g, seed);
   collect_all();
 }
 
 void Client::reset_some() {
+  check_owner();
   for (int g = 0; g < num_groups(); ++g) {
     const GroupArrays& v = views_[static_cast<std::size_t>(g)];
     if (std::any_of(v.reset_op, v.reset_op + v.count, [](std::uint8_t op) { return op != 0; }))
@@ -373,6 +400,7 @@ void Client::reset_some() {
 }
 
 void Client::step() {
+  check_owner();
   for (int g = 0; g < num_groups(); ++g) submit_step(g);
   collect_all();
 }
@@ -380,6 +408,9 @@ void Client::step() {
 void Client::close() {
   if (closed_ || !seg_) return;
   closed_ = true;
+  // A forked child's copy: the session and the segment are the parent's. Only the mapping,
+  // this process's own, goes (with the destructor).
+  if (!owner_.here()) return;
   Header& h = seg_->header();
   const int my_pid = static_cast<int>(::getpid());
   if (h.prefix.state.load(std::memory_order_acquire) != kReady ||
@@ -396,6 +427,7 @@ void Client::close() {
   wait_on(
       h.client_bell, [&] { return h.client_pid.load(std::memory_order_acquire) != my_pid; },
       [&] {
+        poll_interrupt();
         return h.prefix.state.load(std::memory_order_acquire) == kReady &&
                process_alive(server_pid_, server_start_) && clock_type::now() < deadline;
       },

@@ -129,9 +129,18 @@ bool Segment::remove_if_server(const std::string& name, int server_pid) {
   } catch (const std::exception&) {
     return false;
   }
-  if (!seg || seg->size() < sizeof(StablePrefix) || seg->header().prefix.server_pid != server_pid)
+  if (!seg || !seg->not_navenv().empty() || seg->header().prefix.server_pid != server_pid)
     return false;
   return seg->unlink_if_same();
+}
+
+std::string Segment::not_navenv() const {
+  const std::string what = "segment " + shm_path(name_) + " is not a navenv segment (";
+  if (size_ < sizeof(StablePrefix))
+    return what + std::to_string(size_) + " bytes, less than its " +
+           std::to_string(sizeof(StablePrefix)) + "-byte prefix)";
+  if (header().prefix.magic != kMagic) return what + "bad magic)";
+  return "";
 }
 
 bool Segment::unlink_if_same() const {

@@ -173,17 +173,18 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
       throw std::runtime_error("cannot create " + shm_path(opts_.name) + ": it keeps reappearing");
     seg_ = Segment::create(opts_.name, layout_.total_bytes);
     if (seg_) break;
-    // The name exists: a live server (refuse), one being created (wait), or a stale one.
+    // The name exists: a live server (refuse), one being created (wait), a stale one
+    // (reclaim), or a file that is no navenv segment (refuse, and leave it alone).
     auto old = Segment::open(opts_.name);
     if (!old) continue;  // removed meanwhile
     int old_pid = 0;
-    std::uint32_t old_state = kCreating;
     bool stale = false;
     for (int i = 0; i < 200 && !stale;
          ++i) {  // up to 2 s for a creator to publish or a closer to go
-      if (old->size() >= sizeof(StablePrefix)) {
+      // A creator writes the magic with its pid, right after sizing the object.
+      if (old->not_navenv().empty()) {
         const StablePrefix& p = old->header().prefix;
-        old_state = p.state.load(std::memory_order_acquire);
+        const std::uint32_t old_state = p.state.load(std::memory_order_acquire);
         old_pid = p.server_pid;
         const bool alive = old_pid != 0 && process_alive(old_pid, p.server_start_time);
         if (alive && old_state != kClosed)
@@ -191,7 +192,7 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
                                    std::to_string(old_pid) + ", segment " + shm_path(opts_.name) +
                                    "); stop it or choose another --name");
         // A closing server removes its own segment: wait, or its removal would hit ours.
-        stale = !alive && (old_state != kCreating || old_pid != 0);
+        stale = !alive && old_pid != 0;
         if (stale) break;
       }
       std::this_thread::sleep_for(10ms);
@@ -199,20 +200,27 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
       if (!old) break;
     }
     if (!old) continue;
-    if (!stale && old->size() >= sizeof(StablePrefix) &&
-        old->header().prefix.state.load() == kClosed)
-      throw std::runtime_error("navenv server '" + opts_.name + "' (pid " +
-                               std::to_string(old_pid) +
-                               ") is still shutting down after 2 s; try again");
+    if (const std::string foreign = old->not_navenv(); !foreign.empty())
+      throw std::runtime_error("cannot create navenv server '" + opts_.name + "': " + foreign +
+                               "; left it alone (remove it if it is yours and no server is "
+                               "starting under that name, or choose another --name)");
+    if (!stale)
+      throw std::runtime_error(
+          "navenv server '" + opts_.name + "' (pid " + std::to_string(old_pid) + ") " +
+          (old->header().prefix.state.load() == kClosed ? "is still shutting down after 2 s"
+                                                        : "has not finished creating its segment "
+                                                          "after 2 s") +
+          "; try again");
     old->unlink_if_same();  // not a segment that replaced the stale one meanwhile
     log("navenv server '" + opts_.name + "': reclaimed stale segment " + shm_path(opts_.name) +
-        (old_pid ? " of dead server pid " + std::to_string(old_pid)
-                 : std::string(" (never initialised)")));
+        " of dead server pid " + std::to_string(old_pid));
   }
 
   std::byte* base = seg_->base();
   Header* h = new (base) Header();
   h->prefix.server_pid = pid;  // first, so a concurrent starter sees a live owner
+  h->prefix.version = kProtocolVersion;
+  h->prefix.magic = kMagic;  // ... of a navenv segment (one without is never reclaimed)
   h->prefix.server_start_time = start;
   pid_ = pid;
   start_time_ = start;

@@ -13,8 +13,8 @@ from .env import Env
 from .evaluate import evaluate
 from .server import SpawnedServer, server_binary, spawn_server
 from .spaces import HAVE_GYMNASIUM, Box
-from .vector import (END_FIELDS, INFO_FIELDS, RESET_FIELDS, STEP_FIELDS, AutoresetMode, ServerError, VectorEnv,
-                     connect, make_vec, parse_autoreset_mode)
+from .vector import (END_FIELDS, INFO_FIELDS, MAX_ENVS, RESET_FIELDS, STEP_FIELDS, AutoresetMode, ServerError,
+                     VectorEnv, connect, make_vec, parse_autoreset_mode)
 
 protocol_version = _env.protocol_version
 
@@ -22,7 +22,7 @@ if HAVE_GYMNASIUM:
     from .registration import register_envs as _register_envs
     _register_envs()
 
-__all__ = ["AutoresetMode", "Box", "END_FIELDS", "Env", "HAVE_GYMNASIUM", "INFO_FIELDS", "RESET_FIELDS",
+__all__ = ["AutoresetMode", "Box", "END_FIELDS", "Env", "HAVE_GYMNASIUM", "INFO_FIELDS", "MAX_ENVS", "RESET_FIELDS",
            "STEP_FIELDS", "ServerError", "SpawnedServer", "VectorEnv", "connect", "dataset_path", "evaluate",
            "make_vec", "parse_autoreset_mode", "protocol_version", "server_binary", "shipped_datasets",
            "spawn_server"]

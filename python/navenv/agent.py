@@ -12,6 +12,7 @@ import os
 import numpy as np
 
 from . import _agent
+from .datasets import nonempty_path
 
 
 def load_config(path, seed=None, total_steps=None):
@@ -63,26 +64,41 @@ def metrics_csv_row(values):
 
 
 class MetricsWriter:
-    """metrics.csv: the header, then one flushed row per iteration."""
+    """metrics.csv: the header, then one row per iteration (navenv-train's MetricsFile). A row
+    stays only while its iteration's checkpoint does: append it, write the checkpoint, and
+    retract() the row if that failed. With `resume_iteration` K an existing file keeps its rows
+    of iterations up to K and is appended to."""
 
-    def __init__(self, path):
-        self._f = open(path, "w", encoding="ascii")
-        self._f.write(metrics_csv_header() + "\n")
-        self._f.flush()
+    def __init__(self, path, resume_iteration=None):
+        self._f = _agent.MetricsFile(nonempty_path(path, "metrics.csv"), resume_iteration)
 
     def write(self, values):
-        line = metrics_csv_row(values)  # checked before anything is written
-        self._f.write(line + "\n")
-        self._f.flush()
+        self._f.append(metrics_csv_row(values))  # checked before anything is written
+
+    def retract(self):
+        """Takes back the last row written."""
+        self._f.retract()
 
     def close(self):
-        self._f.close()
+        self._f = None
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
         self.close()
+
+
+class RunLock:
+    """The run folder's lock (navenv-train's): created with the folder if missing, held until
+    release() or the process ends; ValueError naming the holder if another process has it."""
+
+    def __init__(self, folder, option="--out"):
+        self._lock = _agent.RunLock(os.fspath(folder), option)
+        self.path = self._lock.path
+
+    def release(self):
+        self._lock.release()
 
 
 def write_policy(path, *, config, layers, log_std, obs_mean, obs_var, obs_count, act_low,

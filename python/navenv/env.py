@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from .spaces import HAVE_GYMNASIUM
-from .vector import (END_FIELDS, INFO_FIELDS, _NOW, RESET_FIELDS, AutoresetMode, _Views, _remake,
+from .vector import (END_FIELDS, INFO_FIELDS, _NOW, RESET_FIELDS, AutoresetMode, _one_call, _Views, _remake,
                      in_process_core, spaces_of)
 from .vector import _np_random as _new_rng
 
@@ -53,6 +53,7 @@ class Env(_Base):
         self._action = np.zeros((1, 2), np.float32)
         self._closed = False
 
+    @_one_call("reset()")
     def reset(self, *, seed=None, options=None):
         if HAVE_GYMNASIUM:
             super().reset(seed=seed)
@@ -70,6 +71,7 @@ class Env(_Base):
         f = self._v.f
         return f["obs"][0].copy(), {n: _scalar(f[_NOW[n]]) for n in RESET_FIELDS}
 
+    @_one_call("step()")
     def step(self, action):
         a = np.asarray(action)
         if a.shape != (2,):
@@ -89,10 +91,11 @@ class Env(_Base):
     def render(self):
         return None
 
+    @_one_call("close()")
     def close(self):
         if not self._closed:
-            self._closed = True
             self._core.close()
+            self._closed = True
 
     def __reduce__(self):
         # A pickled env is made again from its arguments: the same env, not the same state.

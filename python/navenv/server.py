@@ -7,8 +7,9 @@ import tempfile
 import time
 
 from . import _env
-from .datasets import dataset_path
-from .vector import _MODE_NAMES, AutoresetMode, ServerError, _config_args, _seed_arg, connect, parse_autoreset_mode
+from .datasets import dataset_path, nonempty_path
+from .vector import (_MODE_NAMES, MAX_ENVS, AutoresetMode, ServerError, _config_args, _int_arg, _num_envs_arg,
+                     _seed_arg, _timeout_arg, connect, parse_autoreset_mode)
 
 _names = itertools.count()
 
@@ -18,7 +19,7 @@ def server_binary(path=None):
     package (<package>/bin/navenv-server, pip install), else the one of this build
     (<build>/python/navenv -> <build>/bin/navenv-server)."""
     here = os.path.dirname(os.path.abspath(__file__))
-    candidates = [path] if path else [os.environ["NAVENV_SERVER"]] if os.environ.get("NAVENV_SERVER") else [
+    candidates = [nonempty_path(path, "server")] if path is not None else [os.environ["NAVENV_SERVER"]] if os.environ.get("NAVENV_SERVER") else [
         os.path.join(here, "bin", "navenv-server"), os.path.join(here, os.pardir, os.pardir, "bin", "navenv-server")]
     for c in candidates:
         if os.path.isfile(c) and os.access(c, os.X_OK):
@@ -42,9 +43,14 @@ class SpawnedServer:
 
     def stop(self, timeout=5.0):
         """SIGTERM (SIGKILL after `timeout` s), then removes the segment if the server could
-        not; returns how it ended ("exited with status 0"). Idempotent."""
-        text = self._child.stop(timeout)
-        _env.remove_segment_if_server(self.name, self.pid)
+        not; returns how it ended ("exited with status 0"). Idempotent. Ctrl-C meanwhile kills
+        it at once (and still removes the segment). Only the process that spawned the server may
+        stop it: in a forked child this raises RuntimeError and leaves the server alone."""
+        try:
+            text = self._child.stop(_timeout_arg("timeout", timeout))
+        finally:
+            if self._child.owned:
+                _env.remove_segment_if_server(self.name, self.pid)
         return text
 
     def log_tail(self, lines=5):
@@ -75,8 +81,9 @@ def spawn_server(dataset, num_envs, groups=1, seed=0, split="train", order="rand
     binary = server_binary(server)
     name = name or f"py{os.getpid()}-{next(_names)}"
     _env.shm_path(name)  # validates the name (ValueError)
-    args = ["--name", name, "--dataset", dataset_path(dataset), "--num-envs", str(num_envs),
-            "--groups", str(groups), "--seed", str(_seed_arg(seed)), "--split", split, "--order", order,
+    timeout = _timeout_arg("timeout", timeout)
+    args = ["--name", name, "--dataset", dataset_path(dataset), "--num-envs", str(_num_envs_arg(num_envs)),
+            "--groups", str(_int_arg("groups", groups, 1, MAX_ENVS)), "--seed", str(_seed_arg(seed)), "--split", split, "--order", order,
             "--autoreset", _MODE_NAMES[parse_autoreset_mode(autoreset_mode)]]
     config_json, config_path = _config_args(config)
     tmp = []
@@ -92,7 +99,7 @@ def spawn_server(dataset, num_envs, groups=1, seed=0, split="train", order="rand
     if cpu is not None:
         args += ["--cpu", str(cpu)]
     own_log = log is None
-    log_path = os.fspath(log) if log else os.path.join(tempfile.gettempdir(), f"navenv-server-{name}.log")
+    log_path = os.path.join(tempfile.gettempdir(), f"navenv-server-{name}.log") if own_log else nonempty_path(log, "log")
     s = None
     clean = False
     try:
@@ -109,11 +116,15 @@ def spawn_server(dataset, num_envs, groups=1, seed=0, split="train", order="rand
         yield s
         clean = True
     finally:
-        if s is not None:
-            ended = s.stop()
-            clean = clean and ended == "exited with status 0"
-        for p in tmp:
-            os.unlink(p)
-        if own_log and clean:
-            with contextlib.suppress(OSError):
-                os.unlink(log_path)
+        # A forked child leaving the block leaves the parent's server, config and log alone.
+        if s is None or s._child.owned:
+            try:
+                if s is not None:
+                    ended = s.stop()
+                    clean = clean and ended == "exited with status 0"
+            finally:
+                for p in tmp:
+                    os.unlink(p)
+            if own_log and clean:
+                with contextlib.suppress(OSError):
+                    os.unlink(log_path)

@@ -4,13 +4,14 @@ when Gymnasium >= 1.0 can be imported), in this process (make_vec) or in a naven
 where a Gymnasium env reports each, from its table (NAVENV_STEP_FIELDS). docs/python.md
 describes the API."""
 import enum
+import functools
 import json
 import os
 
 import numpy as np
 
 from . import _env
-from .datasets import dataset_path
+from .datasets import dataset_path, nonempty_path
 from .spaces import HAVE_GYMNASIUM, Box
 
 ServerError = _env.ServerError
@@ -52,6 +53,27 @@ _STEP_ONLY = tuple(n for n in INFO_FIELDS if _KIND[n] != "reset")
 _NOW = {"task_id": "next_task_id"}
 assert set(_NOW) == set(RESET_FIELDS), "a new `reset` step field needs its column here"
 _MAX_SEED = 2**64 - 1
+# The most envs one VecEnv takes (the C++ env config's kMaxEnvs, exported as _env.MAX_ENVS where
+# the module has it; this value otherwise): make_vec and spawn_server check it before any C++
+# allocation.
+MAX_ENVS = getattr(_env, "MAX_ENVS", 65536)
+
+
+def _one_call(what):
+    """Runs the method with the env's core claimed for this thread (Core.enter): a call from
+    another thread meanwhile is refused with RuntimeError, so that no step rewrites the buffers
+    another thread's call is reading, and no close frees them (docs/python.md, Threads)."""
+    def wrap(method):
+        @functools.wraps(method)
+        def call(self, *args, **kwargs):
+            core = self._core
+            core.enter(what)
+            try:
+                return method(self, *args, **kwargs)
+            finally:
+                core.leave()
+        return call
+    return wrap
 
 
 def parse_autoreset_mode(mode):
@@ -216,6 +238,7 @@ class VectorEnv(_Base):
             self._np_random, self._np_random_seed = _np_random(None)
         return self._np_random_seed
 
+    @_one_call("reset()")
     def reset(self, *, seed=None, options=None):
         """New episodes: (obs, infos). seed: None (each env goes on with its task stream), an
         int S (env i is seeded with S + i) or a list of num_envs ints or Nones; an env seeded
@@ -248,6 +271,7 @@ class VectorEnv(_Base):
             infos.update(("_" + n, m) for n in RESET_FIELDS)
         return obs, infos
 
+    @_one_call("step()")
     def step(self, actions):
         """Steps every env with actions (num_envs, action_dim), physical units, clipped to the
         action bounds: (obs, rewards, terminations, truncations, infos). Where an episode ended,
@@ -260,13 +284,15 @@ class VectorEnv(_Base):
         trajectories as SVG."""
         return None
 
+    @_one_call("close()")
     def close(self, **kwargs):
         """Ends the envs (over a server: the session, so the server takes its next client).
         Idempotent; views handed out before must not be used after it. kwargs are accepted and
-        ignored, as Gymnasium's close(**kwargs)."""
+        ignored, as Gymnasium's close(**kwargs). Refused (RuntimeError) while another thread is
+        inside a call of this env."""
         if not self.closed:
-            self.closed = True
             self._core.close()
+            self.closed = True
 
     def close_extras(self, **kwargs):
         self.close()
@@ -298,6 +324,7 @@ class VectorEnv(_Base):
         return (_remake, (fn, kwargs))
 
     # ---- the group pair ----------------------------------------------------------------------
+    @_one_call("send()")
     def send(self, group, actions):
         """Submits one group's actions (count, action_dim); the group is then in flight until
         recv() returns it. Over a server the step runs there meanwhile; in this process it
@@ -305,6 +332,7 @@ class VectorEnv(_Base):
         self._group(group)
         self._core.send(group, self._actions(actions, f"send(group {group})"))
 
+    @_one_call("recv()")
     def recv(self):
         """The next finished group: (group, obs, rewards, terminations, truncations, infos), the
         arrays of that group's rows (envs groups[group][0] ... + count). Groups come back in the
@@ -422,7 +450,7 @@ def _config_args(config):
     if isinstance(config, dict):
         return json.dumps(config), ""
     if isinstance(config, (str, os.PathLike)):
-        return "", os.fspath(config)
+        return "", nonempty_path(config, "config")
     raise ValueError(f"config must be a dict, a path to a JSON file or None (got {type(config).__name__})")
 
 
@@ -432,17 +460,25 @@ def _seed_arg(seed):
     return int(seed)
 
 
-def _int_arg(name, val):
+def _int_arg(name, val, lo, hi, why=""):
+    """val as an int in [lo, hi]; ValueError naming `name` otherwise (never the TypeError of a
+    C++ int that it would overflow)."""
     if isinstance(val, bool) or not isinstance(val, (int, np.integer)):
         raise ValueError(f"{name} must be an integer (got {val!r})")
+    if not lo <= int(val) <= hi:
+        raise ValueError(f"{name} must be >= {lo} and <= {hi}{why} (got {int(val)})")
     return int(val)
+
+
+def _num_envs_arg(num_envs):
+    return _int_arg("num_envs", num_envs, 1, MAX_ENVS, " (navenv.MAX_ENVS, the most envs of one VecEnv)")
 
 
 def in_process_core(dataset, num_envs, split="train", order="random", seed=0, config=None,
                     autoreset_mode=AutoresetMode.NEXT_STEP, groups=1):
     """navenv._env.InProcess over the dataset (a path or a shipped dataset's name)."""
     config_json, config_path = _config_args(config)
-    return _env.InProcess(dataset_path(dataset), _int_arg("num_envs", num_envs), _int_arg("groups", groups),
+    return _env.InProcess(dataset_path(dataset), _num_envs_arg(num_envs), _int_arg("groups", groups, 1, MAX_ENVS),
                           str(split), str(order), _seed_arg(seed),
                           _MODE_NAMES[parse_autoreset_mode(autoreset_mode)], config_json, config_path)
 
@@ -465,13 +501,24 @@ def make_vec(dataset, num_envs, split="train", order="random", seed=0, config=No
     return VectorEnv(core, copy, "in-process", remake=(make_vec, kwargs))
 
 
+def _timeout_arg(name, timeout):
+    """timeout as float seconds in (0, 1e6]; ValueError naming the argument otherwise (NaN, inf,
+    <= 0, not a number)."""
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number of seconds in (0, 1e6], got {timeout!r}")
+    return _env.check_timeout(name, float(timeout))
+
+
 def connect(name, timeout=5.0, copy=True):
     """The envs of the running navenv-server `name` (its segment /dev/shm/navenv-NAME), one
     client at a time, in the server's autoreset mode (navenv-server --autoreset). Waits up to
-    `timeout` seconds for it to appear or be free, and as long for any one answer later: a
-    server that died, shut down or stopped answering raises navenv.ServerError naming it."""
+    `timeout` seconds (in (0, 1e6]) for it to appear, or for a slot that a dead or departing
+    client held to be freed, and as long for any one answer later: a server that died, shut
+    down or stopped answering raises navenv.ServerError naming it, and so does a server with a
+    live client attached, at once. Ctrl-C ends any of these waits (KeyboardInterrupt)."""
     kwargs = dict(name=name, timeout=timeout, copy=copy)
-    return VectorEnv(_env.Remote(str(name), float(timeout)), copy, f"server '{name}'", remake=(connect, kwargs))
+    core = _env.Remote(str(name), _timeout_arg("timeout", timeout))
+    return VectorEnv(core, copy, f"server '{name}'", remake=(connect, kwargs))
 
 
 def _make_vec_entry(num_envs, dataset="safety700", split="train", config=None, seed=0, order="random",

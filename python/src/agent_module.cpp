@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <new>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -27,6 +28,7 @@
 #include "navenv/agent/normalizer.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/util/json_file.hpp"
+#include "navenv/util/run_lock.hpp"
 
 namespace py = pybind11;
 using namespace navenv::agent;
@@ -318,6 +320,21 @@ PYBIND11_MODULE(_agent, m) {
       "metrics_csv_row",
       [](const py::dict& values) { return guarded([&] { return metrics_row(values); }); },
       "one metrics.csv line (no newline) from a dict of every column");
+  py::class_<MetricsFile>(m, "MetricsFile")
+      .def(py::init([](const std::string& path, std::optional<std::int64_t> resume_iteration) {
+             return guarded([&] { return std::make_unique<MetricsFile>(path, resume_iteration); });
+           }),
+           py::arg("path"), py::arg("resume_iteration") = py::none())
+      .def("append",
+           [](MetricsFile& f, const std::string& line) { guarded([&] { f.append(line); }); })
+      .def("retract", [](MetricsFile& f) { guarded([&] { f.retract(); }); });
+  py::class_<navenv::RunLock>(m, "RunLock")
+      .def(py::init([](const std::string& folder, const std::string& option) {
+             return guarded([&] { return std::make_unique<navenv::RunLock>(folder, option); });
+           }),
+           py::arg("folder"), py::arg("option") = "--out")
+      .def_property_readonly("path", &navenv::RunLock::path)
+      .def("release", [](navenv::RunLock& l) { l = navenv::RunLock(); });
   m.def(
       "write_policy",
       [](const std::string& path, const std::string& config_json,

@@ -2,7 +2,9 @@
 // navenv.VectorEnv (python/navenv/vector.py): InProcess (a VecEnv in this process, its outputs
 // in StepBuffers) and Remote (a navenv-server through protocol::Client, its outputs in the
 // segment). Both hand out numpy arrays over their own memory; the step fields come from
-// NAVENV_STEP_FIELDS, never listed here. Stepping releases the GIL.
+// NAVENV_STEP_FIELDS, never listed here. Stepping releases the GIL, so an env takes one call at a
+// time (Core::enter): a second thread is refused, never let in to free or rewrite what the first
+// one uses.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -29,6 +31,8 @@
 #include "navenv/protocol/layout.hpp"
 #include "navenv/protocol/segment.hpp"
 #include "navenv/util/child_process.hpp"
+#include "navenv/util/json_file.hpp"
+#include "navenv/util/timeout.hpp"
 
 namespace py = pybind11;
 namespace proto = navenv::protocol;
@@ -44,6 +48,23 @@ py::object g_server_error;  // navenv._env.ServerError (navenv.ServerError)
 [[noreturn]] void raise_server_error(const std::string& what) {
   PyErr_SetString(g_server_error.ptr(), what.c_str());
   throw py::error_already_set();
+}
+
+// The interrupt hook of every blocking wait (protocol::ClientOptions::interrupt, a child's
+// stop), called with the GIL released: runs the signal handlers, so that Ctrl-C raises
+// KeyboardInterrupt in the waiting thread (the main thread; others see no signals).
+void check_signals() {
+  py::gil_scoped_acquire gil;
+  if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+}
+
+// A timeout argument in seconds as milliseconds; ValueError naming the argument otherwise.
+std::chrono::milliseconds timeout_arg(const char* name, double seconds) {
+  try {
+    return navenv::timeout_from_seconds(name, seconds);
+  } catch (const std::invalid_argument& e) {
+    throw py::value_error(e.what());
+  }
 }
 
 // A numpy array over memory that `owner` keeps alive: (rows,) for width 0, else (rows, width).
@@ -92,6 +113,30 @@ class Core {
   /// True if fields(-1), one view of all envs, exists.
   virtual bool contiguous() const = 0;
 
+  /// Claims the env for the calling thread until leave() (nested claims of one thread count):
+  /// navenv.VectorEnv holds it across a call and the reading of its results. A call from another
+  /// thread meanwhile is refused at once (RuntimeError), not queued: a second stepper of one env
+  /// is a bug (its steps would interleave with the first one's), and a refusal names it where a
+  /// queue would hide it, or deadlock a close behind a wait. The GIL makes check and claim one.
+  void enter(const std::string& what) {
+    const unsigned long me = PyThread_get_thread_ident();
+    if (depth_ > 0 && owner_ != me)
+      throw std::runtime_error(std::string("navenv: ") + what + ": another thread is inside " +
+                               what_ +
+                               " of this env (one call at a time: give each thread its "
+                               "own env, or wait for that call to return)");
+    if (native_)
+      throw std::runtime_error(std::string("navenv: ") + what + " called inside " + what_ +
+                               " of this env (from a signal handler?); one call at a time");
+    if (depth_++ == 0) {
+      owner_ = me;
+      what_ = what;
+    }
+  }
+  void leave() {
+    if (depth_ > 0 && owner_ == PyThread_get_thread_ident()) --depth_;
+  }
+
   /// Views of group g's arrays, or of all envs for g = -1 (where they are contiguous).
   virtual py::dict fields(int g, py::handle self) = 0;
   virtual void reset(std::optional<std::uint64_t> seed) = 0;
@@ -103,6 +148,25 @@ class Core {
   virtual void close() = 0;
 
  protected:
+  // enter/leave around one C++ call; while it runs (the GIL maybe released) no other call of
+  // this env gets in, not even one of the same thread (a signal handler run by a wait's hook).
+  class Call {
+   public:
+    Call(Core& c, const char* what) : c_(c) {
+      c_.enter(what);
+      c_.native_ = true;
+    }
+    ~Call() {
+      c_.native_ = false;
+      c_.leave();
+    }
+    Call(const Call&) = delete;
+    Call& operator=(const Call&) = delete;
+
+   private:
+    Core& c_;
+  };
+
   void check_open(const char* what) const {
     if (closed_) throw std::runtime_error(std::string("navenv: ") + what + " on a closed env");
   }
@@ -129,6 +193,12 @@ class Core {
   std::string spec_json_;
   bool closed_ = false;
   std::size_t pending_ = 0;
+
+ private:
+  unsigned long owner_ = 0;  // the thread of the claim
+  int depth_ = 0;
+  std::string what_;     // the outermost claimed call
+  bool native_ = false;  // a Call runs
 };
 
 /// A VecEnv in this process. Outputs live in StepBuffers that outlive close() (views may
@@ -142,7 +212,7 @@ class InProcess final : public Core {
     if (!config_path.empty())
       cfg = navenv::load_env_config(config_path);
     else if (!config_json.empty())
-      cfg = navenv::env_config_from_json(nlohmann::json::parse(config_json), "config");
+      cfg = navenv::env_config_from_json(navenv::parse_json_text(config_json, "config"), "config");
     navenv::VecEnvConfig vc;
     vc.num_envs = num_envs;
     vc.split = navenv::parse_split(split);
@@ -151,8 +221,7 @@ class InProcess final : public Core {
     vc.order = order == "random" ? navenv::TaskOrder::random : navenv::TaskOrder::ordered;
     vc.seed = seed;
     vc.autoreset = navenv::parse_autoreset(autoreset);
-    if (num_envs < 1)
-      throw std::invalid_argument("num_envs must be >= 1 (got " + std::to_string(num_envs) + ")");
+    navenv::check_num_envs(num_envs);
     // The server's split of envs into groups, so that recv() hands out the same rows.
     const proto::Layout l = proto::compute_layout(num_envs, num_groups, 1, 1, 0);
     scenario_ = std::make_unique<navenv::Scenario>(navenv::load_dataset(dataset, cfg.vehicle), cfg);
@@ -179,6 +248,7 @@ class InProcess final : public Core {
   }
 
   py::dict fields(int g, py::handle self) override {
+    if (g != -1) check_group(g);
     navenv::GroupArrays a;
     a.group = g;
     a.first = g < 0 ? 0 : groups_.at(static_cast<std::size_t>(g)).first;
@@ -191,6 +261,7 @@ class InProcess final : public Core {
   }
 
   void reset(std::optional<std::uint64_t> seed) override {
+    Call call(*this, "reset()");
     check_open("reset()");
     check_idle("reset()");
     py::gil_scoped_release nogil;
@@ -199,6 +270,7 @@ class InProcess final : public Core {
   }
 
   void reset_some(const ResetOps& ops, const Seeds& seeds) override {
+    Call call(*this, "reset()");
     check_open("reset()");
     check_idle("reset()");
     check_reset_arrays(ops, seeds);
@@ -207,6 +279,7 @@ class InProcess final : public Core {
   }
 
   void step(const Actions& a) override {
+    Call call(*this, "step()");
     check_open("step()");
     check_idle("step()");
     check_shape(a, num_envs_, action_dim_, "step()");
@@ -216,6 +289,7 @@ class InProcess final : public Core {
   }
 
   void send(int g, const Actions& a) override {
+    Call call(*this, "send()");
     check_open("send()");
     check_group(g);
     for (int q : queue_)
@@ -235,6 +309,7 @@ class InProcess final : public Core {
   }
 
   int recv() override {
+    Call call(*this, "recv()");
     check_open("recv()");
     if (queue_.empty()) throw std::runtime_error("navenv: recv() with no group in flight");
     const int g = queue_.front();
@@ -244,6 +319,7 @@ class InProcess final : public Core {
   }
 
   void close() override {
+    Call call(*this, "close()");
     if (closed_) return;
     closed_ = true;
     queue_.clear();
@@ -265,12 +341,10 @@ class InProcess final : public Core {
 class Remote final : public Core {
  public:
   Remote(const std::string& name, double timeout_s) {
-    if (!(timeout_s > 0) || !(timeout_s <= 1e6))
-      throw py::value_error("timeout must be a number of seconds in (0, 1e6], got " +
-                            std::to_string(timeout_s));
     proto::ClientOptions o;
-    o.connect_timeout = std::chrono::milliseconds(static_cast<std::int64_t>(timeout_s * 1000));
+    o.connect_timeout = timeout_arg("timeout", timeout_s);
     o.request_timeout = o.connect_timeout;
+    o.interrupt = check_signals;
     guard([&] {
       py::gil_scoped_release nogil;
       client_ = std::make_unique<proto::Client>(name, o);
@@ -287,7 +361,7 @@ class Remote final : public Core {
   bool contiguous() const override { return client_->num_groups() == 1; }
 
   py::dict fields(int g, py::handle self) override {
-    if (g < 0) {
+    if (g == -1) {
       if (client_->num_groups() != 1)
         throw std::runtime_error("navenv: the server's envs are in " +
                                  std::to_string(client_->num_groups()) +
@@ -299,6 +373,7 @@ class Remote final : public Core {
   }
 
   void reset(std::optional<std::uint64_t> seed) override {
+    Call call(*this, "reset()");
     check_open("reset()");
     check_idle("reset()");
     guard([&] {
@@ -311,9 +386,11 @@ class Remote final : public Core {
   }
 
   void reset_some(const ResetOps& ops, const Seeds& seeds) override {
+    Call call(*this, "reset()");
     check_open("reset()");
     check_idle("reset()");
     check_reset_arrays(ops, seeds);
+    client_->check_owner();  // before writing into the parent's segment
     for (int g = 0; g < client_->num_groups(); ++g) {
       const navenv::GroupArrays& v = client_->group(g);
       std::memcpy(v.reset_op, ops.data() + v.first, static_cast<std::size_t>(v.count));
@@ -327,10 +404,12 @@ class Remote final : public Core {
   }
 
   void step(const Actions& a) override {
+    Call call(*this, "step()");
     check_open("step()");
     check_idle("step()");
     check_shape(a, num_envs_, action_dim_, "step()");
     check_finite(a.data(), 0, num_envs_);
+    client_->check_owner();
     for (int g = 0; g < client_->num_groups(); ++g) check_not_ended(client_->group(g));
     for (int g = 0; g < client_->num_groups(); ++g) {
       const navenv::GroupArrays& v = client_->group(g);
@@ -344,8 +423,10 @@ class Remote final : public Core {
   }
 
   void send(int g, const Actions& a) override {
+    Call call(*this, "send()");
     check_open("send()");
     check_group(g);
+    client_->check_owner();
     const navenv::GroupArrays& v = client_->group(g);
     if (client_->in_flight(g))
       throw std::runtime_error("navenv: send(): group " + std::to_string(g) +
@@ -360,6 +441,7 @@ class Remote final : public Core {
   }
 
   int recv() override {
+    Call call(*this, "recv()");
     check_open("recv()");
     if (client_->pending() == 0) throw std::runtime_error("navenv: recv() with no group in flight");
     int g = -1;
@@ -371,15 +453,11 @@ class Remote final : public Core {
   }
 
   void close() override {
+    Call call(*this, "close()");
     if (closed_) return;
     closed_ = true;
     pending_ = 0;
-    py::gil_scoped_release nogil;
-    try {
-      client_->close();
-    } catch (const std::exception&) {
-      // The server is gone: nothing to release.
-    }
+    end_session();
   }
 
  private:
@@ -407,8 +485,22 @@ class Remote final : public Core {
                               "(reset_mask); step refused");
   }
 
+  // Ends the session (a forked child's copy only forgets it: protocol::Client). Ctrl-C in
+  // its wait for the server to free the slot goes on as KeyboardInterrupt.
+  void end_session() {
+    py::gil_scoped_release nogil;
+    try {
+      client_->close();
+    } catch (const py::error_already_set&) {
+      throw;
+    } catch (const std::exception&) {
+      // The server is gone: nothing to release.
+    }
+  }
+
   // A refused request is the caller's error (ValueError); a dead or silent server is a
-  // ServerError, and the env is unusable after it.
+  // ServerError, and the env is unusable after it. An interrupted wait (KeyboardInterrupt) left
+  // requests of unknown fate: the session is ended and the env unusable too.
   template <class F>
   void guard(F&& f) {
     if (!broken_.empty()) raise_server_error(broken_);
@@ -419,6 +511,14 @@ class Remote final : public Core {
       server_error = e.what();
     } catch (const proto::RequestError& e) {
       request_error = e.what();
+    } catch (const py::error_already_set&) {
+      if (client_) {
+        broken_ = "navenv server '" + client_->name() +
+                  "': a wait for it was interrupted; this env's session is ended (connect again)";
+        pending_ = 0;
+        end_session();
+      }
+      throw;
     }
     if (!server_error.empty()) {
       broken_ = server_error;
@@ -451,15 +551,25 @@ class Child {
     if (auto s = p_.try_wait()) return s->text();
     return std::nullopt;
   }
+  bool owned() const { return p_.owned(); }
+  // Ctrl-C meanwhile: the child is killed and reaped, then KeyboardInterrupt goes on.
   std::string stop(double timeout_s) {
+    const std::chrono::milliseconds timeout = timeout_arg("timeout", timeout_s);
     py::gil_scoped_release nogil;
-    return p_.stop(std::chrono::milliseconds(static_cast<std::int64_t>(timeout_s * 1000))).text();
+    return p_.stop(timeout, check_signals).text();
   }
   void signal(int sig) const { p_.signal(sig); }
 
  private:
   navenv::ChildProcess p_;
 };
+
+// True for the dtypes copied and zeroed as bytes: numbers and bools (not objects, whose bytes
+// are references, nor strings and records).
+bool plain_dtype(const py::array& a) {
+  const char k = a.dtype().kind();
+  return k == 'b' || k == 'i' || k == 'u' || k == 'f' || k == 'c';
+}
 
 // Fresh copies of C-contiguous arrays of `rows` rows; with a mask, the rows where it is false
 // zeroed. copy=True's results in one call each: a numpy call per array, or numpy's masked
@@ -468,11 +578,15 @@ py::tuple copies(const py::tuple& arrays, std::size_t rows, const bool* mask) {
   py::tuple out(arrays.size());
   std::size_t k = 0;
   for (const py::handle h : arrays) {
+    // A borrow of what is not an ndarray would read a str's bytes as an array's.
+    if (!py::isinstance<py::array>(h))
+      throw py::value_error("copies: expected numpy arrays, got " +
+                            std::string(py::str(py::type::of(h).attr("__name__"))));
     const auto a = py::reinterpret_borrow<py::array>(h);
-    if (!(a.flags() & py::array::c_style) || a.ndim() < 1 ||
+    if (!(a.flags() & py::array::c_style) || a.ndim() < 1 || !plain_dtype(a) ||
         static_cast<std::size_t>(a.shape(0)) != rows)
-      throw py::value_error("copies: expected C-contiguous arrays of " + std::to_string(rows) +
-                            " rows");
+      throw py::value_error("copies: expected C-contiguous numeric arrays of " +
+                            std::to_string(rows) + " rows");
     py::array c(a.dtype(), std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()));
     const auto bytes = static_cast<std::size_t>(a.nbytes());
     const auto* src = static_cast<const char*>(a.data());
@@ -498,10 +612,13 @@ void zero_rows(const py::tuple& arrays, const py::array_t<bool, py::array::c_sty
   const auto rows = static_cast<std::size_t>(mask.size());
   const bool* m = mask.data();
   for (const py::handle h : arrays) {
+    if (!py::isinstance<py::array>(h))
+      throw py::value_error("zero_rows: expected numpy arrays, got " +
+                            std::string(py::str(py::type::of(h).attr("__name__"))));
     auto a = py::reinterpret_borrow<py::array>(h);
-    if (!(a.flags() & py::array::c_style) || !a.writeable() || a.ndim() < 1 ||
+    if (!(a.flags() & py::array::c_style) || !a.writeable() || a.ndim() < 1 || !plain_dtype(a) ||
         static_cast<std::size_t>(a.shape(0)) != rows)
-      throw py::value_error("zero_rows: expected writeable C-contiguous arrays of " +
+      throw py::value_error("zero_rows: expected writeable C-contiguous numeric arrays of " +
                             std::to_string(rows) + " rows");
     const std::size_t row = rows ? static_cast<std::size_t>(a.nbytes()) / rows : 0;
     auto* p = static_cast<char*>(a.mutable_data());
@@ -539,6 +656,7 @@ bool server_ready(const std::string& name, int pid) {
 PYBIND11_MODULE(_env, m) {
   m.doc() = "navenv's C++ env and protocol client (use the navenv package, not this module)";
   m.attr("protocol_version") = proto::kProtocolVersion;
+  m.attr("MAX_ENVS") = navenv::kMaxEnvs;  // num_envs of make_vec and navenv-server
   m.def("layout_hash", &proto::layout_hash, "fingerprint of the shared-memory layout");
   g_server_error = py::reinterpret_borrow<py::object>(
       PyErr_NewExceptionWithDoc("navenv._env.ServerError",
@@ -561,6 +679,14 @@ PYBIND11_MODULE(_env, m) {
       },
       "(name, dtype, width 'one' or 'obs', info, meaning) of every step field, in table order");
   m.def("shm_path", &proto::shm_path, "the segment file of server NAME");
+  m.def(
+      "check_timeout",
+      [](const std::string& name, double seconds) {
+        timeout_arg(name.c_str(), seconds);
+        return seconds;
+      },
+      py::arg("name"), py::arg("seconds"),
+      "seconds if it is a timeout navenv takes, in (0, 1e6]; else ValueError naming `name`");
   m.def("server_ready", &server_ready, py::arg("name"), py::arg("pid"));
   m.def(
       "copies",
@@ -599,7 +725,9 @@ PYBIND11_MODULE(_env, m) {
       .def("step", &Core::step, py::arg("actions"))
       .def("send", &Core::send, py::arg("group"), py::arg("actions"))
       .def("recv", &Core::recv)
-      .def("close", &Core::close);
+      .def("close", &Core::close)
+      .def("enter", &Core::enter, py::arg("what"))
+      .def("leave", &Core::leave);
   py::class_<InProcess, Core>(m, "InProcess")
       .def(py::init([](const std::string& dataset, int num_envs, int groups,
                        const std::string& split, const std::string& order, std::uint64_t seed,
@@ -623,6 +751,7 @@ PYBIND11_MODULE(_env, m) {
       .def(py::init<const std::string&, const std::vector<std::string>&, const std::string&>(),
            py::arg("binary"), py::arg("args"), py::arg("log_file"))
       .def_property_readonly("pid", &Child::pid)
+      .def_property_readonly("owned", &Child::owned)
       .def("running", &Child::running)
       .def("poll", &Child::poll)
       .def("stop", &Child::stop, py::arg("timeout"))

@@ -1,16 +1,23 @@
 // navenv-train and navenv-eval end to end on bad input: configs out of bounds, a reused --out,
-// a run that diverges (the last finite checkpoint is kept), a policy whose actions are NaN, an
-// unknown NAVENV_KERNEL.
+// two trainers on one --out, a checkpoint that cannot be written, a run that diverges (the last
+// finite checkpoint is kept), a policy whose actions are NaN, an unknown NAVENV_KERNEL.
 #include <catch2/catch.hpp>
 
+#include <signal.h>
+
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "../env/cli_util.hpp"
 #include "navenv/agent/checkpoint.hpp"
 #include "navenv/agent/learner.hpp"
+#include "navenv/util/child_process.hpp"
+#include "navenv/util/run_lock.hpp"
 
 using namespace navenv::test;
 using namespace navenv::agent;
@@ -41,6 +48,16 @@ Learner learner_of(const fs::path& checkpoint, nlohmann::json& j) {
   return l;
 }
 
+// The iteration column of a metrics.csv, after its header.
+std::vector<std::string> iterations(const fs::path& csv) {
+  std::vector<std::string> its;
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) its.push_back(line.substr(0, line.find(',')));
+  return its;
+}
+
 // Every normalised observation at +obs_clip: a huge negative running mean with a huge count.
 void saturate_observations(Learner& l) {
   for (double& m : l.policy.norm.rms.mean) m = -1e6;
@@ -69,7 +86,8 @@ TEST_CASE("navenv-train refuses config values that can only be mistakes") {
   CHECK_THAT(seed.out, Catch::Contains("--seed") && Catch::Contains("expected a whole number"));
   const Run steps = run(train(tmp.path / "ok.json", tmp.path / "run", "--steps nan"));
   CHECK(steps.code == 2);
-  CHECK_THAT(steps.out, Catch::Contains("expected a finite number > 0, got 'nan'"));
+  CHECK_THAT(steps.out,
+             Catch::Contains("--steps: expected a whole number") && Catch::Contains("got 'nan'"));
   CHECK(run("navenv-train --config").code == 2);
   CHECK(run("navenv-eval --no-such-flag").code == 2);
   CHECK_FALSE(fs::exists(tmp.path / "run"));
@@ -96,6 +114,82 @@ TEST_CASE("navenv-train refuses an --out that holds a run unless --resume or --o
                   "--steps 256 --resume " + (out / "checkpoint.json").string()))
             .code == 0);
   CHECK(fs::exists(out / "checkpoints" / "iter_000002.json"));
+}
+
+TEST_CASE(
+    "a second trainer on a run folder in use is refused, naming the first; a killed one "
+    "leaves no lock") {
+  TempDir tmp("train-lock");
+  write_tiny_config(tmp.path / "c.json");
+  write_tiny_config(tmp.path / "long.json");
+  const fs::path out = tmp.path / "run";
+  navenv::SpawnOptions so;
+  so.log_file = (tmp.path / "first.log").string();
+  navenv::ChildProcess first = navenv::ChildProcess::spawn(
+      std::string(NAVENV_BIN_DIR) + "/navenv-train",
+      {"--config", (tmp.path / "long.json").string(), "--in-process", "--dataset", kDataset,
+       "--out", out.string(), "--quiet", "--steps", "100000000"},
+      so);
+  for (int i = 0; i < 3000 && !fs::exists(out / "checkpoint.json"); ++i)  // up to 30 s
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  REQUIRE(fs::exists(out / "checkpoint.json"));
+  const std::string holder = "is in use by another trainer (pid " + std::to_string(first.pid());
+  // Neither a fresh start, --overwrite (which would delete the first's files) nor --resume.
+  for (const std::string& more : {std::string(), std::string("--overwrite"),
+                                  "--resume " + (out / "checkpoint.json").string()}) {
+    const Run r = run(train(tmp.path / "c.json", out, more));
+    CHECK(r.code == 1);
+    CHECK_THAT(r.out,
+               Catch::Contains("navenv-train: error: --out " + out.string() + " " + holder) &&
+                   Catch::Contains("navenv-train --config " + (tmp.path / "long.json").string()));
+  }
+  CHECK(first.running());
+  CHECK(fs::exists(out / "checkpoint.json"));  // --overwrite removed nothing
+  // The lock file is not a run file: the folder's listing and --overwrite do not see it.
+  CHECK(fs::exists(out / navenv::RunLock::kFileName));
+  first.signal(SIGKILL);
+  first.wait();
+  // The kernel released the dead trainer's lock: the run resumes.
+  const Run resumed = run(train(tmp.path / "c.json", out,
+                                "--steps 100000 --resume " + (out / "checkpoint.json").string()));
+  CHECK(resumed.code == 0);
+  CHECK_THAT(resumed.out, !Catch::Contains("in use"));
+}
+
+TEST_CASE("a checkpoint that cannot be written leaves metrics.csv at the checkpoint's iteration") {
+  TempDir tmp("train-full");
+  write_tiny_config(tmp.path / "c.json");
+  const fs::path out = tmp.path / "run";
+  REQUIRE(run(train(tmp.path / "c.json", out, "--steps 128")).code == 0);
+  REQUIRE(iterations(out / "metrics.csv") == std::vector<std::string>{"1"});
+  // A full disk at iteration 2: checkpoint.json becomes a link to /dev/full.
+  const fs::path first = tmp.path / "iter1.json";
+  fs::copy_file(out / "checkpoint.json", first);
+  fs::remove(out / "checkpoint.json");
+  fs::create_symlink("/dev/full", out / "checkpoint.json");
+  const Run full = run(train(tmp.path / "c.json", out, "--steps 512 --resume " + first.string()));
+  CHECK(full.code == 1);
+  CHECK_THAT(full.out, Catch::Contains("iteration 2 not saved: /dev/full: write failed") &&
+                           Catch::Contains("(" + (out / "checkpoint.json").string() + " and " +
+                                           (out / "metrics.csv").string() + " keep iteration 1)"));
+  CHECK(iterations(out / "metrics.csv") == std::vector<std::string>{"1"});
+  CHECK_FALSE(fs::exists(out / "checkpoints" / "iter_000002.json"));
+  // The disk has room again: resuming gives each iteration once.
+  fs::remove(out / "checkpoint.json");
+  fs::copy_file(first, out / "checkpoint.json");
+  REQUIRE(run(train(tmp.path / "c.json", out,
+                    "--steps 512 --resume " + (out / "checkpoint.json").string()))
+              .code == 0);
+  CHECK(iterations(out / "metrics.csv") == std::vector<std::string>{"1", "2", "3", "4"});
+  // A row whose checkpoint was never written (a trainer killed between the two) goes on resume.
+  std::string rows = read_file(out / "metrics.csv");
+  const std::string row4 = rows.substr(rows.rfind('\n', rows.size() - 2) + 1);
+  std::ofstream(out / "metrics.csv", std::ios::app) << "5" << row4.substr(1) << "6,1";  // 6: cut
+  REQUIRE(run(train(tmp.path / "c.json", out,
+                    "--steps 640 --resume " + (out / "checkpoint.json").string()))
+              .code == 0);
+  CHECK(iterations(out / "metrics.csv") == std::vector<std::string>{"1", "2", "3", "4", "5"});
+  CHECK(read_file(out / "metrics.csv").rfind(rows, 0) == 0);  // rows 1-4 byte for byte
 }
 
 TEST_CASE("a run that diverges stops naming the iteration and keeps its last finite checkpoint") {

@@ -109,15 +109,17 @@ TEST_CASE("num_envs x rollout_steps that overflows is refused up front, with its
     }
     return "(no error)";
   };
-  // 2^20 x 2^20 = 2^40 samples: an int wraps; std::bad_alloc used to follow.
-  CHECK(err({{"num_envs", 1 << 20},
+  // 2^16 x 2^20 = 2^36 samples: an int wraps; std::bad_alloc used to follow.
+  CHECK(err({{"num_envs", 1 << 16},
              {"groups", 1},
              {"rollout_steps", 1 << 20},
              {"num_minibatches", 1}}) ==
-        "a.json: rollout_steps: num_envs * rollout_steps = 1099511627776 samples per rollout, "
-        "more than the largest batch of 2147483647 (at least 69632 GiB of rollout storage at 17 "
+        "a.json: rollout_steps: num_envs * rollout_steps = 68719476736 samples per rollout, "
+        "more than the largest batch of 2147483647 (at least 4352 GiB of rollout storage at 17 "
         "floats per sample)");
-  CHECK(err({{"num_envs", 4000000}}) == "a.json: num_envs: must be in [1, 1048576]");
+  // The env's limit (navenv::kMaxEnvs): no vector env runs more.
+  CHECK(err({{"num_envs", 65537}}) == "a.json: num_envs: must be in [1, 65536]");
+  CHECK(err({{"num_envs", 4000000}}) == "a.json: num_envs: must be in [1, 65536]");
   CHECK(err({{"num_envs", 10000000000LL}}) == "a.json: num_envs: integer 10000000000 out of range");
   CHECK(err({{"rollout_steps", 0}}) == "a.json: rollout_steps: must be in [1, 1048576]");
 }

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "navenv/env/config.hpp"
+#include "special_files.hpp"
 
 using namespace navenv;
 using nlohmann::json;
@@ -59,4 +60,13 @@ TEST_CASE("config errors name the source and the field") {
         "c.json: episode.r_safety: must be in [0, 1e6]");
   CHECK_THROWS_WITH(load_env_config("/nonexistent/c.json"),
                     Catch::Contains("/nonexistent/c.json: cannot open"));
+}
+
+TEST_CASE("load_env_config refuses a FIFO or a device at once, not reading it") {
+  const test::Fifo fifo("c.json");
+  const test::Outcome o = test::call_with_fifo(fifo, [&] { load_env_config(fifo.str()); });
+  CHECK(o.returned);
+  CHECK(o.error == fifo.str() + ": is a FIFO, not an env config");
+  CHECK_THROWS_WITH(load_env_config("/dev/zero"),
+                    "/dev/zero: is a character device, not an env config");
 }

@@ -9,6 +9,7 @@
 
 #include "navenv/env/dataset.hpp"
 #include "scenes.hpp"
+#include "special_files.hpp"
 
 using namespace navenv;
 using nlohmann::json;
@@ -141,4 +142,39 @@ TEST_CASE("split names") {
   CHECK(parse_split("train") == Split::train);
   CHECK(parse_split("val") == Split::val);
   CHECK_THROWS_WITH(parse_split("test"), Catch::Contains("unknown split 'test'"));
+}
+
+TEST_CASE("counts past the dataset limits are refused before validation, naming field and limit") {
+  // A million obstacles once validated in 191 s: every start and goal is tested against each.
+  CHECK(kMaxMaps == 10000);
+  CHECK(kMaxObstaclesPerMap == 256);
+  CHECK(kMaxTasksPerSplit == 100000);
+  json j = base();
+  const json far = {{"cx", 500}, {"cy", 500}, {"theta", 0}, {"half_length", 1}, {"half_width", 1}};
+  json& obstacles = j["maps"][0]["obstacles"];
+  while (obstacles.size() < static_cast<std::size_t>(kMaxObstaclesPerMap)) obstacles.push_back(far);
+  CHECK(load_error(j) == "(no error)");
+  obstacles.push_back(far);
+  CHECK(load_error(j) == "bad.json: maps[0].obstacles: 257 obstacles, more than the limit of 256");
+
+  j = base();
+  json& train = j["splits"]["train"];
+  while (train.size() <= static_cast<std::size_t>(kMaxTasksPerSplit)) train.push_back(train[0]);
+  CHECK(load_error(j) == "bad.json: splits.train: 100001 tasks, more than the limit of 100000");
+  j = base();
+  json& val = j["splits"]["val"];
+  while (val.size() <= static_cast<std::size_t>(kMaxTasksPerSplit)) val.push_back(val[0]);
+  CHECK(load_error(j) == "bad.json: splits.val: 100001 tasks, more than the limit of 100000");
+
+  j = base();
+  while (j["maps"].size() <= static_cast<std::size_t>(kMaxMaps)) j["maps"].push_back(j["maps"][0]);
+  CHECK(load_error(j) == "bad.json: maps: 10001 maps, more than the limit of 10000");
+}
+
+TEST_CASE("load_dataset refuses a FIFO or a device at once, not reading it") {
+  const test::Fifo fifo("d.json");
+  const test::Outcome o = test::call_with_fifo(fifo, [&] { load_dataset(fifo.str()); });
+  CHECK(o.returned);
+  CHECK(o.error == fifo.str() + ": is a FIFO, not a dataset");
+  CHECK_THROWS_WITH(load_dataset("/dev/zero"), "/dev/zero: is a character device, not a dataset");
 }

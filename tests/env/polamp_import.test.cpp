@@ -14,6 +14,7 @@
 #include "navenv/env/polamp_import.hpp"
 #include "navenv/env/scenario.hpp"
 #include "reference_data.hpp"
+#include "special_files.hpp"
 
 using namespace navenv;
 using navenv::test::have_polamp_ref;
@@ -441,4 +442,12 @@ TEST_CASE("malformed folders and files give errors naming the file and line") {
     CHECK(imp.dataset.train[1].goal.v == 2.5);
     CHECK(imp.dataset.maps[0].obstacles[0].half_length == 20);
   }
+}
+
+TEST_CASE("a POLAMP file that is a FIFO is refused at once, not waited on") {
+  const test::Fifo fifo("obstacle_map0.txt");
+  std::ofstream(fifo.dir / "train_map0.txt") << "0\n";
+  const test::Outcome o = test::call_with_fifo(fifo, [&] { import_polamp(fifo.dir.string()); });
+  CHECK(o.returned);
+  CHECK(o.error == fifo.str() + ": is a FIFO, not a POLAMP file");
 }

@@ -7,6 +7,7 @@
 
 #include "navenv/env/render.hpp"
 #include "navenv/env/scenario.hpp"
+#include "special_files.hpp"
 
 using namespace navenv;
 
@@ -249,4 +250,38 @@ TEST_CASE("the HTML animation: one frame per state, rays cast from the scenario,
   CHECK_THROWS_AS(render_task_html(sc, Split::train, 0, t, {}, AnimationOptions{0}),
                   std::invalid_argument);
   CHECK_THROWS_AS(render_task_html(sc, Split::train, 3, t), std::out_of_range);
+}
+
+TEST_CASE(
+    "load_trajectory_jsonl refuses a FIFO or a device at once; a line nests at most 64 deep") {
+  const test::Fifo fifo("run.jsonl");
+  const test::Outcome o = test::call_with_fifo(fifo, [&] { load_trajectory_jsonl(fifo.str()); });
+  CHECK(o.returned);
+  CHECK(o.error == fifo.str() + ": is a FIFO, not a trajectory");
+  CHECK_THROWS_WITH(load_trajectory_jsonl("/dev/zero"),
+                    "/dev/zero: is a character device, not a trajectory");
+  CHECK_THROWS_WITH(
+      parse_trajectory_jsonl(std::string(100000, '['), "run.jsonl"),
+      Catch::Contains("run.jsonl: line 1: ") && Catch::Contains(": nesting deeper than 64"));
+}
+
+TEST_CASE(
+    "control characters and bytes that are not UTF-8 in a label cannot make the SVG ill-formed") {
+  const Scenario sc = make_scenario();
+  // Before, navenv-render --label $'a\x01b' wrote the byte 0x01 into the SVG: ill-formed XML.
+  const std::string label =
+      std::string("a\x01") + "b\x1b[0m \xff\xc3\xa9 <&> \xed\xa0\x80 \xf4\x90\x80\x80";
+  const Trajectory t = parse_trajectory_jsonl(straight_run(10, 5), "a.jsonl", label);
+  const std::string svg = render_task_svg(sc, Split::train, 0, {t});
+  const std::string fffd = "\xEF\xBF\xBD";
+  // 0x01 and ESC, a stray 0xff, a surrogate (ED A0 80) and a code point past U+10FFFF become
+  // U+FFFD; e-acute (C3 A9) stays; markup is escaped.
+  CHECK(svg.find("a" + fffd + "b" + fffd + "[0m " + fffd + "\xc3\xa9 &lt;&amp;&gt; ") !=
+        std::string::npos);
+  int bad = 0;
+  for (const unsigned char c : svg)
+    bad += (c < 0x20 && c != '\n' && c != '\t' && c != '\r') || c == 0xff;
+  CHECK(bad == 0);
+  CHECK(svg.find("\xed\xa0\x80") == std::string::npos);
+  CHECK(svg.find("\xf4\x90\x80\x80") == std::string::npos);
 }

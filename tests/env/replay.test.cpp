@@ -63,10 +63,14 @@ TEST_CASE("navenv-replay prints one JSON line per step and stops at the episode'
     std::ofstream(acts) << "a,omega\n1,0\n1,zero\n";
     auto r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
     CHECK(r.code != 0);
-    CHECK_THAT(r.out, Catch::Contains("a.csv:3: not a number"));
+    CHECK_THAT(r.out, Catch::Contains("a.csv:3: omega: expected a finite decimal number within the "
+                                      "float32 range, got 'zero'"));
     std::ofstream(acts) << "a,omega\nnan,0\n";
     r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
-    CHECK_THAT(r.out, Catch::Contains("a.csv:2: non-finite action"));
+    CHECK_THAT(
+        r.out,
+        Catch::Contains(
+            "a.csv:2: a: expected a finite decimal number within the float32 range, got 'nan'"));
     std::ofstream(acts) << "acc,steer\n";
     r = run(bin + " --dataset " + ds + " --split train --task 0 --actions " + acts);
     CHECK_THAT(r.out, Catch::Contains("expected the header 'a,omega'"));

@@ -642,3 +642,16 @@ TEST_CASE("same-step autoreset never leaves an env ended") {
   }
   CHECK(ends > 1);
 }
+
+TEST_CASE("num_envs is refused outside [1, kMaxEnvs]") {
+  CHECK(kMaxEnvs == 65536);
+  CHECK_NOTHROW(check_num_envs(1));
+  CHECK_NOTHROW(check_num_envs(kMaxEnvs));
+  CHECK_THROWS_WITH(check_num_envs(0), "num_envs must be >= 1 and <= 65536 (got 0)");
+  CHECK_THROWS_WITH(check_num_envs(10000000000LL),
+                    "num_envs must be >= 1 and <= 65536 (got 10000000000)");
+  const auto sc = safety();
+  VecEnvConfig c;
+  c.num_envs = kMaxEnvs + 1;
+  CHECK_THROWS_WITH(VecEnv(*sc, c), "num_envs must be >= 1 and <= 65536 (got 65537)");
+}

@@ -6,17 +6,27 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "navenv/protocol/client.hpp"
 #include "navenv/protocol/server.hpp"
 #include "navenv/util/child_process.hpp"
 #include "toy_backend.hpp"
 
 namespace testing {
+
+// Client options for tests: 3 s to connect, 10 s per request.
+inline navenv::protocol::ClientOptions quick() {
+  navenv::protocol::ClientOptions o;
+  o.connect_timeout = std::chrono::milliseconds(3000);
+  o.request_timeout = std::chrono::milliseconds(10000);
+  return o;
+}
 
 inline std::string unique_name(const std::string& what) {
   static std::atomic<int> counter{0};

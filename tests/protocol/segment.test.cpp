@@ -6,6 +6,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstddef>
+#include <cstdio>
 #include <cstring>
 
 #include "harness.hpp"
@@ -17,6 +19,17 @@ using namespace navenv::protocol;
 using Catch::Matchers::Contains;
 
 namespace {
+
+// A small server (2 envs, obs 3, actions 2) that logs nothing.
+ServerOptions quiet_options(const std::string& name) {
+  ServerOptions o;
+  o.name = name;
+  o.num_envs = 2;
+  o.obs_dim = 3;
+  o.action_dim = 2;
+  o.log = [](const std::string&) {};
+  return o;
+}
 
 ClientOptions quick() {
   ClientOptions o;
@@ -102,12 +115,7 @@ TEST_CASE("a version or layout mismatch is refused naming both", "[segment]") {
 TEST_CASE("a second server on a live name is refused naming the live pid", "[segment]") {
   const std::string name = testing::unique_name("live");
   testing::ThreadServer first(name, 2, 1);
-  ServerOptions o;
-  o.name = name;
-  o.num_envs = 2;
-  o.obs_dim = 3;
-  o.action_dim = 2;
-  o.log = [](const std::string&) {};
+  const ServerOptions o = quiet_options(name);
   CHECK_THROWS_WITH(Server(o), Contains("navenv server '" + name + "' is already running (pid " +
                                         std::to_string(::getpid()) + ",") &&
                                    Contains("stop it or choose another --name"));
@@ -145,6 +153,49 @@ TEST_CASE("a stale segment of another protocol version is reclaimed too", "[segm
   CHECK(srv.logged("of dead server pid " + std::to_string(dead)));
 }
 
+TEST_CASE("a file under the name that is no navenv segment is refused and left alone",
+          "[segment]") {
+  const std::string name = testing::unique_name("foreign");
+  RemoveAtEnd cleanup{name};
+  const ServerOptions o = quiet_options(name);
+  const int dead = testing::dead_pid();
+  // Someone's bytes that read as a ready segment of a dead server, but for the magic.
+  std::string bytes(4096, '\x5a');
+  const std::uint32_t ready = kReady;
+  std::memcpy(bytes.data(), &ready, sizeof ready);
+  std::memcpy(bytes.data() + offsetof(StablePrefix, server_pid), &dead, sizeof dead);
+  auto write = [&](const std::string& b) {
+    FILE* f = std::fopen(shm_path(name).c_str(), "wb");
+    REQUIRE(f);
+    std::fwrite(b.data(), 1, b.size(), f);
+    std::fclose(f);
+  };
+  auto contents = [&] {
+    std::string b(8192, '\0');
+    FILE* f = std::fopen(shm_path(name).c_str(), "rb");
+    REQUIRE(f);
+    b.resize(std::fread(b.data(), 1, b.size(), f));
+    std::fclose(f);
+    return b;
+  };
+  write(bytes);
+  CHECK_THROWS_WITH(
+      Server(o), Contains("cannot create navenv server '" + name + "': segment " + shm_path(name) +
+                          " is not a navenv segment (bad magic); "
+                          "left it alone"));
+  CHECK(contents() == bytes);
+  // A parent cleaning up after a dead server child does not take it either.
+  CHECK_FALSE(Segment::remove_if_server(name, dead));
+  CHECK(contents() == bytes);
+  CHECK_THROWS_WITH(Client(name, quick()), Contains("is not a navenv segment (bad magic)"));
+  // Too small to hold the prefix.
+  write("tiny");
+  CHECK_THROWS_WITH(Server(o), Contains("segment " + shm_path(name) +
+                                        " is not a navenv segment (4 bytes, less than its 40-byte "
+                                        "prefix); left it alone"));
+  CHECK(contents() == "tiny");
+}
+
 TEST_CASE("a client that died while attaching does not block the slot", "[segment]") {
   const std::string name = testing::unique_name("half-attached");
   testing::ThreadServer srv(name, 2, 1);
@@ -176,13 +227,7 @@ TEST_CASE("another user's client gets permission denied naming the segment", "[s
     return;
   }
   const std::string name = testing::unique_name("other-user");
-  ServerOptions so;
-  so.name = name;
-  so.num_envs = 2;
-  so.obs_dim = 3;
-  so.action_dim = 2;
-  so.log = [](const std::string&) {};
-  Server server(so);  // not serving: this process has no other thread to fork with
+  Server server(quiet_options(name));  // not serving: this process has no other thread to fork with
   int pipe_fd[2];
   REQUIRE(::pipe(pipe_fd) == 0);
   const pid_t pid = ::fork();

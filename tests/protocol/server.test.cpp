@@ -16,12 +16,7 @@ using Catch::Matchers::Contains;
 
 namespace {
 
-ClientOptions quick() {
-  ClientOptions o;
-  o.connect_timeout = std::chrono::milliseconds(3000);
-  o.request_timeout = std::chrono::milliseconds(10000);
-  return o;
-}
+using testing::quick;
 
 void fill_actions(const navenv::GroupArrays& v, float a0, float a1) {
   for (int i = 0; i < v.count; ++i) {
@@ -224,7 +219,7 @@ TEST_CASE("the server removes its segment when it stops", "[server]") {
   CHECK_FALSE(testing::shm_exists(name));
   CHECK_THROWS_WITH(
       Client(name,
-             ClientOptions{std::chrono::milliseconds(100), std::chrono::milliseconds(100), {}}),
+             ClientOptions{std::chrono::milliseconds(100), std::chrono::milliseconds(100), {}, {}}),
       Contains("not available after 0.1 s") && Contains("no segment"));
 }
 

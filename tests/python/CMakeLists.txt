@@ -13,6 +13,21 @@ endif()
 set(NAVENV_THIRDPARTY ${NAVENV_SHARED_DIR}/thirdparty)
 set(NAVENV_THIRDPARTY_TESTS test_gymnasium test_sb3 test_examples test_docs)
 file(GLOB NAVENV_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
+set(NAVENV_PY_PRELOAD "")
+if(NAVENV_SANITIZE)
+  # Under ASan/UBSan, the tests that drive the bindings from several threads, with python
+  # started on the sanitizer runtimes (an instrumented extension cannot load otherwise). CPython
+  # keeps its interned objects to the end: leak checking stays off for it.
+  set(NAVENV_PY_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/test_fuzz_bindings.py
+                      ${CMAKE_CURRENT_SOURCE_DIR}/test_threads.py)
+  foreach(rt asan ubsan)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=lib${rt}.so
+                    OUTPUT_VARIABLE lib OUTPUT_STRIP_TRAILING_WHITESPACE)
+    list(APPEND NAVENV_PY_PRELOAD ${lib})
+  endforeach()
+  list(JOIN NAVENV_PY_PRELOAD ":" NAVENV_PY_PRELOAD)
+  set(NAVENV_PY_PRELOAD ";LD_PRELOAD=${NAVENV_PY_PRELOAD};ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+endif()
 foreach(file ${NAVENV_PY_TESTS})
   get_filename_component(stem ${file} NAME_WE)
   set(variants "plain")
@@ -32,7 +47,7 @@ foreach(file ${NAVENV_PY_TESTS})
     # pytest exits 5 when a file collects no test, which a module-level skip does (no
     # ../shared/thirdparty): CTest reports it as skipped, with pytest's reason in the output.
     set_tests_properties(${name} PROPERTIES LABELS python TIMEOUT 300 SKIP_RETURN_CODE 5
-      ENVIRONMENT "NAVENV_BUILD_DIR=${PROJECT_BINARY_DIR};NAVENV_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1;NAVENV_PYTHONPATH=${pypath}")
+      ENVIRONMENT "NAVENV_BUILD_DIR=${PROJECT_BINARY_DIR};NAVENV_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1;NAVENV_PYTHONPATH=${pypath}${NAVENV_PY_PRELOAD}")
   endforeach()
 endforeach()
 # pip install . into a fresh venv compiles the package from scratch (2-4 minutes on 2 cores):

@@ -125,6 +125,21 @@ def test_metrics_writer_writes_the_header_and_rows(tmp_path):
     assert lines[0] == agent.metrics_csv_header() and len(lines) == 2 and lines[1].startswith("1,")
 
 
+def test_metrics_writer_takes_back_a_row_and_resumes_at_an_iteration(tmp_path):
+    p = tmp_path / "metrics.csv"
+    with agent.MetricsWriter(p) as w:
+        for i in (1, 2, 3):
+            w.write(row(iteration=i))
+        w.retract()  # iteration 3's checkpoint could not be written
+        w.retract()  # only the last row can be taken back
+    assert [x.split(",")[0] for x in p.read_text().splitlines()[1:]] == ["1", "2"]
+    with open(p, "a") as f:
+        f.write(agent.metrics_csv_row(row(iteration=3)) + "\n4,1.0")  # a row without checkpoint, a cut one
+    with agent.MetricsWriter(p, resume_iteration=2) as w:
+        w.write(row(iteration=3))
+    assert [x.split(",")[0] for x in p.read_text().splitlines()[1:]] == ["1", "2", "3"]
+
+
 # ---- policy files ----------------------------------------------------------------------------
 
 def test_rewriting_the_shipped_policy_gives_its_bytes(tmp_path):
@@ -203,7 +218,7 @@ def test_a_written_policy_reads_back_with_its_actions(tmp_path):
     (lambda kw: kw.update(obs_var=np.ones(4)), "obs_var: expected shape"),
     (lambda kw: kw.update(act_low=np.array([5, 0.25])), "low >= high"),
     (lambda kw: kw["layers"][1][0].__setitem__((0, 0), np.nan), "actor parameter .* non-finite"),
-    (lambda kw: kw.update(obs_var=-np.ones(5)), "obs normaliser"),
+    (lambda kw: kw.update(obs_var=-np.ones(5)), "obs_rms.var: expected finite values >= 0"),
     (lambda kw: kw["config"].update(gamma=3), "gamma"),
 ])
 def test_write_policy_refuses_bad_parts_and_writes_nothing(tmp_path, change, what):

@@ -345,6 +345,41 @@ def test_a_run_in_process_writes_navenv_trains_files(tmp_path):
     assert run_main(tmp_path, "--in-process", "--overwrite")[0] == 0
 
 
+def test_a_run_folder_in_use_is_refused_naming_its_holder(tmp_path, capsys):
+    """navenv-train's lock: another holder (here this process, through a second lock) refuses the
+    run, with --overwrite too, and nothing in the folder changes."""
+    out = tmp_path / "run"
+    lock = navenv.agent.RunLock(out)
+    try:
+        for extra in ((), ("--overwrite",)):
+            assert run_main(tmp_path, "--in-process", *extra)[0] == 1
+            err = capsys.readouterr().err
+            assert f"ppo_torch.py: error: --out {out} is in use by another trainer (pid {os.getpid()} on host " in err
+        assert os.listdir(out) == [".navenv-lock"]
+    finally:
+        lock.release()
+    assert run_main(tmp_path, "--in-process")[0] == 0  # released: the run goes ahead
+
+
+def test_a_policy_that_cannot_be_saved_takes_its_metrics_row_back(tmp_path, monkeypatch, capsys):
+    """A full disk at iteration 2: metrics.csv keeps iteration 1, as policy.json does."""
+    save = ppo_torch.Learner.save_policy
+
+    def failing(self, navenv_, path, meta):
+        if self.iteration == 2 and path.endswith("policy.json"):
+            raise OSError(28, "No space left on device", path)
+        save(self, navenv_, path, meta)
+
+    monkeypatch.setattr(ppo_torch.Learner, "save_policy", failing)
+    status, out = run_main(tmp_path, "--in-process", config=dict(TINY, total_steps=256, env={}))
+    assert status == 1
+    assert "policy.json and metrics.csv keep iteration 1" in capsys.readouterr().err
+    with open(os.path.join(out, "metrics.csv"), newline="") as f:
+        assert [r["iteration"] for r in csv.DictReader(f)] == ["1"]
+    assert navenv.agent.read_policy(os.path.join(out, "policy.json")).iteration == 1
+    assert sorted(os.listdir(os.path.join(out, "checkpoints"))) == ["iter_000001.json"]
+
+
 def test_navenv_eval_takes_the_torch_policys_actions(tmp_path):
     """An exported (untrained) policy: navenv-eval's actions on its own trajectory are the torch
     actor's on the same observations."""

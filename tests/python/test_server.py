@@ -263,3 +263,27 @@ def test_navenv_client_script_speaks_protocol_v3():
             env, task = int(line.split()[1]), int(line.split()[3].rstrip(":"))
             first.setdefault(env, task)
     assert first == {e: local["task_id"][e] for e in range(4)}
+
+
+@pytest.mark.parametrize("timeout", [float("nan"), float("inf"), -1.0, 0, 2e6, "5", None, True])
+def test_bad_timeouts_are_refused_naming_the_argument(timeout):
+    # spawn_server(timeout=nan) was accepted and would have waited for ever.
+    message = r"timeout must be a number of seconds in \(0, 1e6\]"
+    with pytest.raises(ValueError, match=message):
+        navenv.connect("py-nobody-here", timeout=timeout)
+    with pytest.raises(ValueError, match=message):
+        with navenv.spawn_server(SAFETY, 2, timeout=timeout):
+            pass
+    if timeout == 2e6:  # one server is enough for the rest
+        with navenv.spawn_server(SAFETY, 2) as srv:
+            with pytest.raises(ValueError, match=message):
+                srv.connect(timeout=timeout)
+            with pytest.raises(ValueError, match=message):
+                srv.stop(timeout=float("nan"))
+            assert srv.running()
+
+
+def test_spawn_server_refuses_num_envs_beyond_the_limit():
+    with pytest.raises(ValueError, match=rf"num_envs must be >= 1 and <= {navenv.MAX_ENVS}"):
+        with navenv.spawn_server(SAFETY, 10**7):
+            pass

@@ -448,3 +448,13 @@ def test_shipped_datasets_from_any_folder(tmp_path):
         with open(navenv.dataset_path(name), "rb") as f, open(os.path.join(os.path.dirname(SAFETY), name + ".json"),
                                                               "rb") as g:
             assert f.read() == g.read(), name
+
+
+@pytest.mark.parametrize("num_envs", [2**31, 10**7, navenv.MAX_ENVS + 1, -2**40])
+def test_num_envs_beyond_the_limit_is_refused_before_any_allocation(num_envs):
+    # Was TypeError (2**31, beyond a C++ int) and, for 10**7, bad_alloc after 10 s.
+    with pytest.raises(ValueError, match=rf"num_envs must be >= 1 and <= {navenv.MAX_ENVS} .*MAX_ENVS.*got {num_envs}"):
+        navenv.make_vec(SAFETY, num_envs)
+    with pytest.raises(ValueError, match=rf"groups must be >= 1 and <= {navenv.MAX_ENVS}"):
+        navenv.make_vec(SAFETY, 2, groups=num_envs)
+    assert navenv.MAX_ENVS == 65536

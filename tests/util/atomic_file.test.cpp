@@ -71,7 +71,8 @@ TEST_CASE("a failed write leaves the old file intact and removes the temporary")
   }
   ::setrlimit(RLIMIT_FSIZE, &before);
   std::signal(SIGXFSZ, old_handler);
-  CHECK(error == p.string() + ": write failed");
+  // The reason is errno's text (a full disk says "No space left on device").
+  CHECK(error == p.string() + ": write failed: File too large");
   CHECK(slurp(p) == "old");
   CHECK(t.entries() == 1);
 }

@@ -190,3 +190,62 @@ TEST_CASE("a child does not outlive a parent that is SIGKILLed", "[util][process
   CHECK(WIFSIGNALED(status));
   CHECK(WTERMSIG(status) == SIGTERM);
 }
+
+TEST_CASE("a forked copy of the spawning process leaves the child alone", "[util][process][fork]") {
+  ChildProcess c = ChildProcess::spawn("/bin/sleep", {"100"});
+  CHECK(c.owned());
+  const pid_t copy = ::fork();
+  REQUIRE(copy >= 0);
+  if (copy == 0) {
+    // No Catch2 here: the exit status says what the copy saw (bit per failed check).
+    int failed = 0;
+    if (c.owned()) failed |= 1;
+    try {
+      c.signal(SIGTERM);
+      failed |= 2;
+    } catch (const std::logic_error& e) {
+      const std::string m = e.what();
+      if (m.find("child process " + std::to_string(c.pid()) + " was made by pid " +
+                 std::to_string(::getppid()) + "; a forked child (pid " +
+                 std::to_string(::getpid()) + ") cannot use it") == std::string::npos)
+        failed |= 4;
+    }
+    try {
+      c.stop(10ms);
+      failed |= 8;
+    } catch (const std::logic_error&) {
+    }
+    {
+      ChildProcess moved = std::move(c);  // its destructor runs here, in the copy
+    }
+    ::_exit(failed);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(copy, &status, 0) == copy);
+  CHECK(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  CHECK(c.running());  // not signalled, not reaped by the copy
+  CHECK(c.stop().signal() == SIGTERM);
+}
+
+TEST_CASE("an interrupt during stop() kills and reaps the child, then goes on", "[util][process]") {
+  const std::string log = temp_log("interrupt");
+  SpawnOptions o;
+  o.log_file = log;
+  o.truncate_log = true;
+  ChildProcess c =
+      ChildProcess::spawn("/bin/sh", {"-c", "trap '' TERM; echo ready; while :; do :; done"}, o);
+  REQUIRE(wait_for_text(log, "ready"));
+  int calls = 0;
+  CHECK_THROWS_WITH(c.stop(std::chrono::hours(1),
+                           [&] {
+                             if (++calls == 3) throw std::runtime_error("interrupted");
+                           }),
+                    "interrupted");
+  CHECK(calls == 3);
+  CHECK_FALSE(c.running());
+  REQUIRE(c.try_wait());
+  CHECK(c.try_wait()->signal() == SIGKILL);
+  CHECK(gone(c.pid()));
+  std::remove(log.c_str());
+}

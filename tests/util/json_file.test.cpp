@@ -11,24 +11,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "error_of.hpp"
 #include "navenv/util/json_file.hpp"
 
 namespace fs = std::filesystem;
 using namespace navenv;
 using nlohmann::json;
-
-namespace {
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::runtime_error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
-}  // namespace
 
 TEST_CASE("read_json_file and write_json_atomic") {
   const fs::path dir =
@@ -112,4 +100,43 @@ TEST_CASE("a directory given as a JSON file is named as one") {
   std::ofstream(p) << R"({"name": "x", "name": "y"})";
   CHECK(error_of([&] { read_json_file(p); }) == p + ": name: duplicate key");
   fs::remove_all(dir);
+}
+
+TEST_CASE("nesting is refused past kMaxJsonDepth, naming the path of the first level too deep") {
+  const auto nested = [](int depth, const std::string& open, const std::string& close) {
+    std::string s;
+    for (int i = 0; i < depth; ++i) s += open;
+    s += "1";
+    for (int i = 0; i < depth; ++i) s += close;
+    return s;
+  };
+  CHECK(kMaxJsonDepth == 64);
+  CHECK_NOTHROW(parse_json_text(nested(kMaxJsonDepth, "[", "]"), "f.json"));
+  CHECK_NOTHROW(parse_json_text(nested(kMaxJsonDepth, "{\"a\": ", "}"), "f.json"));
+  std::string arrays;
+  for (int i = 0; i < kMaxJsonDepth; ++i) arrays += "[0]";
+  CHECK(error_of([&] { parse_json_text(nested(kMaxJsonDepth + 1, "[", "]"), "f.json"); }) ==
+        "f.json: " + arrays + ": nesting deeper than 64");
+  // The path counts the elements before it: [7, [0, 1, {"k": {...}}]].
+  std::string mixed = "[7, [0, 1, {\"k\": " + nested(kMaxJsonDepth - 2, "{\"a\": ", "}") + "}]]";
+  std::string path = "[1][2].k";
+  // Level 65 is the 62nd object of `nested`: its path has 3 + 61 components.
+  for (int i = 0; i < kMaxJsonDepth - 3; ++i) path += ".a";
+  CHECK(error_of([&] { parse_json_text(mixed, "f.json"); }) ==
+        "f.json: " + path + ": nesting deeper than 64");
+}
+
+TEST_CASE("deep input is refused in time and memory linear in its size") {
+  // 4 MB of '[' once took memory quadratic in the depth (a path string per open container):
+  // terabytes. Now the parse stops at depth 65, after 65 bytes.
+  for (const std::string open : {"[", "{\"k\":", "[{\"a\":[1,"}) {
+    std::string text;
+    while (text.size() < (std::size_t{4} << 20)) text += open;
+    CHECK_THAT(error_of([&] { parse_json_text(text, "deep.json"); }),
+               Catch::Contains(": nesting deeper than 64"));
+  }
+  // Wide is not deep: a million elements in one array parse.
+  std::string wide = "[";
+  for (int i = 0; i < 1000000; ++i) wide += i == 0 ? "[]" : ",[]";
+  CHECK(parse_json_text(wide + "]", "wide.json").size() == 1000000);
 }

@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <stdexcept>
 
 namespace navenv {
@@ -18,22 +17,38 @@ namespace {
   throw std::runtime_error(path + ": " + what);
 }
 
+// Every byte of `text` to `fd`; on failure the reason (ENOSPC, EFBIG, EIO...) is in the error.
+void write_all(int fd, const std::string& path, const std::string& text) {
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : EIO;
+      ::close(fd);
+      fail(path, std::string("write failed: ") + std::strerror(err));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  // close reports what a network or quota-checking file system defers to it.
+  if (::close(fd) != 0) fail(path, std::string("write failed: ") + std::strerror(errno));
+}
+
 void write_replacing(const std::string& path, const std::string& text) {
   // The pid keeps two processes writing the same path off each other's temporary.
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) fail(path, "cannot write (temporary " + tmp + ")");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      fail(path, "write failed");
-    }
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) fail(path, "cannot write (temporary " + tmp + "): " + std::strerror(errno));
+  try {
+    write_all(fd, path, text);
+  } catch (...) {
+    std::remove(tmp.c_str());
+    throw;
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
     std::remove(tmp.c_str());
-    fail(path, "cannot rename the temporary file into place");
+    fail(path, std::string("cannot rename the temporary file into place: ") + std::strerror(err));
   }
 }
 
@@ -45,23 +60,15 @@ void write_through(const std::string& path, const std::string& text, bool fifo) 
     fail(path, std::string("cannot open for writing: ") +
                    (errno == ENXIO && fifo ? "FIFO has no reader" : std::strerror(errno)));
   if (fifo) ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
-  std::size_t done = 0;
-  while (done < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const int err = errno;
-      ::close(fd);
-      fail(path, std::string("write failed: ") + std::strerror(err));
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (::close(fd) != 0) fail(path, std::string("write failed: ") + std::strerror(errno));
+  write_all(fd, path, text);
 }
 
 }  // namespace
 
 void write_file_atomic(const std::string& path, const std::string& text) {
+  // "" would name the temporary ".tmp.<pid>" in the current directory; an unset variable must
+  // not write anywhere.
+  if (path.empty()) throw std::runtime_error("empty path for the file to write");
   struct stat st {};
   if (::lstat(path.c_str(), &st) != 0) {
     if (errno == ENOENT) return write_replacing(path, text);

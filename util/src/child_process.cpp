@@ -26,7 +26,8 @@ std::string ExitStatus::text() const {
   return "ended";
 }
 
-ChildProcess::ChildProcess(ChildProcess&& o) noexcept : pid_(o.pid_), status_(o.status_) {
+ChildProcess::ChildProcess(ChildProcess&& o) noexcept
+    : pid_(o.pid_), owner_(o.owner_), status_(o.status_) {
   o.pid_ = -1;
   o.status_.reset();
 }
@@ -35,13 +36,14 @@ ChildProcess& ChildProcess::operator=(ChildProcess&& o) noexcept {
   if (this != &o) {
     ChildProcess old(std::move(*this));  // stopped as it goes out of scope
     std::swap(pid_, o.pid_);
+    std::swap(owner_, o.owner_);
     std::swap(status_, o.status_);
   }
   return *this;
 }
 
 ChildProcess::~ChildProcess() {
-  if (pid_ <= 0 || status_) return;
+  if (pid_ <= 0 || status_ || !owner_.here()) return;  // a forked copy leaves it alone
   try {
     stop();
   } catch (...) {  // a destructor cannot report; the child is at least signalled
@@ -112,9 +114,16 @@ ChildProcess ChildProcess::spawn(const std::string& binary, const std::vector<st
   return c;
 }
 
+void ChildProcess::check_owner() const {
+  if (pid_ > 0)
+    owner_.check("child process " + std::to_string(pid_),
+                 "only the process that spawned it may wait for, signal or stop it");
+}
+
 bool ChildProcess::running() { return pid_ > 0 && !try_wait(); }
 
 std::optional<ExitStatus> ChildProcess::try_wait() {
+  check_owner();
   if (status_ || pid_ <= 0) return status_;
   int status = 0;
   const pid_t r = ::waitpid(pid_, &status, WNOHANG);
@@ -127,17 +136,20 @@ std::optional<ExitStatus> ChildProcess::try_wait() {
   return status_;
 }
 
-std::optional<ExitStatus> ChildProcess::wait_for(std::chrono::milliseconds timeout) {
+std::optional<ExitStatus> ChildProcess::wait_for(std::chrono::milliseconds timeout,
+                                                 const std::function<void()>& interrupt) {
   const auto end = std::chrono::steady_clock::now() + timeout;
   while (true) {
     if (auto s = try_wait()) return s;
     if (pid_ <= 0 || std::chrono::steady_clock::now() >= end) return std::nullopt;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (interrupt) interrupt();
   }
 }
 
 ExitStatus ChildProcess::wait() {
   if (pid_ <= 0) throw std::logic_error("ChildProcess::wait: no process");
+  check_owner();
   while (!status_) {
     int status = 0;
     const pid_t r = ::waitpid(pid_, &status, 0);
@@ -152,14 +164,22 @@ ExitStatus ChildProcess::wait() {
 }
 
 void ChildProcess::signal(int sig) const {
+  check_owner();
   if (pid_ > 0 && !status_) ::kill(pid_, sig);
 }
 
-ExitStatus ChildProcess::stop(std::chrono::milliseconds timeout) {
+ExitStatus ChildProcess::stop(std::chrono::milliseconds timeout,
+                              const std::function<void()>& interrupt) {
   if (pid_ <= 0) throw std::logic_error("ChildProcess::stop: no process");
   if (auto s = try_wait()) return *s;
   ::kill(pid_, SIGTERM);
-  if (auto s = wait_for(timeout)) return *s;
+  try {
+    if (auto s = wait_for(timeout, interrupt)) return *s;
+  } catch (...) {
+    ::kill(pid_, SIGKILL);
+    wait();
+    throw;
+  }
   ::kill(pid_, SIGKILL);
   return wait();
 }

@@ -1,16 +1,14 @@
 #include "navenv/util/json_file.hpp"
 
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <set>
-#include <sstream>
 #include <stdexcept>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "navenv/util/atomic_file.hpp"
+#include "navenv/util/input_file.hpp"
 
 namespace navenv {
 namespace {
@@ -23,23 +21,25 @@ std::string child(const std::string& path, std::string_view key) {
 
 nlohmann::json parse_json_text(const std::string& text, const std::string& source) {
   // nlohmann keeps the last of repeated keys; a file saying two things is refused instead. The
-  // callback sees the parse as events, so a stack of open containers gives the key's path.
+  // callback sees the parse as events, so a stack of open containers gives the key's path. A
+  // frame holds only its own key or index: the path is put together when an error names it, so
+  // memory stays linear in the input, and the depth check runs before nlohmann opens the
+  // container, so nothing deeper than kMaxJsonDepth is ever built.
   struct Frame {
     bool object = false;
-    std::string path;
     std::set<std::string> keys;
     std::string key;      // object: the key being read
     std::size_t idx = 0;  // array: the element being read
   };
-  struct Duplicate {
-    std::string path;
+  struct Refused {
+    std::string path, what;
   };
   std::vector<Frame> open;
-  const auto child_path = [&]() -> std::string {
-    if (open.empty()) return "";
-    const Frame& f = open.back();
-    if (f.object) return child(f.path, f.key);
-    return f.path + "[" + std::to_string(f.idx) + "]";
+  const auto path_here = [&] {
+    std::string p;
+    for (const Frame& f : open)
+      p = f.object ? child(p, f.key) : p + "[" + std::to_string(f.idx) + "]";
+    return p;
   };
   const auto element_done = [&] {
     if (!open.empty() && !open.back().object) ++open.back().idx;
@@ -50,16 +50,20 @@ nlohmann::json parse_json_text(const std::string& text, const std::string& sourc
     switch (ev) {
       case E::object_start:
       case E::array_start: {
+        if (open.size() == static_cast<std::size_t>(kMaxJsonDepth)) {
+          const std::string p = path_here();
+          throw Refused{p.empty() ? "(top level)" : p,
+                        "nesting deeper than " + std::to_string(kMaxJsonDepth)};
+        }
         Frame f;
         f.object = ev == E::object_start;
-        f.path = child_path();
         open.push_back(std::move(f));
         break;
       }
       case E::key: {
         Frame& f = open.back();
         f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second) throw Duplicate{child(f.path, f.key)};
+        if (!f.keys.insert(f.key).second) throw Refused{path_here(), "duplicate key"};
         break;
       }
       case E::value: element_done(); break;
@@ -73,28 +77,15 @@ nlohmann::json parse_json_text(const std::string& text, const std::string& sourc
   };
   try {
     return nlohmann::json::parse(text, cb);
-  } catch (const Duplicate& d) {
-    json_fail(source, d.path, "duplicate key");
+  } catch (const Refused& r) {
+    json_fail(source, r.path, r.what);
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(source + ": invalid JSON: " + e.what());
   }
 }
 
 nlohmann::json read_json_file(const std::string& path, const std::string& what) {
-  const std::string kind = what.empty() ? "file" : what;
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec))
-    throw std::runtime_error(path + ": is a directory, not a " + kind);
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error(path + ": cannot open" + (what.empty() ? "" : " " + what));
-  std::stringstream ss;
-  try {
-    ss << f.rdbuf();
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": cannot read " + kind + ": " + e.what());
-  }
-  if (f.bad()) throw std::runtime_error(path + ": cannot read " + kind);
-  return parse_json_text(ss.str(), path);
+  return parse_json_text(read_input_file(path, what), path);
 }
 
 void write_json_atomic(const nlohmann::json& j, const std::string& path) {

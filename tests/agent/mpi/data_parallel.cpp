@@ -261,3 +261,35 @@ TEST_CASE("rank 0's state reaches every rank exactly", "[mpi]") {
   CHECK(sums[0] == sums[1]);
   CHECK(dp.lambda() == 0.25);
 }
+
+TEST_CASE("ranks with other settings are named with the keys that differ", "[mpi]") {
+  MpiCollective& c = world();
+  REQUIRE(c.size() == 2);
+  nlohmann::json s = to_json(base_config());
+  s["env"] = {{"reward", {{"w_goal", 1.0}}}};
+  CHECK_NOTHROW(check_same_settings(c, s));  // equal: one allgather, no error
+  if (c.rank() == 1) {
+    s["gamma"] = 0.9;
+    s["update_epochs"] = 4;
+    s["env"]["reward"]["w_goal"] = 2.0;
+  }
+  std::string what;
+  try {
+    check_same_settings(c, s);
+  } catch (const std::runtime_error& e) {
+    what = e.what();
+  }
+  if (c.rank() == 0)
+    CHECK(what ==
+          "the ranks' settings differ from rank 0's: rank 1 in env.reward.w_goal, gamma, "
+          "update_epochs (every rank must get the same --config, --seed and --steps); nothing was "
+          "started");
+  else
+    CHECK(
+        what ==
+        "this rank's settings differ from rank 0's: env.reward.w_goal 2.0 (rank 0: 1.0), gamma "
+        "0.9 (rank 0: 0.995), update_epochs 4 (rank 0: 1) (every rank must get the same --config, "
+        "--seed and --steps); nothing was started");
+  // The check is collective to the end: both ranks are still in step.
+  CHECK(c.allgather(std::uint64_t{7}) == std::vector<std::uint64_t>{7, 7});
+}

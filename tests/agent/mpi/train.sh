@@ -65,6 +65,33 @@ if run -n 2 "$bin/navenv-train" --config "$tmp/tiny.json" --server shared --out 
   echo "two ranks attached to one server"; exit 1
 fi
 grep -q "put {rank} in the name" "$tmp/srv.log"
+# Ranks started with other settings (mpiexec's app contexts give each its own --config) are
+# refused before anything starts, naming the rank and the keys; not a raw MPI error.
+sed 's/"update_epochs": 2/"update_epochs": 3, "gamma": 0.9/' "$tmp/tiny.json" > "$tmp/other.json"
+if "$mpiexec" --oversubscribe --bind-to none \
+  -n 1 "$bin/navenv-train" --config "$tmp/tiny.json" --in-process --dataset "$data" --out "$tmp/mixed" --quiet : \
+  -n 1 "$bin/navenv-train" --config "$tmp/other.json" --in-process --dataset "$data" --out "$tmp/mixed" --quiet \
+  > "$tmp/mixed.log" 2>&1; then
+  echo "ranks with other settings trained"; exit 1
+fi
+grep -q "rank 0 of 2: the ranks' settings differ from rank 0's: rank 1 in gamma, update_epochs" "$tmp/mixed.log" \
+  || { cat "$tmp/mixed.log"; echo "no message names rank 1 and its keys"; exit 1; }
+grep -q "update_epochs 3 (rank 0: 2)" "$tmp/mixed.log" || { cat "$tmp/mixed.log"; exit 1; }
+if grep -q "MPI_ERR" "$tmp/mixed.log"; then cat "$tmp/mixed.log"; echo "a raw MPI error"; exit 1; fi
+test ! -e "$tmp/mixed"  # nothing was written
+# --seed differs: refused too (each rank's seed derives from the config's); --cpu may differ.
+if "$mpiexec" --oversubscribe --bind-to none \
+  -n 1 "$bin/navenv-train" --config "$tmp/tiny.json" --in-process --dataset "$data" --out "$tmp/mixed" --quiet : \
+  -n 1 "$bin/navenv-train" --config "$tmp/tiny.json" --in-process --dataset "$data" --out "$tmp/mixed" --quiet \
+  --seed 5 > "$tmp/mixed.log" 2>&1; then
+  echo "ranks with other seeds trained"; exit 1
+fi
+grep -q "rank 1 in seed" "$tmp/mixed.log" || { cat "$tmp/mixed.log"; exit 1; }
+"$mpiexec" --oversubscribe --bind-to none \
+  -n 1 "$bin/navenv-train" --config "$tmp/tiny.json" --in-process --dataset "$data" --out "$tmp/cpus" --quiet \
+  --cpu 0 : -n 1 "$bin/navenv-train" --config "$tmp/tiny.json" --in-process --dataset "$data" --out "$tmp/cpus" \
+  --quiet --cpu 1 > /dev/null
+
 # The two-rank run's segments are gone (only its own: other tests may be running servers now).
 servers=$(sed -n "s/.*navenv server '\([^']*\)'.*/\1/p" "$tmp/two.log" | sort -u)
 test "$(echo "$servers" | wc -l)" -eq 2

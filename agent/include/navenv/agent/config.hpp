@@ -14,7 +14,9 @@
 namespace navenv::agent {
 
 /// Bounds of validate(): sizes past them can only be mistakes.
-inline constexpr int kMaxNumEnvs = 1 << 20;
+/// navenv::kMaxEnvs of env/config.hpp, which this library does not include (navenv-train
+/// static_asserts that they agree).
+inline constexpr int kMaxNumEnvs = 1 << 16;
 inline constexpr int kMaxRolloutSteps = 1 << 20;
 inline constexpr std::int64_t kMaxBatch = (std::int64_t{1} << 31) - 1;  ///< an int indexes it
 inline constexpr int kMaxLayerWidth = 1 << 16;

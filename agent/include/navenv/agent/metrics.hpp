@@ -4,6 +4,7 @@
 /// another language writes the same columns in this order with the same printf conversions.
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 namespace navenv::agent {
@@ -100,5 +101,39 @@ std::string metrics_csv_header();
 
 /// One row: each column's value in its format, joined by commas (no newline).
 std::string metrics_csv_row(const MetricsRow& row);
+
+/// A run's metrics.csv as a trainer writes it: the header, then one row per iteration, each in
+/// the file only while the iteration's checkpoint is too. A trainer appends an iteration's row,
+/// then writes its checkpoint, and takes the row back (retract) if that fails; a resumed run
+/// drops the rows after its checkpoint's iteration (a row whose checkpoint was never written,
+/// say after a SIGKILL between the two). So after any failure the file holds exactly the
+/// iterations of the checkpoint. Move-only; the file is closed on destruction.
+class MetricsFile {
+ public:
+  /// Creates or replaces `path` with the header line. With `resume_iteration` K, an existing
+  /// file keeps its header and the rows of iterations up to K (in their order), and rows are
+  /// appended after them; a missing one is created with the header. Throws std::runtime_error
+  /// naming `path` if it cannot be read or written.
+  explicit MetricsFile(std::string path, std::optional<std::int64_t> resume_iteration = {});
+  MetricsFile(MetricsFile&& o) noexcept;
+  MetricsFile& operator=(MetricsFile&& o) noexcept;
+  MetricsFile(const MetricsFile&) = delete;
+  MetricsFile& operator=(const MetricsFile&) = delete;
+  ~MetricsFile();
+
+  /// Appends `line` and a newline (flushed to the OS). If that fails the file is cut back to
+  /// its earlier rows and std::runtime_error names the path and the error.
+  void append(const std::string& line);
+  /// Takes back the row of the last append (its checkpoint could not be written); nothing if
+  /// there is none.
+  void retract();
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+  long long size_ = 0;       // bytes in the file
+  long long last_row_ = -1;  // where the last appended row starts; -1: none to take back
+};
 
 }  // namespace navenv::agent

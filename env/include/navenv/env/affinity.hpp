@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "navenv/util/cpus.hpp"
+
 namespace navenv {
 
 /// Pins the calling thread (not its process) to CPU `cpu`; a negative `cpu` leaves it free.
@@ -20,8 +22,9 @@ inline void pin_this_thread(int cpu) {
   CPU_ZERO(&set);
   CPU_SET(cpu, &set);
   if (sched_setaffinity(0, sizeof set, &set) != 0)
-    throw std::runtime_error("--cpu " + std::to_string(cpu) +
-                             ": sched_setaffinity failed: " + std::strerror(errno));
+    throw std::runtime_error(
+        "--cpu " + std::to_string(cpu) + ": sched_setaffinity failed: " + std::strerror(errno) +
+        " (this process may run on CPUs " + cpu_list_text(allowed_cpus()) + ")");
 }
 
 }  // namespace navenv

@@ -13,6 +13,11 @@
 
 namespace navenv {
 
+/// The most envs one vector env runs (VecEnvConfig::num_envs, navenv-server --num-envs,
+/// navenv-train's num_envs, navenv.make_vec): 65536, 64 times the most any benchmark runs.
+/// Python reads it as navenv._env.MAX_ENVS.
+inline constexpr int kMaxEnvs = 65536;
+
 /// Kinematic bicycle (spec section 1).
 struct VehicleConfig {
   double length = 3.8;           ///< body length [m]

@@ -62,8 +62,16 @@ inline constexpr int kDatasetFormatVersion = 1;
 /// has |value| <= kDatasetBound: beyond it float32 observations overflow or lose their metres.
 inline constexpr double kDatasetBound = 1e6;
 
+/// Size limits, far above any real dataset (the shipped ones and the POLAMP maps have at most 12
+/// maps, 4 obstacles per map and 1200 tasks per split), that bound the time validation takes
+/// (each task's start and goal are tested against every obstacle of its map).
+inline constexpr int kMaxMaps = 10'000;
+inline constexpr int kMaxObstaclesPerMap = 256;
+inline constexpr int kMaxTasksPerSplit = 100'000;
+
 /// Parses and validates (spec section 8): types, finiteness, |value| <= kDatasetBound, positive
-/// extents, map indices, non-empty splits, start and goal poses clear of obstacles for `vehicle`.
+/// extents, map indices, non-empty splits, start and goal poses clear of obstacles for `vehicle`,
+/// counts within kMaxMaps, kMaxObstaclesPerMap and kMaxTasksPerSplit.
 /// Throws std::runtime_error naming `source`, the split and task (or map) index and the field.
 /// Nothing is half-loaded.
 Dataset dataset_from_json(const nlohmann::json& j, const std::string& source,

@@ -59,7 +59,7 @@ std::string generate_command(const GenerateOptions& opt);
 /// polamp12 start passes start_can_creep (safety's face along a 6 m corridor).
 /// Train and val tasks come from separate RNG streams of `seed`, so changing one count does not
 /// change the other split. Throws std::invalid_argument on train < 1 (a dataset needs training
-/// tasks), val < 0, or bounds with the safety layout.
+/// tasks), val < 0, train or val over kMaxTasksPerSplit, or bounds with the safety layout.
 Dataset generate_dataset(GenerateOptions opt);
 
 }  // namespace navenv

@@ -46,9 +46,13 @@ struct VecEnvConfig {
   AutoresetMode autoreset = AutoresetMode::same_step;
 };
 
+/// Throws std::invalid_argument "num_envs must be >= 1 and <= 65536 (got N)" unless num_envs is
+/// in [1, kMaxEnvs] (navenv/env/config.hpp).
+void check_num_envs(long long num_envs);
+
 class VecEnv {
  public:
-  /// Throws std::invalid_argument on num_envs < 1.
+  /// Throws check_num_envs's error, or std::invalid_argument when the split is empty.
   VecEnv(const Scenario& sc, VecEnvConfig cfg);
 
   const Scenario& scenario() const { return sc_; }

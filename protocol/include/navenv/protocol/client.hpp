@@ -4,6 +4,7 @@
 /// collect them, reading and writing the shared arrays in place through GroupArrays.
 
 #include <chrono>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -13,6 +14,7 @@
 
 #include "navenv/protocol/layout.hpp"
 #include "navenv/protocol/segment.hpp"
+#include "navenv/util/process_owner.hpp"
 
 namespace navenv::protocol {
 
@@ -35,9 +37,16 @@ class RequestError : public std::runtime_error {
 };
 
 struct ClientOptions {
-  std::chrono::milliseconds connect_timeout{5000};   ///< wait for the server to appear / be free
+  /// Wait for the server to appear, and for a slot that a dead or departing client held to be
+  /// freed (a live attached client is refused at once).
+  std::chrono::milliseconds connect_timeout{5000};
   std::chrono::milliseconds request_timeout{30000};  ///< longest wait for one completion
   std::chrono::nanoseconds spin{std::chrono::microseconds(100)};  ///< busy-wait before sleeping
+  /// Called in every wait (connecting, a full request ring, collect, close) at least every
+  /// kSliceMs; it may throw to give the wait up (the Python bindings raise KeyboardInterrupt on
+  /// Ctrl-C). The exception goes on to the caller, and the client is then treated as after a
+  /// timeout: close() ends the session without waiting again.
+  std::function<void()> interrupt;
 };
 
 class Client {
@@ -47,8 +56,12 @@ class Client {
   /// corrupt (every size and offset is checked against the segment's size), or another client
   /// is attached (naming its pid). A slot held by a dead client, or by a live pid that never
   /// announced itself (the server frees it after a second), is waited for.
+  ///
+  /// The session is the connecting process's. In a fork()ed child every request, collect and
+  /// close throws std::logic_error (check_owner), and the destructor only unmaps the segment:
+  /// the child neither writes to it nor ends the parent's session.
   explicit Client(const std::string& name, ClientOptions opts = {});
-  ~Client();  ///< close()
+  ~Client();  ///< close() (in a forked child: only unmaps)
   Client(const Client&) = delete;
   Client& operator=(const Client&) = delete;
 
@@ -104,7 +117,13 @@ class Client {
   /// Low level, for tests and tools: pushes a request without the checks of submit_*.
   void send_raw(const Request& r);
 
+  /// Throws std::logic_error in a fork()ed child of the connecting process: "this client of
+  /// navenv server 'NAME' was made by pid P; a forked child (pid C) cannot use it: ...". Call it
+  /// before writing into group() arrays.
+  void check_owner() const;
+
  private:
+  void poll_interrupt();
   void collect_all();
   [[noreturn]] void fail(const std::string& what) const;
   void check_server() const;
@@ -130,7 +149,8 @@ class Client {
   int pending_ = 0;
   std::uint64_t seq_ = 0;
   bool closed_ = false;
-  bool unresponsive_ = false;  // a wait for the server timed out
+  bool unresponsive_ = false;  // a wait for the server timed out or was interrupted
+  ProcessOwner owner_;
 };
 
 }  // namespace navenv::protocol

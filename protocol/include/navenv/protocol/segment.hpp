@@ -30,9 +30,16 @@ class Segment {
   static std::optional<Segment> open(const std::string& name);
   /// Unlinks the object; mappings stay valid. True if it existed.
   static bool remove(const std::string& name);
-  /// Unlinks the object only if its header names `server_pid` as its server (a parent
-  /// cleaning up after a server child it saw die). True if it removed it.
+  /// Unlinks the object only if it is a navenv segment (not_navenv() is "") whose header names
+  /// `server_pid` as its server (a parent cleaning up after a server child it saw die). True if
+  /// it removed it.
   static bool remove_if_server(const std::string& name, int server_pid);
+
+  /// Why the object is not a navenv segment: "" if it is one (at least the stable prefix, and
+  /// kMagic; of any protocol version, as the prefix never moves), else "segment PATH is not a
+  /// navenv segment (N bytes, less than its 40-byte prefix)" or "(bad magic)". Nothing may be
+  /// read from, or done to, an object that is not one (a file of someone else's).
+  std::string not_navenv() const;
 
   /// Unlinks the name only while it still refers to this object (same inode), so that a
   /// segment another server has put under the name meanwhile stays. True if it removed it.

@@ -5,9 +5,12 @@
 #include <sys/types.h>
 
 #include <chrono>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "navenv/util/process_owner.hpp"
 
 namespace navenv {
 
@@ -43,7 +46,9 @@ struct SpawnOptions {
 /// The child gets SIGTERM when the thread that spawned it ends (PR_SET_PDEATHSIG), and exits at
 /// once if that parent already died before the request took effect, so it never outlives its
 /// parent, even one that is SIGKILLed. Spawn from a thread that lives as long as the child
-/// (the main thread).
+/// (the main thread). The child is the spawning process's: in a fork()ed copy of that process
+/// (ProcessOwner) every call but pid() throws std::logic_error and the destructor does nothing,
+/// so a forked copy never signals or reaps its parent's child.
 class ChildProcess {
  public:
   /// No process.
@@ -67,18 +72,28 @@ class ChildProcess {
   bool running();
   /// How the child ended, reaping it; none while it runs (or if there is no process).
   std::optional<ExitStatus> try_wait();
-  /// try_wait() until the child ends or `timeout` passes.
-  std::optional<ExitStatus> wait_for(std::chrono::milliseconds timeout);
+  /// try_wait() until the child ends or `timeout` passes. `interrupt`, if set, is called every
+  /// 5 ms of the wait and may throw to give it up (Ctrl-C in Python).
+  std::optional<ExitStatus> wait_for(std::chrono::milliseconds timeout,
+                                     const std::function<void()>& interrupt = {});
   /// Blocks until the child ends. Throws std::logic_error if there is no process.
   ExitStatus wait();
   /// Sends `sig` to the child (nothing once it was reaped).
   void signal(int sig) const;
   /// SIGTERM, then SIGKILL if the child still runs after `timeout`; returns how it ended (at
-  /// once if it already had). Throws std::logic_error if there is no process.
-  ExitStatus stop(std::chrono::milliseconds timeout = std::chrono::seconds(5));
+  /// once if it already had). Throws std::logic_error if there is no process. If `interrupt`
+  /// (called as in wait_for) throws, the child is SIGKILLed and reaped before the exception goes
+  /// on: no child is left behind.
+  ExitStatus stop(std::chrono::milliseconds timeout = std::chrono::seconds(5),
+                  const std::function<void()>& interrupt = {});
+  /// True in the process that spawned the child (not in a fork()ed copy of it).
+  bool owned() const noexcept { return owner_.here(); }
 
  private:
+  void check_owner() const;
+
   pid_t pid_ = -1;
+  ProcessOwner owner_;
   std::optional<ExitStatus> status_;  // set once reaped
 };
 

@@ -1,15 +1,23 @@
 #pragma once
 /// @file cli.hpp
 /// Command-line conventions shared by the programs (CLI11, header only): every usage error
-/// exits 2, and validators with short messages that also refuse NaN and negative seeds
-/// (CLI11's PositiveNumber lets NaN through and prints its bound as a 300-digit number).
+/// exits 2, and validators with short messages for every number, path and CPU an option takes.
+/// CLI11's own conversions read "0x10" and "010" (octal) as numbers, clamp 2^64 to 2^64 - 1,
+/// let NaN through PositiveNumber and print its bound as a 300-digit number; the validators
+/// here read numbers with navenv/util/number.hpp instead, so what they accept converts exactly.
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <string>
+#include <type_traits>
 
 #include <CLI/CLI.hpp>
+
+#include "navenv/util/cpus.hpp"
+#include "navenv/util/number.hpp"
 
 namespace navenv::cli {
 
@@ -32,16 +40,7 @@ inline std::optional<int> parse(CLI::App& app, int argc, char** argv) {
 }
 
 namespace detail {
-inline std::optional<double> number(const std::string& s) {
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(s, &used);
-    if (used != s.size()) return std::nullopt;
-    return v;
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
-}
+inline std::optional<double> number(const std::string& s) { return parse_decimal(s); }
 inline std::string g(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", v);
@@ -83,14 +82,46 @@ inline CLI::Validator range(double lo, double hi) {
       "in [" + detail::g(lo) + ", " + detail::g(hi) + "]", "range");
 }
 
-/// Decimal digits only (a seed): "-1" is refused instead of wrapping to 2^64 - 1.
-inline CLI::Validator unsigned_integer() {
+/// A whole decimal number in [lo, hi] for an option of integer type T (the bounds are T's, so
+/// the value converts exactly): "-1" is refused for an unsigned T instead of wrapping to
+/// 2^64 - 1, 2^64 instead of clamping, "010" and "0x10" instead of being read as 8 and 16.
+template <class T>
+CLI::Validator integer(T lo, T hi) {
+  static_assert(std::is_integral_v<T> && !std::is_same_v<T, bool>);
+  const std::string bounds = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
   return CLI::Validator(
-      [](std::string& s) -> std::string {
-        const bool digits = !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
-        return digits ? "" : "expected a whole number >= 0, got '" + s + "'";
+      [lo, hi, bounds](std::string& s) -> std::string {
+        const auto v = parse_whole<T>(s);
+        if (v && *v >= lo && *v <= hi) return "";
+        return "expected a whole number in " + bounds + ", got '" + s + "'";
       },
-      "UINT", "unsigned_integer");
+      "INT in " + bounds, "integer");
+}
+
+/// Any whole number >= 0 that fits a uint64 (a seed).
+inline CLI::Validator unsigned_integer() {
+  return integer<std::uint64_t>(0, std::numeric_limits<std::uint64_t>::max());
+}
+
+/// A path: the empty string is refused (an unset shell variable must not mean the current
+/// directory, or the defaults).
+inline CLI::Validator non_empty_path() {
+  return CLI::Validator([](std::string& s) -> std::string { return s.empty() ? "empty path" : ""; },
+                        "PATH", "non_empty_path");
+}
+
+/// A CPU this process may run on (navenv/util/cpus.hpp), or -1 (no pinning) when
+/// `minus_one_unpins`; the message names the CPUs allowed.
+inline CLI::Validator cpu(bool minus_one_unpins) {
+  return CLI::Validator(
+      [minus_one_unpins](std::string& s) -> std::string {
+        const auto v = parse_whole<int>(s);
+        if (v && ((minus_one_unpins && *v == -1) || cpu_allowed(*v))) return "";
+        return "expected one of the CPUs this process may run on (" +
+               cpu_list_text(allowed_cpus()) + ")" +
+               (minus_one_unpins ? " or -1 (no pinning)" : "") + ", got '" + s + "'";
+      },
+      minus_one_unpins ? "CPU or -1" : "CPU", "cpu");
 }
 
 }  // namespace navenv::cli

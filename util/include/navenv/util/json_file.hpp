@@ -13,12 +13,17 @@
 
 namespace navenv {
 
-/// Parses JSON text. Throws std::runtime_error "<source>: invalid JSON: ..." or, for a key that
-/// appears twice in one object, "<source>: <field path>: duplicate key".
+/// The deepest nesting of arrays and objects accepted: 64 (the shipped files nest at most 5).
+inline constexpr int kMaxJsonDepth = 64;
+
+/// Parses JSON text in time and memory linear in its size. Throws std::runtime_error
+/// "<source>: invalid JSON: ...", for a key that appears twice in one object "<source>: <field
+/// path>: duplicate key", and for an array or object nested deeper than kMaxJsonDepth
+/// "<source>: <field path>: nesting deeper than 64" (the path of the first one too deep).
 nlohmann::json parse_json_text(const std::string& text, const std::string& source);
-/// Reads and parses a JSON file with parse_json_text. Throws std::runtime_error "<path>: cannot
-/// open[ <what>]", "<path>: is a directory, not a <what>" or parse_json_text's errors; `what`
-/// says what the file was meant to be ("dataset").
+/// Reads a JSON file with read_input_file (navenv/util/input_file.hpp: a regular file of at most
+/// kMaxInputFileBytes; an empty path is refused) and parses it with parse_json_text; throws
+/// either's errors. `what` says what the file was meant to be ("dataset").
 nlohmann::json read_json_file(const std::string& path, const std::string& what = "");
 /// Writes j.dump() and a newline with write_file_atomic (navenv/util/atomic_file.hpp).
 void write_json_atomic(const nlohmann::json& j, const std::string& path);
