@@ -1,5 +1,6 @@
 #include "navenv/agent/collective.hpp"
 
+#include <algorithm>
 #include <map>
 #include <stdexcept>
 
@@ -59,12 +60,29 @@ void check_same_settings(Collective& comm, const nlohmann::json& settings) {
     if (comm.rank() != 0 && h[static_cast<std::size_t>(comm.rank())] != h[0])
       here.push_back(key + " " + my_value + " (rank 0: " + value.dump() + ")");
   }
+  // Each rank's values go to rank 0 too, so that its message alone says everything: the first
+  // rank to fail ends the job (MPI_Abort), often before another rank has printed its own.
+  const std::string my_text = listed(here);
+  const std::vector<std::uint64_t> lengths = comm.allgather(std::uint64_t{my_text.size()});
+  std::size_t longest = 0;
+  for (std::uint64_t n : lengths) longest = std::max(longest, static_cast<std::size_t>(n));
+  std::vector<double> packed(longest, 0.0);  // a byte per double: the collective has no bytes
+  for (std::size_t i = 0; i < my_text.size(); ++i)
+    packed[i] = static_cast<unsigned char>(my_text[i]);
+  const std::vector<double> texts =
+      longest ? comm.allgather(packed.data(), longest) : std::vector<double>();
+  const auto text_of = [&](int r) {
+    std::string t;
+    for (std::size_t i = 0; i < lengths[static_cast<std::size_t>(r)]; ++i)
+      t += static_cast<char>(texts[static_cast<std::size_t>(r) * longest + i]);
+    return t;
+  };
   const std::string fix =
       " (every rank must get the same --config, --seed and --steps); nothing was started";
   if (comm.rank() == 0) {
     std::string ranks;
     for (const auto& [r, keys] : keys_of)
-      ranks += (ranks.empty() ? "rank " : "; rank ") + std::to_string(r) + " in " + listed(keys);
+      ranks += (ranks.empty() ? "rank " : "; rank ") + std::to_string(r) + " has " + text_of(r);
     for (std::size_t r = 1; r < all.size(); ++r)
       if (all[r] != all[0] && !keys_of.count(static_cast<int>(r)))
         ranks += (ranks.empty() ? "rank " : "; rank ") + std::to_string(r) +

@@ -281,9 +281,9 @@ TEST_CASE("ranks with other settings are named with the keys that differ", "[mpi
   }
   if (c.rank() == 0)
     CHECK(what ==
-          "the ranks' settings differ from rank 0's: rank 1 in env.reward.w_goal, gamma, "
-          "update_epochs (every rank must get the same --config, --seed and --steps); nothing was "
-          "started");
+          "the ranks' settings differ from rank 0's: rank 1 has env.reward.w_goal 2.0 (rank 0: "
+          "1.0), gamma 0.9 (rank 0: 0.995), update_epochs 4 (rank 0: 1) (every rank must get the "
+          "same --config, --seed and --steps); nothing was started");
   else
     CHECK(
         what ==

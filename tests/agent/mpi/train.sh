@@ -74,9 +74,9 @@ if "$mpiexec" --oversubscribe --bind-to none \
   > "$tmp/mixed.log" 2>&1; then
   echo "ranks with other settings trained"; exit 1
 fi
-grep -q "rank 0 of 2: the ranks' settings differ from rank 0's: rank 1 in gamma, update_epochs" "$tmp/mixed.log" \
-  || { cat "$tmp/mixed.log"; echo "no message names rank 1 and its keys"; exit 1; }
-grep -q "update_epochs 3 (rank 0: 2)" "$tmp/mixed.log" || { cat "$tmp/mixed.log"; exit 1; }
+# Rank 0's message alone names everything: its MPI_Abort may end rank 1 before rank 1 prints.
+grep -q "rank 0 of 2: the ranks' settings differ from rank 0's: rank 1 has gamma 0.9 (rank 0: [0-9.]*), update_epochs 3 (rank 0: 2)" "$tmp/mixed.log" \
+  || { cat "$tmp/mixed.log"; echo "no message names rank 1, its keys and values"; exit 1; }
 if grep -q "MPI_ERR" "$tmp/mixed.log"; then cat "$tmp/mixed.log"; echo "a raw MPI error"; exit 1; fi
 test ! -e "$tmp/mixed"  # nothing was written
 # --seed differs: refused too (each rank's seed derives from the config's); --cpu may differ.
@@ -86,7 +86,7 @@ if "$mpiexec" --oversubscribe --bind-to none \
   --seed 5 > "$tmp/mixed.log" 2>&1; then
   echo "ranks with other seeds trained"; exit 1
 fi
-grep -q "rank 1 in seed" "$tmp/mixed.log" || { cat "$tmp/mixed.log"; exit 1; }
+grep -q "rank 1 has seed" "$tmp/mixed.log" || { cat "$tmp/mixed.log"; exit 1; }
 "$mpiexec" --oversubscribe --bind-to none \
   -n 1 "$bin/navenv-train" --config "$tmp/tiny.json" --in-process --dataset "$data" --out "$tmp/cpus" --quiet \
   --cpu 0 : -n 1 "$bin/navenv-train" --config "$tmp/tiny.json" --in-process --dataset "$data" --out "$tmp/cpus" \
