@@ -117,10 +117,9 @@ void MetricsFile::append(const std::string& line) {
     if (n <= 0) {
       const int err = errno ? errno : ENOSPC;
       // No half row: the file keeps the rows it had (a shrink needs no space).
-      if (::ftruncate(fd_, size_) != 0) {
-      }
+      const bool cut = ::ftruncate(fd_, size_) == 0;
       errno = err;
-      fail_errno(path_, "cannot append a row");
+      fail_errno(path_, cut ? "cannot append a row" : "cannot append a row (a part of it stays)");
     }
     done += static_cast<std::size_t>(n);
   }

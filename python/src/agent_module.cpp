@@ -119,7 +119,11 @@ std::string metrics_row(const py::dict& values) {
 
 std::string shape_of(const py::array& a) {
   std::string s = "(";
-  for (py::ssize_t k = 0; k < a.ndim(); ++k) s += (k ? ", " : "") + std::to_string(a.shape(k));
+  // Appended piecewise: `", " + std::to_string(...)` trips GCC 12's -Wstringop-overflow at LTO.
+  for (py::ssize_t k = 0; k < a.ndim(); ++k) {
+    if (k) s += ", ";
+    s += std::to_string(a.shape(k));
+  }
   return s + (a.ndim() == 1 ? ",)" : ")");
 }
 

@@ -82,9 +82,9 @@ RunLock::RunLock(const std::string& folder, const std::string& option) {
           .dump() +
       "\n";
   // Best effort: the lock is what counts, the text only names its holder.
-  if (::ftruncate(fd, 0) != 0 ||
-      ::pwrite(fd, line.data(), line.size(), 0) != static_cast<ssize_t>(line.size())) {
-  }
+  [[maybe_unused]] const bool named =
+      ::ftruncate(fd, 0) == 0 &&
+      ::pwrite(fd, line.data(), line.size(), 0) == static_cast<ssize_t>(line.size());
   fd_ = fd;
   path_ = path;
 }
