@@ -9,7 +9,7 @@ if(TARGET test_protocol_process)
     NAVENV_SERVER_BIN="$<TARGET_FILE:navenv-server>"
     NAVENV_RANDOM_AGENT_BIN="$<TARGET_FILE:navenv-random-agent>")
   add_dependencies(test_protocol_process navenv-server navenv-random-agent)
-  if(TARGET navenv-train)  # the trainer's spawned server (issue 12, defect 3)
+  if(TARGET navenv-train)  # the trainer's spawned server: it must die with the trainer
     target_compile_definitions(test_protocol_process PRIVATE
       NAVENV_TRAIN_BIN="$<TARGET_FILE:navenv-train>")
     add_dependencies(test_protocol_process navenv-train)

@@ -662,7 +662,7 @@ TEST_CASE("the Python client of scripts/ drives next-step and disabled servers",
   CHECK(server.wait() == 0);
 }
 
-// ---- issue 12: hardening -------------------------------------------------------------------
+// ---- hardening: dead peers, killed trainers, stopped servers ------------------------------------
 
 namespace {
 
