@@ -29,7 +29,7 @@ struct Options {
 
 int run(const Options& o) {
   proto::ClientOptions co;
-  co.connect_timeout = std::chrono::milliseconds(static_cast<long long>(o.connect_timeout * 1000));
+  co.connect_timeout = navenv::timeout_from_seconds("--connect-timeout", o.connect_timeout);
   proto::Client client(o.name, co);
   const auto& spec = client.spec();
   const std::vector<double> low = spec.at("action_low").get<std::vector<double>>();
@@ -131,15 +131,8 @@ int main(int argc, char** argv) {
   app.add_option("--seed", o.seed, "seed of the random actions")
       ->check(navenv::cli::unsigned_integer())
       ->capture_default_str();
-  // CLI::PositiveNumber lets nan and inf through.
   app.add_option("--connect-timeout", o.connect_timeout, "seconds to wait for the server")
-      ->check(CLI::Validator(
-          [](std::string& s) -> std::string {
-            const auto v = navenv::parse_decimal(s);
-            if (v && *v > 0 && *v <= 1e6) return "";
-            return "--connect-timeout must be a number of seconds in (0, 1e6], got " + s;
-          },
-          "SECONDS in (0, 1e6]"))
+      ->check(navenv::cli::timeout_seconds("--connect-timeout"))
       ->capture_default_str();
   app.add_flag("--quiet", o.quiet, "print only the summary");
   NAVENV_CLI_PARSE(app, argc, argv);

@@ -2,6 +2,7 @@
 // accepts exactly what converts without loss; a usage error exits 2.
 #include <catch2/catch.hpp>
 
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -132,4 +133,21 @@ TEST_CASE("--cpu takes a CPU this process may run on; -1 only where it means no 
   }
   CHECK(navenv::cpu_list_text({0, 1, 2, 5, 7, 8}) == "0-2,5,7-8");
   CHECK(navenv::cpu_list_text({3}) == "3");
+}
+
+TEST_CASE("a timeout option takes (0, 1e6] seconds, as the Python functions do") {
+  const auto code = [](const std::string& v) {
+    CLI::App app;
+    double t = 5;
+    app.add_option("--connect-timeout", t)
+        ->check(navenv::cli::timeout_seconds("--connect-timeout"));
+    return parse(app, {"--connect-timeout", v});
+  };
+  CHECK(code("0.5") == -1);
+  CHECK(code("1e6") == -1);
+  for (const char* bad : {"0", "-1", "nan", "inf", "1e7", "abc", "0x10", ""}) {
+    CAPTURE(bad);
+    CHECK(code(bad) == 2);
+  }
+  CHECK(navenv::timeout_from_seconds("t", 0.0005) == std::chrono::milliseconds(1));
 }

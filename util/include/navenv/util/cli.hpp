@@ -18,6 +18,7 @@
 
 #include "navenv/util/cpus.hpp"
 #include "navenv/util/number.hpp"
+#include "navenv/util/timeout.hpp"
 
 namespace navenv::cli {
 
@@ -40,7 +41,6 @@ inline std::optional<int> parse(CLI::App& app, int argc, char** argv) {
 }
 
 namespace detail {
-inline std::optional<double> number(const std::string& s) { return parse_decimal(s); }
 inline std::string g(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", v);
@@ -52,9 +52,8 @@ inline std::string g(double v) {
 inline CLI::Validator positive() {
   return CLI::Validator(
       [](std::string& s) -> std::string {
-        const auto v = detail::number(s);
-        return v && std::isfinite(*v) && *v > 0 ? ""
-                                                : "expected a finite number > 0, got '" + s + "'";
+        const auto v = parse_decimal(s);
+        return v && *v > 0 ? "" : "expected a finite number > 0, got '" + s + "'";
       },
       "POSITIVE", "positive");
 }
@@ -63,9 +62,8 @@ inline CLI::Validator positive() {
 inline CLI::Validator non_negative() {
   return CLI::Validator(
       [](std::string& s) -> std::string {
-        const auto v = detail::number(s);
-        return v && std::isfinite(*v) && *v >= 0 ? ""
-                                                 : "expected a finite number >= 0, got '" + s + "'";
+        const auto v = parse_decimal(s);
+        return v && *v >= 0 ? "" : "expected a finite number >= 0, got '" + s + "'";
       },
       "NONNEGATIVE", "non_negative");
 }
@@ -74,8 +72,8 @@ inline CLI::Validator non_negative() {
 inline CLI::Validator range(double lo, double hi) {
   return CLI::Validator(
       [lo, hi](std::string& s) -> std::string {
-        const auto v = detail::number(s);
-        if (v && std::isfinite(*v) && *v >= lo && *v <= hi) return "";
+        const auto v = parse_decimal(s);
+        if (v && *v >= lo && *v <= hi) return "";
         return "expected a number in [" + detail::g(lo) + ", " + detail::g(hi) + "], got '" + s +
                "'";
       },
@@ -96,6 +94,16 @@ CLI::Validator integer(T lo, T hi) {
         return "expected a whole number in " + bounds + ", got '" + s + "'";
       },
       "INT in " + bounds, "integer");
+}
+
+/// A timeout in seconds for option `name` (navenv/util/timeout.hpp: in (0, 1e6]).
+inline CLI::Validator timeout_seconds(const std::string& name) {
+  return CLI::Validator(
+      [name](std::string& s) -> std::string {
+        const auto v = parse_decimal(s);
+        return v && timeout_ok(*v) ? "" : timeout_error(name, s);
+      },
+      "SECONDS in (0, 1e6]", "timeout_seconds");
 }
 
 /// Any whole number >= 0 that fits a uint64 (a seed).
