@@ -53,10 +53,9 @@ _STEP_ONLY = tuple(n for n in INFO_FIELDS if _KIND[n] != "reset")
 _NOW = {"task_id": "next_task_id"}
 assert set(_NOW) == set(RESET_FIELDS), "a new `reset` step field needs its column here"
 _MAX_SEED = 2**64 - 1
-# The most envs one VecEnv takes (the C++ env config's kMaxEnvs, exported as _env.MAX_ENVS where
-# the module has it; this value otherwise): make_vec and spawn_server check it before any C++
-# allocation.
-MAX_ENVS = getattr(_env, "MAX_ENVS", 65536)
+# The most envs one VecEnv takes (the C++ env config's kMaxEnvs): make_vec and spawn_server check
+# it before any C++ allocation.
+MAX_ENVS = _env.MAX_ENVS
 
 
 def _one_call(what):

@@ -57,8 +57,9 @@ Collective& single_process();
 /// The ranks must train with the same settings: compares an FNV-1a 64 hash of each rank's
 /// `settings` (canonical JSON: nlohmann's sorted keys) with one allgather. If they differ, the
 /// values are compared key by key (a hash per flattened key, e.g. "gamma", "env.reward.w_goal")
-/// and every rank throws std::runtime_error: rank 0 names each differing rank and its keys, a
-/// differing rank its own values beside rank 0's. `settings` holds only what must agree, not
+/// and every rank throws std::runtime_error: rank 0 names each differing rank with its values
+/// beside rank 0's (gathered, as rank 0's error may end the job before the others print), a
+/// differing rank its own. `settings` holds only what must agree, not
 /// what may differ per rank (server names, CPUs, the update threads). Nothing to do for one rank.
 void check_same_settings(Collective& comm, const nlohmann::json& settings);
 
