@@ -30,7 +30,7 @@
 #include "navenv/agent/config.hpp"
 #include "navenv/agent/learner.hpp"
 #include "navenv/agent/metrics.hpp"
-#include "navenv/env/affinity.hpp"
+#include "navenv/util/affinity.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env.hpp"

@@ -19,7 +19,7 @@
 #include <iostream>
 #include <vector>
 
-#include "navenv/env/affinity.hpp"
+#include "navenv/util/affinity.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/client.hpp"
 #include "navenv/util/child_process.hpp"

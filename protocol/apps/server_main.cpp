@@ -15,7 +15,7 @@
 #include <thread>
 #include <vector>
 
-#include "navenv/env/affinity.hpp"
+#include "navenv/util/affinity.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env_spec.hpp"

@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "navenv/env/affinity.hpp"
+#include "navenv/util/affinity.hpp"
 #include "navenv/protocol/client.hpp"
 #include "navenv/util/child_process.hpp"
 #include "navenv/util/cli.hpp"

@@ -3,7 +3,7 @@
 
 #include <thread>
 
-#include "navenv/env/affinity.hpp"
+#include "navenv/util/affinity.hpp"
 
 namespace {
 
