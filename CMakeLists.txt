@@ -58,6 +58,7 @@ if(NAVENV_BUILD_PROTOCOL)
 endif()
 if(NAVENV_BUILD_AGENT)
   add_subdirectory(agent)
+  add_subdirectory(train)
 endif()
 # The Python package (python/: bindings over env, protocol and agent). Built under ASan/UBSan
 # too, for the tests that run python with the runtime preloaded (tests/python/CMakeLists.txt);

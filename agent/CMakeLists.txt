@@ -1,5 +1,5 @@
 # navenv::agent - the learner (PPO / Lagrangian PPO on Eigen). It depends on neither env/ nor
-# protocol/, only on navenv::util (Rng, JSON files); the apps below link those.
+# protocol/, only on navenv::util (Rng, JSON files); navenv::train joins it to the envs.
 add_library(navenv_agent
   src/config.cpp
   src/gemm.cpp
@@ -28,18 +28,11 @@ target_compile_options(navenv_agent PRIVATE -ffp-contract=off)
 # The learner's matrix products (src/gemm.cpp) pick AVX2 + FMA at run time where cpuid has them,
 # so a default build runs on any x86-64 and is fast on the machines that have them.
 
-# The apps step envs in-process (navenv::env) or in navenv-server (navenv::protocol, when built).
-add_library(navenv_agent_env_stepper STATIC apps/env_stepper.cpp)
-target_link_libraries(navenv_agent_env_stepper PUBLIC navenv::env PRIVATE navenv::options)
-if(TARGET navenv::protocol)
-  target_link_libraries(navenv_agent_env_stepper PUBLIC navenv::protocol)
-  target_compile_definitions(navenv_agent_env_stepper PUBLIC NAVENV_HAVE_PROTOCOL=1)
-endif()
+# The programs parse flags and call navenv::train (train/), which steps the envs.
 foreach(tool train eval)
   add_executable(navenv-${tool} apps/${tool}_main.cpp)
-  target_link_libraries(navenv-${tool} PRIVATE navenv::agent navenv_agent_env_stepper CLI11::CLI11 navenv::options)
+  target_link_libraries(navenv-${tool} PRIVATE navenv::train CLI11::CLI11 navenv::options)
 endforeach()
-target_link_libraries(navenv-train PRIVATE navenv::util)
 
 # Data-parallel training under mpirun (Open MPI, found by FindMPI): the Collective of
 # collective.hpp on MPI_COMM_WORLD, linked into navenv-train only; the learner never sees MPI.

@@ -5,6 +5,7 @@ add_library(navenv_env
   src/scenario.cpp
   src/env.cpp
   src/vector_env.cpp
+  src/env_stepper.cpp
   src/env_spec.cpp
   src/generate.cpp
   src/polamp_import.cpp

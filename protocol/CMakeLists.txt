@@ -7,12 +7,14 @@ add_library(navenv_protocol
   src/segment.cpp
   src/server.cpp
   src/client.cpp
+  src/served_stepper.cpp
+  src/launch.cpp
 )
 add_library(navenv::protocol ALIAS navenv_protocol)
 target_include_directories(navenv_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navenv_protocol
-  PUBLIC navenv::env nlohmann_json::nlohmann_json Boost::headers Threads::Threads
-  PRIVATE navenv::util navenv::options)
+  PUBLIC navenv::env navenv::util nlohmann_json::nlohmann_json Boost::headers Threads::Threads
+  PRIVATE navenv::options)
 # Boost.Interprocess uses shm_open (librt on older glibc).
 find_library(NAVENV_LIBRT rt)
 if(NAVENV_LIBRT)

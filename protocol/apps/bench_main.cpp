@@ -19,9 +19,10 @@
 #include <iostream>
 #include <vector>
 
-#include "navenv/util/affinity.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/client.hpp"
+#include "navenv/protocol/launch.hpp"
+#include "navenv/util/affinity.hpp"
 #include "navenv/util/child_process.hpp"
 #include "navenv/util/cli.hpp"
 #include "navenv/util/load_average.hpp"
@@ -171,8 +172,8 @@ void restore_affinity(int client_cpu) {
 /// The server child: SIGTERM on scope exit (SIGKILL if it does not go), segment removed.
 class ServerProcess {
  public:
-  ServerProcess(const std::string& name, std::vector<std::string> args)
-      : name_(name), child_(navenv::ChildProcess::spawn(args[0], {args.begin() + 1, args.end()})) {}
+  explicit ServerProcess(const proto::ServerFlags& flags)
+      : name_(flags.name), child_(proto::launch_server(proto::server_binary(), flags)) {}
   ~ServerProcess() {
     try {
       stop();  // also after it died: its segment may be left
@@ -198,23 +199,16 @@ int run_shm_bench(const ShmBenchOptions& o) {
   navenv::Scenario sc(navenv::load_dataset(o.dataset, cfg.vehicle), cfg);
   const int n = o.group_size * o.groups;
   const std::string name = "bench-" + std::to_string(::getpid());
-  std::vector<std::string> args{navenv::program_dir() + "/navenv-server",
-                                "--name",
-                                name,
-                                "--dataset",
-                                o.dataset,
-                                "--num-envs",
-                                std::to_string(n),
-                                "--groups",
-                                std::to_string(o.groups),
-                                "--seed",
-                                std::to_string(o.seed),
-                                "--cpu",
-                                std::to_string(o.server_cpu),
-                                "--spin-us",
-                                std::to_string(o.spin_us)};
-  if (!o.config.empty()) args.insert(args.end(), {"--config", o.config});
-  ServerProcess server(name, args);
+  proto::ServerFlags flags;
+  flags.name = name;
+  flags.dataset = o.dataset;
+  flags.num_envs = n;
+  flags.groups = o.groups;
+  flags.seed = o.seed;
+  flags.cpu = o.server_cpu;
+  flags.spin_us = o.spin_us;
+  if (!o.config.empty()) flags.config = o.config;
+  ServerProcess server(flags);
   if (sched_getaffinity(0, sizeof g_start_affinity, &g_start_affinity) != 0)
     throw std::runtime_error(std::string("sched_getaffinity: ") + std::strerror(errno));
   navenv::pin_this_thread(o.client_cpu);

@@ -15,13 +15,13 @@
 #include <thread>
 #include <vector>
 
-#include "navenv/util/affinity.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env_spec.hpp"
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/server.hpp"
+#include "navenv/util/affinity.hpp"
 #include "navenv/util/cli.hpp"
 
 namespace {

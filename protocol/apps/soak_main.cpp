@@ -19,8 +19,10 @@
 #include <string>
 #include <vector>
 
-#include "navenv/util/affinity.hpp"
+#include "navenv/env/episode_stats.hpp"
 #include "navenv/protocol/client.hpp"
+#include "navenv/protocol/launch.hpp"
+#include "navenv/util/affinity.hpp"
 #include "navenv/util/child_process.hpp"
 #include "navenv/util/cli.hpp"
 #include "navenv/util/load_average.hpp"
@@ -100,18 +102,18 @@ int run(const Options& o) {
     std::string path;
     ~RemoveOnExit() { std::remove(path.c_str()); }
   } remove_log{log};
-  std::vector<std::string> args{"--name",     name,
-                                "--dataset",  o.dataset,
-                                "--num-envs", std::to_string(o.num_envs),
-                                "--groups",   std::to_string(o.groups),
-                                "--seed",     std::to_string(o.seed),
-                                "--cpu",      std::to_string(o.server_cpu),
-                                "--spin-us",  std::to_string(o.spin_us)};
-  if (!o.config.empty()) args.insert(args.end(), {"--config", o.config});
+  proto::ServerFlags flags;
+  flags.name = name;
+  flags.dataset = o.dataset;
+  flags.num_envs = o.num_envs;
+  flags.groups = o.groups;
+  flags.seed = o.seed;
+  flags.cpu = o.server_cpu;
+  flags.spin_us = o.spin_us;
+  if (!o.config.empty()) flags.config = o.config;
   navenv::SpawnOptions so;
   so.log_file = log;
-  navenv::ChildProcess server =
-      navenv::ChildProcess::spawn(navenv::program_dir() + "/navenv-server", args, so);
+  navenv::ChildProcess server = proto::launch_server(proto::server_binary(), flags, so);
   const int server_pid = static_cast<int>(server.pid());
   navenv::pin_this_thread(o.client_cpu);
 
@@ -152,9 +154,9 @@ int run(const Options& o) {
   const std::uint64_t completed0 = seg->header().completed.load(std::memory_order_acquire);
   // Episodes, counted two ways: rows with done flags and rows with an outcome; and steps, the
   // client's own count per env against the env's episode_length of every episode that ended.
-  long long episodes_done = 0, episodes_outcome = 0, length_mismatches = 0, env_id_mismatches = 0;
+  long long episodes_done = 0, length_mismatches = 0, env_id_mismatches = 0;
   long long steps_in_ended = 0, steps_abandoned = 0;
-  std::vector<long long> outcome_counts(4, 0);
+  navenv::EpisodeStats by_outcome;  // the rows whose outcome field says an episode ended
   std::vector<long long> in_episode(static_cast<std::size_t>(n), 0);
   long long next_sample = sample_every;
 
@@ -167,17 +169,13 @@ int run(const Options& o) {
   };
   auto account = [&](int g) {
     const navenv::GroupArrays& v = client->group(g);
+    by_outcome.add(v);
     for (int i = 0; i < v.count; ++i) {
       const auto u = static_cast<std::size_t>(i);
       const auto e = static_cast<std::size_t>(v.first + i);
       env_id_mismatches += v.out.env_id[u] != v.first + i;
       ++in_episode[e];
       const bool done = v.out.terminated[u] || v.out.truncated[u];
-      const int oc = v.out.outcome[u];
-      if (oc != 0) {
-        ++episodes_outcome;
-        ++outcome_counts[static_cast<std::size_t>(std::min(oc, 3))];
-      }
       if (!done) continue;
       ++episodes_done;
       length_mismatches += v.out.episode_length[u] != in_episode[e];
@@ -255,9 +253,13 @@ int run(const Options& o) {
     problems.push_back("the server logged " + std::to_string(per_session.size()) +
                        " sessions with " + std::to_string(logged) + " requests, the client sent " +
                        std::to_string(requests_sent) + " in " + std::to_string(sessions));
-  if (episodes_done != episodes_outcome)
+  if (episodes_done != by_outcome.episodes)
     problems.push_back(std::to_string(episodes_done) + " episodes ended by the done flags, " +
-                       std::to_string(episodes_outcome) + " by the outcome field");
+                       std::to_string(by_outcome.episodes) + " by the outcome field");
+  if (by_outcome.success + by_outcome.collision + by_outcome.timeout != by_outcome.episodes)
+    problems.push_back(std::to_string(by_outcome.episodes - by_outcome.success -
+                                      by_outcome.collision - by_outcome.timeout) +
+                       " episodes with an outcome that is none of success, collision, timeout");
   if (length_mismatches != 0)
     problems.push_back(std::to_string(length_mismatches) +
                        " episodes whose episode_length differs from the steps the client counted");
@@ -301,11 +303,11 @@ int run(const Options& o) {
       {"requests_logged_by_server", logged},
       {"lost_completions", lost},
       {"episodes", episodes_done},
-      {"episodes_by_outcome", episodes_outcome},
+      {"episodes_by_outcome", by_outcome.episodes},
       {"outcomes",
-       {{"success", outcome_counts[1]},
-        {"collision", outcome_counts[2]},
-        {"timeout", outcome_counts[3]}}},
+       {{"success", by_outcome.success},
+        {"collision", by_outcome.collision},
+        {"timeout", by_outcome.timeout}}},
       {"episode_length_mismatches", length_mismatches},
       {"steps_in_ended_episodes", steps_in_ended},
       {"steps_abandoned_at_reconnect", steps_abandoned},
@@ -323,9 +325,10 @@ int run(const Options& o) {
                "completed; %lld episodes (%lld success, %lld collision, %lld timeout); RSS growth "
                "client %lld kB, server %lld kB; fd growth client %d, server %d: %s\n",
                steps, sessions, seconds, static_cast<double>(steps) / seconds, requests_sent,
-               completed, episodes_done, outcome_counts[1], outcome_counts[2], outcome_counts[3],
-               client_growth, server_growth, client_fd_growth, server_fd_growth,
-               problems.empty() ? "OK" : "FAILED");
+               completed, episodes_done, static_cast<long long>(by_outcome.success),
+               static_cast<long long>(by_outcome.collision),
+               static_cast<long long>(by_outcome.timeout), client_growth, server_growth,
+               client_fd_growth, server_fd_growth, problems.empty() ? "OK" : "FAILED");
   for (const std::string& p : problems) std::fprintf(stderr, "soak: FAILED: %s\n", p.c_str());
   return problems.empty() ? 0 : 1;
 }

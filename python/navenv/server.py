@@ -82,9 +82,10 @@ def spawn_server(dataset, num_envs, groups=1, seed=0, split="train", order="rand
     name = name or f"py{os.getpid()}-{next(_names)}"
     _env.shm_path(name)  # validates the name (ValueError)
     timeout = _timeout_arg("timeout", timeout)
-    args = ["--name", name, "--dataset", dataset_path(dataset), "--num-envs", str(_num_envs_arg(num_envs)),
-            "--groups", str(_int_arg("groups", groups, 1, MAX_ENVS)), "--seed", str(_seed_arg(seed)), "--split", split, "--order", order,
-            "--autoreset", _MODE_NAMES[parse_autoreset_mode(autoreset_mode)]]
+    flags = dict(split=split, order=order, autoreset=_MODE_NAMES[parse_autoreset_mode(autoreset_mode)],
+                 num_envs=_num_envs_arg(num_envs), groups=_int_arg("groups", groups, 1, MAX_ENVS), seed=_seed_arg(seed),
+                 threads=None if threads is None else _int_arg("threads", threads, 1, 2**31 - 1),
+                 cpu=None if cpu is None else _int_arg("cpu", cpu, -1, 2**31 - 1))
     config_json, config_path = _config_args(config)
     tmp = []
     if config_json:
@@ -92,12 +93,7 @@ def spawn_server(dataset, num_envs, groups=1, seed=0, split="train", order="rand
         with os.fdopen(fd, "w") as f:
             f.write(config_json)
         tmp.append(config_path)
-    if config_path:
-        args += ["--config", config_path]
-    if threads is not None:
-        args += ["--threads", str(threads)]
-    if cpu is not None:
-        args += ["--cpu", str(cpu)]
+    args = _env.server_args(name, dataset_path(dataset), config=config_path or None, **flags)
     own_log = log is None
     log_path = os.path.join(tempfile.gettempdir(), f"navenv-server-{name}.log") if own_log else nonempty_path(log, "log")
     s = None

@@ -28,6 +28,7 @@
 #include "navenv/env/step_fields.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/client.hpp"
+#include "navenv/protocol/launch.hpp"
 #include "navenv/protocol/layout.hpp"
 #include "navenv/protocol/segment.hpp"
 #include "navenv/util/child_process.hpp"
@@ -707,6 +708,24 @@ PYBIND11_MODULE(_env, m) {
         "zeroes, in place, the rows of the arrays where mask is false");
   m.def("remove_segment_if_server", &proto::Segment::remove_if_server, py::arg("name"),
         py::arg("pid"), "removes NAME's segment if server pid created it (a killed server's)");
+  m.def(
+      "server_args",
+      [](std::string name, std::string dataset, std::optional<std::string> split,
+         std::optional<std::string> order, std::optional<std::string> autoreset,
+         std::optional<int> num_envs, std::optional<int> groups, std::optional<std::uint64_t> seed,
+         std::optional<std::string> config, std::optional<int> threads, std::optional<int> cpu,
+         std::optional<int> spin_us) {
+        return proto::server_args({std::move(name), std::move(dataset), std::move(split),
+                                   std::move(order), std::move(autoreset), num_envs, groups, seed,
+                                   std::move(config), threads, cpu, spin_us});
+      },
+      py::arg("name"), py::arg("dataset"), py::kw_only(), py::arg("split") = py::none(),
+      py::arg("order") = py::none(), py::arg("autoreset") = py::none(),
+      py::arg("num_envs") = py::none(), py::arg("groups") = py::none(),
+      py::arg("seed") = py::none(), py::arg("config") = py::none(), py::arg("threads") = py::none(),
+      py::arg("cpu") = py::none(), py::arg("spin_us") = py::none(),
+      "navenv-server's command line after the program (protocol/launch.hpp); None leaves a "
+      "flag to the server's default");
 
   py::class_<Core>(m, "Core")
       .def_property_readonly("num_envs", &Core::num_envs)

@@ -29,6 +29,7 @@
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/vector_env.hpp"
 #include "navenv/protocol/client.hpp"
+#include "navenv/protocol/launch.hpp"
 #include "navenv/protocol/wait.hpp"
 #include "navenv/util/child_process.hpp"
 
@@ -87,21 +88,20 @@ struct SegmentGuard {
   ~SegmentGuard() { Segment::remove(name); }
 };
 
-std::vector<std::string> server_args(const std::string& name, int envs, int groups, int seed = 7,
-                                     int threads = 1) {
-  return {NAVENV_SERVER_BIN,
-          "--name",
-          name,
-          "--dataset",
-          kDataset,
-          "--num-envs",
-          std::to_string(envs),
-          "--groups",
-          std::to_string(groups),
-          "--seed",
-          std::to_string(seed),
-          "--threads",
-          std::to_string(threads)};
+/// navenv-server and its flags, as launch.hpp builds them.
+std::vector<std::string> server_command(const std::string& name, int envs, int groups, int seed = 7,
+                                        int threads = 1) {
+  ServerFlags f;
+  f.name = name;
+  f.dataset = kDataset;
+  f.num_envs = envs;
+  f.groups = groups;
+  f.seed = static_cast<std::uint64_t>(seed);
+  f.threads = threads;
+  std::vector<std::string> cmd{NAVENV_SERVER_BIN};
+  const std::vector<std::string> args = server_args(f);
+  cmd.insert(cmd.end(), args.begin(), args.end());
+  return cmd;
 }
 
 ClientOptions opts(std::chrono::milliseconds request_timeout = 2000ms) {
@@ -137,7 +137,7 @@ TEST_CASE("a served rollout gives the same bytes as the in-process vector env",
   const std::string name = testing::unique_name("bytes");
   SegmentGuard guard{name};
   constexpr int kEnvs = 6, kGroups = 2, kSteps = 300, kSeed = 11;
-  Proc server(server_args(name, kEnvs, kGroups, kSeed, threads));
+  Proc server(server_command(name, kEnvs, kGroups, kSeed, threads));
   Client c(name, opts(10000ms));
   REQUIRE(c.spec().at("seed") == kSeed);
   REQUIRE(c.spec().at("dataset").at("name") == "safety");
@@ -185,7 +185,7 @@ TEST_CASE("a seeded reset gives the bytes of a vector env built with that seed (
   const std::string name = testing::unique_name("reseed");
   SegmentGuard guard{name};
   constexpr int kEnvs = 5, kGroups = 2, kSteps = 300;
-  Proc server(server_args(name, kEnvs, kGroups, 3));
+  Proc server(server_command(name, kEnvs, kGroups, 3));
   Client c(name, opts(10000ms));
   const navenv::Scenario sc(navenv::load_dataset(kDataset), navenv::EnvConfig{});
   std::uint64_t rng = 5;
@@ -232,7 +232,7 @@ TEST_CASE("server killed mid-step: the client fails naming it, a restart reclaim
           "[process][faults]") {
   const std::string name = testing::unique_name("kill-server");
   SegmentGuard guard{name};
-  auto server = std::make_unique<Proc>(server_args(name, 256, 1));
+  auto server = std::make_unique<Proc>(server_command(name, 256, 1));
   int pid = server->pid();
   {
     Client c(name, opts());
@@ -253,7 +253,7 @@ TEST_CASE("server killed mid-step: the client fails naming it, a restart reclaim
   }
   REQUIRE(server->wait() == 128 + SIGKILL);
   CHECK(testing::shm_exists(name));  // a killed server leaves its segment: stale
-  server = std::make_unique<Proc>(server_args(name, 4, 1));
+  server = std::make_unique<Proc>(server_command(name, 4, 1));
   Client c(name, opts());
   c.reset();
   CHECK(server->wait_output("reclaimed stale segment " + shm_path(name) + " of dead server pid " +
@@ -268,7 +268,7 @@ TEST_CASE("client killed mid-run: the server notices, cleans the session, serves
           "[process][faults]") {
   const std::string name = testing::unique_name("kill-client");
   SegmentGuard guard{name};
-  Proc server(server_args(name, 8, 2));
+  Proc server(server_command(name, 8, 2));
   Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "100000000", "--quiet",
               "--connect-timeout", "20"});
   REQUIRE(server.wait_output("session 1: client pid " + std::to_string(agent.pid()) + " attached"));
@@ -294,9 +294,9 @@ TEST_CASE("client killed mid-run: the server notices, cleans the session, serves
 TEST_CASE("a second server on a live name is refused naming the live pid", "[process][faults]") {
   const std::string name = testing::unique_name("second-server");
   SegmentGuard guard{name};
-  Proc first(server_args(name, 2, 1));
+  Proc first(server_command(name, 2, 1));
   Client c(name, opts());  // the first one is up
-  Proc second(server_args(name, 2, 1));
+  Proc second(server_command(name, 2, 1));
   CHECK(second.wait() == 1);
   CHECK_THAT(second.output(), Contains("navenv server '" + name + "' is already running (pid " +
                                        std::to_string(first.pid())));
@@ -310,7 +310,7 @@ TEST_CASE("a second server on a live name is refused naming the live pid", "[pro
 TEST_CASE("a second client is refused naming the attached one", "[process][faults]") {
   const std::string name = testing::unique_name("second-client");
   SegmentGuard guard{name};
-  Proc server(server_args(name, 2, 1));
+  Proc server(server_command(name, 2, 1));
   Client c(name, opts());
   Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "10"});
   CHECK(agent.wait() == 1);
@@ -332,7 +332,7 @@ TEST_CASE("SIGINT and SIGTERM: the server removes its segment and exits 0", "[pr
   const bool with_client = GENERATE(false, true);
   const std::string name = testing::unique_name("signal");
   SegmentGuard guard{name};
-  Proc server(server_args(name, 4, 2));
+  Proc server(server_command(name, 4, 2));
   std::optional<Client> c;
   c.emplace(name, opts());
   c->reset();
@@ -351,7 +351,7 @@ TEST_CASE("a non-finite action is refused naming the env; the server and other e
   const int threads = GENERATE(1, 2);
   const std::string name = testing::unique_name("nan");
   SegmentGuard guard{name};
-  Proc server(server_args(name, 6, 2, 7, threads));
+  Proc server(server_command(name, 6, 2, 7, threads));
   Client c(name, opts(10000ms));
   c.reset();
   std::uint64_t rng = 5;
@@ -386,7 +386,7 @@ TEST_CASE("the random agent exits non-zero naming its server when the server die
           "[process][faults]") {
   const std::string name = testing::unique_name("agent-orphan");
   SegmentGuard guard{name};
-  Proc server(server_args(name, 8, 2));
+  Proc server(server_command(name, 8, 2));
   Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "100000000", "--quiet",
               "--connect-timeout", "20"});
   REQUIRE(server.wait_output("session 1: client pid"));
@@ -400,7 +400,7 @@ TEST_CASE("the random agent exits non-zero naming its server when the server die
 TEST_CASE("bad command lines are refused with a clear message", "[process]") {
   const std::string name = testing::unique_name("cli");
   SegmentGuard guard{name};
-  Proc bad_groups(server_args(name, 2, 3));
+  Proc bad_groups(server_command(name, 2, 3));
   CHECK(bad_groups.wait() != 0);
   CHECK_THAT(bad_groups.output(), Contains("--groups 3 exceeds --num-envs 2"));
   Proc bad_name({NAVENV_SERVER_BIN, "--name", "a/b", "--dataset", kDataset});
@@ -435,7 +435,7 @@ TEST_CASE("a learner in another language: the Python client of scripts/ drives t
           "[process][python]") {
   const std::string name = testing::unique_name("python");
   SegmentGuard guard{name};
-  Proc server(server_args(name, 6, 2));
+  Proc server(server_command(name, 6, 2));
   Client probe(name, opts());  // wait until the server is up, then make room
   probe.close();
   Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py",
@@ -492,7 +492,7 @@ TEST_CASE("next-step and disabled servers give the in-process bytes, with reset_
   const std::string name = testing::unique_name("autoreset");
   SegmentGuard guard{name};
   constexpr int kEnvs = 7, kGroups = 2, kSteps = 800, kSeed = 5;
-  Proc server(with_autoreset(server_args(name, kEnvs, kGroups, kSeed, threads), mode));
+  Proc server(with_autoreset(server_command(name, kEnvs, kGroups, kSeed, threads), mode));
   Client c(name, opts(10000ms));
   REQUIRE(c.spec().at("autoreset") == mode);
   REQUIRE(c.spec().at("obs_low").size() == static_cast<std::size_t>(c.obs_dim()));
@@ -599,7 +599,7 @@ TEST_CASE("navenv-server --autoreset takes same-step, next-step or disabled", "[
   SegmentGuard guard{name};
   for (const char* bad : {"next_step", "none", ""}) {
     CAPTURE(bad);
-    Proc server(with_autoreset(server_args(name, 2, 1), bad));
+    Proc server(with_autoreset(server_command(name, 2, 1), bad));
     CHECK(server.wait() == 2);  // a usage error, as in every program
     CHECK_THAT(server.output(), Contains("--autoreset") && Contains("same-step") &&
                                     Contains("next-step") && Contains("disabled"));
@@ -615,7 +615,7 @@ TEST_CASE("navenv-random-agent drives next-step and disabled servers", "[process
   CAPTURE(mode);
   const std::string name = testing::unique_name("agent-autoreset");
   SegmentGuard guard{name};
-  Proc server(with_autoreset(server_args(name, 4, 2), mode));
+  Proc server(with_autoreset(server_command(name, 4, 2), mode));
   { Client probe(name, opts()); }
   Proc agent({NAVENV_RANDOM_AGENT_BIN, "--name", name, "--steps", "300", "--quiet",
               "--connect-timeout", "20"});
@@ -639,7 +639,7 @@ TEST_CASE("the Python client of scripts/ drives next-step and disabled servers",
   CAPTURE(mode);
   const std::string name = testing::unique_name("python-autoreset");
   SegmentGuard guard{name};
-  Proc server(with_autoreset(server_args(name, 6, 2), mode));
+  Proc server(with_autoreset(server_command(name, 6, 2), mode));
   Client probe(name, opts());
   probe.close();
   Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py",
@@ -712,7 +712,7 @@ TEST_CASE("a client that scribbles over the segment and dies does not break the 
           "[process][faults][fuzz]") {
   const std::string name = testing::unique_name("scribble");
   SegmentGuard guard{name};
-  Proc server(server_args(name, 6, 2));
+  Proc server(server_command(name, 6, 2));
   nlohmann::json spec;
   std::uint64_t groups_offset = 0, requests_offset = 0, completions_offset = 0;
   {
@@ -768,7 +768,7 @@ TEST_CASE("one timeout means one wait: a stopped server costs one request timeou
           "[process][faults]") {
   const std::string name = testing::unique_name("stopped");
   SegmentGuard guard{name};
-  Proc server(server_args(name, 4, 1));
+  Proc server(server_command(name, 4, 1));
   auto c = std::make_unique<Client>(name, opts(4000ms));
   c->reset();
   server.signal(SIGSTOP);
@@ -790,7 +790,7 @@ TEST_CASE("a segment truncated under the server is logged and the server exits 7
   const std::string name = testing::unique_name("truncate");
   SegmentGuard guard{name};
   SECTION("while idle") {
-    Proc server(server_args(name, 4, 1));
+    Proc server(server_command(name, 4, 1));
     { Client probe(name, opts()); }
     REQUIRE(::truncate(shm_path(name).c_str(), 0) == 0);
     CHECK(server.wait() == 74);
@@ -800,7 +800,7 @@ TEST_CASE("a segment truncated under the server is logged and the server exits 7
     CHECK_FALSE(testing::shm_exists(name));
   }
   SECTION("in a session: the array it steps is gone") {
-    Proc server(server_args(name, 4, 1));
+    Proc server(server_command(name, 4, 1));
     Client c(name, opts());
     c.reset();
     for (int i = 0; i < 4 * 2; ++i) c.group(0).actions[i] = 0.1f;
@@ -830,7 +830,7 @@ TEST_CASE("the Python client waits for a slot held by a dead client, as docs/pro
           "[process][python]") {
   const std::string name = testing::unique_name("python-dead");
   SegmentGuard guard{name};
-  Proc server(server_args(name, 4, 2));
+  Proc server(server_command(name, 4, 2));
   { Client probe(name, opts()); }
   // Stopped, the server cannot free the slot: the client must wait, not refuse.
   server.signal(SIGSTOP);
@@ -919,7 +919,7 @@ TEST_CASE("navenv-train refuses a server whose autoreset is not same-step", "[pr
   const std::string mode = GENERATE("next-step", "disabled");
   const std::string name = testing::unique_name("train-autoreset");
   SegmentGuard guard{name};
-  Proc server(with_autoreset(server_args(name, 4, 2), mode));
+  Proc server(with_autoreset(server_command(name, 4, 2), mode));
   { Client probe(name, opts()); }
   const auto dir = std::filesystem::temp_directory_path() /
                    ("navenv-train-autoreset-" + std::to_string(::getpid()) + "-" + mode);

@@ -9,37 +9,55 @@
 
 namespace navenv::agent {
 
+/// The columns of metrics.csv, in order: X(name, kind, printf conversion, timing, meaning).
+/// kind is integer (std::int64_t, printed as long long) or real (double). timing: the value
+/// depends on the machine's speed, not only on the seed (left out when runs are compared);
+/// seeded: it does not. MetricsRow and kMetricsColumns are made from this table.
+#define NAVENV_METRICS_COLUMNS(X)                                                                \
+  X(iteration, integer, "%lld", seeded, "iterations completed")                                  \
+  X(env_steps, integer, "%lld", seeded, "env steps so far (all envs of all ranks)")              \
+  X(wall_time_s, real, "%.3f", timing, "since training (this process) started")                  \
+  X(steps_per_s, real, "%.1f", timing, "batch (of all ranks) / (rollout + update seconds)")      \
+  X(rollout_steps_per_s, real, "%.1f", timing, "batch / rollout seconds")                        \
+  X(rollout_s, real, "%.4f", timing, "seconds of the rollout")                                   \
+  X(update_s, real, "%.4f", timing, "seconds of the update")                                     \
+  X(episodes, integer, "%lld", seeded, "episodes that ended during the iteration (on any rank)") \
+  X(mean_return, real, "%.4f", seeded,                                                           \
+    "mean return of those episodes (nan if none; so are the means below)")                       \
+  X(mean_episode_cost, real, "%.4f", seeded, "mean episode cost")                                \
+  X(mean_episode_length, real, "%.2f", seeded, "mean episode length [steps]")                    \
+  X(success_rate, real, "%.2f", seeded, "percent of those episodes that succeeded")              \
+  X(collision_rate, real, "%.2f", seeded, "percent that collided")                               \
+  X(timeout_rate, real, "%.2f", seeded, "percent that timed out")                                \
+  X(mean_min_clearance, real, "%.4f", seeded, "mean of their smallest clearance [m]")            \
+  X(lambda, real, "%.6f", seeded, "the Lagrange multiplier after the update")                    \
+  X(learning_rate, real, "%.3e", seeded, "the update's learning rate")                           \
+  X(pg_loss, real, "%.6f", seeded, "policy-gradient loss")                                       \
+  X(v_loss, real, "%.6f", seeded, "value loss")                                                  \
+  X(c_loss, real, "%.6f", seeded, "cost-value loss")                                             \
+  X(entropy, real, "%.5f", seeded, "policy entropy")                                             \
+  X(approx_kl, real, "%.6f", seeded, "approximate KL of the update")                             \
+  X(clipfrac, real, "%.5f", seeded, "fraction of ratios clipped")                                \
+  X(explained_variance, real, "%.4f", seeded, "of the returns by the value net")                 \
+  X(epochs, integer, "%lld", seeded, "epochs the update ran")                                    \
+  X(update_samples_per_s, real, "%.1f", timing, "samples per second per epoch of the update")    \
+  X(world_size, integer, "%lld", seeded, "learner ranks (mpirun -np R)")                         \
+  X(rank_steps_per_s_min, real, "%.1f", timing,                                                  \
+    "the slowest rank's own batch / its iteration seconds")                                      \
+  X(rank_steps_per_s_max, real, "%.1f", timing,                                                  \
+    "the fastest rank's own batch / its iteration seconds")
+
+namespace metrics_detail {
+using integer = std::int64_t;
+using real = double;
+constexpr bool timing = true, seeded = false;
+}  // namespace metrics_detail
+
 /// One row of metrics.csv: one training iteration. The fields are named like their columns.
 struct MetricsRow {
-  std::int64_t iteration = 0;      ///< iterations completed
-  std::int64_t env_steps = 0;      ///< env steps so far (all envs of all ranks)
-  double wall_time_s = 0;          ///< since training (this process) started
-  double steps_per_s = 0;          ///< batch (of all ranks) / (rollout + update seconds)
-  double rollout_steps_per_s = 0;  ///< batch / rollout seconds
-  double rollout_s = 0;
-  double update_s = 0;
-  std::int64_t episodes = 0;  ///< episodes that ended during the iteration (on any rank)
-  double mean_return = 0;     ///< means over those episodes (nan if none)
-  double mean_episode_cost = 0;
-  double mean_episode_length = 0;
-  double success_rate = 0;  ///< percent of those episodes
-  double collision_rate = 0;
-  double timeout_rate = 0;
-  double mean_min_clearance = 0;
-  double lambda = 0;  ///< the update's (UpdateStats)
-  double learning_rate = 0;
-  double pg_loss = 0;
-  double v_loss = 0;
-  double c_loss = 0;
-  double entropy = 0;
-  double approx_kl = 0;
-  double clipfrac = 0;
-  double explained_variance = 0;
-  std::int64_t epochs = 0;
-  double update_samples_per_s = 0;
-  std::int64_t world_size = 1;      ///< learner ranks (mpirun -np R)
-  double rank_steps_per_s_min = 0;  ///< the slowest rank's own batch / its iteration seconds
-  double rank_steps_per_s_max = 0;  ///< the fastest rank's
+#define NAVENV_X(name, kind, format, timing, meaning) metrics_detail::kind name = 0;
+  NAVENV_METRICS_COLUMNS(NAVENV_X)
+#undef NAVENV_X
 };
 
 /// One column: its name in the header, the printf conversion of its value, and its field
@@ -51,49 +69,26 @@ struct MetricsColumn {
   std::int64_t MetricsRow::*integer = nullptr;
   /// Depends on the machine's speed, not only on the seed (left out when runs are compared).
   bool timing = false;
+  const char* meaning = "";
 };
 
 namespace metrics_detail {
-constexpr MetricsColumn integer(const char* name, std::int64_t MetricsRow::*f) {
-  return {name, "%lld", nullptr, f, false};
+constexpr MetricsColumn column(const char* name, const char* format, std::int64_t MetricsRow::*f,
+                               bool is_timing, const char* meaning) {
+  return {name, format, nullptr, f, is_timing, meaning};
 }
-constexpr MetricsColumn real(const char* name, const char* format, double MetricsRow::*f,
-                             bool timing = false) {
-  return {name, format, f, nullptr, timing};
+constexpr MetricsColumn column(const char* name, const char* format, double MetricsRow::*f,
+                               bool is_timing, const char* meaning) {
+  return {name, format, f, nullptr, is_timing, meaning};
 }
 }  // namespace metrics_detail
 
 /// The columns of metrics.csv, in order.
 inline constexpr MetricsColumn kMetricsColumns[] = {
-    metrics_detail::integer("iteration", &MetricsRow::iteration),
-    metrics_detail::integer("env_steps", &MetricsRow::env_steps),
-    metrics_detail::real("wall_time_s", "%.3f", &MetricsRow::wall_time_s, true),
-    metrics_detail::real("steps_per_s", "%.1f", &MetricsRow::steps_per_s, true),
-    metrics_detail::real("rollout_steps_per_s", "%.1f", &MetricsRow::rollout_steps_per_s, true),
-    metrics_detail::real("rollout_s", "%.4f", &MetricsRow::rollout_s, true),
-    metrics_detail::real("update_s", "%.4f", &MetricsRow::update_s, true),
-    metrics_detail::integer("episodes", &MetricsRow::episodes),
-    metrics_detail::real("mean_return", "%.4f", &MetricsRow::mean_return),
-    metrics_detail::real("mean_episode_cost", "%.4f", &MetricsRow::mean_episode_cost),
-    metrics_detail::real("mean_episode_length", "%.2f", &MetricsRow::mean_episode_length),
-    metrics_detail::real("success_rate", "%.2f", &MetricsRow::success_rate),
-    metrics_detail::real("collision_rate", "%.2f", &MetricsRow::collision_rate),
-    metrics_detail::real("timeout_rate", "%.2f", &MetricsRow::timeout_rate),
-    metrics_detail::real("mean_min_clearance", "%.4f", &MetricsRow::mean_min_clearance),
-    metrics_detail::real("lambda", "%.6f", &MetricsRow::lambda),
-    metrics_detail::real("learning_rate", "%.3e", &MetricsRow::learning_rate),
-    metrics_detail::real("pg_loss", "%.6f", &MetricsRow::pg_loss),
-    metrics_detail::real("v_loss", "%.6f", &MetricsRow::v_loss),
-    metrics_detail::real("c_loss", "%.6f", &MetricsRow::c_loss),
-    metrics_detail::real("entropy", "%.5f", &MetricsRow::entropy),
-    metrics_detail::real("approx_kl", "%.6f", &MetricsRow::approx_kl),
-    metrics_detail::real("clipfrac", "%.5f", &MetricsRow::clipfrac),
-    metrics_detail::real("explained_variance", "%.4f", &MetricsRow::explained_variance),
-    metrics_detail::integer("epochs", &MetricsRow::epochs),
-    metrics_detail::real("update_samples_per_s", "%.1f", &MetricsRow::update_samples_per_s, true),
-    metrics_detail::integer("world_size", &MetricsRow::world_size),
-    metrics_detail::real("rank_steps_per_s_min", "%.1f", &MetricsRow::rank_steps_per_s_min, true),
-    metrics_detail::real("rank_steps_per_s_max", "%.1f", &MetricsRow::rank_steps_per_s_max, true),
+#define NAVENV_X(name, kind, format, timing, meaning) \
+  metrics_detail::column(#name, format, &MetricsRow::name, metrics_detail::timing, meaning),
+    NAVENV_METRICS_COLUMNS(NAVENV_X)
+#undef NAVENV_X
 };
 
 /// The header line: the column names joined by commas (no newline).

@@ -1,8 +1,9 @@
 #pragma once
-// How the learner programs step envs: in this process (navenv::VecEnv, sequential) or in a
-// navenv-server over shared memory (group double buffering). Both hand out the same per-group
-// arrays (navenv::GroupArrays): the learner writes actions, submits a group, collects any
-// finished group and reads its outputs in place.
+/// @file env_stepper.hpp
+/// How a learner steps envs through per-group arrays (navenv::GroupArrays): it writes a group's
+/// actions, submits the group, collects any finished group and reads its outputs in place. The
+/// envs run in this process (InProcessStepper, here) or in a navenv-server
+/// (navenv::protocol::ServedStepper, which double-buffers the groups).
 #include <memory>
 #include <string>
 #include <vector>
@@ -13,8 +14,9 @@
 #include "navenv/env/scenario.hpp"
 #include "navenv/env/vector_env.hpp"
 
-namespace navenv::apps {
+namespace navenv {
 
+/// N envs in G groups, stepped group by group; the same calls whether they run here or served.
 class EnvStepper {
  public:
   virtual ~EnvStepper() = default;
@@ -23,16 +25,15 @@ class EnvStepper {
   virtual int obs_dim() const = 0;
   /// The env's spec (navenv::env_spec_json); a server adds split, order, dataset, seed, ...
   virtual const nlohmann::json& spec() const = 0;
-  /// True when the envs run in a server (whose spec has split, order and dataset).
-  virtual bool served() const = 0;
   /// The physical action bounds of spec().
   const ActionBounds& action_bounds() const { return bounds_; }
+  /// One line for logs and config.json ("navenv server 'x' (pid 12, 64 envs, 2 groups)").
   virtual std::string describe() const = 0;
   /// Group g's arrays; outputs valid from its collection to its next submission.
   virtual const GroupArrays& group(int g) const = 0;
   /// New episodes in every env; waits.
   virtual void reset_all() = 0;
-  /// Steps group g with the actions in group(g).actions (asynchronous for the server).
+  /// Steps group g with the actions in group(g).actions (asynchronous when served).
   virtual void submit_step(int g) = 0;
   /// Waits for a submitted group to finish and returns it.
   virtual int collect() = 0;
@@ -46,19 +47,18 @@ class EnvStepper {
 /// The envs in this process: submit_step only queues; collect steps the oldest queued group.
 class InProcessStepper final : public EnvStepper {
  public:
+  /// Throws std::invalid_argument unless `groups` divides cfg.num_envs.
   InProcessStepper(const Scenario& sc, VecEnvConfig cfg, int groups);
   int num_envs() const override { return env_.num_envs(); }
   int num_groups() const override { return static_cast<int>(groups_.size()); }
   int obs_dim() const override { return env_.obs_dim(); }
   const nlohmann::json& spec() const override { return spec_; }
-  bool served() const override { return false; }
   std::string describe() const override;
   const GroupArrays& group(int g) const override { return groups_[static_cast<std::size_t>(g)]; }
   void reset_all() override;
   void submit_step(int g) override;
   int collect() override;
   int pending() const override { return static_cast<int>(queue_end_ - queue_begin_); }
-  VecEnv& env() { return env_; }
 
  private:
   VecEnv env_;
@@ -70,9 +70,4 @@ class InProcessStepper final : public EnvStepper {
   std::size_t queue_begin_ = 0, queue_end_ = 0;
 };
 
-/// Attaches to a running navenv-server by name (only when built with navenv::protocol).
-std::unique_ptr<EnvStepper> connect_server(const std::string& name, double connect_timeout_s);
-/// True when this build can talk to a server.
-bool have_protocol();
-
-}  // namespace navenv::apps
+}  // namespace navenv

@@ -1,0 +1,56 @@
+#pragma once
+/// @file evaluate.hpp
+/// navenv-eval's run: the deterministic policy (the action mean) on every task of a split, once
+/// each, in this process or on a running navenv-server; the paper's metrics (spec section 9:
+/// SR, CR, timeout rate, MMC, mean episode cost) over the split and per map.
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "navenv/env/episode_stats.hpp"
+
+namespace navenv::train {
+
+/// navenv-eval's options (its --help says each).
+struct EvalOptions {
+  std::string policy;   ///< checkpoint or policy file
+  std::string dataset;  ///< required in-process; checked against a server's
+  std::string split = "val";
+  std::string config;        ///< env config (default: the policy's); in-process only
+  std::string trajectories;  ///< folder for <split>_task<NNN>.jsonl; in-process only
+  std::string server;        ///< evaluate on this running server
+};
+
+/// One task's episode.
+struct TaskResult {
+  int task = 0;
+  Episode episode;
+  int map = -1;  ///< the task's map, -1 if the dataset is not known
+};
+
+/// The results of an evaluation.
+struct Evaluation {
+  std::vector<TaskResult> tasks;  ///< in task order
+  std::string source;             ///< the dataset (and the server it came through)
+  std::string dataset_hash;
+  std::int64_t trained_steps = 0;  ///< the policy's
+  bool maps_known = false;         ///< TaskResult::map is set
+  EpisodeStats all() const;
+  /// One EpisodeStats per map, in map order (maps without a task of the split are left out).
+  std::vector<std::pair<int, EpisodeStats>> per_map() const;
+};
+
+/// Runs the evaluation. Throws std::runtime_error (std::invalid_argument for a non-finite
+/// action) naming the file, server, task or option at fault.
+Evaluation evaluate(const EvalOptions& o);
+
+/// navenv-eval --json's object: policy, dataset, split, the figures, per_map, per_task.
+nlohmann::ordered_json evaluation_json(const Evaluation& e, const EvalOptions& o);
+
+/// navenv-eval's table: a row per task, per map (several maps), then the split's figures.
+void print_evaluation(const Evaluation& e, const EvalOptions& o);
+
+}  // namespace navenv::train

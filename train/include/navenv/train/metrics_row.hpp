@@ -1,0 +1,25 @@
+#pragma once
+/// @file metrics_row.hpp
+/// An iteration's row of metrics.csv (navenv::agent::kMetricsColumns), from its episodes, its
+/// update and its times.
+#include <cstdint>
+
+#include "navenv/agent/learner.hpp"
+#include "navenv/agent/metrics.hpp"
+#include "navenv/env/episode_stats.hpp"
+
+namespace navenv::train {
+
+/// Times of one iteration [s].
+struct IterationTimes {
+  double rollout = 0, iteration = 0;  ///< this rank's rollout, and its rollout + update
+  double wall = 0;                    ///< since training started
+};
+
+/// The row after `learner`'s latest update. `batch` is this rank's; `episodes` those of all
+/// ranks (merge_over_ranks). Collective: every rank calls it (it gathers each rank's steps/s).
+agent::MetricsRow metrics_row(const agent::Learner& learner, std::int64_t batch,
+                              const EpisodeStats& episodes, const agent::UpdateStats& update,
+                              const IterationTimes& times);
+
+}  // namespace navenv::train
