@@ -1,6 +1,6 @@
 """pip install . : builds navenv's extension modules and navenv-server with the project's CMake
 (Release, Ninja, only the targets the package needs) and installs the package `navenv` with
-them: python/navenv/*.py, navenv/_env*.so, navenv/_agent*.so, navenv/data/*.json (the shipped
+them: python/navenv/*.py, navenv/_env*.so, navenv/_agent*.so, navenv/_train*.so, navenv/data/*.json (the shipped
 datasets) and navenv/bin/navenv-server (where navenv.server_binary() looks first).
 
     /usr/bin/python3 -m venv --system-site-packages VENV
@@ -20,7 +20,7 @@ from setuptools.command.build_py import build_py
 
 ROOT = os.path.dirname(os.path.abspath(__file__))
 BUILD_BASE = os.path.abspath(os.environ.get("NAVENV_PIP_BUILD_DIR") or os.path.join(ROOT, "build", "pip"))
-CMAKE_TARGETS = ["navenv_py_env", "navenv_py_agent", "navenv_py_package", "navenv-server"]
+CMAKE_TARGETS = ["navenv_py_env", "navenv_py_agent", "navenv_py_train", "navenv_py_package", "navenv-server"]
 
 
 def cmake_project_version():
@@ -77,7 +77,8 @@ setup(
     version=cmake_project_version(),
     # Named so that setuptools tags the wheel for this platform and Python and build_ext runs;
     # no sources: CMakeBuild builds them.
-    ext_modules=[Extension("navenv._env", sources=[]), Extension("navenv._agent", sources=[])],
+    ext_modules=[Extension("navenv._env", sources=[]), Extension("navenv._agent", sources=[]),
+                 Extension("navenv._train", sources=[])],
     cmdclass={"build_py": CleanBuildPy, "build_ext": CMakeBuild},
     options={"build": {"build_base": BUILD_BASE}, "egg_info": {"egg_base": BUILD_BASE}},
 )

@@ -1,6 +1,6 @@
-# The Python package `navenv`: two pybind11 modules over the C++ libraries (navenv._env: the
+# The Python package `navenv`: three pybind11 modules over the C++ libraries (navenv._env: the
 # VecEnv and protocol::Client; navenv._agent: the learner's config, metrics table and policy
-# files) and the pure-Python package around them, assembled in <build>/python/navenv so that
+# files; navenv._train: the training harness) and the pure-Python package around them, assembled in <build>/python/navenv so that
 # PYTHONPATH=<build>/python imports it. Built for Debian's /usr/bin/python3 (numpy, torch).
 find_package(Python3 REQUIRED COMPONENTS Interpreter Development)
 find_package(pybind11 2.10 CONFIG REQUIRED)
@@ -19,6 +19,8 @@ target_link_libraries(navenv_py_env PRIVATE navenv::env navenv::protocol)
 navenv_python_module(navenv_py_agent _agent src/agent_module.cpp)
 # navenv::env for the config files' "env" object (parsed as navenv-train parses it).
 target_link_libraries(navenv_py_agent PRIVATE navenv::agent navenv::env)
+navenv_python_module(navenv_py_train _train src/train_module.cpp)
+target_link_libraries(navenv_py_train PRIVATE navenv::train)
 
 # The .py files are copied at build time (not configure time), so an edit lands on `cmake --build`.
 file(GLOB NAVENV_PY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/navenv/*.py)
@@ -40,4 +42,4 @@ foreach(src ${NAVENV_DATASETS})
   list(APPEND NAVENV_PY_COPIES ${NAVENV_PY_DIR}/data/${fname})
 endforeach()
 add_custom_target(navenv_py_package ALL DEPENDS ${NAVENV_PY_COPIES})
-add_dependencies(navenv_py_package navenv_py_env navenv_py_agent)
+add_dependencies(navenv_py_package navenv_py_env navenv_py_agent navenv_py_train)

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The C++ learner against the PyTorch learner (agent/python/ppo_torch.py) on the same config, one
+"""The C++ learner against the PyTorch learner (learners/ppo_torch.py) on the same config, one
 JSON object on stdout (docs/performance.md, "PyTorch learner against the C++ learner").
 
 1. update: update samples/s per epoch on synthetic rollouts of the real sizes (obs 49, 2 actions),
@@ -34,7 +34,7 @@ import time
 from navenv_tools import tool
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-PPO_TORCH = os.path.join(ROOT, "agent", "python", "ppo_torch.py")
+PPO_TORCH = os.path.join(ROOT, "learners", "ppo_torch.py")
 
 
 def run(cmd, env=None):
@@ -92,7 +92,7 @@ def torch_update_bench(config, repeats, threads, build):
         learner.bootstrap(obs)
         st = learner.update(5.0)
         if r > 0:
-            sps.append(st["samples_per_s"])
+            sps.append(st["samples_per_second"])
             act_us.append(1e6 * t_act / T)
     return {"update_samples_per_s_median": statistics.median(sps), "act_all_envs_us_median": statistics.median(act_us),
             "runs": [round(x) for x in sps], "torch": torch.__version__, "threads": torch.get_num_threads(),

@@ -4,26 +4,21 @@ rate, MMC (mean over the successful episodes of the episode's smallest clearance
 episode cost, for the split, per map and per task."""
 import numpy as np
 
+from .train import EpisodeStats
 from .vector import AutoresetMode, make_vec
 
 OUTCOMES = ("none", "success", "collision", "timeout")
 
 
 def _summary(results):
-    n = len(results)
-    succ = [r for r in results if r["outcome"] == "success"]
-    clearance = 0.0
-    for r in succ:  # summed in task order in double, as navenv-eval sums
-        clearance += r["episode_min_clearance"]
-    cost = ret = 0.0
-    for r in results:
-        cost += r["episode_cost"]
-        ret += r["return"]
-    count = {o: sum(r["outcome"] == o for r in results) for o in OUTCOMES[1:]}
-    return {"tasks": n, "success_rate": 100.0 * count["success"] / n,
-            "collision_rate": 100.0 * count["collision"] / n, "timeout_rate": 100.0 * count["timeout"] / n,
-            "mmc": clearance / len(succ) if succ else None, "mean_episode_cost": cost / n,
-            "mean_return": ret / n}
+    """navenv-eval's figures of a set of tasks, summed by the same EpisodeStats."""
+    ep = EpisodeStats()
+    ep.add([OUTCOMES.index(r["outcome"]) for r in results], [r["length"] for r in results],
+           [r["return"] for r in results], [r["episode_cost"] for r in results],
+           [r["episode_min_clearance"] for r in results])
+    return {"tasks": ep.episodes, "success_rate": ep.success_rate(), "collision_rate": ep.collision_rate(),
+            "timeout_rate": ep.timeout_rate(), "mmc": ep.mmc() if ep.success else None,
+            "mean_episode_cost": ep.mean_cost(), "mean_return": ep.mean_return()}
 
 
 def evaluate(policy, dataset, split="val", config=None, num_envs=64):

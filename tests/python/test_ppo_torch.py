@@ -1,4 +1,4 @@
-"""Tests of agent/python/ppo_torch.py: its pure functions against hand-computed values and the C++
+"""Tests of learners/ppo_torch.py: its pure functions against hand-computed values and the C++
 (navenv._agent's references), learning a synthetic task, determinism, and the exported policy as
 navenv-eval and the C++ loader read it (same actions as in PyTorch)."""
 import csv
@@ -22,7 +22,7 @@ import navenv.agent  # noqa: E402
 from navenv import _agent  # noqa: E402
 
 ROOT = SOURCE_DIR
-sys.path.insert(0, os.path.join(ROOT, "agent", "python"))
+sys.path.insert(0, os.path.join(ROOT, "learners"))
 import ppo_torch  # noqa: E402
 
 torch.set_num_threads(1)
@@ -427,7 +427,7 @@ def test_a_config_with_an_unknown_key_is_refused(tmp_path, capsys):
 
 
 def test_help_runs():
-    p = subprocess.run([sys.executable, os.path.join(ROOT, "agent", "python", "ppo_torch.py"), "--help"],
+    p = subprocess.run([sys.executable, os.path.join(ROOT, "learners", "ppo_torch.py"), "--help"],
                        capture_output=True, text=True)
     assert p.returncode == 0 and "--in-process" in p.stdout
 

@@ -8,7 +8,8 @@
 
 namespace navenv::train {
 
-std::filesystem::path Checkpoints::numbered_path(std::int64_t iteration) const {
+std::filesystem::path numbered_checkpoint_path(const std::filesystem::path& out,
+                                               std::int64_t iteration) {
   char name[64];
   std::snprintf(name, sizeof name, "iter_%06lld.json", static_cast<long long>(iteration));
   return out / "checkpoints" / name;
@@ -20,7 +21,7 @@ void Checkpoints::save_checkpoint(const agent::Learner& learner) const {
 
 void Checkpoints::save_copies(const agent::Learner& learner, bool final_save) const {
   write_json_atomic(agent::policy_to_json(learner, meta), policy_path().string());
-  if (!final_save && learner.iteration() % every == 0)
+  if (!final_save && numbered_checkpoint_due(learner.iteration(), every))
     write_json_atomic(agent::checkpoint_to_json(learner, meta),
                       numbered_path(learner.iteration()).string());
 }

@@ -6,18 +6,26 @@
 namespace navenv::train {
 
 agent::MetricsRow metrics_row(const agent::Learner& learner, std::int64_t batch,
-                              const EpisodeStats& ep, const agent::UpdateStats& us,
-                              const IterationTimes& t) {
+                              const EpisodeStats& episodes, const agent::UpdateStats& update,
+                              const IterationTimes& times) {
+  return metrics_row({learner.iteration(), learner.global_step(), batch}, episodes, update, times,
+                     learner.collective());
+}
+
+agent::MetricsRow metrics_row(const IterationCounts& counts, const EpisodeStats& ep,
+                              const agent::UpdateStats& us, const IterationTimes& t,
+                              agent::Collective& comm) {
   agent::MetricsRow r;
   // Every rank's steps/s this iteration (its own batch over its own iteration time).
+  std::int64_t batch = counts.batch;
   const double mine = static_cast<double>(batch) / t.iteration;
-  const std::vector<double> ranks = learner.collective().allgather(&mine, 1);
-  r.world_size = learner.collective().size();
+  const std::vector<double> ranks = comm.allgather(&mine, 1);
+  r.world_size = comm.size();
   r.rank_steps_per_s_min = *std::min_element(ranks.begin(), ranks.end());
   r.rank_steps_per_s_max = *std::max_element(ranks.begin(), ranks.end());
   batch *= r.world_size;  // the global batch
-  r.iteration = learner.iteration();
-  r.env_steps = learner.global_step();
+  r.iteration = counts.iteration;
+  r.env_steps = counts.env_steps;
   r.wall_time_s = t.wall;
   r.steps_per_s = static_cast<double>(batch) / t.iteration;
   r.rollout_steps_per_s = static_cast<double>(batch) / t.rollout;

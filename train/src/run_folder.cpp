@@ -19,14 +19,15 @@ std::vector<fs::path> run_files(const fs::path& out) {
 }
 
 RunFolder::RunFolder(const fs::path& out, EarlierRun earlier, const nlohmann::json& env_config,
-                     const std::string& option)
+                     const std::string& option, bool resumable)
     : out_(out), lock_(out.string(), option) {
   const std::vector<fs::path> files = run_files(out);
   if (!files.empty() && earlier == EarlierRun::refuse)
-    throw std::runtime_error(option + " " + out.string() + " holds an earlier run (" +
-                             files.front().filename().string() + "); give --resume " +
-                             (out / "checkpoint.json").string() +
-                             " to continue it, --overwrite to replace it, or another " + option);
+    throw std::runtime_error(
+        option + " " + out.string() + " holds an earlier run (" +
+        files.front().filename().string() + "); give " +
+        (resumable ? "--resume " + (out / "checkpoint.json").string() + " to continue it, " : "") +
+        "--overwrite to replace it, or another " + option);
   if (earlier == EarlierRun::overwrite)
     for (const fs::path& f : files) fs::remove(f);
   fs::create_directories(out / "checkpoints");

@@ -20,6 +20,14 @@ struct SaveFailed : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// checkpoints/iter_NNNNNN.json of `iteration` in run folder `out`.
+std::filesystem::path numbered_checkpoint_path(const std::filesystem::path& out,
+                                               std::int64_t iteration);
+/// True when iteration gets a numbered checkpoint: every `every` iterations.
+inline bool numbered_checkpoint_due(std::int64_t iteration, int every) {
+  return every > 0 && iteration % every == 0;
+}
+
 /// Where and how often a run saves its learner.
 struct Checkpoints {
   std::filesystem::path out;  ///< the run folder
@@ -29,7 +37,9 @@ struct Checkpoints {
   std::filesystem::path checkpoint_path() const { return out / "checkpoint.json"; }
   std::filesystem::path policy_path() const { return out / "policy.json"; }
   /// checkpoints/iter_NNNNNN.json of iteration `iteration`.
-  std::filesystem::path numbered_path(std::int64_t iteration) const;
+  std::filesystem::path numbered_path(std::int64_t iteration) const {
+    return numbered_checkpoint_path(out, iteration);
+  }
 
   /// checkpoint.json.
   void save_checkpoint(const agent::Learner& learner) const;

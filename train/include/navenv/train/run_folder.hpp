@@ -29,11 +29,12 @@ class RunFolder {
  public:
   RunFolder() = default;
   /// Locks `out` (creating it), applies `earlier` to an earlier run, creates checkpoints/ and
-  /// writes env_config.json (a spawned server reads it). `option` names the folder in errors.
+  /// writes env_config.json (a spawned server reads it). `option` names the folder in errors;
+  /// `resumable`: the trainer can continue a run (--resume), so the refusal offers it.
   /// Throws std::runtime_error naming the folder and what to do if `earlier` is refuse and an
   /// earlier run is there, or if another trainer holds the lock.
   RunFolder(const std::filesystem::path& out, EarlierRun earlier, const nlohmann::json& env_config,
-            const std::string& option = "--out");
+            const std::string& option = "--out", bool resumable = true);
 
   const std::filesystem::path& path() const { return out_; }
   std::filesystem::path env_config_path() const { return out_ / "env_config.json"; }

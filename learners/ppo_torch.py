@@ -25,7 +25,7 @@ to one, --in-process for make_vec. It writes a run folder like navenv-train's (c
 metrics.csv with the same columns, policy.json and checkpoints/iter_N.json in the policy format
 navenv-eval reads).
 
-    PYTHONPATH=build/release/python /usr/bin/python3 agent/python/ppo_torch.py \\
+    PYTHONPATH=build/release/python /usr/bin/python3 learners/ppo_torch.py \\
         --config agent/configs/ppo.json --dataset datasets/safety700.json --out runs/ppo-torch
 """
 import argparse
@@ -45,10 +45,12 @@ def import_navenv(build):
     """navenv from PYTHONPATH, else from <build>/python (the build's package)."""
     try:
         import navenv.agent
+        import navenv.train  # noqa: F401
     except ImportError:
         sys.path.insert(0, os.path.join(build, "python"))
         try:
-            import navenv.agent  # noqa: F401 (the package and its agent module)
+            import navenv.agent  # noqa: F401 (the package and its agent and train modules)
+            import navenv.train  # noqa: F401
         except ImportError as e:
             sys.exit(f"ppo_torch.py: cannot import navenv ({e}); build it "
                      f"(cmake --build --preset release) or set PYTHONPATH=<build>/python")
@@ -340,59 +342,9 @@ class EnvSource:
             server.__exit__(None, None, None)
 
 
-class EpisodeStats:
-    """The episodes that ended during one iteration (same-step infos: the episode_* fields of
-    infos["final_info"] where infos["_final_info"])."""
-
-    def __init__(self, outcome_names):
-        self.names = list(outcome_names)
-        self.n = self.success = self.collision = self.timeout = 0
-        self.ret = self.cost = self.length = self.min_clearance = 0.0
-
-    def add(self, infos):
-        mask = infos.get("_final_info")
-        if mask is None or not np.any(mask):
-            return
-        ep = infos["final_info"]
-        mask = np.asarray(mask, dtype=bool)
-        outcomes = np.asarray(ep["outcome"])[mask]
-        if outcomes.dtype.kind in "iu":
-            outcomes = [self.names[int(o)] for o in outcomes]
-        self.n += int(mask.sum())
-        for o in outcomes:
-            self.success += o == "success"
-            self.collision += o == "collision"
-            self.timeout += o == "timeout"
-        self.ret += float(np.asarray(ep["episode_return"], dtype=np.float64)[mask].sum())
-        self.cost += float(np.asarray(ep["episode_cost"], dtype=np.float64)[mask].sum())
-        self.length += float(np.asarray(ep["episode_length"], dtype=np.float64)[mask].sum())
-        self.min_clearance += float(np.asarray(ep["episode_min_clearance"], dtype=np.float64)[mask].sum())
-
-    def mean(self, s):
-        return s / self.n if self.n else math.nan
-
-    def pct(self, k):
-        return 100.0 * k / self.n if self.n else math.nan
-
-
-# ---- the run folder -------------------------------------------------------------------------
-
-RUN_FILES = ("config.json", "metrics.csv", "checkpoint.json", "policy.json")
-
-
-def claim_run_folder(out, overwrite):
-    """An earlier run in --out is replaced with --overwrite, never silently mixed with a new one."""
-    earlier = [f for f in RUN_FILES if os.path.exists(os.path.join(out, f))]
-    ck = os.path.join(out, "checkpoints")
-    if os.path.isdir(ck):
-        earlier += [f"checkpoints/{f}" for f in sorted(os.listdir(ck)) if f.startswith("iter_")]
-    if earlier and not overwrite:
-        raise ValueError(f"--out {out} holds an earlier run ({earlier[0]}); give --overwrite to replace it, "
-                         "or another --out")
-    for f in earlier:
-        os.remove(os.path.join(out, f))
-    os.makedirs(ck, exist_ok=True)
-
+# ---- the run's files ------------------------------------------------------------------------
+# The run folder, the episode sums, the metrics rows and the checkpoint schedule are navenv-train's
+# (navenv.train); config.json is this learner's own.
 
 def write_json(obj, path):
     tmp = path + ".tmp"
@@ -587,7 +539,7 @@ class Learner:
         out.update({"lambda": lam, "learning_rate": lr, "epochs": epochs, "minibatches": minibatches,
                     "kl_stop": kl_stop})
         out["seconds"] = time.perf_counter() - t0
-        out["samples_per_s"] = minibatches * M / out["seconds"]
+        out["samples_per_second"] = minibatches * M / out["seconds"]
         self.iteration += 1
         self.t = 0
         self.noise_fresh[:] = True
@@ -628,23 +580,6 @@ class Stop(Exception):
     pass
 
 
-def metrics_row(learner, ep, us, rollout_s, iter_s, wall):
-    B = learner.B
-    return {"iteration": learner.iteration, "env_steps": learner.global_step, "wall_time_s": wall,
-            "steps_per_s": B / iter_s, "rollout_steps_per_s": B / rollout_s, "rollout_s": rollout_s,
-            "update_s": us["seconds"], "episodes": ep.n, "mean_return": ep.mean(ep.ret),
-            "mean_episode_cost": ep.mean(ep.cost), "mean_episode_length": ep.mean(ep.length),
-            "success_rate": ep.pct(ep.success), "collision_rate": ep.pct(ep.collision),
-            "timeout_rate": ep.pct(ep.timeout), "mean_min_clearance": ep.mean(ep.min_clearance),
-            "lambda": us["lambda"], "learning_rate": us["learning_rate"], "pg_loss": us["pg_loss"],
-            "v_loss": us["v_loss"], "c_loss": us["c_loss"], "entropy": us["entropy"],
-            "approx_kl": us["approx_kl"], "clipfrac": us["clipfrac"],
-            "explained_variance": us["explained_variance"], "epochs": us["epochs"],
-            "update_samples_per_s": us["samples_per_s"],
-            # One process: the one rank's rate is the run's (navenv-train under mpirun has R).
-            "world_size": 1, "rank_steps_per_s_min": B / iter_s, "rank_steps_per_s_max": B / iter_s}
-
-
 def progress_line(r, iters_total):
     return (f"iter {r['iteration']:4d}/{iters_total}  steps {r['env_steps']:9d}  {r['steps_per_s']:6.0f} steps/s  "
             f"ret {r['mean_return']:7.1f}  cost {r['mean_episode_cost']:6.2f}  SR {r['success_rate']:5.1f}%  "
@@ -661,8 +596,8 @@ def main(argv=None):
     torch.set_num_threads(a.threads)
     try:
         cfg, env_cfg = navenv.agent.load_config(a.config, seed=a.seed, total_steps=a.steps)
-        lock = navenv.agent.RunLock(a.out)  # noqa: F841 (one trainer per folder, held until main returns)
-        claim_run_folder(a.out, a.overwrite)
+        # One trainer per folder, held until main returns; an earlier run only with --overwrite.
+        folder = navenv.train.RunFolder(a.out, "overwrite" if a.overwrite else "refuse", env_cfg)  # noqa: F841
     except (ValueError, OSError) as e:
         print(f"ppo_torch.py: error: {e}", file=sys.stderr)
         return 1
@@ -681,12 +616,11 @@ def main(argv=None):
     envs = src.envs
     space = envs.single_action_space
     learner = Learner(torch, cfg, envs.single_observation_space.shape[0], space.low, space.high)
-    outcome_names = envs.navenv_spec.get("outcomes", ["none", "success", "collision", "timeout"])
     meta = {"env_config": env_cfg, "dataset": a.dataset or "", "backend": src.mode,
-            "learner": "agent/python/ppo_torch.py"}
+            "learner": "learners/ppo_torch.py"}
     command = " ".join([sys.executable, sys.argv[0]] + (sys.argv[1:] if argv is None else list(argv)))
     write_json({"agent": cfg, "env": env_cfg, "dataset": a.dataset or "", "backend": src.mode,
-                "learner": "agent/python/ppo_torch.py", "torch": torch.__version__,
+                "learner": "learners/ppo_torch.py", "torch": torch.__version__,
                 "torch_threads": torch.get_num_threads(), "cpu": a.cpu, "command": command},
                os.path.join(a.out, "config.json"))
     B, T = learner.B, learner.T
@@ -704,22 +638,16 @@ def main(argv=None):
         next_obs, _ = envs.reset(seed=seed)
         while learner.global_step < cfg["total_steps"]:
             t_iter = time.perf_counter()
-            ep = EpisodeStats(outcome_names)
-            for _ in range(T):
-                actions = learner.act_step(next_obs)
-                next_obs, reward, term, trunc, infos = envs.step(actions)
-                cost = infos["cost"]  # an ended env's last cost is its final_info's (same-step)
-                if "final_info" in infos:
-                    cost = np.where(infos["_final_info"], infos["final_info"]["cost"], cost)
-                learner.record(reward, cost, term, trunc, infos.get("final_obs"))
-                ep.add(infos)
-                if stop:
-                    raise Stop()
-            learner.bootstrap(next_obs)
+            ep = navenv.train.EpisodeStats()
+            next_obs = navenv.train.rollout(envs, learner, T, next_obs, ep, stop=lambda: bool(stop))
+            if next_obs is None:
+                raise Stop()
             rollout_s = time.perf_counter() - t_iter
-            us = learner.update(ep.mean(ep.cost) if ep.n else None)
+            us = learner.update(ep.mean_cost() if ep.episodes else None)
             now = time.perf_counter()
-            row = metrics_row(learner, ep, us, rollout_s, now - t_iter, now - t_start)
+            row = navenv.train.metrics_row(ep, us, iteration=learner.iteration, env_steps=learner.global_step,
+                                           batch=B, rollout_s=rollout_s, iteration_s=now - t_iter,
+                                           wall_s=now - t_start)
             # The row stays only if policy.json holds its iteration (navenv.agent.MetricsWriter).
             metrics.write(row)
             try:
@@ -730,9 +658,8 @@ def main(argv=None):
             committed = learner.iteration
             if not a.quiet:
                 print(progress_line(row, iters_total), flush=True)
-            if learner.iteration % cfg["checkpoint_every"] == 0:
-                name = f"iter_{learner.iteration:06d}.json"
-                learner.save_policy(navenv, os.path.join(a.out, "checkpoints", name), meta)
+            if navenv.train.checkpoint_due(learner.iteration, cfg["checkpoint_every"]):
+                learner.save_policy(navenv, navenv.train.checkpoint_path(a.out, learner.iteration), meta)
             if stop:
                 raise Stop()
     except Stop:
