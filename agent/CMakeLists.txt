@@ -54,5 +54,5 @@ if(TARGET navenv-server)
   add_dependencies(navenv-train navenv-server)
 endif()
 
-add_executable(navenv-agent-bench apps/bench_main.cpp)
+add_executable(navenv-agent-bench apps/agent_bench_main.cpp)
 target_link_libraries(navenv-agent-bench PRIVATE navenv::agent CLI11::CLI11 navenv::options)

@@ -18,8 +18,9 @@ target_include_directories(navenv_env PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 target_link_libraries(navenv_env PUBLIC navenv::util nlohmann_json::nlohmann_json
   PRIVATE box2d::box2d navenv::options)
 
-# Command-line tools.
-foreach(tool dataset replay render)
-  add_executable(navenv-${tool} apps/${tool}_main.cpp)
+# Command-line tools, and the env's throughput benchmark (navenv-env-bench).
+foreach(tool dataset replay render env-bench)
+  string(REPLACE "-" "_" stem ${tool})
+  add_executable(navenv-${tool} apps/${stem}_main.cpp)
   target_link_libraries(navenv-${tool} PRIVATE navenv::env CLI11::CLI11 navenv::options)
 endforeach()

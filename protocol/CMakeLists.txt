@@ -9,6 +9,7 @@ add_library(navenv_protocol
   src/client.cpp
   src/served_stepper.cpp
   src/launch.cpp
+  src/soak.cpp
 )
 add_library(navenv::protocol ALIAS navenv_protocol)
 target_include_directories(navenv_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -21,19 +22,19 @@ if(NAVENV_LIBRT)
   target_link_libraries(navenv_protocol PUBLIC ${NAVENV_LIBRT})
 endif()
 
-# The env process, a minimal learner, and the benchmark (env and shm subcommands).
+# The env process, a minimal learner, the benchmark of the served rings and the soak.
 add_executable(navenv-server apps/server_main.cpp)
 target_link_libraries(navenv-server PRIVATE navenv::protocol navenv::env CLI11::CLI11 navenv::options)
 
 add_executable(navenv-random-agent apps/random_agent_main.cpp)
 target_link_libraries(navenv-random-agent PRIVATE navenv::protocol CLI11::CLI11 navenv::options)
 
-# navenv-bench: `env` (the vector env in-process) and `shm` (served over shared memory).
-add_executable(navenv-bench apps/bench_main.cpp)
-target_link_libraries(navenv-bench PRIVATE navenv::protocol navenv::env navenv::util CLI11::CLI11
-  navenv::options)
-# The shm benchmark starts navenv-server from its own directory.
-add_dependencies(navenv-bench navenv-server)
+# navenv-shm-bench: the vector env served over shared memory against the same envs in-process.
+add_executable(navenv-shm-bench apps/shm_bench_main.cpp)
+target_link_libraries(navenv-shm-bench PRIVATE navenv::protocol navenv::env navenv::util
+  CLI11::CLI11 navenv::options)
+# It starts navenv-server from its own directory.
+add_dependencies(navenv-shm-bench navenv-server)
 
 # navenv-soak: a long server + client run that checks nothing leaks or is lost.
 add_executable(navenv-soak apps/soak_main.cpp)

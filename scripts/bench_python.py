@@ -1,12 +1,12 @@
 #!/usr/bin/python3
 """The Python vector env against the C++ figures, alternated in one run, random actions
-(a table drawn before timing, uniform over the action box, cycled, as navenv-bench does):
+(a table drawn before timing, uniform over the action box, cycled, as navenv-env-bench does):
 
-  in-process: navenv.make_vec(...).step() on --cpu against `navenv-bench env` on the same CPU,
+  in-process: navenv.make_vec(...).step() on --cpu against `navenv-env-bench` on the same CPU,
               in same-step and next-step autoreset, and (with Gymnasium, --gymnasium) next-step
               under Gymnasium's RecordEpisodeStatistics and ClipAction wrappers;
   server:     navenv.spawn_server(..., cpu=--server-cpu) driven from this process on
-              --client-cpu against `navenv-bench shm` with the same CPUs (its served rate):
+              --client-cpu against `navenv-shm-bench` with the same CPUs (its served rate):
               one group with step(), and two groups of N/2 with send/recv (double buffering).
 
 Both with copy=True and copy=False. Prints one JSON object (medians over --repeats, the
@@ -66,7 +66,8 @@ def python_rate_groups(envs, table, seconds):
 
 
 def cpp(args, bin_dir):
-    out = subprocess.run([os.path.join(bin_dir, "navenv-bench"), *args, "--json"], check=True,
+    # args[0] is the benchmark: "env" (navenv-env-bench) or "shm" (navenv-shm-bench).
+    out = subprocess.run([os.path.join(bin_dir, f"navenv-{args[0]}-bench"), *args[1:], "--json"], check=True,
                          capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
@@ -111,7 +112,7 @@ def main():
               "cpu": a.cpu, "server_cpu": a.server_cpu, "client_cpu": a.client_cpu,
               "load_average_start": os.getloadavg()[0]}
 
-    # In-process: each Python variant alternates with navenv-bench env on the same CPU.
+    # In-process: each Python variant alternates with navenv-env-bench on the same CPU.
     # (autoreset mode, copy, wrappers): "" none; "gymnasium" Gymnasium's RecordEpisodeStatistics
     # and ClipAction; "navenv" the same with navenv.wrappers.ClipAction (the batch in one call).
     variants = [("same-step", True, ""), ("same-step", False, ""), ("next-step", True, ""),
@@ -149,13 +150,13 @@ def main():
             envs.close()
             pairs[v].append((p, c))
             print(f"in-process repeat {rep + 1}/{a.repeats} {label(*v)}: Python {p:,.0f} steps/s, "
-                  f"navenv-bench env {c:,.0f} (ratio {p / c:.3f}); load {os.getloadavg()[0]:.2f}",
+                  f"navenv-env-bench {c:,.0f} (ratio {p / c:.3f}); load {os.getloadavg()[0]:.2f}",
                   file=sys.stderr)
-    result["in_process"] = {"cpp": "navenv-bench env",
+    result["in_process"] = {"cpp": "navenv-env-bench",
                             "variants": [{"autoreset": m, "copy": cp, "wrappers": wrapper_names(w),
                                           **summary(pairs[(m, cp, w)])} for m, cp, w in variants]}
 
-    # Over a server: Python's client against navenv-bench shm's, same CPUs; one group of n
+    # Over a server: Python's client against navenv-shm-bench's, same CPUs; one group of n
     # (step()) and two groups of n / 2 (send/recv, double-buffered).
     if not a.skip_server:
         os.sched_setaffinity(0, {a.client_cpu})
@@ -172,11 +173,11 @@ def main():
                         p = (python_rate if groups == 1 else python_rate_groups)(envs, table, a.seconds)
                     pairs[copy].append((p, c))
                     print(f"server G={groups} repeat {rep + 1}/{a.repeats} copy={copy}: Python {p:,.0f} "
-                          f"steps/s, navenv-bench shm served {c:,.0f} (ratio {p / c:.3f}); "
+                          f"steps/s, navenv-shm-bench served {c:,.0f} (ratio {p / c:.3f}); "
                           f"load {os.getloadavg()[0]:.2f}", file=sys.stderr)
             result[f"server_groups{groups}"] = {
                 "copy": summary(pairs[True]), "no_copy": summary(pairs[False]),
-                "cpp": "navenv-bench shm (served steps/s)", "groups": groups,
+                "cpp": "navenv-shm-bench (served steps/s)", "groups": groups,
                 "python_call": "step()" if groups == 1 else "send/recv"}
     os.sched_setaffinity(0, own)
     result["load_average_end"] = os.getloadavg()[0]

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The shared-memory server benchmark sweep of docs/performance.md: navenv-bench shm for group
+# The shared-memory server benchmark sweep of docs/performance.md: navenv-shm-bench for group
 # sizes 1, 8, 32, 64, 256 and G = 1, 2; one JSON line per run into OUT.jsonl, then a markdown
 # table. Usage: scripts/bench_shm.sh [--bin DIR] [--dataset FILE] [--seconds S] [--out FILE]
 set -euo pipefail
@@ -22,7 +22,7 @@ done
 for g in 1 2; do
   for k in 1 8 32 64 256; do
     echo "== group size $k, groups $g (load average $(cut -d' ' -f1-3 /proc/loadavg))" >&2
-    "$bin/navenv-bench" shm --dataset "$dataset" --group-size "$k" --groups "$g" --seconds "$seconds" --json \
+    "$bin/navenv-shm-bench" --dataset "$dataset" --group-size "$k" --groups "$g" --seconds "$seconds" --json \
       2>/dev/null | tee -a "$out"
   done
 done

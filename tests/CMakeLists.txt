@@ -68,6 +68,12 @@ if(TARGET navenv-eval)
   set_tests_properties(env.render_html PROPERTIES LABELS env TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()
 
+# The env benchmark end to end (a fixed tiny run: it proves the program works, it measures nothing).
+add_test(NAME env.env_bench COMMAND bash -c
+  "set -euo pipefail; \"$0\" --dataset \"$1\" --num-envs 4 --steps 256 --repeats 2 --json | grep -E '\"bench\":\"env\".*\"steps_per_second\":[0-9]'"
+  $<TARGET_FILE:navenv-env-bench> ${PROJECT_SOURCE_DIR}/datasets/safety.json)
+set_tests_properties(env.env_bench PROPERTIES LABELS env TIMEOUT 120)
+
 if(NAVENV_FUZZ)
   add_subdirectory(fuzz)
 endif()
@@ -92,5 +98,5 @@ if(TARGET test_protocol_soak)
   add_dependencies(navenv-protocol-tests navenv-soak)
 endif()
 if(TARGET test_protocol_bench_cpus)
-  add_dependencies(test_protocol_bench_cpus navenv-bench)
+  add_dependencies(test_protocol_bench_cpus navenv-shm-bench)
 endif()

@@ -1,6 +1,10 @@
 #include "navenv/protocol/launch.hpp"
 
+#include <signal.h>
+
 #include <filesystem>
+
+#include "navenv/protocol/segment.hpp"
 
 namespace navenv::protocol {
 
@@ -42,6 +46,25 @@ std::string server_binary(const std::string& given, const std::string& flag) {
 ChildProcess launch_server(const std::string& binary, const ServerFlags& flags,
                            const SpawnOptions& options) {
   return ChildProcess::spawn(binary, server_args(flags), options);
+}
+
+ServerChild::ServerChild(const std::string& binary, const ServerFlags& flags,
+                         const SpawnOptions& options)
+    : name_(flags.name), child_(launch_server(binary, flags, options)) {}
+
+ServerChild::~ServerChild() {
+  try {
+    if (started() && child_.owned()) stop();
+  } catch (...) {  // a destructor cannot report; the server was at least signalled
+  }
+}
+
+ExitStatus ServerChild::stop(std::chrono::milliseconds timeout) {
+  child_.signal(SIGCONT);
+  const ExitStatus status = child_.stop(timeout);
+  if (!status.exited() || status.exit_status() != 0)
+    Segment::remove_if_server(name_, static_cast<int>(child_.pid()));
+  return status;
 }
 
 }  // namespace navenv::protocol

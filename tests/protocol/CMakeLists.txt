@@ -18,12 +18,12 @@ endif()
 
 # The benchmark end to end (tiny run: it proves the program works, it measures nothing).
 add_test(NAME protocol.bench_shm COMMAND bash -c
-  "set -euo pipefail; \"$0\" shm --dataset \"$1\" --group-size 4 --groups 2 --seconds 0.6 --repeats 1 --server-cpu -1 --client-cpu -1 --json | grep -E '\"steps_per_second\":[0-9].*\"roundtrip_us_p99\"|\"roundtrip_us_p99\".*\"steps_per_second\":[0-9]'"
-  $<TARGET_FILE:navenv-bench> ${PROJECT_SOURCE_DIR}/datasets/safety.json)
+  "set -euo pipefail; \"$0\" --dataset \"$1\" --group-size 4 --groups 2 --seconds 0.6 --repeats 1 --server-cpu -1 --client-cpu -1 --json | grep -E '\"steps_per_second\":[0-9].*\"roundtrip_us_p99\"|\"roundtrip_us_p99\".*\"steps_per_second\":[0-9]'"
+  $<TARGET_FILE:navenv-shm-bench> ${PROJECT_SOURCE_DIR}/datasets/safety.json)
 set_tests_properties(protocol.bench_shm PROPERTIES LABELS protocol TIMEOUT 300)
 
 # Everything the protocol tests run, for `cmake --build --target navenv-protocol-tests` (the TSan
 # job builds only this).
 add_custom_target(navenv-protocol-tests)
 add_dependencies(navenv-protocol-tests ${NAVENV_TEST_TARGETS_protocol} navenv-server navenv-random-agent)
-add_dependencies(navenv-protocol-tests navenv-bench)
+add_dependencies(navenv-protocol-tests navenv-shm-bench)

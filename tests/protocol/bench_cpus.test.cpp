@@ -1,4 +1,4 @@
-// navenv-bench shm on two CPUs: the in-process baseline runs on the server's CPU (where the
+// navenv-shm-bench on two CPUs: the in-process baseline runs on the server's CPU (where the
 // served steps run) and is also reported for the client's, both named in the JSON. Only the
 // fields are checked, never a rate's size.
 #include <catch2/catch.hpp>
@@ -31,7 +31,7 @@ TEST_CASE("bench shm: the in-process baseline runs on the server's CPU; both CPU
     WARN("fewer than 2 CPUs: skipped");
     return;
   }
-  const std::string cmd = std::string(NAVENV_BIN_DIR) + "/navenv-bench shm --dataset " +
+  const std::string cmd = std::string(NAVENV_BIN_DIR) + "/navenv-shm-bench --dataset " +
                           NAVENV_SOURCE_DIR +
                           "/datasets/safety.json --group-size 4 --groups 2 --seconds 0.8 "
                           "--repeats 2 --server-cpu 1 --client-cpu 0 --json";

@@ -2,8 +2,6 @@
 
 #include <unistd.h>
 
-#include <signal.h>
-
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -25,11 +23,9 @@
 #include "navenv/train/run_folder.hpp"
 #include "navenv/train/stop.hpp"
 #include "navenv/util/affinity.hpp"
-#include "navenv/util/child_process.hpp"
 #include "navenv/util/json_file.hpp"
 #ifdef NAVENV_HAVE_PROTOCOL
 #include "navenv/protocol/launch.hpp"
-#include "navenv/protocol/segment.hpp"
 #include "navenv/protocol/served_stepper.hpp"
 #endif
 
@@ -68,8 +64,9 @@ struct RanksDiverged : std::runtime_error {
 struct Envs {
   Backend backend = Backend::in_process;
   std::unique_ptr<Scenario> scenario;
-  ChildProcess server;
-  std::string server_name;  // of the spawned server
+#ifdef NAVENV_HAVE_PROTOCOL
+  protocol::ServerChild server;  // a spawned server
+#endif
   std::unique_ptr<EnvStepper> stepper;
 
   Envs() = default;
@@ -84,15 +81,8 @@ struct Envs {
 
   void close() {
     stepper.reset();
-    if (server.pid() <= 0) return;
-    server.signal(SIGCONT);  // a stopped server would not see the SIGTERM of stop()
-    const ExitStatus status = server.stop();
 #ifdef NAVENV_HAVE_PROTOCOL
-    // A server that did not exit cleanly may have left its segment; its name is ours.
-    if (!status.exited() || status.exit_status() != 0)
-      protocol::Segment::remove_if_server(server_name, static_cast<int>(server.pid()));
-#else
-    (void)status;
+    if (server.started()) server.stop();
 #endif
   }
 };
@@ -153,9 +143,8 @@ void spawn_server(const TrainOptions& o, const Configs& c, const fs::path& files
   SpawnOptions so;
   so.log_file = (files / "server.log").string();
   so.own_process_group = true;  // the terminal's Ctrl-C reaches only us; we stop the server
-  s.server = protocol::launch_server(bin, flags, so);
-  s.server_name = flags.name;
-  s.stepper = protocol::connect_when_ready(s.server, *so.log_file, 60.0, [&] {
+  s.server = protocol::ServerChild(bin, flags, so);
+  s.stepper = protocol::connect_when_ready(s.server.process(), *so.log_file, 60.0, [&] {
     return std::unique_ptr<EnvStepper>(std::make_unique<protocol::ServedStepper>(flags.name, 1.0));
   });
 }

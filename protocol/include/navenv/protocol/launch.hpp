@@ -1,7 +1,7 @@
 #pragma once
 /// @file launch.hpp
 /// Starting navenv-server as a child process: the one place that knows its command line. Used
-/// by navenv-train, navenv-bench shm, navenv-soak, the tests and Python's navenv.spawn_server.
+/// by navenv-train, navenv-shm-bench, navenv-soak, the tests and Python's navenv.spawn_server.
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -38,6 +38,34 @@ std::string server_binary(const std::string& given = "", const std::string& flag
 /// Starts `binary` with server_args(flags) as a child of the calling thread.
 ChildProcess launch_server(const std::string& binary, const ServerFlags& flags,
                            const SpawnOptions& options = {});
+
+/// A navenv-server child of this process, stopped when this is destroyed. A server that did not
+/// exit cleanly may have left its segment; the segment is removed then (only if that server
+/// created it: the name is ours).
+class ServerChild {
+ public:
+  /// No server.
+  ServerChild() = default;
+  /// Starts `binary` with server_args(flags) as a child of the calling thread.
+  ServerChild(const std::string& binary, const ServerFlags& flags,
+              const SpawnOptions& options = {});
+  ServerChild(ServerChild&&) noexcept = default;
+  ServerChild& operator=(ServerChild&&) noexcept = default;
+  /// stop(), its errors swallowed.
+  ~ServerChild();
+
+  bool started() const { return child_.pid() > 0; }
+  const std::string& name() const { return name_; }
+  pid_t pid() const { return child_.pid(); }
+  ChildProcess& process() { return child_; }
+  /// SIGCONT (a stopped server would not see the SIGTERM), then ChildProcess::stop(timeout);
+  /// removes the segment unless the server exited with 0. At once if it had already ended.
+  ExitStatus stop(std::chrono::milliseconds timeout = std::chrono::seconds(5));
+
+ private:
+  std::string name_;
+  ChildProcess child_;
+};
 
 /// Calls `connect()` until it returns, while `child` (a server just launched) starts; throws
 /// std::runtime_error naming `log` as soon as the child has exited, or with connect()'s last
