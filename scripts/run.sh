@@ -15,4 +15,4 @@ bin=build/release/bin
 echo "== datasets"
 for d in datasets/*.json; do "$bin/navenv-dataset" validate "$d"; done
 echo "== training and evaluation (runs in $runs/)"
-bash scripts/reproduce_safety.sh build/release "$runs"
+bash scripts/figures/reproduce_safety.sh build/release "$runs"

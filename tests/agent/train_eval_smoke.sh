@@ -77,9 +77,9 @@ fi
 # Picking on a split of its own: eval_checkpoints.py writes the curve under --curve, every 2nd
 # checkpoint; seed_table.py --pick best evaluates the curve's best checkpoint (the earliest of
 # equals) and weights the training collision rate by each iteration's episodes.
-"$src/scripts/eval_checkpoints.py" --build "$bin/.." --dataset "$src/datasets/safety.json" --curve tune_curve.csv \
+"$src/scripts/figures/eval_checkpoints.py" --build "$bin/.." --dataset "$src/datasets/safety.json" --curve tune_curve.csv \
   --every 2 "$tmp/a" > /dev/null
-"$src/scripts/seed_table.py" --build "$bin/.." --dataset "$src/datasets/safety.json" --curve tune_curve.csv \
+"$src/scripts/figures/seed_table.py" --build "$bin/.." --dataset "$src/datasets/safety.json" --curve tune_curve.csv \
   --pick best --json A="$tmp/a" > "$tmp/seeds.json"
 /usr/bin/python3 - "$tmp/a" "$tmp/seeds.json" <<'PY'
 import csv, json, sys
@@ -98,7 +98,7 @@ assert eps > 0 and cr == cr, (eps, cr)
 assert abs(r["train_collision_all"] - cr) < 1e-9, (r["train_collision_all"], cr)
 PY
 # A wall-time budget that no checkpoint falls in is refused, naming the curve.
-if "$src/scripts/seed_table.py" --build "$bin/.." --dataset "$src/datasets/safety.json" --curve tune_curve.csv \
+if "$src/scripts/figures/seed_table.py" --build "$bin/.." --dataset "$src/datasets/safety.json" --curve tune_curve.csv \
   --pick best --minutes 1e-9 A="$tmp/a" > /dev/null 2> "$tmp/err"; then
   echo "seed_table.py accepted a budget without checkpoints"; exit 1
 fi

@@ -1,4 +1,4 @@
-"""Tests of scripts/compare_tasks.py's line test: how close the straight start-goal line comes to
+"""Tests of docs/notes/tools/compare_tasks.py's line test: how close the straight start-goal line comes to
 an obstacle, against distances worked out by hand (the script needs numpy only)."""
 import importlib.util
 import math
@@ -9,7 +9,7 @@ import pytest
 
 from conftest import SOURCE_DIR
 
-spec = importlib.util.spec_from_file_location("compare_tasks", os.path.join(SOURCE_DIR, "scripts", "compare_tasks.py"))
+spec = importlib.util.spec_from_file_location("compare_tasks", os.path.join(SOURCE_DIR, "docs", "notes", "tools", "compare_tasks.py"))
 compare_tasks = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(compare_tasks)
 

@@ -1,4 +1,4 @@
-"""A forked child's copy of an env (protocol::Client, util::ChildProcess, scripts/navenv_client.py):
+"""A forked child's copy of an env (protocol::Client, util::ChildProcess, protocol/python/navenv_client.py):
 over a server it refuses every call, naming both pids, and its close, garbage collection and
 normal exit leave the parent's session, server and segment alone; an in-process env holds nothing
 of other processes, so the child's copy is its own (copy-on-write memory) and steps."""
@@ -20,7 +20,7 @@ def run(body):
     code = textwrap.dedent(f"""
         import gc, os, sys
         sys.path.insert(0, {PACKAGE_DIR!r})
-        sys.path.insert(0, {os.path.join(SOURCE_DIR, "scripts")!r})
+        sys.path.insert(0, {os.path.join(SOURCE_DIR, "protocol", "python")!r})
         import numpy as np
         import navenv
         SAFETY = {SAFETY!r}

@@ -1,4 +1,4 @@
-"""Tests of scripts/oversample_tasks.py: which training tasks are repeated, that the rest of the
+"""Tests of docs/notes/tools/oversample_tasks.py: which training tasks are repeated, that the rest of the
 dataset is kept, and that a geometry file of another split or dataset is refused by name."""
 import importlib.util
 import json
@@ -10,7 +10,7 @@ import pytest
 
 from conftest import SOURCE_DIR
 
-SCRIPT = os.path.join(SOURCE_DIR, "scripts", "oversample_tasks.py")
+SCRIPT = os.path.join(SOURCE_DIR, "docs", "notes", "tools", "oversample_tasks.py")
 spec = importlib.util.spec_from_file_location("oversample_tasks", SCRIPT)
 oversample_tasks = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(oversample_tasks)

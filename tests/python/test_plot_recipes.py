@@ -1,4 +1,4 @@
-"""scripts/plot_recipes.py: reads both curve formats (navenv-train's val_curve.csv, the recipes'
+"""scripts/figures/plot_recipes.py: reads both curve formats (navenv-train's val_curve.csv, the recipes'
 curve.csv), reports each run's first crossing of the target, and refuses what it cannot read."""
 import json
 import os
@@ -7,7 +7,7 @@ import sys
 
 from conftest import SOURCE_DIR
 
-SCRIPT = os.path.join(SOURCE_DIR, "scripts", "plot_recipes.py")
+SCRIPT = os.path.join(SOURCE_DIR, "scripts", "figures", "plot_recipes.py")
 
 
 def test_first_crossing_of_both_formats(tmp_path):

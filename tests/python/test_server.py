@@ -1,6 +1,6 @@
 """navenv.connect and navenv.spawn_server: the same bytes as in this process, every failure of
 the server reported (ServerError, never a hang), the server freed and no segment left behind;
-and scripts/navenv_client.py (protocol v3) against a real server."""
+and protocol/python/navenv_client.py (protocol v3) against a real server."""
 import gc
 import os
 import signal
@@ -250,7 +250,7 @@ def test_server_dies_with_the_python_process():
 
 def test_navenv_client_script_speaks_protocol_v3():
     with navenv.spawn_server(SAFETY, 4, groups=2, seed=1, autoreset_mode="same-step") as srv:
-        r = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "scripts", "navenv_client.py"),
+        r = subprocess.run([sys.executable, os.path.join(SOURCE_DIR, "protocol", "python", "navenv_client.py"),
                             "--name", srv.name, "--steps", "300", "--reset-seed", "7"],
                            capture_output=True, text=True, timeout=60)
         assert r.returncode == 0, r.stderr

@@ -1,4 +1,4 @@
-"""Tests of scripts/start_probe.py: a start a centimetre from a wall, facing it, is boxed in; one
+"""Tests of docs/notes/tools/start_probe.py: a start a centimetre from a wall, facing it, is boxed in; one
 in the open is not; the probe drives the env's own collision test and agrees with the generator's creep
 check on the shipped polamp12 dataset."""
 import importlib.util
@@ -13,7 +13,7 @@ if SKIP_REASON:
     pytest.skip(SKIP_REASON, allow_module_level=True)
 import navenv  # noqa: E402
 
-spec = importlib.util.spec_from_file_location("start_probe", os.path.join(SOURCE_DIR, "scripts", "start_probe.py"))
+spec = importlib.util.spec_from_file_location("start_probe", os.path.join(SOURCE_DIR, "docs", "notes", "tools", "start_probe.py"))
 start_probe = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(start_probe)
 

@@ -10,7 +10,7 @@
    - server: the same with the critics on a second update thread (update_threads 2, the default).
    Medians and paired ratios against in_process are reported.
 
-Usage: scripts/bench_learner.py [--build DIR] [--config agent/configs/ppo.json]
+Usage: scripts/bench/bench_learner.py [--build DIR] [--config agent/configs/ppo.json]
                                 [--dataset datasets/safety.json] [--steps N] [--repeats R]
 """
 import argparse
@@ -23,7 +23,8 @@ import subprocess
 import sys
 import tempfile
 
-from navenv_tools import tool
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))  # scripts/navenv_tools.py
+from navenv_tools import tool  # noqa: E402
 
 
 def run(cmd):
@@ -91,7 +92,7 @@ def main():
     u1 = bench["update_threads_1"]["update_samples_per_s_median"]
     u2 = bench["update_threads_2"]["update_samples_per_s_median"]
     out = {
-        "benchmark": "scripts/bench_learner.py",
+        "benchmark": "scripts/bench/bench_learner.py",
         "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
                     "load_avg_at_end": os.getloadavg()},
         "config": a.config,

@@ -2,7 +2,7 @@
 """One row per training run: a policy of the run on a split (navenv-eval, deterministic) and what the
 run's files say about training: mean episode cost over all iterations and the last 20, the collision
 rate of all training episodes, the training success rate of the last 20 iterations, the run's wall
-time, and, when RUN/val_curve.csv (or --curve) exists (scripts/eval_checkpoints.py), the first
+time, and, when RUN/val_curve.csv (or --curve) exists (scripts/figures/eval_checkpoints.py), the first
 checkpoint whose policy reached --target % SR on the curve's split.
 
 --pick final (default) evaluates RUN/policy.json; --pick best the checkpoint with the highest SR in
@@ -11,7 +11,7 @@ checkpoints on it (eval_checkpoints.py --curve tune_curve.csv), then report --da
 --minutes T restricts the pick to the checkpoints written in the run's first T minutes, so runs of
 different lengths are compared at one wall-time budget.
 
-Usage: scripts/seed_table.py [--build DIR] [--dataset datasets/safety.json] [--split val]
+Usage: scripts/figures/seed_table.py [--build DIR] [--dataset datasets/safety.json] [--split val]
                              [--target 90] [--curve val_curve.csv] [--pick final|best] [--minutes T]
                              [--json]
                              LABEL=RUN [LABEL=RUN ...]
@@ -23,7 +23,8 @@ import os
 import statistics
 import sys
 
-from navenv_tools import curve_split, evaluate, tool
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))  # scripts/navenv_tools.py
+from navenv_tools import curve_split, evaluate, tool  # noqa: E402
 
 
 def read_csv(path):

@@ -14,7 +14,7 @@ every boxed-in start has escape_steps above 30.
 The probe proves nothing the other way: a boxed-in task may still have a way out (a weave no
 constant manoeuvre finds), and one that is not may still be infeasible further on.
 
-Usage: /usr/bin/python3 scripts/start_probe.py [--build build/release] [--dataset datasets/polamp12.json]
+Usage: /usr/bin/python3 docs/notes/tools/start_probe.py [--build build/release] [--dataset datasets/polamp12.json]
                                               [--split val] [--json]
 """
 import argparse
@@ -24,7 +24,7 @@ import sys
 
 import numpy as np
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), os.pardir))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), os.pardir, os.pardir, os.pardir))
 CREEP_STEPS, PROBE_STEPS = 30, 120
 DT = 0.1  # the env config's default step (spec section 1), which make_vec uses here
 MANOEUVRES = (("left", 1.0), ("right", -1.0), ("straight", 0.0))

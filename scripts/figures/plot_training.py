@@ -1,12 +1,12 @@
 #!/usr/bin/python3
 """Learning curves of navenv-train runs side by side (like Fig. 2 of the paper).
 
-Usage: scripts/plot_training.py [--smooth K] [--title T] [--curve val_curve.csv] -o curves.png RUN [RUN ...]
+Usage: scripts/figures/plot_training.py [--smooth K] [--title T] [--curve val_curve.csv] -o curves.png RUN [RUN ...]
 A RUN is a run directory (runs/X, with metrics.csv) or a metrics.csv file, optionally as
 LABEL=PATH. Plots mean episode return, mean episode cost, success and collision rate (% of the
 episodes that ended in each iteration) against env steps, and, dashed, the deterministic
 evaluation of the checkpoints from RUN/val_curve.csv (or --curve, e.g. tune_curve.csv; written by
-scripts/eval_checkpoints.py), labelled with the curve's split.
+scripts/figures/eval_checkpoints.py), labelled with the curve's split.
 """
 import argparse
 import csv
@@ -19,6 +19,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))  # scripts/navenv_tools.py
 from navenv_tools import curve_split  # noqa: E402
 
 PANELS = [
@@ -87,7 +88,7 @@ def main():
             ax.set_title(name, fontsize=10)
             ax.set_xlabel("env steps (millions)")
             ax.grid(alpha=0.3)
-        # Deterministic evaluation of the checkpoints (scripts/eval_checkpoints.py), if present.
+        # Deterministic evaluation of the checkpoints (scripts/figures/eval_checkpoints.py), if present.
         vc = os.path.join(path, a.curve) if os.path.isdir(path) else ""
         if vc and os.path.isfile(vc):
             with open(vc, newline="") as f:

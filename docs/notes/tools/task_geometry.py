@@ -9,7 +9,7 @@ turning radius and the car's length); whether the straight line is blocked; and 
 that path needs at v_max. Maps without bounds leave the car free to drive round outside them, so
 the grid reaches 10 m past the obstacles.
 
-Usage: scripts/task_geometry.py [--dataset datasets/polamp12.json] [--split val] [--json]
+Usage: docs/notes/tools/task_geometry.py [--dataset datasets/polamp12.json] [--split val] [--json]
 Vehicle and episode figures are the spec's defaults (v_max 2.7778 m/s, dt 0.1 s, 250 steps,
 goal tolerance 1.5 m, width 2 m).
 """

@@ -5,7 +5,7 @@ rate, MMC, mean episode cost. plot_training.py draws it beside the training succ
 --pick best picks a run's checkpoint from it. Tuning on a split of its own (polamp12): --dataset that
 split, --curve tune_curve.csv.
 
-Usage: scripts/eval_checkpoints.py [--build DIR] [--dataset datasets/safety.json] [--split val]
+Usage: scripts/figures/eval_checkpoints.py [--build DIR] [--dataset datasets/safety.json] [--split val]
                                    [--curve val_curve.csv] [--every N] RUN [RUN ...]
 """
 import argparse
@@ -14,7 +14,8 @@ import glob
 import os
 import sys
 
-from navenv_tools import evaluate, tool
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))  # scripts/navenv_tools.py
+from navenv_tools import evaluate, tool  # noqa: E402
 
 
 def main():

@@ -2,15 +2,17 @@
 """The paper's comparison table: evaluates policies with navenv-eval (deterministic, every task of
 the split once) and prints SR / CR / MMC / mean episode cost beside the paper's figures.
 
-Usage: scripts/paper_table.py [--build DIR] [--dataset datasets/safety.json] [--split val]
+Usage: scripts/figures/paper_table.py [--build DIR] [--dataset datasets/safety.json] [--split val]
                               PPO=agent/policies/ppo-safety.json LPPO=agent/policies/lppo-safety.json
 Labels PPO and LPPO get the paper's row (TAROS 2023, validation set); other labels print alone.
 """
 import argparse
 import json
+import os
 import sys
 
-from navenv_tools import evaluate, tool
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))  # scripts/navenv_tools.py
+from navenv_tools import evaluate, tool  # noqa: E402
 
 PAPER = {"PPO": (96.25, 3.75, 0.61), "LPPO": (94.5, 3.5, 0.67)}
 

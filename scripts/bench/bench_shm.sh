@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The shared-memory server benchmark sweep of docs/performance.md: navenv-bench shm for group
 # sizes 1, 8, 32, 64, 256 and G = 1, 2; one JSON line per run into OUT.jsonl, then a markdown
-# table. Usage: scripts/bench_shm.sh [--bin DIR] [--dataset FILE] [--seconds S] [--out FILE]
+# table. Usage: scripts/bench/bench_shm.sh [--bin DIR] [--dataset FILE] [--seconds S] [--out FILE]
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 bin=build/release/bin
 dataset=datasets/safety.json
 seconds=6

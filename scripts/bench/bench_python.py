@@ -12,7 +12,7 @@
 Both with copy=True and copy=False. Prints one JSON object (medians over --repeats, the
 ratio of each repeat's pair, the load average); progress lines go to stderr.
 
-Usage: /usr/bin/python3 scripts/bench_python.py [--build build/release] [--num-envs 64]
+Usage: /usr/bin/python3 scripts/bench/bench_python.py [--build build/release] [--num-envs 64]
        [--seconds 2] [--repeats 5] [--cpu 1] [--server-cpu 0] [--client-cpu 1]
        [--gymnasium ../shared/thirdparty/gymnasium-1.3.0] [--skip-server]
 """
@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), os.pardir))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), os.pardir, os.pardir))
 
 
 def python_rate(envs, table, seconds):

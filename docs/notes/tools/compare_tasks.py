@@ -9,7 +9,7 @@ straight start-goal line passes through or near an obstacle, and for the safety 
 regions per type.
 
   navenv-dataset import-polamp ../shared/polamp/safety -o /tmp/ref-safety.json
-  /usr/bin/python3 scripts/compare_tasks.py datasets/safety.json /tmp/ref-safety.json
+  /usr/bin/python3 docs/notes/tools/compare_tasks.py datasets/safety.json /tmp/ref-safety.json
 """
 import argparse
 import json

@@ -9,13 +9,13 @@ JSON object on stdout (docs/performance.md, "PyTorch learner against the C++ lea
 2. end_to_end: env steps/s of whole training runs (median over a run's iterations, the first left
    out), navenv-train and ppo_torch.py each spawning its navenv-server, alternating, RUNS times.
 3. to_90 (with --to90 CPP_RUN TORCH_RUN): the first checkpoint whose deterministic policy reached
-   90 % SR on the validation split, from each run's val_curve.csv (scripts/eval_checkpoints.py).
+   90 % SR on the validation split, from each run's val_curve.csv (scripts/figures/eval_checkpoints.py).
 
 PyTorch runs with torch.set_num_threads(THREADS) (2: both cores) on the BLAS that
 libblas.so.3 resolves to (reported: it must be OpenBLAS, not the reference BLAS); the C++ learner
 with its config's update_threads (2). Ratios are C++ / PyTorch, medians of the paired runs.
 
-Usage: scripts/bench_torch.py [--build DIR] [--config agent/configs/ppo.json] [--dataset datasets/safety.json]
+Usage: scripts/bench/bench_torch.py [--build DIR] [--config agent/configs/ppo.json] [--dataset datasets/safety.json]
            [--pairs 3] [--repeats 5] [--sizes 64,256,512] [--steps 163840] [--runs 3] [--threads 2]
            [--to90 CPP_RUN TORCH_RUN]
            [--skip-update] [--skip-end-to-end]
@@ -31,9 +31,10 @@ import sys
 import tempfile
 import time
 
-from navenv_tools import tool
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))  # scripts/navenv_tools.py
+from navenv_tools import tool  # noqa: E402
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 PPO_TORCH = os.path.join(ROOT, "agent", "python", "ppo_torch.py")
 
 
@@ -191,7 +192,7 @@ def main():
         print(json.dumps(torch_update_bench(a.torch_update_bench, a.repeats, a.threads, a.build)))
         return
     blas = os.path.realpath("/usr/lib/x86_64-linux-gnu/libblas.so.3")
-    out = {"benchmark": "scripts/bench_torch.py", "command": " ".join(sys.argv),
+    out = {"benchmark": "scripts/bench/bench_torch.py", "command": " ".join(sys.argv),
            "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
                        "load_avg_at_start": os.getloadavg()},
            "config": a.config, "dataset": a.dataset, "libblas.so.3": blas, "torch_threads": a.threads}

@@ -9,7 +9,7 @@ point is the front axle, L ahead of ours) and get the same clipped actions; the 
 distance between their rear axles after 10 and 50 steps (docs/env.md, "Differences from the
 reference POLAMP env"). Bounds and dt are the spec's defaults (env/include/navenv/env/config.hpp).
 
-Usage: scripts/reference_drift.py [--seeds N]
+Usage: docs/notes/tools/reference_drift.py [--seeds N]
 """
 import argparse
 import math

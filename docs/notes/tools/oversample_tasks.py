@@ -2,12 +2,12 @@
 """Writes a copy of a dataset whose training split repeats its long tasks: a curriculum by
 composition, since the env draws training tasks uniformly (spec section 5).
 
-A task whose shortest path (scripts/task_geometry.py --json) is at least --min-path metres is
+A task whose shortest path (docs/notes/tools/task_geometry.py --json) is at least --min-path metres is
 written --repeat times, every other task once, in the input's order; maps, the validation split
 and the other fields are kept. Tasks that task_geometry.py finds unreachable are kept once.
 
-    scripts/task_geometry.py --dataset runs/polamp12-train12k.json --split train --json > geom.json
-    scripts/oversample_tasks.py --dataset runs/polamp12-train12k.json --geometry geom.json \\
+    docs/notes/tools/task_geometry.py --dataset runs/polamp12-train12k.json --split train --json > geom.json
+    docs/notes/tools/oversample_tasks.py --dataset runs/polamp12-train12k.json --geometry geom.json \\
         --min-path 35 --repeat 2 -o runs/polamp12-train12k-long2.json
 """
 import argparse
@@ -31,7 +31,7 @@ def oversample(dataset, per_task, min_path, repeat):
     result = dict(dataset)
     result["splits"] = dict(dataset["splits"], train=out)
     result["provenance"] = (f"{dataset.get('provenance', '')}; training tasks with a shortest path "
-                            f">= {min_path:g} m repeated {repeat} times (scripts/oversample_tasks.py)")
+                            f">= {min_path:g} m repeated {repeat} times (docs/notes/tools/oversample_tasks.py)")
     return result
 
 

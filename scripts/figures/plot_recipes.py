@@ -1,10 +1,10 @@
 #!/usr/bin/python3
 """The val success rate of learners against env steps and against training wall time, side by
-side: navenv-train's checkpoints (RUN/val_curve.csv of scripts/eval_checkpoints.py) and the
+side: navenv-train's checkpoints (RUN/val_curve.csv of scripts/figures/eval_checkpoints.py) and the
 recipes of examples/ (their RUN/curve.csv), for docs/results.md ("Gymnasium and SB3 recipes").
 Prints, per run, the first point at or above --target (steps, seconds) as one JSON line.
 
-Usage: scripts/plot_recipes.py [--target 90] [--title T] -o curves.png LABEL=RUN [LABEL=RUN ...]
+Usage: scripts/figures/plot_recipes.py [--target 90] [--title T] -o curves.png LABEL=RUN [LABEL=RUN ...]
 """
 import argparse
 import csv
