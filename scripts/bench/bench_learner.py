@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""Learner benchmarks for docs/performance.md ("## Learner"), one JSON object on stdout.
+"""Learner benchmarks, one JSON object on stdout (its figures, of the learner before the run-time
+kernels: docs/notes/2026-12-learner-before-runtime-kernels.md).
 
 1. navenv-agent-bench: update throughput (samples/s per epoch) with update_threads 1 and 2, and
    action inference per step.
@@ -11,7 +12,7 @@
    Medians and paired ratios against in_process are reported.
 
 Usage: scripts/bench/bench_learner.py [--build DIR] [--config agent/configs/ppo.json]
-                                [--dataset datasets/safety.json] [--steps N] [--repeats R]
+                                        [--dataset datasets/safety.json] [--steps N] [--repeats R]
 """
 import argparse
 import csv
