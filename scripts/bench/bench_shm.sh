@@ -32,9 +32,14 @@ rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
 print("| G | group size | served steps/s | in-process steps/s | ratio | round trip p50 (us) | p99 (us) "
       "| in-process group step p50 (us) | latency ratio | server CPU share | in-process CPU share | ratio per CPU-second |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+def f(v, spec):
+    # A figure navenv-bench could not compute (a ratio over a CPU share of 0, on a short phase) is null.
+    return "n/a" if v is None else format(v, spec)
+
+
 for r in rows:
-    print(f"| {r['groups']} | {r['group_size']} | {r['steps_per_second']:,.0f} | {r['inprocess_steps_per_second']:,.0f} "
-          f"| {r['ratio']:.2f} | {r['roundtrip_us_p50']:.1f} | {r['roundtrip_us_p99']:.0f} | {r['inprocess_group_us_p50']:.1f} "
-          f"| {r['latency_ratio']:.2f} | {r['server_cpu_share']:.2f} | {r['inprocess_cpu_share']:.2f} "
-          f"| {r['ratio_per_cpu_second']:.2f} |")
+    print(f"| {r['groups']} | {r['group_size']} | {f(r['steps_per_second'], ',.0f')} "
+          f"| {f(r['inprocess_steps_per_second'], ',.0f')} | {f(r['ratio'], '.2f')} | {f(r['roundtrip_us_p50'], '.1f')} "
+          f"| {f(r['roundtrip_us_p99'], '.0f')} | {f(r['inprocess_group_us_p50'], '.1f')} | {f(r['latency_ratio'], '.2f')} "
+          f"| {f(r['server_cpu_share'], '.2f')} | {f(r['inprocess_cpu_share'], '.2f')} | {f(r['ratio_per_cpu_second'], '.2f')} |")
 PY
