@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""Learner benchmarks for docs/performance.md ("## Learner"), one JSON object on stdout.
+"""Learner benchmarks, one JSON object on stdout (its figures, of the learner before the run-time
+kernels: docs/notes/2026-12-learner-before-runtime-kernels.md).
 
 1. navenv-agent-bench: update throughput (samples/s per epoch) with update_threads 1 and 2, and
    action inference per step.
@@ -10,8 +11,8 @@
    - server: the same with the critics on a second update thread (update_threads 2, the default).
    Medians and paired ratios against in_process are reported.
 
-Usage: scripts/bench_learner.py [--build DIR] [--config agent/configs/ppo.json]
-                                [--dataset datasets/safety.json] [--steps N] [--repeats R]
+Usage: scripts/bench/bench_learner.py [--build DIR] [--config agent/configs/ppo.json]
+                                        [--dataset datasets/safety.json] [--steps N] [--repeats R]
 """
 import argparse
 import csv
@@ -23,7 +24,8 @@ import subprocess
 import sys
 import tempfile
 
-from navenv_tools import tool
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))  # scripts/navenv_tools.py
+from navenv_tools import tool  # noqa: E402
 
 
 def run(cmd):
@@ -91,7 +93,7 @@ def main():
     u1 = bench["update_threads_1"]["update_samples_per_s_median"]
     u2 = bench["update_threads_2"]["update_samples_per_s_median"]
     out = {
-        "benchmark": "scripts/bench_learner.py",
+        "benchmark": "scripts/bench/bench_learner.py",
         "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
                     "load_avg_at_end": os.getloadavg()},
         "config": a.config,
