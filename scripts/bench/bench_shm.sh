@@ -33,7 +33,7 @@ print("| G | group size | served steps/s | in-process steps/s | ratio | round tr
       "| in-process group step p50 (us) | latency ratio | server CPU share | in-process CPU share | ratio per CPU-second |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|")
 def f(v, spec):
-    # A figure navenv-bench could not compute (a ratio over a CPU share of 0, on a short phase) is null.
+    # A figure navenv-shm-bench could not compute (a ratio over a CPU share of 0, on a short phase) is null.
     return "n/a" if v is None else format(v, spec)
 
 

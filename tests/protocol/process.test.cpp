@@ -438,7 +438,7 @@ TEST_CASE("a learner in another language: the Python client of scripts/ drives t
   Proc server(server_command(name, 6, 2));
   Client probe(name, opts());  // wait until the server is up, then make room
   probe.close();
-  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py",
+  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/protocol/python/navenv_client.py",
            "--name", name, "--steps", "300"});
   CHECK(py.wait(60s) == 0);
   CHECK_THAT(py.output(), Contains("300 steps per env, 6 envs"));
@@ -642,7 +642,7 @@ TEST_CASE("the Python client of scripts/ drives next-step and disabled servers",
   Proc server(with_autoreset(server_command(name, 6, 2), mode));
   Client probe(name, opts());
   probe.close();
-  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py",
+  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/protocol/python/navenv_client.py",
            "--name", name, "--steps", "300"});
   CHECK(py.wait(60s) == 0);
   const std::string out = py.output();
@@ -662,7 +662,7 @@ TEST_CASE("the Python client of scripts/ drives next-step and disabled servers",
   CHECK(server.wait() == 0);
 }
 
-// ---- hardening: dead peers, killed trainers, stopped servers ------------------------------------
+// ---- faults: dead peers, killed trainers, stopped servers ---------------------------------------
 
 namespace {
 
@@ -840,7 +840,7 @@ TEST_CASE("the Python client waits for a slot held by a dead client, as docs/pro
     REQUIRE(seg);
     seg->header().client_pid.store(dead);
   }
-  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/scripts/navenv_client.py",
+  Proc py({"/usr/bin/python3", std::string(NAVENV_SOURCE_DIR) + "/protocol/python/navenv_client.py",
            "--name", name, "--steps", "20", "--connect-timeout", "60"});
   const bool waited = py.wait_output("held by dead client pid " + std::to_string(dead));
   server.signal(SIGCONT);

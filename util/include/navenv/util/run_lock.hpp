@@ -1,7 +1,7 @@
 #pragma once
 /// @file run_lock.hpp
 /// One writer per run folder: an exclusive flock(2) on a lock file inside it, taken by every
-/// trainer (navenv-train, agent/python/ppo_torch.py through navenv.agent) before it touches the
+/// trainer (navenv-train, learners/ppo_torch.py through navenv.agent) before it touches the
 /// folder's files.
 
 #include <string>

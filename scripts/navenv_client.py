@@ -1,1 +1,0 @@
-../protocol/python/navenv_client.py
