@@ -62,7 +62,8 @@ TEST_CASE("bad shapes are refused", "[layout]") {
 
 TEST_CASE("the layout hash is pinned: a layout change must be deliberate", "[layout]") {
   // Changing any shared struct, the ring capacity or the field table changes this hash: bump
-  // kProtocolVersion, then update this value, docs/protocol.md and protocol/python/navenv_client.py.
+  // kProtocolVersion, then update this value, docs/protocol.md and
+  // protocol/python/navenv_client.py.
   CHECK(layout_hash() == 0xB1E1D450E586F2F3ULL);
   CHECK(kProtocolVersion == 3);
 }
