@@ -117,122 +117,150 @@ void Client::check_server() const {
          std::to_string(h.client_pid.load(std::memory_order_relaxed)) + ")");
 }
 
+// What a step of an attach found: ok (passed; after claim_slot, attached), a reason to try
+// again (after 10 ms, or at once), or an error to throw.
+struct Client::Attempt {
+  enum class Kind { ok, retry, retry_now, fatal };
+  Kind kind = Kind::retry;
+  std::string why;
+  bool server_died = false;  // reported as such at the deadline, not as "not available"
+
+  static Attempt ok() { return {Kind::ok, {}, false}; }
+  static Attempt retry(std::string why) { return {Kind::retry, std::move(why), false}; }
+  static Attempt fatal(std::string why) { return {Kind::fatal, std::move(why), false}; }
+  static Attempt died(std::string why) { return {Kind::retry, std::move(why), true}; }
+  // A condition the server repairs: waited for until the deadline, then fatal.
+  static Attempt until(clock_type::time_point deadline, std::string why, bool died = false) {
+    Attempt a{Kind::retry, std::move(why), died};
+    if (clock_type::now() + 10ms > deadline) a.kind = Kind::fatal;
+    return a;
+  }
+};
+
 Client::Client(const std::string& name, ClientOptions opts) : name_(name), opts_(opts) {
   shm_object_name(name);  // validates the name
   const auto deadline = clock_type::now() + opts_.connect_timeout;
-  const int my_pid = static_cast<int>(::getpid());
-  std::string last = "no segment " + shm_path(name);
+  Attempt last = Attempt::retry("no segment " + shm_path(name));
   clock_type::time_point first_mismatch{};  // of a mismatch still seen; {} if none
-  // Every retry below sleeps 10 ms first; the interrupt hook runs once per retry.
+  // Every retry but retry_now sleeps 10 ms first; the interrupt hook runs once per retry.
   for (bool retry = false;; retry = true) {
     if (retry) poll_interrupt();
-    if (clock_type::now() > deadline) {
-      if (last.rfind("died", 0) == 0) fail(last);
-      server_pid_ = 0;
-      fail("not available after " + seconds(opts_.connect_timeout) + ": " + last);
-    }
-    seg_ = Segment::open(name);
-    if (!seg_) {
-      last = "no segment " + shm_path(name) + " (is the server running?)";
-      std::this_thread::sleep_for(10ms);
-      continue;
-    }
-    if (seg_->size() < sizeof(StablePrefix)) {
-      last = "segment " + shm_path(name) + " is still being created";
-      seg_.reset();
-      std::this_thread::sleep_for(10ms);
-      continue;
-    }
-    Header& h = seg_->header();
-    const std::uint32_t state = h.prefix.state.load(std::memory_order_acquire);
-    server_pid_ = h.prefix.server_pid;
-    server_start_ = h.prefix.server_start_time;
-    if (state == kCreating) {
-      last = "segment " + shm_path(name) + " is still being created";
-      if (server_pid_ != 0 && !process_alive(server_pid_, server_start_))
-        last = "died while creating its segment " + shm_path(name);
-      seg_.reset();
-      std::this_thread::sleep_for(10ms);
-      continue;
-    }
-    std::string mismatch = seg_->not_navenv();
-    if (mismatch.empty() && h.prefix.version != kProtocolVersion)
-      mismatch = "speaks protocol version " + std::to_string(h.prefix.version) +
-                 ", this client speaks version " + std::to_string(kProtocolVersion);
-    else if (mismatch.empty() && h.prefix.layout_hash != layout_hash())
-      mismatch = "has layout " + hex(h.prefix.layout_hash) + ", this client has layout " +
-                 hex(layout_hash()) + " (both protocol version " +
-                 std::to_string(kProtocolVersion) + ": rebuild one of them)";
-    if (!mismatch.empty()) {
-      // A server repairs bytes a departed client scribbled over within a slice: a mismatch
-      // counts once it has lasted a few slices.
-      const auto now = clock_type::now();
-      if (first_mismatch == clock_type::time_point{}) first_mismatch = now;
-      if (now - first_mismatch >= 4 * std::chrono::milliseconds(kSliceMs) || now + 10ms > deadline)
-        fail(mismatch);
-      last = mismatch;
-      seg_.reset();
-      std::this_thread::sleep_for(10ms);
-      continue;
-    }
-    first_mismatch = {};
-    if (state == kClosed) {
-      last = "shut down";
-      seg_.reset();
-      std::this_thread::sleep_for(10ms);
-      continue;
-    }
-    if (!process_alive(server_pid_, server_start_)) {
-      // Stale: a restarting server will reclaim it, so wait for that until the deadline.
-      last = "died (stale segment " + shm_path(name) + ")";
-      if (clock_type::now() + 10ms > deadline) fail(last);
-      seg_.reset();
-      std::this_thread::sleep_for(10ms);
-      continue;
-    }
-    // A server repairs a scribbled-over header while idle: wait for that until the deadline.
-    if (std::string problem = check_layout(); !problem.empty()) {
-      last = problem;
-      if (clock_type::now() + 10ms > deadline) fail(last);
-      seg_.reset();
-      std::this_thread::sleep_for(10ms);
-      continue;
-    }
-    int expected = 0;
-    if (!h.client_pid.compare_exchange_strong(expected, my_pid, std::memory_order_acq_rel)) {
-      // A live holder that has not announced itself is attaching, or is bytes the server
-      // frees within a second: only an announced one is a session.
-      const bool alive = process_alive(expected, 0);
-      if (alive && h.client_ready.load(std::memory_order_acquire) == 1)
-        fail("already has a client attached (pid " + std::to_string(expected) +
-             "); one client at a time");
-      last = expected == kSlotRepairing ? std::string("the server is repairing its segment")
-             : alive ? "still held by pid " + std::to_string(expected) + ", which never attached"
-                     : "still held by dead client pid " +
-                           std::to_string(expected);  // the server frees it
-      seg_.reset();
-      std::this_thread::sleep_for(10ms);
-      continue;
-    }
-    // The slot is ours and the server reads the rings only after client_ready: empty them, in
-    // case a departed client wrote requests after its session ended.
-    seg_->at<RequestRing>(layout_.requests_offset)->reset();
-    seg_->at<CompletionRing>(layout_.completions_offset)->reset();
-    h.client_start_time.store(process_start_time(my_pid), std::memory_order_relaxed);
-    h.client_ready.store(1, std::memory_order_release);
-    ring_bell_always(h.server_bell);
-    // A server frees a slot held for a second without client_ready: if that was this client
-    // (descheduled between the two stores), the attach did not happen, so try again.
-    if (h.client_pid.load(std::memory_order_acquire) != my_pid) {
-      last = "the server released this client's slot while it attached";
-      seg_.reset();
-      continue;
-    }
-    attached_pid_ = my_pid;
-    break;
+    if (clock_type::now() > deadline) give_up(last);
+    last = try_attach(deadline, first_mismatch);
+    if (last.kind == Attempt::Kind::ok) break;
+    if (last.kind == Attempt::Kind::fatal) fail(last.why);
+    seg_.reset();
+    if (last.kind == Attempt::Kind::retry) std::this_thread::sleep_for(10ms);
   }
+  map_session();
+}
 
-  // From here on only the checked copy of the layout is used, never the header's offsets.
+void Client::give_up(const Attempt& last) {
+  if (last.server_died) fail(last.why);
+  server_pid_ = 0;
+  fail("not available after " + seconds(opts_.connect_timeout) + ": " + last.why);
+}
+
+Client::Attempt Client::try_attach(clock_type::time_point deadline,
+                                   clock_type::time_point& first_mismatch) {
+  if (Attempt a = open_segment(); a.kind != Attempt::Kind::ok) return a;
+  if (Attempt a = check_created(); a.kind != Attempt::Kind::ok) return a;
+  if (Attempt a = check_version(deadline, first_mismatch); a.kind != Attempt::Kind::ok) return a;
+  if (Attempt a = check_running(deadline); a.kind != Attempt::Kind::ok) return a;
+  // A server repairs a scribbled-over header while idle: wait for that until the deadline.
+  if (std::string problem = check_layout(); !problem.empty())
+    return Attempt::until(deadline, problem);
+  return claim_slot();
+}
+
+Client::Attempt Client::open_segment() {
+  seg_ = Segment::open(name_);
+  if (!seg_) return Attempt::retry("no segment " + shm_path(name_) + " (is the server running?)");
+  if (seg_->size() < sizeof(StablePrefix))
+    return Attempt::retry("segment " + shm_path(name_) + " is still being created");
+  return Attempt::ok();
+}
+
+Client::Attempt Client::check_created() {
+  const Header& h = seg_->header();
+  const std::uint32_t state = h.prefix.state.load(std::memory_order_acquire);
+  server_pid_ = h.prefix.server_pid;
+  server_start_ = h.prefix.server_start_time;
+  if (state != kCreating) return Attempt::ok();
+  if (server_pid_ != 0 && !process_alive(server_pid_, server_start_))
+    return Attempt::died("died while creating its segment " + shm_path(name_));
+  return Attempt::retry("segment " + shm_path(name_) + " is still being created");
+}
+
+Client::Attempt Client::check_version(clock_type::time_point deadline,
+                                      clock_type::time_point& first_mismatch) const {
+  const Header& h = seg_->header();
+  std::string mismatch = seg_->not_navenv();
+  if (mismatch.empty() && h.prefix.version != kProtocolVersion)
+    mismatch = "speaks protocol version " + std::to_string(h.prefix.version) +
+               ", this client speaks version " + std::to_string(kProtocolVersion);
+  else if (mismatch.empty() && h.prefix.layout_hash != layout_hash())
+    mismatch = "has layout " + hex(h.prefix.layout_hash) + ", this client has layout " +
+               hex(layout_hash()) + " (both protocol version " + std::to_string(kProtocolVersion) +
+               ": rebuild one of them)";
+  if (mismatch.empty()) {
+    first_mismatch = {};
+    return Attempt::ok();
+  }
+  // A server repairs bytes a departed client scribbled over within a slice: a mismatch counts
+  // once it has lasted a few slices.
+  const auto now = clock_type::now();
+  if (first_mismatch == clock_type::time_point{}) first_mismatch = now;
+  if (now - first_mismatch >= 4 * std::chrono::milliseconds(kSliceMs) || now + 10ms > deadline)
+    return Attempt::fatal(mismatch);
+  return Attempt::retry(mismatch);
+}
+
+Client::Attempt Client::check_running(clock_type::time_point deadline) const {
+  if (seg_->header().prefix.state.load(std::memory_order_acquire) == kClosed)
+    return Attempt::retry("shut down");
+  // Stale: a restarting server will reclaim it, so wait for that until the deadline.
+  if (!process_alive(server_pid_, server_start_))
+    return Attempt::until(deadline, "died (stale segment " + shm_path(name_) + ")", true);
+  return Attempt::ok();
+}
+
+Client::Attempt Client::claim_slot() {
+  Header& h = seg_->header();
+  const int my_pid = static_cast<int>(::getpid());
+  int expected = 0;
+  if (!h.client_pid.compare_exchange_strong(expected, my_pid, std::memory_order_acq_rel)) {
+    // A live holder that has not announced itself is attaching, or is bytes the server frees
+    // within a second: only an announced one is a session.
+    const bool alive = process_alive(expected, 0);
+    if (alive && h.client_ready.load(std::memory_order_acquire) == 1)
+      return Attempt::fatal("already has a client attached (pid " + std::to_string(expected) +
+                            "); one client at a time");
+    if (expected == kSlotRepairing) return Attempt::retry("the server is repairing its segment");
+    if (alive)
+      return Attempt::retry("still held by pid " + std::to_string(expected) +
+                            ", which never attached");
+    return Attempt::retry("still held by dead client pid " +
+                          std::to_string(expected));  // the server frees it
+  }
+  // The slot is ours and the server reads the rings only after client_ready: empty them, in
+  // case a departed client wrote requests after its session ended.
+  seg_->at<RequestRing>(layout_.requests_offset)->reset();
+  seg_->at<CompletionRing>(layout_.completions_offset)->reset();
+  h.client_start_time.store(process_start_time(my_pid), std::memory_order_relaxed);
+  h.client_ready.store(1, std::memory_order_release);
+  ring_bell_always(h.server_bell);
+  // A server frees a slot held for a second without client_ready: if that was this client
+  // (descheduled between the two stores), the attach did not happen, so try again at once.
+  if (h.client_pid.load(std::memory_order_acquire) != my_pid)
+    return {Attempt::Kind::retry_now, "the server released this client's slot while it attached",
+            false};
+  attached_pid_ = my_pid;
+  return Attempt::ok();
+}
+
+// From here on only the checked copy of the layout is used, never the header's offsets.
+void Client::map_session() {
   num_envs_ = layout_.num_envs;
   obs_dim_ = layout_.obs_dim;
   action_dim_ = layout_.action_dim;

@@ -128,6 +128,18 @@ class Client {
   [[noreturn]] void fail(const std::string& what) const;
   void check_server() const;
   std::string check_layout();
+  // Connecting: one attempt at a time, each step saying whether to attach, retry or fail.
+  using clock_type = std::chrono::steady_clock;
+  struct Attempt;
+  Attempt try_attach(clock_type::time_point deadline, clock_type::time_point& first_mismatch);
+  Attempt open_segment();
+  Attempt check_created();
+  Attempt check_version(clock_type::time_point deadline,
+                        clock_type::time_point& first_mismatch) const;
+  Attempt check_running(clock_type::time_point deadline) const;
+  Attempt claim_slot();
+  [[noreturn]] void give_up(const Attempt& last);
+  void map_session();
   std::string who() const;
   void push(const Request& r);
   void submit(int g, RequestKind kind, std::uint64_t seed);
