@@ -11,6 +11,9 @@
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
+#include <thread>
+
+#include "navenv/protocol/wait.hpp"
 
 namespace bip = boost::interprocess;
 
@@ -132,6 +135,49 @@ bool Segment::remove_if_server(const std::string& name, int server_pid) {
   if (!seg || !seg->not_navenv().empty() || seg->header().prefix.server_pid != server_pid)
     return false;
   return seg->unlink_if_same();
+}
+
+std::optional<int> Segment::reclaim_stale(const std::string& name) {
+  using namespace std::chrono_literals;
+  // The name exists: a live server (refuse), one being created (wait), a stale one (reclaim),
+  // or a file that is no navenv segment (refuse, and leave it alone).
+  auto old = open(name);
+  if (!old) return std::nullopt;  // removed meanwhile
+  int old_pid = 0;
+  bool stale = false;
+  for (int i = 0; i < 200 && !stale; ++i) {  // up to 2 s for a creator to publish or a closer to go
+    // A creator writes the magic with its pid, right after sizing the object.
+    if (old->not_navenv().empty()) {
+      const StablePrefix& p = old->header().prefix;
+      const std::uint32_t old_state = p.state.load(std::memory_order_acquire);
+      old_pid = p.server_pid;
+      const bool alive = old_pid != 0 && process_alive(old_pid, p.server_start_time);
+      if (alive && old_state != kClosed)
+        throw std::runtime_error("navenv server '" + name + "' is already running (pid " +
+                                 std::to_string(old_pid) + ", segment " + shm_path(name) +
+                                 "); stop it or choose another --name");
+      // A closing server removes its own segment: wait, or its removal would hit ours.
+      stale = !alive && old_pid != 0;
+      if (stale) break;
+    }
+    std::this_thread::sleep_for(10ms);
+    old = open(name);
+    if (!old) break;
+  }
+  if (!old) return std::nullopt;
+  if (const std::string foreign = old->not_navenv(); !foreign.empty())
+    throw std::runtime_error("cannot create navenv server '" + name + "': " + foreign +
+                             "; left it alone (remove it if it is yours and no server is "
+                             "starting under that name, or choose another --name)");
+  if (!stale)
+    throw std::runtime_error("navenv server '" + name + "' (pid " + std::to_string(old_pid) + ") " +
+                             (old->header().prefix.state.load() == kClosed
+                                  ? "is still shutting down after 2 s"
+                                  : "has not finished creating its segment "
+                                    "after 2 s") +
+                             "; try again");
+  old->unlink_if_same();  // not a segment that replaced the stale one meanwhile
+  return old_pid;
 }
 
 std::string Segment::not_navenv() const {

@@ -10,15 +10,12 @@
 #include <cstring>
 #include <new>
 #include <stdexcept>
-#include <thread>
 
 #include "navenv/protocol/wait.hpp"
 
 namespace navenv::protocol {
 
 namespace {
-
-using namespace std::chrono_literals;
 
 void copy_message(Completion& c, const char* msg) {
   std::strncpy(c.message, msg, kMessageBytes - 1);
@@ -137,6 +134,52 @@ nlohmann::json layout_json(const Layout& l) {
           {"groups", groups}};
 }
 
+// The env's spec plus what the protocol serves: the client's view of this server.
+nlohmann::json served_spec(const ServerOptions& o, int pid, const Layout& l) {
+  nlohmann::json spec = o.env_spec;
+  spec["protocol_version"] = kProtocolVersion;
+  spec["layout_hash"] = layout_hash();
+  spec["name"] = o.name;
+  spec["server_pid"] = pid;
+  spec["num_envs"] = o.num_envs;
+  spec["num_groups"] = o.num_groups;
+  spec["obs_dim"] = o.obs_dim;
+  spec["action_dim"] = o.action_dim;
+  spec["layout"] = layout_json(l);
+  return spec;
+}
+
+// Creates the segment, reclaiming the name from a dead server's stale one.
+Segment create_segment(const std::string& name, std::size_t bytes,
+                       const std::function<void(const std::string&)>& log) {
+  for (int attempt = 0;; ++attempt) {
+    if (attempt == 20)
+      throw std::runtime_error("cannot create " + shm_path(name) + ": it keeps reappearing");
+    if (std::optional<Segment> seg = Segment::create(name, bytes)) return std::move(*seg);
+    if (const std::optional<int> dead = Segment::reclaim_stale(name))
+      log("navenv server '" + name + "': reclaimed stale segment " + shm_path(name) +
+          " of dead server pid " + std::to_string(*dead));
+  }
+}
+
+// The SIGBUS handler's entry for this server, its message prepared now (the handler cannot).
+BusEntry* bus_entry(const Segment& seg, const std::string& name, int pid) {
+  auto* bus = new BusEntry;
+  bus->base = seg.base();
+  bus->size = seg.size();
+  struct stat st {};
+  if (::stat(shm_path(name).c_str(), &st) == 0) {
+    bus->dev = st.st_dev;
+    bus->ino = st.st_ino;
+  }
+  std::snprintf(bus->path, sizeof bus->path, "%s", shm_path(name).c_str());
+  std::snprintf(bus->message, sizeof bus->message,
+                "navenv server '%s' (pid %d): segment %s was truncated under the server; "
+                "exiting with status %d (bus error at byte ",
+                name.c_str(), pid, bus->path, kExitSegmentLost);
+  return bus;
+}
+
 }  // namespace
 
 void Backend::reseed(const GroupArrays&, std::uint64_t) {
@@ -154,67 +197,11 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
 
   // The spec lists the layout; its own length does not move any offset (it comes last).
   layout_ = compute_layout(opts_.num_envs, opts_.num_groups, opts_.obs_dim, opts_.action_dim, 0);
-  spec_ = opts_.env_spec;
-  spec_["protocol_version"] = kProtocolVersion;
-  spec_["layout_hash"] = layout_hash();
-  spec_["name"] = opts_.name;
-  spec_["server_pid"] = pid;
-  spec_["num_envs"] = opts_.num_envs;
-  spec_["num_groups"] = opts_.num_groups;
-  spec_["obs_dim"] = opts_.obs_dim;
-  spec_["action_dim"] = opts_.action_dim;
-  spec_["layout"] = layout_json(layout_);
+  spec_ = served_spec(opts_, pid, layout_);
   const std::string text = spec_.dump();
   layout_ = compute_layout(opts_.num_envs, opts_.num_groups, opts_.obs_dim, opts_.action_dim,
                            text.size());
-
-  for (int attempt = 0; !seg_; ++attempt) {
-    if (attempt == 20)
-      throw std::runtime_error("cannot create " + shm_path(opts_.name) + ": it keeps reappearing");
-    seg_ = Segment::create(opts_.name, layout_.total_bytes);
-    if (seg_) break;
-    // The name exists: a live server (refuse), one being created (wait), a stale one
-    // (reclaim), or a file that is no navenv segment (refuse, and leave it alone).
-    auto old = Segment::open(opts_.name);
-    if (!old) continue;  // removed meanwhile
-    int old_pid = 0;
-    bool stale = false;
-    for (int i = 0; i < 200 && !stale;
-         ++i) {  // up to 2 s for a creator to publish or a closer to go
-      // A creator writes the magic with its pid, right after sizing the object.
-      if (old->not_navenv().empty()) {
-        const StablePrefix& p = old->header().prefix;
-        const std::uint32_t old_state = p.state.load(std::memory_order_acquire);
-        old_pid = p.server_pid;
-        const bool alive = old_pid != 0 && process_alive(old_pid, p.server_start_time);
-        if (alive && old_state != kClosed)
-          throw std::runtime_error("navenv server '" + opts_.name + "' is already running (pid " +
-                                   std::to_string(old_pid) + ", segment " + shm_path(opts_.name) +
-                                   "); stop it or choose another --name");
-        // A closing server removes its own segment: wait, or its removal would hit ours.
-        stale = !alive && old_pid != 0;
-        if (stale) break;
-      }
-      std::this_thread::sleep_for(10ms);
-      old = Segment::open(opts_.name);
-      if (!old) break;
-    }
-    if (!old) continue;
-    if (const std::string foreign = old->not_navenv(); !foreign.empty())
-      throw std::runtime_error("cannot create navenv server '" + opts_.name + "': " + foreign +
-                               "; left it alone (remove it if it is yours and no server is "
-                               "starting under that name, or choose another --name)");
-    if (!stale)
-      throw std::runtime_error(
-          "navenv server '" + opts_.name + "' (pid " + std::to_string(old_pid) + ") " +
-          (old->header().prefix.state.load() == kClosed ? "is still shutting down after 2 s"
-                                                        : "has not finished creating its segment "
-                                                          "after 2 s") +
-          "; try again");
-    old->unlink_if_same();  // not a segment that replaced the stale one meanwhile
-    log("navenv server '" + opts_.name + "': reclaimed stale segment " + shm_path(opts_.name) +
-        " of dead server pid " + std::to_string(old_pid));
-  }
+  seg_ = create_segment(opts_.name, layout_.total_bytes, opts_.log);
 
   std::byte* base = seg_->base();
   Header* h = new (base) Header();
@@ -236,20 +223,7 @@ Server::Server(ServerOptions opts) : opts_(std::move(opts)) {
     most = std::max(most, layout_.groups[static_cast<std::size_t>(g)].count);
   reset_ops_.assign(static_cast<std::size_t>(most), 0);
   reset_seeds_.assign(static_cast<std::size_t>(most), 0);
-  auto* bus = new BusEntry;
-  bus->base = base;
-  bus->size = seg_->size();
-  struct stat st {};
-  if (::stat(shm_path(opts_.name).c_str(), &st) == 0) {
-    bus->dev = st.st_dev;
-    bus->ino = st.st_ino;
-  }
-  std::snprintf(bus->path, sizeof bus->path, "%s", shm_path(opts_.name).c_str());
-  std::snprintf(bus->message, sizeof bus->message,
-                "navenv server '%s' (pid %d): segment %s was truncated under the server; "
-                "exiting with status %d (bus error at byte ",
-                opts_.name.c_str(), pid, bus->path, kExitSegmentLost);
-  bus_slot_ = register_bus_entry(bus);
+  bus_slot_ = register_bus_entry(bus_entry(*seg_, opts_.name, pid));
   restore_shared(false);  // writes the header, group table and spec; publishes kReady last
 }
 
@@ -456,18 +430,39 @@ bool Server::wait_for_client(const std::atomic<bool>& stop) {
   return true;
 }
 
+namespace {
+
+// Why a session ended, as its log line says.
+enum class SessionEnd { server_stopping, client_died, client_closed, request_ring_corrupt };
+
+// The log line's words; a corrupt ring's are its indices as the server found them.
+std::string session_end_text(SessionEnd why, std::uint64_t write_idx, std::uint64_t read_idx) {
+  switch (why) {
+    case SessionEnd::server_stopping: return "server stopping";
+    case SessionEnd::client_died: return "client died";
+    case SessionEnd::client_closed: return "closed by client";
+    case SessionEnd::request_ring_corrupt:
+      return "client corrupted the request ring (write index " + std::to_string(write_idx) +
+             ", read index " + std::to_string(read_idx) + ")";
+  }
+  return "client died";
+}
+
+}  // namespace
+
 void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
   Header& h = seg_->header();
   auto& requests = *seg_->at<RequestRing>(layout_.requests_offset);
-  std::string why;
+  SessionEnd why = SessionEnd::client_died;
+  std::uint64_t bad_write = 0, bad_read = 0;  // a corrupt ring's indices
   std::uint64_t served = 0;
   auto on_slice = [&] {
     if (stop.load(std::memory_order_relaxed)) {
-      why = "server stopping";
+      why = SessionEnd::server_stopping;
       return false;
     }
     if (!process_alive(client_pid_, client_start_)) {
-      why = "client died";
+      why = SessionEnd::client_died;
       return false;
     }
     return true;
@@ -479,72 +474,79 @@ void Server::run_session(Backend& backend, const std::atomic<bool>& stop) {
     // A client that keeps the ring full (or wrote garbage indices) must not keep the server from
     // seeing a stop; and indices no producer could have written end the session.
     if (stop.load(std::memory_order_relaxed)) {
-      why = "server stopping";
+      why = SessionEnd::server_stopping;
       break;
     }
     if (!requests.consistent()) {
-      why = "client corrupted the request ring (write index " +
-            std::to_string(requests.write_idx.load(std::memory_order_relaxed)) + ", read index " +
-            std::to_string(requests.read_idx.load(std::memory_order_relaxed)) + ")";
+      why = SessionEnd::request_ring_corrupt;
+      bad_write = requests.write_idx.load(std::memory_order_relaxed);
+      bad_read = requests.read_idx.load(std::memory_order_relaxed);
       break;
     }
     const Request r = *requests.front();
     requests.pop();
     if (r.kind == static_cast<std::uint32_t>(RequestKind::close)) {
-      why = "closed by client";
+      why = SessionEnd::client_closed;
       break;
     }
-    Completion c{};
-    c.kind = r.kind;
-    c.group = r.group;
-    c.seq = r.seq;
-    c.status = static_cast<std::uint32_t>(Status::ok);
-    try {
-      if (r.group < 0 || r.group >= layout_.num_groups)
-        throw std::invalid_argument("bad group index " + std::to_string(r.group) +
-                                    " (this server has " + std::to_string(layout_.num_groups) +
-                                    " groups)");
-      const auto g = static_cast<std::size_t>(r.group);
-      if (r.kind == static_cast<std::uint32_t>(RequestKind::reset) ||
-          r.kind == static_cast<std::uint32_t>(RequestKind::reset_seeded)) {
-        if (r.kind == static_cast<std::uint32_t>(RequestKind::reset_seeded))
-          backend.reseed(groups_[g], r.seed);
-        backend.reset(groups_[g]);
-        reset_done_[g] = 1;
-      } else if (r.kind == static_cast<std::uint32_t>(RequestKind::reset_some)) {
-        reset_some(backend, g);
-      } else if (r.kind == static_cast<std::uint32_t>(RequestKind::step)) {
-        if (!reset_done_[g])
-          throw std::invalid_argument("group " + std::to_string(r.group) +
-                                      " stepped before its first reset of this session");
-        backend.step(groups_[g]);
-      } else {
-        throw std::invalid_argument("unknown request kind " + std::to_string(r.kind));
-      }
-    } catch (const std::exception& e) {
-      c.status = static_cast<std::uint32_t>(Status::error);
-      copy_message(c, e.what());
-      log("navenv server '" + opts_.name + "': refused " + kind_name(r.kind) + " of group " +
-          std::to_string(r.group) + " from client pid " + std::to_string(client_pid_) + ": " +
-          e.what());
-    }
+    const Completion c = serve_request(backend, r);
     ++served;
     h.completed.store(++completed_, std::memory_order_relaxed);
     if (!push_completion(c, stop)) {
-      why = stop.load(std::memory_order_relaxed) ? "server stopping" : "client died";
+      why = stop.load(std::memory_order_relaxed) ? SessionEnd::server_stopping
+                                                 : SessionEnd::client_died;
       break;
     }
   }
-  if (why.empty()) why = "client died";
   const std::string line = "navenv server '" + opts_.name + "': session " +
                            std::to_string(sessions_.load(std::memory_order_relaxed)) +
-                           " ended: " + why + " (client pid " + std::to_string(client_pid_) + ", " +
+                           " ended: " + session_end_text(why, bad_write, bad_read) +
+                           " (client pid " + std::to_string(client_pid_) + ", " +
                            std::to_string(served) + " requests)";
-  if (why == "server stopping") {
+  if (why == SessionEnd::server_stopping) {
     log(line);  // the client may still be alive: leave its rings alone, the destructor closes
     return;
   }
-  end_session(line, why != "closed by client");
+  end_session(line, why != SessionEnd::client_closed);
+}
+
+// Runs one request on the backend; a refused one is logged and answered with its error.
+Completion Server::serve_request(Backend& backend, const Request& r) {
+  Completion c{};
+  c.kind = r.kind;
+  c.group = r.group;
+  c.seq = r.seq;
+  c.status = static_cast<std::uint32_t>(Status::ok);
+  try {
+    if (r.group < 0 || r.group >= layout_.num_groups)
+      throw std::invalid_argument("bad group index " + std::to_string(r.group) +
+                                  " (this server has " + std::to_string(layout_.num_groups) +
+                                  " groups)");
+    const auto g = static_cast<std::size_t>(r.group);
+    if (r.kind == static_cast<std::uint32_t>(RequestKind::reset) ||
+        r.kind == static_cast<std::uint32_t>(RequestKind::reset_seeded)) {
+      if (r.kind == static_cast<std::uint32_t>(RequestKind::reset_seeded))
+        backend.reseed(groups_[g], r.seed);
+      backend.reset(groups_[g]);
+      reset_done_[g] = 1;
+    } else if (r.kind == static_cast<std::uint32_t>(RequestKind::reset_some)) {
+      reset_some(backend, g);
+    } else if (r.kind == static_cast<std::uint32_t>(RequestKind::step)) {
+      if (!reset_done_[g])
+        throw std::invalid_argument("group " + std::to_string(r.group) +
+                                    " stepped before its first reset of this session");
+      backend.step(groups_[g]);
+    } else {
+      throw std::invalid_argument("unknown request kind " + std::to_string(r.kind));
+    }
+  } catch (const std::exception& e) {
+    c.status = static_cast<std::uint32_t>(Status::error);
+    copy_message(c, e.what());
+    log("navenv server '" + opts_.name + "': refused " + kind_name(r.kind) + " of group " +
+        std::to_string(r.group) + " from client pid " + std::to_string(client_pid_) + ": " +
+        e.what());
+  }
+  return c;
 }
 
 void Server::reset_some(Backend& backend, std::size_t g) {

@@ -34,6 +34,13 @@ class Segment {
   /// `server_pid` as its server (a parent cleaning up after a server child it saw die). True if
   /// it removed it.
   static bool remove_if_server(const std::string& name, int server_pid);
+  /// Frees the name for a new server, once create() found it taken: waits up to 2 s for a
+  /// server being created or shutting down, then unlinks the segment if its server is dead and
+  /// returns that server's pid; nullopt if the name went away meanwhile (create again). Throws
+  /// std::runtime_error, touching nothing, if a live server holds the name ("navenv server
+  /// 'NAME' is already running (pid P, ...)"), if the object is no navenv segment, or if the
+  /// server neither finished creating nor shutting down within the 2 s.
+  static std::optional<int> reclaim_stale(const std::string& name);
 
   /// Why the object is not a navenv segment: "" if it is one (at least the stable prefix, and
   /// kMagic; of any protocol version, as the prefix never moves), else "segment PATH is not a

@@ -90,6 +90,7 @@ class Server {
  private:
   bool wait_for_client(const std::atomic<bool>& stop);
   void run_session(Backend& backend, const std::atomic<bool>& stop);
+  Completion serve_request(Backend& backend, const Request& r);
   void end_session(const std::string& line, bool client_dead);
   bool push_completion(const Completion& c, const std::atomic<bool>& stop);
   void log(const std::string& line) const;
