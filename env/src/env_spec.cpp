@@ -100,7 +100,8 @@ nlohmann::json env_spec_json(const Scenario& sc) {
   };
 }
 
-nlohmann::json vec_env_spec_json(const VecEnv& env, const std::string& dataset_path) {
+nlohmann::json vec_env_spec_json(const VecEnv& env, const std::string& dataset_path,
+                                 std::optional<int> server_threads) {
   const Scenario& sc = env.scenario();
   const VecEnvConfig& c = env.config();
   const Dataset& ds = sc.dataset();
@@ -117,6 +118,7 @@ nlohmann::json vec_env_spec_json(const VecEnv& env, const std::string& dataset_p
   j["num_envs"] = c.num_envs;
   j["obs_dim"] = sc.obs_dim();
   j["action_dim"] = VecEnv::action_dim;
+  if (server_threads) j["threads"] = *server_threads;
   return j;
 }
 

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,8 +41,12 @@ nlohmann::json env_spec_json(const Scenario& sc);
 
 /// A VecEnv's description, as navenv-server publishes it and the Python package reports it:
 /// env_spec_json plus dataset {name, version, hash, path, num_tasks}, split, order, seed,
-/// autoreset ("same-step", "next-step", "disabled"), num_envs, obs_dim and action_dim.
-nlohmann::json vec_env_spec_json(const VecEnv& env, const std::string& dataset_path);
+/// autoreset ("same-step", "next-step", "disabled"), num_envs, obs_dim and action_dim. A server
+/// passes `server_threads`, the threads that split a group's step, published as "threads"; the
+/// in-process env has none. (The protocol server adds its own keys: protocol_version, layout,
+/// num_groups, ...)
+nlohmann::json vec_env_spec_json(const VecEnv& env, const std::string& dataset_path,
+                                 std::optional<int> server_threads = std::nullopt);
 
 /// The physical action bounds of a spec (action_low, action_high), checked to be finite and
 /// ordered; `where` names the spec's source in errors.
