@@ -1,3 +1,9 @@
+# navenv::step_fields - the table of step outputs (navenv/env/step_fields.hpp) alone, header-only:
+# what the shared-memory protocol's layout is made from, without the simulation.
+add_library(navenv_step_fields INTERFACE)
+add_library(navenv::step_fields ALIAS navenv_step_fields)
+target_include_directories(navenv_step_fields INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
 # navenv::env - the simulation library. It never includes protocol/ or agent/.
 add_library(navenv_env
   src/config.cpp
@@ -14,7 +20,7 @@ add_library(navenv_env
 add_library(navenv::env ALIAS navenv_env)
 target_include_directories(navenv_env PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # util is PUBLIC: config.hpp (kPi) and vector_env.hpp (Rng) include its headers.
-target_link_libraries(navenv_env PUBLIC navenv::util nlohmann_json::nlohmann_json
+target_link_libraries(navenv_env PUBLIC navenv::step_fields navenv::util nlohmann_json::nlohmann_json
   PRIVATE box2d::box2d navenv::options)
 
 # Command-line tools.

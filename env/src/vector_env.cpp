@@ -7,33 +7,6 @@
 
 namespace navenv {
 
-StepOutputs StepOutputs::rows_from(std::ptrdiff_t first, int obs_dim) const {
-  StepOutputs o;
-  auto at = [](auto* p, std::ptrdiff_t n) { return p ? p + n : p; };
-#define NAVENV_X(name, type, width, info, meaning) \
-  o.name = at(name, StepFieldWidth::width == StepFieldWidth::obs ? first * obs_dim : first);
-  NAVENV_STEP_FIELDS(NAVENV_X)
-#undef NAVENV_X
-  return o;
-}
-
-StepBuffers::StepBuffers(int n, int dim) : count(n), obs_dim(dim) {
-  const auto rows = static_cast<std::size_t>(n);
-#define NAVENV_X(name, type, width, info, meaning)                                                \
-  name.resize(StepFieldWidth::width == StepFieldWidth::obs ? rows * static_cast<std::size_t>(dim) \
-                                                           : rows);
-  NAVENV_STEP_FIELDS(NAVENV_X)
-#undef NAVENV_X
-}
-
-StepOutputs StepBuffers::view() {
-  StepOutputs o;
-#define NAVENV_X(name, type, width, info, meaning) o.name = name.data();
-  NAVENV_STEP_FIELDS(NAVENV_X)
-#undef NAVENV_X
-  return o;
-}
-
 namespace {
 template <class T, class V>
 inline void put(T* p, int i, V v) {

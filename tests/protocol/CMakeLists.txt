@@ -2,6 +2,11 @@
 # label protocol). The process tests start the real navenv-server and navenv-random-agent.
 navenv_add_tests(protocol navenv::protocol navenv::util)
 
+# The VecEnv adapter runs the real envs.
+if(TARGET test_protocol_vec_env_backend)
+  target_link_libraries(test_protocol_vec_env_backend PRIVATE navenv::vec_env_backend)
+endif()
+
 # Fault and equivalence tests against the real processes.
 if(TARGET test_protocol_process)
   target_link_libraries(test_protocol_process PRIVATE navenv::env)
