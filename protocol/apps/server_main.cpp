@@ -5,14 +5,9 @@
 
 #include <CLI/CLI.hpp>
 
-#include <algorithm>
 #include <atomic>
-#include <cmath>
 #include <cstdio>
-#include <functional>
 #include <string>
-#include <thread>
-#include <vector>
 
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
