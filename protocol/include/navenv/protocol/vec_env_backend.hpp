@@ -14,6 +14,7 @@
 
 namespace navenv::protocol {
 
+/// Serves a VecEnv: each request on a group becomes VecEnv calls on its env range.
 class VecEnvBackend : public Backend {
  public:
   /// Serves `env` (which must outlive this) with `threads` threads splitting each group in
