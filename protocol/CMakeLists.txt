@@ -1,20 +1,22 @@
-# navenv::protocol - the shared-memory protocol, server loop and client library. Of env/ it uses
-# only the table of step fields (navenv/env/step_fields.hpp), which the layout is made from;
-# no env code runs in it: navenv-server is the thin adapter that plugs the vector env in.
+# navenv::protocol - the shared-memory protocol, server loop, client library and the server's
+# thread pool. Of env/ it uses only the table of step fields (navenv::step_fields, header-only),
+# which the layout is made from; no env code runs in it.
 add_library(navenv_protocol
   src/layout.cpp
   src/wait.cpp
   src/segment.cpp
   src/server.cpp
   src/client.cpp
-  src/served_stepper.cpp
   src/launch.cpp
   src/soak.cpp
+  src/worker_pool.cpp
 )
 add_library(navenv::protocol ALIAS navenv_protocol)
 target_include_directories(navenv_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# util is PUBLIC: client.hpp includes its process_owner.hpp.
 target_link_libraries(navenv_protocol
-  PUBLIC navenv::env navenv::util nlohmann_json::nlohmann_json Boost::headers Threads::Threads
+  PUBLIC navenv::step_fields navenv::util nlohmann_json::nlohmann_json Boost::headers
+         Threads::Threads
   PRIVATE navenv::options)
 # Boost.Interprocess uses shm_open (librt on older glibc).
 find_library(NAVENV_LIBRT rt)
@@ -22,9 +24,23 @@ if(NAVENV_LIBRT)
   target_link_libraries(navenv_protocol PUBLIC ${NAVENV_LIBRT})
 endif()
 
+# The two adapters between the protocol and the vector env, the only parts of protocol/ that link
+# all of navenv::env. navenv::vec_env_backend plugs the vector env into the server.
+add_library(navenv_vec_env_backend src/vec_env_backend.cpp)
+add_library(navenv::vec_env_backend ALIAS navenv_vec_env_backend)
+target_link_libraries(navenv_vec_env_backend PUBLIC navenv::protocol navenv::env
+  PRIVATE navenv::options)
+
+# navenv::served_stepper is navenv::EnvStepper over a Client: the learners' side.
+add_library(navenv_served_stepper src/served_stepper.cpp)
+add_library(navenv::served_stepper ALIAS navenv_served_stepper)
+target_link_libraries(navenv_served_stepper PUBLIC navenv::protocol navenv::env
+  PRIVATE navenv::options)
+
 # The env process, a minimal learner, the benchmark of the served rings and the soak.
 add_executable(navenv-server apps/server_main.cpp)
-target_link_libraries(navenv-server PRIVATE navenv::protocol navenv::env CLI11::CLI11 navenv::options)
+target_link_libraries(navenv-server PRIVATE navenv::vec_env_backend navenv::env CLI11::CLI11
+  navenv::options)
 
 add_executable(navenv-random-agent apps/random_agent_main.cpp)
 target_link_libraries(navenv-random-agent PRIVATE navenv::protocol CLI11::CLI11 navenv::options)

@@ -7,12 +7,11 @@
 #include <vector>
 
 #include "navenv/env/dataset.hpp"
+#include "navenv/env/outcome.hpp"
 #include "navenv/env/scenario.hpp"
 
 namespace navenv {
 
-/// How an episode ended (spec section 7); none while it runs.
-enum class Outcome : std::uint8_t { none = 0, success = 1, collision = 2, timeout = 3 };
 const char* outcome_name(Outcome o);
 
 /// Mutable state of one env. Construct with make_env_state (sizes the buffers once).

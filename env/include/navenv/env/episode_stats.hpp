@@ -5,7 +5,7 @@
 /// so that a success rate means the same everywhere.
 #include <cmath>
 
-#include "navenv/env/env.hpp"
+#include "navenv/env/outcome.hpp"
 #include "navenv/env/step_fields.hpp"
 
 namespace navenv {
