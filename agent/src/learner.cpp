@@ -15,6 +15,7 @@
 #include "helper_thread.hpp"
 #include "navenv/agent/gae.hpp"
 #include "navenv/agent/losses.hpp"
+#include "navenv/util/fnv1a.hpp"
 
 namespace navenv::agent {
 
@@ -195,13 +196,11 @@ void Learner::seed_rng() {
 }
 
 namespace {
-// FNV-1a over the bytes of arrays of floats and doubles.
-struct Fnv {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
+// The bytes of arrays of floats and doubles, fed to util's FNV-1a.
+struct Fnv : navenv::Fnv1a {
   template <class T>
   void add(std::span<const T> v) {
-    const auto* p = reinterpret_cast<const unsigned char*>(v.data());
-    for (std::size_t i = 0; i < v.size_bytes(); ++i) h = (h ^ p[i]) * 0x100000001b3ULL;
+    bytes(v.data(), v.size_bytes());
   }
   void add(const RunningMeanStd& r) {
     add(std::span<const double>(&r.count, 1));

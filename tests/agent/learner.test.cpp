@@ -339,3 +339,14 @@ TEST_CASE("noise_correlation makes each env's exploration noise AR(1) within an 
   CHECK(std::abs(corr(false)) < 0.1);        // 952 pairs: a new episode starts afresh
   CHECK(std::abs(var - 1.0) < 0.1);          // each action is still N(mean, std)
 }
+
+TEST_CASE("state_checksum of a fixed learner is pinned", "[learner]") {
+  // The values the ranks of a data-parallel run compare: they must not change across versions.
+  auto c = synthetic_config();
+  c.lagrangian = "pid";
+  Learner l = make(c);
+  CHECK(l.state_checksum() == 0x877a8d1398862032ULL);
+  SyntheticEnv env(c.num_envs, 1);
+  iterate(l, env);
+  CHECK(l.state_checksum() == 0xa154405da2afe34fULL);
+}
