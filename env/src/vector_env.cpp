@@ -1,9 +1,10 @@
 #include "navenv/env/vector_env.hpp"
 
-#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
+
+#include "navenv/env/action_check.hpp"
 
 namespace navenv {
 
@@ -178,13 +179,8 @@ void VecEnv::reset_some(int first, int count, const std::uint8_t* ops, const std
 void VecEnv::check_actions(int first, int count, const float* actions) const {
   check_range(first, count, "step");
   for (int i = 0; i < count; ++i) {
-    const float a = actions[2 * i], w = actions[2 * i + 1];
-    if (!std::isfinite(a) || !std::isfinite(w)) {
-      char msg[160];
-      std::snprintf(msg, sizeof msg, "env %d: non-finite action (%g, %g); step refused", first + i,
-                    static_cast<double>(a), static_cast<double>(w));
-      throw std::invalid_argument(msg);
-    }
+    // Env by env, each with all its checks: the first env at fault is the one named.
+    check_finite_actions(first + i, 1, actions + action_dim * i, action_dim);
     if (states_[first + i].task < 0)
       throw std::invalid_argument("env " + std::to_string(first + i) + ": step before reset");
     if (ended_[first + i] && cfg_.autoreset == AutoresetMode::disabled)

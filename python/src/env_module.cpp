@@ -21,6 +21,7 @@
 #include <utility>
 #include <vector>
 
+#include "navenv/env/action_check.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env_spec.hpp"
@@ -463,15 +464,11 @@ class Remote final : public Core {
  private:
   // Actions are checked here, not by the server, so that the message names the env at once.
   void check_finite(const float* a, int first, int count) const {
-    for (int i = 0; i < count; ++i)
-      for (int k = 0; k < action_dim_; ++k)
-        if (!std::isfinite(a[i * action_dim_ + k])) {
-          char msg[160];
-          std::snprintf(msg, sizeof msg, "env %d: non-finite action (%g, %g); step refused",
-                        first + i, static_cast<double>(a[i * action_dim_]),
-                        static_cast<double>(a[i * action_dim_ + 1]));
-          throw py::value_error(msg);
-        }
+    try {
+      navenv::check_finite_actions(first, count, a, action_dim_);
+    } catch (const std::invalid_argument& e) {
+      throw py::value_error(e.what());
+    }
   }
 
   // Autoreset disabled: the server refuses to step an ended env, but only in that env's group,
