@@ -11,6 +11,30 @@ namespace {
 
 using nlohmann::json;
 
+// The keys, once: parsing, the unknown-key checks and to_json are made from these tables (the
+// struct, with the defaults and a comment per field, is in config.hpp). A section lists its
+// fields; NAVENV_ENV_SECTIONS lists the sections and their tables.
+// clang-format off
+#define NAVENV_VEHICLE_FIELDS(X) \
+  X(length) X(width) X(wheelbase) X(rear_overhang) X(v_min) X(v_max) X(gamma_max) X(a_max) \
+  X(omega_max) X(dt)
+#define NAVENV_LIDAR_FIELDS(X) X(n_rays) X(range_max)
+#define NAVENV_REWARD_FIELDS(X) \
+  X(w_collision) X(w_goal) X(w_time) X(w_progress) X(w_over_speed) X(w_over_steer)
+#define NAVENV_EPISODE_FIELDS(X) \
+  X(goal_tolerance) X(goal_heading_tolerance) X(goal_speed_tolerance) X(r_safety) \
+  X(max_episode_steps) X(frame_stack)
+#define NAVENV_ENV_SECTIONS(X) \
+  X(vehicle, NAVENV_VEHICLE_FIELDS) X(lidar, NAVENV_LIDAR_FIELDS) \
+  X(reward, NAVENV_REWARD_FIELDS) X(episode, NAVENV_EPISODE_FIELDS)
+// clang-format on
+
+template <class T>
+json value_of(const T& v) {
+  return json(v);
+}
+json value_of(const std::optional<double>& o) { return o ? json(*o) : json(nullptr); }
+
 // Overrides `field` with obj[key] when present.
 void read_opt(const json& obj, const char* key, double& field, const std::string& src,
               const std::string& path) {
@@ -71,57 +95,23 @@ void validate(const EnvConfig& c, const std::string& src) {
 
 EnvConfig env_config_from_json(const json& j, const std::string& src) {
   EnvConfig c;
-  check_keys(j, {"vehicle", "lidar", "reward", "episode"}, src, "");
-  if (auto it = j.find("vehicle"); it != j.end()) {
-    const std::string p = "vehicle";
-    check_keys(*it,
-               {"length", "width", "wheelbase", "rear_overhang", "v_min", "v_max", "gamma_max",
-                "a_max", "omega_max", "dt"},
-               src, p);
-    auto& v = c.vehicle;
-    read_opt(*it, "length", v.length, src, p);
-    read_opt(*it, "width", v.width, src, p);
-    read_opt(*it, "wheelbase", v.wheelbase, src, p);
-    read_opt(*it, "rear_overhang", v.rear_overhang, src, p);
-    read_opt(*it, "v_min", v.v_min, src, p);
-    read_opt(*it, "v_max", v.v_max, src, p);
-    read_opt(*it, "gamma_max", v.gamma_max, src, p);
-    read_opt(*it, "a_max", v.a_max, src, p);
-    read_opt(*it, "omega_max", v.omega_max, src, p);
-    read_opt(*it, "dt", v.dt, src, p);
+#define NAVENV_SECTION_KEY(section, FIELDS) #section,
+  check_keys(j, {NAVENV_ENV_SECTIONS(NAVENV_SECTION_KEY)}, src, "");
+#undef NAVENV_SECTION_KEY
+  // Per section: its unknown keys first, then its values in table order.
+#define NAVENV_KEY(name) #name,
+#define NAVENV_READ(name) read_opt(*it, #name, sec.name, src, p);
+#define NAVENV_SECTION(section, FIELDS)            \
+  if (auto it = j.find(#section); it != j.end()) { \
+    const std::string p = #section;                \
+    check_keys(*it, {FIELDS(NAVENV_KEY)}, src, p); \
+    auto& sec = c.section;                         \
+    FIELDS(NAVENV_READ)                            \
   }
-  if (auto it = j.find("lidar"); it != j.end()) {
-    check_keys(*it, {"n_rays", "range_max"}, src, "lidar");
-    read_opt(*it, "n_rays", c.lidar.n_rays, src, "lidar");
-    read_opt(*it, "range_max", c.lidar.range_max, src, "lidar");
-  }
-  if (auto it = j.find("reward"); it != j.end()) {
-    const std::string p = "reward";
-    check_keys(*it,
-               {"w_collision", "w_goal", "w_time", "w_progress", "w_over_speed", "w_over_steer"},
-               src, p);
-    auto& r = c.reward;
-    read_opt(*it, "w_collision", r.w_collision, src, p);
-    read_opt(*it, "w_goal", r.w_goal, src, p);
-    read_opt(*it, "w_time", r.w_time, src, p);
-    read_opt(*it, "w_progress", r.w_progress, src, p);
-    read_opt(*it, "w_over_speed", r.w_over_speed, src, p);
-    read_opt(*it, "w_over_steer", r.w_over_steer, src, p);
-  }
-  if (auto it = j.find("episode"); it != j.end()) {
-    const std::string p = "episode";
-    check_keys(*it,
-               {"goal_tolerance", "goal_heading_tolerance", "goal_speed_tolerance", "r_safety",
-                "max_episode_steps", "frame_stack"},
-               src, p);
-    auto& e = c.episode;
-    read_opt(*it, "goal_tolerance", e.goal_tolerance, src, p);
-    read_opt(*it, "goal_heading_tolerance", e.goal_heading_tolerance, src, p);
-    read_opt(*it, "goal_speed_tolerance", e.goal_speed_tolerance, src, p);
-    read_opt(*it, "r_safety", e.r_safety, src, p);
-    read_opt(*it, "max_episode_steps", e.max_episode_steps, src, p);
-    read_opt(*it, "frame_stack", e.frame_stack, src, p);
-  }
+  NAVENV_ENV_SECTIONS(NAVENV_SECTION)
+#undef NAVENV_SECTION
+#undef NAVENV_READ
+#undef NAVENV_KEY
   validate(c, src);
   return c;
 }
@@ -131,38 +121,18 @@ EnvConfig load_env_config(const std::string& path) {
 }
 
 json to_json(const EnvConfig& c) {
-  auto opt = [](const std::optional<double>& o) { return o ? json(*o) : json(nullptr); };
-  const auto& v = c.vehicle;
-  const auto& r = c.reward;
-  const auto& e = c.episode;
-  return json{
-      {"vehicle",
-       {{"length", v.length},
-        {"width", v.width},
-        {"wheelbase", v.wheelbase},
-        {"rear_overhang", v.rear_overhang},
-        {"v_min", v.v_min},
-        {"v_max", v.v_max},
-        {"gamma_max", v.gamma_max},
-        {"a_max", v.a_max},
-        {"omega_max", v.omega_max},
-        {"dt", v.dt}}},
-      {"lidar", {{"n_rays", c.lidar.n_rays}, {"range_max", c.lidar.range_max}}},
-      {"reward",
-       {{"w_collision", r.w_collision},
-        {"w_goal", r.w_goal},
-        {"w_time", r.w_time},
-        {"w_progress", r.w_progress},
-        {"w_over_speed", r.w_over_speed},
-        {"w_over_steer", r.w_over_steer}}},
-      {"episode",
-       {{"goal_tolerance", e.goal_tolerance},
-        {"goal_heading_tolerance", opt(e.goal_heading_tolerance)},
-        {"goal_speed_tolerance", opt(e.goal_speed_tolerance)},
-        {"r_safety", e.r_safety},
-        {"max_episode_steps", e.max_episode_steps},
-        {"frame_stack", e.frame_stack}}},
-  };
+  json j;
+#define NAVENV_WRITE(name) out[#name] = value_of(sec.name);
+#define NAVENV_SECTION(section, FIELDS) \
+  {                                     \
+    json& out = j[#section];            \
+    const auto& sec = c.section;        \
+    FIELDS(NAVENV_WRITE)                \
+  }
+  NAVENV_ENV_SECTIONS(NAVENV_SECTION)
+#undef NAVENV_SECTION
+#undef NAVENV_WRITE
+  return j;
 }
 
 }  // namespace navenv
