@@ -18,15 +18,9 @@ nlohmann::ordered_json trajectory_line(int step, const EnvState& st, const float
     j["a"] = action[0];
     j["omega"] = action[1];
   }
-  j["reward"] = r.reward;
-  j["cost"] = r.cost;
-  j["terminated"] = r.terminated;
-  j["truncated"] = r.truncated;
-  j["collision"] = r.collision;
-  j["goal_reached"] = r.goal_reached;
-  j["min_clearance"] = r.min_clearance;
-  j["over_speed"] = r.over_speed;
-  j["over_steer"] = r.over_steer;
+#define NAVENV_X(name, type) j[#name] = r.name;
+  NAVENV_STEP_RESULT_FIELDS(NAVENV_X)
+#undef NAVENV_X
   return j;
 }
 

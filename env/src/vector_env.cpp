@@ -40,6 +40,14 @@ template <class T, class V>
 inline void put(T* p, int i, V v) {
   if (p) p[i] = static_cast<T>(v);
 }
+
+// Row i of the outputs that a StepResult fills: its table's fields and the outcome.
+inline void put_result(const StepOutputs& out, int i, const StepResult& r) {
+#define NAVENV_X(name, type) put(out.name, i, r.name);
+  NAVENV_STEP_RESULT_FIELDS(NAVENV_X)
+#undef NAVENV_X
+  put(out.outcome, i, static_cast<std::uint8_t>(r.outcome));
+}
 }  // namespace
 
 const char* autoreset_name(AutoresetMode m) {
@@ -133,20 +141,13 @@ void VecEnv::reset_one(int i, int e, const StepOutputs& out) {
   const double mc =
       reset_env(sc_, st, cfg_.split, task, out.obs + static_cast<std::ptrdiff_t>(i) * obs_dim());
   ended_[e] = 0;
-  put(out.reward, i, 0.0f);
-  put(out.cost, i, 0.0f);
-  put(out.terminated, i, 0);
-  put(out.truncated, i, 0);
+  StepResult r;  // a reset reports nothing but the clearance at the start pose
+  r.min_clearance = mc;
+  put_result(out, i, r);
   put(out.env_id, i, e);
   put(out.task_id, i, task);
   put(out.next_task_id, i, task);
   put(out.elapsed_step, i, 0);
-  put(out.min_clearance, i, mc);
-  put(out.collision, i, 0);
-  put(out.goal_reached, i, 0);
-  put(out.over_speed, i, 0);
-  put(out.over_steer, i, 0);
-  put(out.outcome, i, 0);
 }
 
 void VecEnv::reset(int first, int count, const StepOutputs& out) {
@@ -202,19 +203,10 @@ void VecEnv::step(int first, int count, const float* actions, const StepOutputs&
     EnvState& st = states_[e];
     float* obs = out.obs + static_cast<std::ptrdiff_t>(i) * d;
     const StepResult r = step_env(sc_, st, cfg_.split, actions[2 * i], actions[2 * i + 1], obs);
-    put(out.reward, i, r.reward);
-    put(out.cost, i, r.cost);
-    put(out.terminated, i, r.terminated);
-    put(out.truncated, i, r.truncated);
+    put_result(out, i, r);
     put(out.env_id, i, e);
     put(out.task_id, i, st.task);
     put(out.elapsed_step, i, st.elapsed);
-    put(out.min_clearance, i, r.min_clearance);
-    put(out.collision, i, r.collision);
-    put(out.goal_reached, i, r.goal_reached);
-    put(out.over_speed, i, r.over_speed);
-    put(out.over_steer, i, r.over_steer);
-    put(out.outcome, i, static_cast<std::uint8_t>(r.outcome));
     if (!(r.terminated || r.truncated)) {
       put(out.next_task_id, i, st.task);
       continue;

@@ -8,6 +8,7 @@
 
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/scenario.hpp"
+#include "navenv/env/step_fields.hpp"
 
 namespace navenv {
 
@@ -29,11 +30,12 @@ struct EnvState {
 
 EnvState make_env_state(const Scenario& sc);
 
-/// What one step produced, besides the observation.
+/// What one step produced, besides the observation (the fields of NAVENV_STEP_RESULT_FIELDS,
+/// zero by default, and two of its own).
 struct StepResult {
-  double reward = 0, cost = 0, min_clearance = 0;
-  bool collision = false, goal_reached = false, over_speed = false, over_steer = false;
-  bool terminated = false, truncated = false;
+#define NAVENV_X(name, type) type name = type{};
+  NAVENV_STEP_RESULT_FIELDS(NAVENV_X)
+#undef NAVENV_X
   bool nonfinite = false;  ///< the state became non-finite (truncated, never integrated on)
   Outcome outcome = Outcome::none;
 };

@@ -42,6 +42,15 @@
   X(episode_min_clearance, float, one, end, "smallest clearance over the episode that ended [m]")  \
   X(next_task_id, std::int32_t, one, vector, "task the env runs now (after any autoreset)")
 
+// The fields of one env's step report (StepResult, env.hpp) that are also step outputs above
+// and keys of a trajectory line (trajectory.hpp), under the same names: the struct, VecEnv's
+// copy into the outputs and the line are made from it. X(name, type); the order is the order
+// of a trajectory line's keys, so a reordering changes the lines written.
+#define NAVENV_STEP_RESULT_FIELDS(X)                                                              \
+  X(reward, double)                                                                               \
+  X(cost, double) X(terminated, bool) X(truncated, bool) X(collision, bool) X(goal_reached, bool) \
+      X(min_clearance, double) X(over_speed, bool) X(over_steer, bool)
+
 namespace navenv {
 
 /// Elements per env of a step field.
