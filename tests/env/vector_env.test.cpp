@@ -47,32 +47,20 @@ std::vector<std::uint64_t> rollout_hashes(int num_envs, const std::vector<int>& 
   std::vector<Hasher> h(num_envs);
   const auto table = action_table(steps, 16);
   StepBuffers buf(num_envs, d);
-  auto record = [&](int first, int count, StepBuffers& b, bool stepped) {
+  // Every step field, each row whole: the buffers are new each step, so the rows a step leaves
+  // alone (final_obs and episode_* where no episode ended) hash as zeros.
+  auto record = [&](int first, int count, StepBuffers& b) {
     for (int i = 0; i < count; ++i) {
       Hasher& x = h[first + i];
-      x.add(b.obs, i, 1, d);
-      x.add(&b.reward[i], sizeof(float));
-      x.add(&b.cost[i], sizeof(float));
-      x.add(&b.terminated[i], 1);
-      x.add(&b.truncated[i], 1);
-      x.add(&b.env_id[i], 4);
-      x.add(&b.task_id[i], 4);
-      x.add(&b.next_task_id[i], 4);
-      x.add(&b.elapsed_step[i], 4);
-      x.add(&b.min_clearance[i], 4);
-      x.add(&b.outcome[i], 1);
-      if (stepped && (b.terminated[i] || b.truncated[i])) {
-        x.add(b.final_obs, i, 1, d);
-        x.add(&b.episode_return[i], 4);
-        x.add(&b.episode_cost[i], 4);
-        x.add(&b.episode_length[i], 4);
-        x.add(&b.episode_min_clearance[i], 4);
-      }
+#define NAVENV_X(name, type, width, info, meaning) \
+  x.add(b.name, i, 1, StepFieldWidth::width == StepFieldWidth::obs ? d : 1);
+      NAVENV_STEP_FIELDS(NAVENV_X)
+#undef NAVENV_X
     }
   };
   StepBuffers all(num_envs, d);
   env.reset(0, num_envs, all.view());
-  record(0, num_envs, all, false);
+  record(0, num_envs, all);
   std::vector<float> acts(static_cast<std::size_t>(num_envs) * 2);
   for (int t = 0; t < steps; ++t) {
     for (int e = 0; e < num_envs; ++e) {  // env e's action at step t: the same for any N
@@ -83,7 +71,7 @@ std::vector<std::uint64_t> rollout_hashes(int num_envs, const std::vector<int>& 
     for (int g : groups) {
       StepBuffers gb(g, d);
       env.step(first, g, acts.data() + 2 * first, gb.view());
-      record(first, g, gb, true);
+      record(first, g, gb);
       first += g;
     }
     REQUIRE(first == num_envs);
@@ -108,7 +96,7 @@ TEST_CASE("determinism: golden hash, the same for 1 env and for many envs in gro
   for (auto x : all) total.add(&x, sizeof x);
   // Pinned: any change to kinematics, lidar, reward, task draws or output layout changes it.
   // Update only with a reason stated in the commit.
-  CHECK(total.h == 0xc83b15c1cf024f62ULL);
+  CHECK(total.h == 0xd8b6e2726f897617ULL);
 }
 
 TEST_CASE("same-step autoreset keeps the final observation apart") {
