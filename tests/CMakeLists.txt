@@ -15,6 +15,17 @@ else()
                  "(*.ref) are disabled")
 endif()
 
+# Tests that take more than about two seconds also carry the label `slow`, so that
+# `ctest --preset release -LE slow -j2` runs the others in under a minute; a plain ctest runs all.
+# navenv_label_slow(TESTS...) labels the named tests of the calling folder that exist.
+function(navenv_label_slow)
+  foreach(t ${ARGN})
+    if(TEST ${t})
+      set_property(TEST ${t} APPEND PROPERTY LABELS slow)
+    endif()
+  endforeach()
+endfunction()
+
 # navenv_add_tests(FOLDER LIBS...): every tests/FOLDER/*.test.cpp becomes a test; callable from
 # the folder's own CMakeLists.txt. Sets NAVENV_TEST_TARGETS_<FOLDER> in the caller's scope.
 set(NAVENV_TESTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
@@ -66,6 +77,7 @@ if(TARGET navenv-eval)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/env/render_html.test.sh $<TARGET_FILE_DIR:navenv-render>
                    ${PROJECT_SOURCE_DIR})
   set_tests_properties(env.render_html PROPERTIES LABELS env TIMEOUT 300 SKIP_RETURN_CODE 77)
+  navenv_label_slow(env.render_html)
 endif()
 
 if(NAVENV_FUZZ)

@@ -27,3 +27,5 @@ set_tests_properties(protocol.bench_shm PROPERTIES LABELS protocol TIMEOUT 300)
 add_custom_target(navenv-protocol-tests)
 add_dependencies(navenv-protocol-tests ${NAVENV_TEST_TARGETS_protocol} navenv-server navenv-random-agent)
 add_dependencies(navenv-protocol-tests navenv-bench)
+
+navenv_label_slow(protocol.process protocol.segment protocol.server protocol.soak)

@@ -28,6 +28,10 @@ if(NAVENV_SANITIZE)
   list(JOIN NAVENV_PY_PRELOAD ":" NAVENV_PY_PRELOAD)
   set(NAVENV_PY_PRELOAD ";LD_PRELOAD=${NAVENV_PY_PRELOAD};ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 endif()
+# The files that take more than about two seconds (label slow, tests/CMakeLists.txt).
+set(NAVENV_SLOW_PY_TESTS test_examples test_fuzz_bindings test_gymnasium test_input_files
+                         test_interrupt test_pip_install test_ppo_torch test_sb3 test_server
+                         test_threads)
 foreach(file ${NAVENV_PY_TESTS})
   get_filename_component(stem ${file} NAME_WE)
   set(variants "plain")
@@ -48,11 +52,15 @@ foreach(file ${NAVENV_PY_TESTS})
     # ../shared/thirdparty): CTest reports it as skipped, with pytest's reason in the output.
     set_tests_properties(${name} PROPERTIES LABELS python TIMEOUT 300 SKIP_RETURN_CODE 5
       ENVIRONMENT "NAVENV_BUILD_DIR=${PROJECT_BINARY_DIR};NAVENV_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1;NAVENV_PYTHONPATH=${pypath}${NAVENV_PY_PRELOAD}")
+    if(stem IN_LIST NAVENV_SLOW_PY_TESTS)
+      set_property(TEST ${name} APPEND PROPERTY LABELS slow)
+    endif()
   endforeach()
 endforeach()
 # pip install . into a fresh venv compiles the package from scratch (2-4 minutes on 2 cores):
 # a longer timeout, its own label, and run serially, as its -j(nproc) build would starve the
 # tests beside it.
 if(TEST python.test_pip_install)
-  set_tests_properties(python.test_pip_install PROPERTIES LABELS "python;pip" TIMEOUT 1200 RUN_SERIAL ON)
+  set_tests_properties(python.test_pip_install PROPERTIES LABELS "python;pip;slow" TIMEOUT 1200
+                       RUN_SERIAL ON)
 endif()
