@@ -112,10 +112,10 @@ Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low,
       lagrange(cfg),
       reward_scaler(cfg.num_envs, cfg.norm_reward, cfg.gamma, cfg.reward_clip),
       cfg_(std::move(cfg)),
-      T_(cfg_.rollout_steps),
-      N_(cfg_.num_envs),
-      A_(static_cast<int>(act_low.size())),
-      D_(obs_dim),
+      rollout_steps_(cfg_.rollout_steps),
+      num_envs_(cfg_.num_envs),
+      act_dim_(static_cast<int>(act_low.size())),
+      obs_dim_(obs_dim),
       helper_(cfg_.update_threads == 2) {
   validate(cfg_, "config");
   navenv::Rng init(cfg_.seed, kInitStream);
@@ -123,41 +123,43 @@ Learner::Learner(AgentConfig cfg, int obs_dim, std::vector<float> act_low,
   critic.init_orthogonal(init, std::sqrt(2.0), 1.0);
   cost_critic.init_orthogonal(init, std::sqrt(2.0), 1.0);
 
-  const long long B = static_cast<long long>(T_) * N_, M = cfg_.minibatch_size();
-  step_.assign(sz(N_), 0);
-  boot_.assign(sz(N_), 0);
-  noise_.assign(sz(static_cast<long long>(N_) * A_), 0.f);
-  noise_fresh_.assign(sz(N_), 1);
-  obs_n_.assign(sz(B * D_), 0.f);
-  act_u_.assign(sz(B * A_), 0.f);
-  logp_.assign(sz(B), 0.f);
-  values_.assign(sz(B + N_), 0.f);
-  cvalues_.assign(sz(B + N_), 0.f);
+  const long long B = static_cast<long long>(rollout_steps_) * num_envs_, M = cfg_.minibatch_size();
+  steps_recorded_.assign(sz(num_envs_), 0);
+  bootstrapped_.assign(sz(num_envs_), 0);
+  noise_.assign(sz(static_cast<long long>(num_envs_) * act_dim_), 0.f);
+  noise_fresh_.assign(sz(num_envs_), 1);
+  obs_normalized_.assign(sz(B * obs_dim_), 0.f);
+  act_unclipped_.assign(sz(B * act_dim_), 0.f);
+  logprob_.assign(sz(B), 0.f);
+  values_.assign(sz(B + num_envs_), 0.f);
+  cost_values_.assign(sz(B + num_envs_), 0.f);
   final_values_.assign(sz(B), 0.f);
-  final_cvalues_.assign(sz(B), 0.f);
-  for (auto* v : {&rew_, &cost_, &adv_, &ret_, &cadv_, &cret_}) v->assign(sz(B), 0.f);
-  term_.assign(sz(B), 0);
-  trunc_.assign(sz(B), 0);
-  scratch_obs_.assign(sz(static_cast<long long>(N_) * D_), 0.f);
-  scratch_v_.assign(sz(N_), 0.f);
-  scratch_done_.assign(sz(N_), 0);
-  scratch_idx_.assign(sz(N_), 0);
+  final_cost_values_.assign(sz(B), 0.f);
+  for (auto* v : {&rewards_, &costs_, &advantages_, &returns_, &cost_advantages_, &cost_returns_})
+    v->assign(sz(B), 0.f);
+  terminated_.assign(sz(B), 0);
+  truncated_.assign(sz(B), 0);
+  scratch_obs_.assign(sz(static_cast<long long>(num_envs_) * obs_dim_), 0.f);
+  scratch_values_.assign(sz(num_envs_), 0.f);
+  scratch_done_.assign(sz(num_envs_), 0);
+  scratch_idx_.assign(sz(num_envs_), 0);
   perm_.resize(sz(B));
-  mb_obs_.assign(sz(M * D_), 0.f);
-  mb_act_.assign(sz(M * A_), 0.f);
-  mb_dmean_.assign(sz(M * A_), 0.f);
-  for (auto* v : {&mb_logp_, &mb_adv_, &mb_cadv_, &mb_ret_, &mb_val_, &mb_cret_, &mb_cval_, &mb_dv_,
-                  &mb_dcv_})
+  mb_obs_.assign(sz(M * obs_dim_), 0.f);
+  mb_act_.assign(sz(M * act_dim_), 0.f);
+  mb_grad_mean_.assign(sz(M * act_dim_), 0.f);
+  for (auto* v :
+       {&mb_logprob_, &mb_advantages_, &mb_cost_advantages_, &mb_returns_, &mb_old_values_,
+        &mb_cost_returns_, &mb_old_cost_values_, &mb_grad_value_, &mb_grad_cost_value_})
     v->assign(sz(M), 0.f);
-  mb_mean_.assign(sz(M * A_), 0.f);
-  mb_v_.assign(sz(M), 0.f);
-  mb_cv_.assign(sz(M), 0.f);
+  mb_mean_.assign(sz(M * act_dim_), 0.f);
+  mb_value_.assign(sz(M), 0.f);
+  mb_cost_value_.assign(sz(M), 0.f);
   const int half = static_cast<int>(M - M / 2);  // the larger half
   for (int i = 0; i < 3; ++i) {
     for (auto& ws : halves_[i].ws) ws = net(i).make_workspace(half);
     halves_[i].grads1.assign(net(i).params().size(), 0.f);
   }
-  obs_delta_ = RunningMeanStd(D_);
+  obs_delta_ = RunningMeanStd(obs_dim_);
   ret_delta_ = RunningMeanStd(1);
   restart_rollout();
 }
@@ -170,8 +172,8 @@ void Learner::set_collective(Collective& c) {
 void Learner::restart_rollout() {
   // Steps of an unfinished rollout were counted by act(); they are not trained on.
   global_step_ -= pending_steps();
-  std::fill(step_.begin(), step_.end(), 0);
-  std::fill(boot_.begin(), boot_.end(), 0);
+  std::fill(steps_recorded_.begin(), steps_recorded_.end(), 0);
+  std::fill(bootstrapped_.begin(), bootstrapped_.end(), 0);
   std::fill(noise_fresh_.begin(), noise_fresh_.end(), 1);
   obs_base_ = policy.norm.rms;
   ret_base_ = reward_scaler.rms;
@@ -187,7 +189,7 @@ void Learner::set_counters(std::int64_t global_step, std::int64_t iteration) {
 
 std::int64_t Learner::pending_steps() const {
   std::int64_t n = 0;
-  for (int s : step_) n += s;
+  for (int s : steps_recorded_) n += s;
   return n * comm_->size();
 }
 
@@ -229,40 +231,40 @@ void Learner::values_of(Mlp<float>& net, const float* obs_n, int n, float* out) 
 }
 
 void Learner::act(int first, int count, const float* obs, float* actions) {
-  assert(first >= 0 && count >= 1 && first + count <= N_);
-  const int t = step_[sz(first)];
-  assert(t < T_);
-  const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(t) * N_ + first;
-  float* on = obs_n_.data() + col * D_;
+  assert(first >= 0 && count >= 1 && first + count <= num_envs_);
+  const int t = steps_recorded_[sz(first)];
+  assert(t < rollout_steps_);
+  const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(t) * num_envs_ + first;
+  float* on = obs_normalized_.data() + col * obs_dim_;
   policy.norm.update(obs, count);
-  if (comm_->size() > 1 && policy.norm.enabled) obs_delta_.update(obs, count, D_);
+  if (comm_->size() > 1 && policy.norm.enabled) obs_delta_.update(obs, count, obs_dim_);
   policy.norm.normalize(obs, count, on);
   const auto mean = policy.net.forward(on, count);
   const float* log_std = policy.log_std();
-  float* u = act_u_.data() + col * A_;
+  float* u = act_unclipped_.data() + col * act_dim_;
   const auto rho = static_cast<float>(cfg_.noise_correlation);
   const float innov = std::sqrt(1.0f - rho * rho);
   for (int j = 0; j < count; ++j) {
-    const float* mu = mean.data() + static_cast<std::ptrdiff_t>(j) * A_;
-    float* uj = u + static_cast<std::ptrdiff_t>(j) * A_;
+    const float* mu = mean.data() + static_cast<std::ptrdiff_t>(j) * act_dim_;
+    float* uj = u + static_cast<std::ptrdiff_t>(j) * act_dim_;
     // The marginal of e is N(0, 1) at every step, so the log-prob below is the action's (the
     // approximation gSDE makes when it holds its noise for several steps). rho = 0 draws afresh.
-    float* e = noise_.data() + static_cast<std::ptrdiff_t>(first + j) * A_;
+    float* e = noise_.data() + static_cast<std::ptrdiff_t>(first + j) * act_dim_;
     const bool fresh = rho == 0.0f || noise_fresh_[sz(first + j)] != 0;
-    for (int k = 0; k < A_; ++k) {
+    for (int k = 0; k < act_dim_; ++k) {
       const auto xi = static_cast<float>(rng_.normal());
       e[k] = fresh ? xi : rho * e[k] + innov * xi;
       uj[k] = mu[k] + std::exp(log_std[k]) * e[k];
     }
     noise_fresh_[sz(first + j)] = 0;
-    logp_[sz(col + j)] = gaussian_log_prob(mu, log_std, uj, A_);
+    logprob_[sz(col + j)] = gaussian_log_prob(mu, log_std, uj, act_dim_);
   }
   policy.to_env(u, count, actions);
   values_of(critic, on, count, values_.data() + col);
-  if (cfg_.uses_cost()) values_of(cost_critic, on, count, cvalues_.data() + col);
+  if (cfg_.uses_cost()) values_of(cost_critic, on, count, cost_values_.data() + col);
   for (int i = first; i < first + count; ++i) {
-    assert(step_[sz(i)] == t);
-    ++step_[sz(i)];
+    assert(steps_recorded_[sz(i)] == t);
+    ++steps_recorded_[sz(i)];
   }
   global_step_ += static_cast<std::int64_t>(count) * comm_->size();
 }
@@ -270,48 +272,50 @@ void Learner::act(int first, int count, const float* obs, float* actions) {
 void Learner::record(int first, int count, const float* reward, const float* cost,
                      const std::uint8_t* terminated, const std::uint8_t* truncated,
                      const float* final_obs) {
-  const int t = step_[sz(first)] - 1;
-  assert(t >= 0 && t < T_);
-  const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(t) * N_ + first;
+  const int t = steps_recorded_[sz(first)] - 1;
+  assert(t >= 0 && t < rollout_steps_);
+  const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(t) * num_envs_ + first;
   int n_boot = 0;
   for (int j = 0; j < count; ++j) {
     scratch_done_[sz(j)] = static_cast<std::uint8_t>(terminated[j] || truncated[j]);
     if (scratch_done_[sz(j)]) noise_fresh_[sz(first + j)] = 1;
-    term_[sz(col + j)] = terminated[j] ? 1 : 0;
-    trunc_[sz(col + j)] = truncated[j] ? 1 : 0;
-    cost_[sz(col + j)] = cost[j];
+    terminated_[sz(col + j)] = terminated[j] ? 1 : 0;
+    truncated_[sz(col + j)] = truncated[j] ? 1 : 0;
+    costs_[sz(col + j)] = cost[j];
     if (truncated[j] && !terminated[j]) scratch_idx_[sz(n_boot++)] = j;
   }
-  reward_scaler.scale(first, count, reward, scratch_done_.data(), rew_.data() + col,
+  reward_scaler.scale(first, count, reward, scratch_done_.data(), rewards_.data() + col,
                       comm_->size() > 1 ? &ret_delta_ : nullptr);
   if (n_boot == 0) return;
   // Truncated episodes bootstrap from V(final observation), normalised with today's statistics.
   for (int b = 0; b < n_boot; ++b)
-    policy.norm.normalize(final_obs + static_cast<std::ptrdiff_t>(scratch_idx_[sz(b)]) * D_, 1,
-                          scratch_obs_.data() + static_cast<std::ptrdiff_t>(b) * D_);
-  values_of(critic, scratch_obs_.data(), n_boot, scratch_v_.data());
-  for (int b = 0; b < n_boot; ++b) final_values_[sz(col + scratch_idx_[sz(b)])] = scratch_v_[sz(b)];
+    policy.norm.normalize(final_obs + static_cast<std::ptrdiff_t>(scratch_idx_[sz(b)]) * obs_dim_,
+                          1, scratch_obs_.data() + static_cast<std::ptrdiff_t>(b) * obs_dim_);
+  values_of(critic, scratch_obs_.data(), n_boot, scratch_values_.data());
+  for (int b = 0; b < n_boot; ++b)
+    final_values_[sz(col + scratch_idx_[sz(b)])] = scratch_values_[sz(b)];
   if (cfg_.uses_cost()) {
-    values_of(cost_critic, scratch_obs_.data(), n_boot, scratch_v_.data());
+    values_of(cost_critic, scratch_obs_.data(), n_boot, scratch_values_.data());
     for (int b = 0; b < n_boot; ++b)
-      final_cvalues_[sz(col + scratch_idx_[sz(b)])] = scratch_v_[sz(b)];
+      final_cost_values_[sz(col + scratch_idx_[sz(b)])] = scratch_values_[sz(b)];
   }
 }
 
 void Learner::bootstrap(int first, int count, const float* obs) {
   for (int i = first; i < first + count; ++i) {
-    assert(step_[sz(i)] == T_);
-    boot_[sz(i)] = 1;
+    assert(steps_recorded_[sz(i)] == rollout_steps_);
+    bootstrapped_[sz(i)] = 1;
   }
   policy.norm.normalize(obs, count, scratch_obs_.data());
-  const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(T_) * N_ + first;
+  const std::ptrdiff_t col = static_cast<std::ptrdiff_t>(rollout_steps_) * num_envs_ + first;
   values_of(critic, scratch_obs_.data(), count, values_.data() + col);
-  if (cfg_.uses_cost()) values_of(cost_critic, scratch_obs_.data(), count, cvalues_.data() + col);
+  if (cfg_.uses_cost())
+    values_of(cost_critic, scratch_obs_.data(), count, cost_values_.data() + col);
 }
 
 bool Learner::rollout_complete() const {
-  for (int i = 0; i < N_; ++i)
-    if (step_[sz(i)] != T_ || !boot_[sz(i)]) return false;
+  for (int i = 0; i < num_envs_; ++i)
+    if (steps_recorded_[sz(i)] != rollout_steps_ || !bootstrapped_[sz(i)]) return false;
   return true;
 }
 
@@ -338,7 +342,7 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
         st.first_ratio_min = ps.ratio_min;
         st.first_ratio_max = ps.ratio_max;
       }
-      sums.add(ps, mb_v_loss_, mb_c_loss_);
+      sums.add(ps, mb_value_loss_, mb_cost_loss_);
       ++st.minibatches;
       st.kl_stop = kl_exceeded(cfg_, ps.approx_kl);
     }
@@ -354,7 +358,8 @@ UpdateStats Learner::update(std::optional<double> mean_episode_cost) {
   sums.cf = local[4] / R;
   sums.write_means(st);
   check_finite(st);
-  st.explained_variance = explained_variance(values_.data(), ret_.data(), T_ * N_);
+  st.explained_variance =
+      explained_variance(values_.data(), returns_.data(), rollout_steps_ * num_envs_);
   start_next_rollout();
 
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -407,17 +412,19 @@ void Learner::merge_statistics() {
 
 // GAE of the reward and, for LPPO, of the cost, over the whole rollout.
 void Learner::compute_advantages() {
-  compute_gae(T_, N_, rew_.data(), values_.data(), final_values_.data(), term_.data(),
-              trunc_.data(), cfg_.gamma, cfg_.gae_lambda, adv_.data(), ret_.data());
+  compute_gae(rollout_steps_, num_envs_, rewards_.data(), values_.data(), final_values_.data(),
+              terminated_.data(), truncated_.data(), cfg_.gamma, cfg_.gae_lambda,
+              advantages_.data(), returns_.data());
   if (cfg_.uses_cost())
-    compute_gae(T_, N_, cost_.data(), cvalues_.data(), final_cvalues_.data(), term_.data(),
-                trunc_.data(), cfg_.cost_gamma, cfg_.gae_lambda, cadv_.data(), cret_.data());
+    compute_gae(rollout_steps_, num_envs_, costs_.data(), cost_values_.data(),
+                final_cost_values_.data(), terminated_.data(), truncated_.data(), cfg_.cost_gamma,
+                cfg_.gae_lambda, cost_advantages_.data(), cost_returns_.data());
 }
 
 // Linear decay to 0 at total_steps, taken at the step this rollout started from.
 double Learner::annealed_learning_rate() const {
   const std::int64_t rollout_start =
-      global_step_ - static_cast<std::int64_t>(T_) * N_ * comm_->size();
+      global_step_ - static_cast<std::int64_t>(rollout_steps_) * num_envs_ * comm_->size();
   double lr = cfg_.learning_rate;
   if (cfg_.anneal_lr)
     lr *= std::max(
@@ -427,7 +434,7 @@ double Learner::annealed_learning_rate() const {
 
 // Fisher-Yates with our own RNG, not std::shuffle: same bytes with every standard library.
 void Learner::shuffle_rollout() {
-  for (int i = T_ * N_ - 1; i > 0; --i) {
+  for (int i = rollout_steps_ * num_envs_ - 1; i > 0; --i) {
     const auto j = static_cast<long long>(rng_.below(static_cast<std::uint64_t>(i) + 1));
     std::swap(perm_[sz(i)], perm_[sz(j)]);
   }
@@ -439,16 +446,16 @@ void Learner::gather_minibatch(int mb) {
   for (int j = 0; j < M; ++j) {
     const auto k = static_cast<std::ptrdiff_t>(perm_[sz(static_cast<long long>(mb) * M + j)]);
     const auto col = static_cast<std::ptrdiff_t>(j);
-    std::copy_n(obs_n_.data() + k * D_, D_, mb_obs_.data() + col * D_);
-    std::copy_n(act_u_.data() + k * A_, A_, mb_act_.data() + col * A_);
-    mb_logp_[sz(j)] = logp_[sz(k)];
-    mb_adv_[sz(j)] = adv_[sz(k)];
-    mb_ret_[sz(j)] = ret_[sz(k)];
-    mb_val_[sz(j)] = values_[sz(k)];
+    std::copy_n(obs_normalized_.data() + k * obs_dim_, obs_dim_, mb_obs_.data() + col * obs_dim_);
+    std::copy_n(act_unclipped_.data() + k * act_dim_, act_dim_, mb_act_.data() + col * act_dim_);
+    mb_logprob_[sz(j)] = logprob_[sz(k)];
+    mb_advantages_[sz(j)] = advantages_[sz(k)];
+    mb_returns_[sz(j)] = returns_[sz(k)];
+    mb_old_values_[sz(j)] = values_[sz(k)];
     if (cfg_.uses_cost()) {
-      mb_cadv_[sz(j)] = cadv_[sz(k)];
-      mb_cret_[sz(j)] = cret_[sz(k)];
-      mb_cval_[sz(j)] = cvalues_[sz(k)];
+      mb_cost_advantages_[sz(j)] = cost_advantages_[sz(k)];
+      mb_cost_returns_[sz(j)] = cost_returns_[sz(k)];
+      mb_old_cost_values_[sz(j)] = cost_values_[sz(k)];
     }
   }
 }
@@ -460,7 +467,7 @@ void Learner::normalize_advantages(double lambda) {
   const int M = cfg_.minibatch_size();
   const bool reward = cfg_.norm_adv, cost = cfg_.uses_cost();
   if (!reward && !cost) return;
-  float* x[2] = {mb_adv_.data(), mb_cadv_.data()};
+  float* x[2] = {mb_advantages_.data(), mb_cost_advantages_.data()};
   const bool on[2] = {reward, cost};
   const bool scale[2] = {true, cfg_.norm_cost_adv};
   const double n = static_cast<double>(M) * comm_->size();
@@ -485,7 +492,9 @@ void Learner::normalize_advantages(double lambda) {
     for (int b = 0; b < M; ++b)
       x[k][b] = static_cast<float>((static_cast<double>(x[k][b]) - mean[k]) * inv);
   }
-  if (cost) penalized_advantage(mb_adv_.data(), mb_cadv_.data(), M, lambda, mb_adv_.data());
+  if (cost)
+    penalized_advantage(mb_advantages_.data(), mb_cost_advantages_.data(), M, lambda,
+                        mb_advantages_.data());
 }
 
 // Forward of the three networks on both halves, the losses on the whole minibatch, backward on
@@ -493,21 +502,22 @@ void Learner::normalize_advantages(double lambda) {
 // this, the calling thread: only it talks to the other ranks), clipped, and stepped.
 PolicyLossStats Learner::train_minibatch(double lr) {
   const int M = cfg_.minibatch_size();
-  mb_lr_ = lr;
+  mb_learning_rate_ = lr;
   parallel(Phase::kForward);
   float dlog_std[16];
-  assert(A_ <= 16);
-  PolicyLossStats ps = ppo_policy_loss(mb_mean_.data(), policy.log_std(), mb_act_.data(),
-                                       mb_logp_.data(), mb_adv_.data(), A_, M, cfg_.clip_coef,
-                                       cfg_.ent_coef, mb_dmean_.data(), dlog_std);
-  mb_v_loss_ = value_loss(mb_v_.data(), mb_val_.data(), mb_ret_.data(), M, cfg_.clip_vloss,
-                          cfg_.clip_coef, mb_dv_.data());
-  mb_c_loss_ = cfg_.uses_cost() ? value_loss(mb_cv_.data(), mb_cval_.data(), mb_cret_.data(), M,
-                                             cfg_.clip_vloss, cfg_.clip_coef, mb_dcv_.data())
-                                : 0.0;
+  assert(act_dim_ <= 16);
+  PolicyLossStats ps = ppo_policy_loss(
+      mb_mean_.data(), policy.log_std(), mb_act_.data(), mb_logprob_.data(), mb_advantages_.data(),
+      act_dim_, M, cfg_.clip_coef, cfg_.ent_coef, mb_grad_mean_.data(), dlog_std);
+  mb_value_loss_ = value_loss(mb_value_.data(), mb_old_values_.data(), mb_returns_.data(), M,
+                              cfg_.clip_vloss, cfg_.clip_coef, mb_grad_value_.data());
+  mb_cost_loss_ = cfg_.uses_cost() ? value_loss(mb_cost_value_.data(), mb_old_cost_values_.data(),
+                                                mb_cost_returns_.data(), M, cfg_.clip_vloss,
+                                                cfg_.clip_coef, mb_grad_cost_value_.data())
+                                   : 0.0;
   parallel(Phase::kBackward);
   float* ls_grad = policy.net.extra_grads().data();  // the MLP's backward leaves log-std alone
-  for (int k = 0; k < A_; ++k) ls_grad[k] += dlog_std[k];
+  for (int k = 0; k < act_dim_; ++k) ls_grad[k] += dlog_std[k];
   parallel(Phase::kReduce);
   if (comm_->size() > 1) {
     for (int i = 0; i < active_nets(); ++i)
@@ -526,7 +536,7 @@ PolicyLossStats Learner::train_minibatch(double lr) {
   parallel(Phase::kStep);
   // A projection after the step, so both update_threads settings see the same bytes.
   float* ls = policy.net.extra().data();
-  for (int k = 0; k < A_; ++k)
+  for (int k = 0; k < act_dim_; ++k)
     ls[k] = std::clamp(ls[k], static_cast<float>(cfg_.log_std_min),
                        static_cast<float>(cfg_.log_std_max));
   return ps;
@@ -551,8 +561,8 @@ void Learner::parallel(Phase p) {
 void Learner::run_phase(Phase p, int part) {
   const int M = cfg_.minibatch_size();
   const int first = part == 0 ? 0 : M / 2, count = part == 0 ? M / 2 : M - M / 2;
-  float* outs[3] = {mb_mean_.data(), mb_v_.data(), mb_cv_.data()};
-  const float* dys[3] = {mb_dmean_.data(), mb_dv_.data(), mb_dcv_.data()};
+  float* outs[3] = {mb_mean_.data(), mb_value_.data(), mb_cost_value_.data()};
+  const float* dys[3] = {mb_grad_mean_.data(), mb_grad_value_.data(), mb_grad_cost_value_.data()};
   for (int i = 0; i < active_nets(); ++i) {
     Mlp<float>& m = net(i);
     Halves& h = halves_[i];
@@ -562,8 +572,8 @@ void Learner::run_phase(Phase p, int part) {
     switch (p) {
       case Phase::kForward: {
         if (count == 0) break;
-        const auto y =
-            m.forward(h.ws[part], mb_obs_.data() + static_cast<std::ptrdiff_t>(first) * D_, count);
+        const auto y = m.forward(
+            h.ws[part], mb_obs_.data() + static_cast<std::ptrdiff_t>(first) * obs_dim_, count);
         std::copy(y.data(), y.data() + y.size(),
                   outs[i] + static_cast<std::ptrdiff_t>(first) * out);
         break;
@@ -584,15 +594,17 @@ void Learner::run_phase(Phase p, int part) {
         h.norm_sq[part] = s;
         break;
       }
-      case Phase::kStep: opt(i).update(m.params(), g0, mb_lr_, lo, hi, h.grad_scale); break;
+      case Phase::kStep:
+        opt(i).update(m.params(), g0, mb_learning_rate_, lo, hi, h.grad_scale);
+        break;
     }
   }
 }
 
 // The rollout is trained: the next one starts empty, on the next iteration's RNG stream.
 void Learner::start_next_rollout() {
-  std::fill(step_.begin(), step_.end(), 0);
-  std::fill(boot_.begin(), boot_.end(), 0);
+  std::fill(steps_recorded_.begin(), steps_recorded_.end(), 0);
+  std::fill(bootstrapped_.begin(), bootstrapped_.end(), 0);
   std::fill(noise_fresh_.begin(), noise_fresh_.end(), 1);
   ++iteration_;
   seed_rng();

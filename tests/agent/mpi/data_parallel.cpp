@@ -14,8 +14,8 @@
 
 namespace navenv::agent {
 struct LearnerTestAccess {
-  static std::vector<float>& actions(Learner& l) { return l.act_u_; }
-  static std::vector<float>& logp(Learner& l) { return l.logp_; }
+  static std::vector<float>& actions(Learner& l) { return l.act_unclipped_; }
+  static std::vector<float>& logp(Learner& l) { return l.logprob_; }
 };
 }  // namespace navenv::agent
 

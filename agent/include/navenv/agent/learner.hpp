@@ -146,24 +146,30 @@ class Learner {
   AgentConfig cfg_;
   navenv::Rng
       rng_;  // reseeded from (seed, iteration) each iteration: checkpoints need no RNG state
-  int T_, N_, A_, D_;
-  std::vector<int> step_, boot_;  // per env: records this rollout, bootstrapped flag
+  int rollout_steps_, num_envs_, act_dim_, obs_dim_;
+  // Per env: records of this rollout, and whether its bootstrap came.
+  std::vector<int> steps_recorded_, bootstrapped_;
   // Correlated exploration (noise_correlation > 0): each env's last standard-normal noise, and
   // whether its next one starts afresh (at a rollout's and an episode's first step).
   std::vector<float> noise_;
   std::vector<std::uint8_t> noise_fresh_;
-  // Rollout storage (time-major columns).
-  std::vector<float> obs_n_, act_u_, logp_, values_, cvalues_, final_values_, final_cvalues_;
-  std::vector<float> rew_, cost_, adv_, ret_, cadv_, cret_;
-  std::vector<std::uint8_t> term_, trunc_;
+  // Rollout storage (time-major columns): normalised observations, unclipped action samples,
+  // their log-probs, the critics' values (and of the final observations of truncated steps).
+  std::vector<float> obs_normalized_, act_unclipped_, logprob_, values_, cost_values_,
+      final_values_, final_cost_values_;
+  std::vector<float> rewards_, costs_, advantages_, returns_, cost_advantages_, cost_returns_;
+  std::vector<std::uint8_t> terminated_, truncated_;
   // Scratch (sized once).
-  std::vector<float> scratch_obs_, scratch_v_;
+  std::vector<float> scratch_obs_, scratch_values_;
   std::vector<std::uint8_t> scratch_done_;
   std::vector<int> scratch_idx_;
   std::vector<std::int32_t> perm_;
-  std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_adv_, mb_cadv_, mb_ret_, mb_val_, mb_cret_,
-      mb_cval_, mb_dmean_, mb_dv_, mb_dcv_;
-  double mb_lr_ = 0, mb_v_loss_ = 0, mb_c_loss_ = 0;
+  // One minibatch, gathered: its rollout columns, the old values the clipped value loss
+  // compares with, and the losses' gradients with respect to the networks' outputs.
+  std::vector<float> mb_obs_, mb_act_, mb_logprob_, mb_advantages_, mb_cost_advantages_,
+      mb_returns_, mb_old_values_, mb_cost_returns_, mb_old_cost_values_, mb_grad_mean_,
+      mb_grad_value_, mb_grad_cost_value_;
+  double mb_learning_rate_ = 0, mb_value_loss_ = 0, mb_cost_loss_ = 0;
   // Each network trains on the minibatch's two halves (columns [0, M/2) and [M/2, M)), each
   // with its workspace and gradient buffer (part 0's is the network's own grads()), summed in
   // a fixed order; the optimiser steps split the parameters in two fixed ranges.
@@ -176,7 +182,8 @@ class Learner {
   Halves halves_[3];  // of the actor, the critic and the cost critic (LPPO only)
   Mlp<float>& net(int i) { return i == 0 ? policy.net : i == 1 ? critic : cost_critic; }
   Adam<float>& opt(int i) { return i == 0 ? actor_opt : i == 1 ? critic_opt : cost_opt; }
-  std::vector<float> mb_mean_, mb_v_, mb_cv_;  // the networks' outputs on the minibatch
+  // The networks' outputs on the minibatch.
+  std::vector<float> mb_mean_, mb_value_, mb_cost_value_;
   Phase phase_ = Phase::kForward;
 
   // Owns the helper thread when update_threads is 2. The thread is not learned state: a copy
