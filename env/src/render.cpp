@@ -222,12 +222,26 @@ Trajectory load_trajectory_jsonl(const std::string& path, const std::string& lab
 
 namespace {
 
-// The SVG of render_task_svg. With `animated`, the trajectory is drawn as its path only, without
-// the static cars and lidar, and empty elements for the page's script to move are added
-// (#anim-lidar with one line per ray, #anim-car drawn around the origin); *view gets the transform.
-std::string task_svg(const Scenario& sc, Split split, int task,
-                     const std::vector<Trajectory>& trajectories, const RenderOptions& opt,
-                     bool animated, View* view) {
+// What every part of a task's drawing needs: the task, its map, the sizes and the transform.
+struct Layout {
+  Layout(const Task& t, const Map& m, const EnvConfig& c) : tk(t), map(m), cfg(c) {}
+  const Task& tk;
+  const Map& map;
+  const EnvConfig& cfg;
+  std::string title;
+  double margin = 0, tol = 0;
+  int every = 1;
+  Extent e;
+  std::vector<std::string> labels;  // of the trajectories, in the legend
+  View v;
+  double title_h = 30, scale_h = 44, side = 12;
+  double legend_w = 0, plot_w = 0, plot_h = 0, width = 0, height = 0;
+  std::size_t n_legend = 0;
+};
+
+// Checks the task and the trajectories, and lays the picture out around them.
+Layout plan(const Scenario& sc, Split split, int task, const std::vector<Trajectory>& trajectories,
+            const RenderOptions& opt) {
   const Dataset& d = sc.dataset();
   const std::vector<Task>& tasks = d.tasks(split);
   if (task < 0 || task >= static_cast<int>(tasks.size()))
@@ -237,17 +251,20 @@ std::string task_svg(const Scenario& sc, Split split, int task,
   for (const Trajectory& t : trajectories)
     if (t.states.empty()) throw std::invalid_argument("trajectory '" + t.label + "' is empty");
   const Task& tk = tasks[static_cast<std::size_t>(task)];
-  const Map& map = d.maps[static_cast<std::size_t>(tk.map)];
-  const EnvConfig& cfg = sc.config();
-  const VehicleConfig& vc = cfg.vehicle;
-  const double margin = opt.margin < 0 ? cfg.episode.r_safety : opt.margin;
+  Layout L(tk, d.maps[static_cast<std::size_t>(tk.map)], sc.config());
+  const Map& map = L.map;
+  const VehicleConfig& vc = L.cfg.vehicle;
+  L.title = opt.title.empty() ? d.name + " - " + split_name(split) + " task " +
+                                    std::to_string(task) + " (map " + std::to_string(tk.map) + ")"
+                              : opt.title;
+  L.margin = opt.margin < 0 ? L.cfg.episode.r_safety : opt.margin;
   const double scale = opt.pixels_per_metre > 0 ? opt.pixels_per_metre : 16;
-  const int every = std::max(1, opt.car_every);
+  L.every = std::max(1, opt.car_every);
 
   // Extent: everything drawn, plus the lidar reach of the drawn poses, plus a metre of air.
-  Extent e;
+  Extent& e = L.e;
   for (const Rect& r : map.obstacles)
-    e.add_rect(r.cx, r.cy, r.theta, r.half_length + margin, r.half_width + margin);
+    e.add_rect(r.cx, r.cy, r.theta, r.half_length + L.margin, r.half_width + L.margin);
   if (map.bounds) {
     e.add(map.bounds->xmin, map.bounds->ymin);
     e.add(map.bounds->xmax, map.bounds->ymax);
@@ -258,46 +275,46 @@ std::string task_svg(const Scenario& sc, Split split, int task,
   };
   add_car(tk.start);
   add_car(tk.goal);
-  const double tol = cfg.episode.goal_tolerance;
-  e.add(tk.goal.x - tol, tk.goal.y - tol);
-  e.add(tk.goal.x + tol, tk.goal.y + tol);
+  L.tol = L.cfg.episode.goal_tolerance;
+  e.add(tk.goal.x - L.tol, tk.goal.y - L.tol);
+  e.add(tk.goal.x + L.tol, tk.goal.y + L.tol);
   for (const Trajectory& t : trajectories)
     for (const CarState& s : t.states) add_car(s);
   const double pad = 1.0;
   e.xmin -= pad, e.ymin -= pad, e.xmax += pad, e.ymax += pad;
 
-  std::vector<std::string> labels;
   for (std::size_t i = 0; i < trajectories.size(); ++i) {
     const Trajectory& t = trajectories[i];
     std::string label = t.label.empty() ? "trajectory " + std::to_string(i + 1) : t.label;
     label += " (" + (t.outcome.empty() ? "" : t.outcome + ", ") + std::to_string(t.states.size()) +
              " poses)";
-    labels.push_back(std::move(label));
+    L.labels.push_back(std::move(label));
   }
   std::size_t longest = 24;  // the fixed entries
-  for (const std::string& l : labels) longest = std::max(longest, l.size());
-  const double title_h = 30, scale_h = 44, side = 12;
-  const double legend_w = 34 + 7.0 * static_cast<double>(longest) + 24;
-  View v;
+  for (const std::string& l : L.labels) longest = std::max(longest, l.size());
+  L.legend_w = 34 + 7.0 * static_cast<double>(longest) + 24;
+  View& v = L.v;
   v.xmin = e.xmin;
   v.ymax = e.ymax;
   v.scale = scale;
-  v.left = side;
-  v.top = title_h;
-  const double plot_w = (e.xmax - e.xmin) * scale, plot_h = (e.ymax - e.ymin) * scale;
-  const double width = side + plot_w + side + legend_w;
-  const std::size_t n_legend = 5 + trajectories.size();
-  const double height =
-      title_h + std::max(plot_h, 24.0 * static_cast<double>(n_legend) + 20) + scale_h;
+  v.left = L.side;
+  v.top = L.title_h;
+  L.plot_w = (e.xmax - e.xmin) * scale, L.plot_h = (e.ymax - e.ymin) * scale;
+  L.width = L.side + L.plot_w + L.side + L.legend_w;
+  L.n_legend = 5 + trajectories.size();
+  L.height =
+      L.title_h + std::max(L.plot_h, 24.0 * static_cast<double>(L.n_legend) + 20) + L.scale_h;
+  return L;
+}
 
-  if (view) *view = v;
-
-  std::ostringstream o;
-  if (!animated) o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << num(width) << "\" height=\""
-    << num(height) << "\" viewBox=\"0 0 " << num(width) << " " << num(height)
+// The <svg> element (with the plot's transform as data-* attributes when `transform`), the
+// title, the plot's frame and the opening of the world group, clipped to the plot.
+void open_svg(std::ostream& o, const Layout& L, bool transform) {
+  const View& v = L.v;
+  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << num(L.width) << "\" height=\""
+    << num(L.height) << "\" viewBox=\"0 0 " << num(L.width) << " " << num(L.height)
     << "\" font-family=\"sans-serif\" font-size=\"12\"";
-  if (animated) {
+  if (transform) {
     char buf[256];
     std::snprintf(
         buf, sizeof buf,
@@ -308,32 +325,37 @@ std::string task_svg(const Scenario& sc, Split split, int task,
   }
   o << ">\n";
   o << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  const std::string title = opt.title.empty()
-                                ? d.name + " - " + split_name(split) + " task " +
-                                      std::to_string(task) + " (map " + std::to_string(tk.map) + ")"
-                                : opt.title;
-  o << "<text id=\"title\" x=\"" << num(side) << "\" y=\"20\" font-size=\"15\">"
-    << xml_escape(title) << "</text>\n";
+  o << "<text id=\"title\" x=\"" << num(L.side) << "\" y=\"20\" font-size=\"15\">"
+    << xml_escape(L.title) << "</text>\n";
   o << "<rect id=\"plot-area\" x=\"" << num(v.left) << "\" y=\"" << num(v.top) << "\" width=\""
-    << num(plot_w) << "\" height=\"" << num(plot_h) << "\" fill=\"#fafafa\" stroke=\"#bdbdbd\"/>\n";
+    << num(L.plot_w) << "\" height=\"" << num(L.plot_h)
+    << "\" fill=\"#fafafa\" stroke=\"#bdbdbd\"/>\n";
 
   o << "<defs><clipPath id=\"plot-clip\"><rect x=\"" << num(v.left) << "\" y=\"" << num(v.top)
-    << "\" width=\"" << num(plot_w) << "\" height=\"" << num(plot_h) << "\"/></clipPath></defs>\n";
+    << "\" width=\"" << num(L.plot_w) << "\" height=\"" << num(L.plot_h)
+    << "\"/></clipPath></defs>\n";
   o << "<g id=\"world\" clip-path=\"url(#plot-clip)\">\n";
+}
+
+// The map (safety margins, obstacles, bounds), the goal with its tolerance and the start.
+void draw_scene(std::ostream& o, const Layout& L) {
+  const View& v = L.v;
+  const VehicleConfig& vc = L.cfg.vehicle;
+  const double margin = L.margin;
   // Safety margin first, so the obstacles sit on top of it.
   o << "<g id=\"safety-margin\" fill=\"none\" stroke=\"" << kMarginColour
     << "\" stroke-width=\"1.2\" stroke-dasharray=\"5 3\">\n";
-  for (const Rect& r : map.obstacles)
+  for (const Rect& r : L.map.obstacles)
     rect(o, v, r.cx, r.cy, r.theta, r.half_length + margin, r.half_width + margin, margin,
          "class=\"margin\"");
   o << "</g>\n";
   o << "<g id=\"obstacles\" fill=\"" << kObstacleFill << "\" stroke=\"" << kObstacleStroke
     << "\" stroke-width=\"1\">\n";
-  for (const Rect& r : map.obstacles)
+  for (const Rect& r : L.map.obstacles)
     rect(o, v, r.cx, r.cy, r.theta, r.half_length, r.half_width, 0, "class=\"obstacle\"");
   o << "</g>\n";
-  if (map.bounds) {
-    const Bounds& b = *map.bounds;
+  if (L.map.bounds) {
+    const Bounds& b = *L.map.bounds;
     o << "<rect id=\"bounds\" x=\"" << num(v.px(b.xmin)) << "\" y=\"" << num(v.py(b.ymax))
       << "\" width=\"" << num(v.len(b.xmax - b.xmin)) << "\" height=\""
       << num(v.len(b.ymax - b.ymin))
@@ -342,85 +364,92 @@ std::string task_svg(const Scenario& sc, Split split, int task,
 
   // Goal tolerance, goal and start cars.
   o << "<g id=\"goal\">\n";
-  o << "<circle class=\"goal-tolerance\" cx=\"" << num(v.px(tk.goal.x)) << "\" cy=\""
-    << num(v.py(tk.goal.y)) << "\" r=\"" << num(v.len(tol)) << "\" fill=\"none\" stroke=\""
+  o << "<circle class=\"goal-tolerance\" cx=\"" << num(v.px(L.tk.goal.x)) << "\" cy=\""
+    << num(v.py(L.tk.goal.y)) << "\" r=\"" << num(v.len(L.tol)) << "\" fill=\"none\" stroke=\""
     << kGoalColour << "\" stroke-dasharray=\"3 3\"/>\n";
-  car(o, v, vc, tk.goal, "car goal-car",
+  car(o, v, vc, L.tk.goal, "car goal-car",
       std::string("fill=\"") + kGoalColour + "\" fill-opacity=\"0.35\" stroke=\"" + kGoalColour +
           "\" stroke-width=\"1.5\"");
   o << "</g>\n";
   o << "<g id=\"start\">\n";
-  car(o, v, vc, tk.start, "car start-car",
+  car(o, v, vc, L.tk.start, "car start-car",
       std::string("fill=\"") + kStartColour + "\" fill-opacity=\"0.35\" stroke=\"" + kStartColour +
           "\" stroke-width=\"1.5\"");
   o << "</g>\n";
+}
 
-  // Trajectories: the path of the rear axle, the car every few steps and at the end.
-  for (std::size_t i = 0; i < trajectories.size(); ++i) {
-    const Trajectory& t = trajectories[i];
-    const char* colour = kPalette[i % kPalette.size()];
-    o << "<g id=\"trajectory-" << i << "\" class=\"trajectory\" data-label=\""
-      << xml_escape(t.label) << "\" data-steps=\"" << t.states.size() << "\">\n";
-    for (std::size_t k = 0; k < t.states.size() && !animated; ++k) {
-      const bool last = k + 1 == t.states.size();
-      if (k % static_cast<std::size_t>(every) != 0 && !last) continue;
-      car(o, v, vc, t.states[k], last ? "car traj-car last" : "car traj-car",
-          std::string("fill=\"") + (last ? colour : "none") + "\" fill-opacity=\"0.3\" stroke=\"" +
-              colour + "\" stroke-opacity=\"" + (last ? "1" : "0.55") + "\" stroke-width=\"1\"",
-          colour);
-    }
-    o << "<polyline class=\"path\" fill=\"none\" stroke=\"" << colour
-      << "\" stroke-width=\"2\" points=\"";
-    for (std::size_t k = 0; k < t.states.size(); ++k)
-      o << (k ? " " : "") << num(v.px(t.states[k].x)) << "," << num(v.py(t.states[k].y));
-    o << "\"/>\n</g>\n";
+// Trajectory i: the path of the rear axle; with `cars`, under it the car every L.every steps
+// and at the end.
+void draw_trajectory(std::ostream& o, const Layout& L, const Trajectory& t, std::size_t i,
+                     bool cars) {
+  const View& v = L.v;
+  const char* colour = kPalette[i % kPalette.size()];
+  o << "<g id=\"trajectory-" << i << "\" class=\"trajectory\" data-label=\"" << xml_escape(t.label)
+    << "\" data-steps=\"" << t.states.size() << "\">\n";
+  for (std::size_t k = 0; k < t.states.size() && cars; ++k) {
+    const bool last = k + 1 == t.states.size();
+    if (k % static_cast<std::size_t>(L.every) != 0 && !last) continue;
+    car(o, v, L.cfg.vehicle, t.states[k], last ? "car traj-car last" : "car traj-car",
+        std::string("fill=\"") + (last ? colour : "none") + "\" fill-opacity=\"0.3\" stroke=\"" +
+            colour + "\" stroke-opacity=\"" + (last ? "1" : "0.55") + "\" stroke-width=\"1\"",
+        colour);
   }
+  o << "<polyline class=\"path\" fill=\"none\" stroke=\"" << colour
+    << "\" stroke-width=\"2\" points=\"";
+  for (std::size_t k = 0; k < t.states.size(); ++k)
+    o << (k ? " " : "") << num(v.px(t.states[k].x)) << "," << num(v.py(t.states[k].y));
+  o << "\"/>\n</g>\n";
+}
 
-  if (animated) {
-    // Moved by the page's script: the rays first, so the car is drawn over them. The car in a
-    // colour of its own (not the path's), opaque, so that it can be told apart on a screenshot.
-    const char* colour = kPalette[0];
-    constexpr const char* kCarColour = "#9467bd";
-    o << "<g id=\"anim-lidar\" stroke=\"" << colour
-      << "\" stroke-opacity=\"0.45\" stroke-width=\"1\"" << (opt.lidar ? "" : " display=\"none\"")
-      << ">\n";
-    for (int k = 0; k < cfg.lidar.n_rays; ++k) o << "<line class=\"ray\"/>\n";
-    o << "</g>\n";
-    // The car around the origin, forward along +x; the script translates and rotates it.
-    o << "<g id=\"anim-car\"><rect x=\"" << num(-v.len(0.5 * vc.length)) << "\" y=\""
-      << num(-v.len(0.5 * vc.width)) << "\" width=\"" << num(v.len(vc.length)) << "\" height=\""
-      << num(v.len(vc.width)) << "\" fill=\"" << kCarColour
-      << "\" stroke=\"#212121\" stroke-width=\"1\"/>";
-    const double arm = std::min(0.8, 0.3 * vc.length), half = 0.3 * vc.width;
-    const double tip = vc.length / 2 - 0.15;
-    const auto at = [&](double fwd, double left) {
-      return num(v.len(fwd)) + "," + num(-v.len(left));
-    };
-    o << "<polyline points=\"" << at(tip - arm, half) << " " << at(tip, 0) << " "
-      << at(tip - arm, -half) << "\" fill=\"none\" stroke=\"#212121\" stroke-width=\"1.5\"/>";
-    o << "<circle cx=\"" << num(-v.len(vc.centre_offset()))
-      << "\" cy=\"0\" r=\"2\" fill=\"#212121\"/></g>\n";
+// The empty elements the page's script moves: the rays first, so the car is drawn over them.
+// The car in a colour of its own (not the path's), opaque, so that it can be told apart on a
+// screenshot.
+void draw_animated_car(std::ostream& o, const Layout& L, bool lidar) {
+  const View& v = L.v;
+  const VehicleConfig& vc = L.cfg.vehicle;
+  const char* colour = kPalette[0];
+  constexpr const char* kCarColour = "#9467bd";
+  o << "<g id=\"anim-lidar\" stroke=\"" << colour << "\" stroke-opacity=\"0.45\" stroke-width=\"1\""
+    << (lidar ? "" : " display=\"none\"") << ">\n";
+  for (int k = 0; k < L.cfg.lidar.n_rays; ++k) o << "<line class=\"ray\"/>\n";
+  o << "</g>\n";
+  // The car around the origin, forward along +x; the script translates and rotates it.
+  o << "<g id=\"anim-car\"><rect x=\"" << num(-v.len(0.5 * vc.length)) << "\" y=\""
+    << num(-v.len(0.5 * vc.width)) << "\" width=\"" << num(v.len(vc.length)) << "\" height=\""
+    << num(v.len(vc.width)) << "\" fill=\"" << kCarColour
+    << "\" stroke=\"#212121\" stroke-width=\"1\"/>";
+  const double arm = std::min(0.8, 0.3 * vc.length), half = 0.3 * vc.width;
+  const double tip = vc.length / 2 - 0.15;
+  const auto at = [&](double fwd, double left) {
+    return num(v.len(fwd)) + "," + num(-v.len(left));
+  };
+  o << "<polyline points=\"" << at(tip - arm, half) << " " << at(tip, 0) << " "
+    << at(tip - arm, -half) << "\" fill=\"none\" stroke=\"#212121\" stroke-width=\"1.5\"/>";
+  o << "<circle cx=\"" << num(-v.len(vc.centre_offset()))
+    << "\" cy=\"0\" r=\"2\" fill=\"#212121\"/></g>\n";
+}
+
+// Lidar of each trajectory's last pose, or of the start when there is none.
+void draw_last_lidar(std::ostream& o, const Layout& L, const Scenario& sc,
+                     const std::vector<Trajectory>& trajectories) {
+  if (trajectories.empty()) {
+    lidar(o, L.v, sc, L.tk.map, L.tk.start, kStartColour, 0);
+    return;
   }
+  for (std::size_t i = 0; i < trajectories.size(); ++i)
+    lidar(o, L.v, sc, L.tk.map, trajectories[i].states.back(), kPalette[i % kPalette.size()],
+          static_cast<int>(i));
+}
 
-  // Lidar of each trajectory's last pose, or of the start when there is none.
-  if (opt.lidar && !animated) {
-    if (trajectories.empty()) {
-      lidar(o, v, sc, tk.map, tk.start, kStartColour, 0);
-    } else {
-      for (std::size_t i = 0; i < trajectories.size(); ++i)
-        lidar(o, v, sc, tk.map, trajectories[i].states.back(), kPalette[i % kPalette.size()],
-              static_cast<int>(i));
-    }
-  }
-
-  o << "</g>\n";  // world
-
-  // Legend, right of the plot.
-  const double lx = side + plot_w + side + 8;
-  double ly = v.top + 8;
+// The legend, right of the plot: the fixed entries, one per trajectory, and with `lidar` the
+// rays' entry (its text after the number of rays).
+void draw_legend(std::ostream& o, const Layout& L, std::size_t n_trajectories, bool lidar,
+                 const char* lidar_text) {
+  const double lx = L.side + L.plot_w + L.side + 8;
+  double ly = L.v.top + 8;
   o << "<g id=\"legend\">\n";
   o << "<rect x=\"" << num(lx - 8) << "\" y=\"" << num(ly - 4) << "\" width=\""
-    << num(legend_w - 12) << "\" height=\"" << num(24.0 * static_cast<double>(n_legend) + 8)
+    << num(L.legend_w - 12) << "\" height=\"" << num(24.0 * static_cast<double>(L.n_legend) + 8)
     << "\" fill=\"white\" stroke=\"#bdbdbd\"/>\n";
   const auto entry = [&](const std::string& swatch, const std::string& text) {
     o << "<g class=\"legend-entry\">" << swatch << "<text x=\"" << num(lx + 34) << "\" y=\""
@@ -438,7 +467,7 @@ std::string task_svg(const Scenario& sc, Split split, int task,
   entry(box(std::string("fill=\"") + kObstacleFill + "\" stroke=\"" + kObstacleStroke + "\""),
         "obstacle");
   char margin_text[64];
-  std::snprintf(margin_text, sizeof margin_text, "safety margin %.2g m", margin);
+  std::snprintf(margin_text, sizeof margin_text, "safety margin %.2g m", L.margin);
   entry(box(std::string("rx=\"4\" fill=\"none\" stroke=\"") + kMarginColour +
             "\" stroke-dasharray=\"5 3\""),
         margin_text);
@@ -446,23 +475,26 @@ std::string task_svg(const Scenario& sc, Split split, int task,
             kStartColour + "\""),
         "start");
   char goal_text[64];
-  std::snprintf(goal_text, sizeof goal_text, "goal (tolerance %.2g m)", tol);
+  std::snprintf(goal_text, sizeof goal_text, "goal (tolerance %.2g m)", L.tol);
   entry(box(std::string("fill=\"") + kGoalColour + "\" fill-opacity=\"0.35\" stroke=\"" +
             kGoalColour + "\""),
         goal_text);
-  for (std::size_t i = 0; i < trajectories.size(); ++i)
+  for (std::size_t i = 0; i < n_trajectories; ++i)
     entry(
         stroke(std::string("stroke=\"") + kPalette[i % kPalette.size()] + "\" stroke-width=\"3\""),
-        labels[i]);
-  if (opt.lidar)
-    entry(stroke(std::string("stroke=\"") + (trajectories.empty() ? kStartColour : kPalette[0]) +
+        L.labels[i]);
+  if (lidar)
+    entry(stroke(std::string("stroke=\"") + (n_trajectories == 0 ? kStartColour : kPalette[0]) +
                  "\" stroke-opacity=\"0.45\""),
-          std::to_string(cfg.lidar.n_rays) + (animated ? " lidar rays" : " lidar rays, last pose"));
+          std::to_string(L.cfg.lidar.n_rays) + lidar_text);
   o << "</g>\n";
+}
 
-  // Metre scale bar under the plot.
-  const double bar_m = nice_length(e.xmax - e.xmin);
-  const double bx = v.left, by = v.top + plot_h + 22;
+// The metre scale bar under the plot.
+void draw_scale_bar(std::ostream& o, const Layout& L) {
+  const View& v = L.v;
+  const double bar_m = nice_length(L.e.xmax - L.e.xmin);
+  const double bx = v.left, by = v.top + L.plot_h + 22;
   char bar_text[32];
   std::snprintf(bar_text, sizeof bar_text, "%g m", bar_m);
   o << "<g id=\"scale-bar\" data-metres=\"" << bar_m
@@ -475,6 +507,24 @@ std::string task_svg(const Scenario& sc, Split split, int task,
     << num(bx + v.len(bar_m)) << "\" y2=\"" << num(by + 5) << "\"/>\n"
     << "<text x=\"" << num(bx + v.len(bar_m) + 8) << "\" y=\"" << num(by + 4)
     << "\" stroke=\"none\" fill=\"#212121\">" << bar_text << "</text>\n</g>\n";
+}
+
+// The SVG inside render_task_html's page: the trajectory as its path only (no cars, no static
+// lidar), the plot's transform on the <svg> and the elements the script moves; *view gets the
+// transform.
+std::string animated_svg(const Scenario& sc, Split split, int task, const Trajectory& trajectory,
+                         const RenderOptions& opt, View* view) {
+  const std::vector<Trajectory> trajectories{trajectory};
+  const Layout L = plan(sc, split, task, trajectories, opt);
+  *view = L.v;
+  std::ostringstream o;
+  open_svg(o, L, true);
+  draw_scene(o, L);
+  draw_trajectory(o, L, trajectory, 0, false);
+  draw_animated_car(o, L, opt.lidar);
+  o << "</g>\n";  // world
+  draw_legend(o, L, trajectories.size(), opt.lidar, " lidar rays");
+  draw_scale_bar(o, L);
   o << "</svg>\n";
   return o.str();
 }
@@ -483,7 +533,19 @@ std::string task_svg(const Scenario& sc, Split split, int task,
 
 std::string render_task_svg(const Scenario& sc, Split split, int task,
                             const std::vector<Trajectory>& trajectories, const RenderOptions& opt) {
-  return task_svg(sc, split, task, trajectories, opt, false, nullptr);
+  const Layout L = plan(sc, split, task, trajectories, opt);
+  std::ostringstream o;
+  o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  open_svg(o, L, false);
+  draw_scene(o, L);
+  for (std::size_t i = 0; i < trajectories.size(); ++i)
+    draw_trajectory(o, L, trajectories[i], i, true);
+  if (opt.lidar) draw_last_lidar(o, L, sc, trajectories);
+  o << "</g>\n";  // world
+  draw_legend(o, L, trajectories.size(), opt.lidar, " lidar rays, last pose");
+  draw_scale_bar(o, L);
+  o << "</svg>\n";
+  return o.str();
 }
 
 namespace {
@@ -546,7 +608,7 @@ std::string render_task_html(const Scenario& sc, Split split, int task,
   if (!(anim.steps_per_second > 0) || !std::isfinite(anim.steps_per_second))
     throw std::invalid_argument("steps per second must be positive and finite");
   View v;
-  const std::string svg = task_svg(sc, split, task, {trajectory}, opt, true, &v);
+  const std::string svg = animated_svg(sc, split, task, trajectory, opt, &v);
   const Task& tk = sc.dataset().tasks(split)[static_cast<std::size_t>(task)];
   const EnvConfig& cfg = sc.config();
   const int n_rays = cfg.lidar.n_rays;
