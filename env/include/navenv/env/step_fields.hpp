@@ -46,10 +46,11 @@
 // and keys of a trajectory line (trajectory.hpp), under the same names: the struct, VecEnv's
 // copy into the outputs and the line are made from it. X(name, type); the order is the order
 // of a trajectory line's keys, so a reordering changes the lines written.
-#define NAVENV_STEP_RESULT_FIELDS(X)                                                              \
-  X(reward, double)                                                                               \
-  X(cost, double) X(terminated, bool) X(truncated, bool) X(collision, bool) X(goal_reached, bool) \
-      X(min_clearance, double) X(over_speed, bool) X(over_steer, bool)
+// clang-format off
+#define NAVENV_STEP_RESULT_FIELDS(X)                                                          \
+  X(reward, double) X(cost, double) X(terminated, bool) X(truncated, bool) X(collision, bool) \
+  X(goal_reached, bool) X(min_clearance, double) X(over_speed, bool) X(over_steer, bool)
+// clang-format on
 
 namespace navenv {
 
