@@ -15,8 +15,9 @@ else()
                  "(*.ref) are disabled")
 endif()
 
-# Tests that take more than about two seconds also carry the label `slow`, so that
-# `ctest --preset release -LE slow -j2` runs the others in under a minute; a plain ctest runs all.
+# Tests that take more than a few seconds (2 to 4 s on a busy 2-core machine) also carry the
+# label `slow`, so that `ctest --preset release -LE slow -j2` runs the others in under a minute;
+# a plain ctest runs all.
 # navenv_label_slow(TESTS...) labels the named tests of the calling folder that exist.
 function(navenv_label_slow)
   foreach(t ${ARGN})

@@ -56,4 +56,5 @@ if(TARGET navenv_agent_mpi AND MPIEXEC_EXECUTABLE)
     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 endif()
 
-navenv_label_slow(agent.cli agent.learner agent.mpi.stop)
+navenv_label_slow(agent.cli agent.learner agent.train_eval_smoke agent.mpi.train agent.mpi.kill
+                  agent.mpi.stop)

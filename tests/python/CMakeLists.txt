@@ -28,10 +28,10 @@ if(NAVENV_SANITIZE)
   list(JOIN NAVENV_PY_PRELOAD ":" NAVENV_PY_PRELOAD)
   set(NAVENV_PY_PRELOAD ";LD_PRELOAD=${NAVENV_PY_PRELOAD};ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
 endif()
-# The files that take more than about two seconds (label slow, tests/CMakeLists.txt).
-set(NAVENV_SLOW_PY_TESTS test_examples test_fuzz_bindings test_gymnasium test_input_files
-                         test_interrupt test_pip_install test_ppo_torch test_sb3 test_server
-                         test_threads)
+# The files that take more than a few seconds (label slow, tests/CMakeLists.txt).
+set(NAVENV_SLOW_PY_TESTS test_docs test_examples test_fork test_fuzz_bindings test_gymnasium
+                         test_input_files test_interrupt test_pip_install test_plot_recipes
+                         test_ppo_torch test_sb3 test_server test_threads)
 foreach(file ${NAVENV_PY_TESTS})
   get_filename_component(stem ${file} NAME_WE)
   set(variants "plain")
