@@ -29,6 +29,17 @@ namespace {
 constexpr std::string_view kKeys[] = {NAVENV_AGENT_FIELDS(X)};
 #undef X
 
+constexpr Lagrangian kLagrangians[] = {Lagrangian::none, Lagrangian::gradient, Lagrangian::pid};
+// What an unknown name reads as: validate() refuses it in its turn, so that a config with
+// several faults names the same one first as the other fields' checks would.
+constexpr auto kUnknownLagrangian = static_cast<Lagrangian>(0xFF);
+
+bool known(Lagrangian rule) {
+  for (Lagrangian r : kLagrangians)
+    if (rule == r) return true;
+  return false;
+}
+
 void read(const nlohmann::json& v, double& out, const std::string& src, const char* key) {
   if (!v.is_number()) json_fail(src, key, "expected a number");
   out = v.get<double>();
@@ -41,6 +52,13 @@ void read(const nlohmann::json& v, bool& out, const std::string& src, const char
 void read(const nlohmann::json& v, std::string& out, const std::string& src, const char* key) {
   if (!v.is_string()) json_fail(src, key, "expected a string");
   out = v.get<std::string>();
+}
+void read(const nlohmann::json& v, Lagrangian& out, const std::string& src, const char* key) {
+  std::string name;
+  read(v, name, src, key);
+  out = kUnknownLagrangian;
+  for (Lagrangian r : kLagrangians)
+    if (name == to_string(r)) out = r;
 }
 template <class I>
 requires std::is_integral_v<I>
@@ -71,7 +89,23 @@ void read(const nlohmann::json& v, std::vector<int>& out, const std::string& src
   }
 }
 
+// A field as JSON: the rule by its name, the others as they are.
+template <class T>
+const T& json_value(const T& v) {
+  return v;
+}
+std::string json_value(Lagrangian rule) { return to_string(rule); }
+
 }  // namespace
+
+const char* to_string(Lagrangian rule) {
+  switch (rule) {
+    case Lagrangian::none: return "none";
+    case Lagrangian::gradient: return "gradient";
+    case Lagrangian::pid: return "pid";
+  }
+  return "unknown";
+}
 
 void validate(const AgentConfig& c, const std::string& src) {
   auto need = [&](bool ok, const char* key, const char* what) {
@@ -114,8 +148,7 @@ void validate(const AgentConfig& c, const std::string& src) {
   need(c.target_kl <= 1e3, "target_kl", "must be <= 1000 (<= 0 turns the early stop off)");
   need(c.obs_clip > 0 && c.obs_clip <= 1e6, "obs_clip", "must be in (0, 1e6]");
   need(c.reward_clip > 0 && c.reward_clip <= 1e6, "reward_clip", "must be in (0, 1e6]");
-  need(c.lagrangian == "none" || c.lagrangian == "gradient" || c.lagrangian == "pid", "lagrangian",
-       "must be \"none\", \"gradient\" or \"pid\"");
+  need(known(c.lagrangian), "lagrangian", "must be \"none\", \"gradient\" or \"pid\"");
   need(c.cost_limit >= 0 && c.cost_limit <= 1e6, "cost_limit", "must be in [0, 1e6]");
   need(c.lambda_init >= 0, "lambda_init", "must be >= 0");
   need(c.lambda_max >= c.lambda_init, "lambda_max", "must be >= lambda_init");
@@ -155,7 +188,7 @@ AgentConfig agent_config_from_json(const nlohmann::json& j, const std::string& s
 
 nlohmann::json to_json(const AgentConfig& c) {
   nlohmann::json j;
-#define X(name) j[#name] = c.name;
+#define X(name) j[#name] = json_value(c.name);
   NAVENV_AGENT_FIELDS(X)
 #undef X
   return j;

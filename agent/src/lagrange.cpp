@@ -6,9 +6,7 @@
 namespace navenv::agent {
 
 Lagrange::Lagrange(const AgentConfig& c)
-    : rule(c.lagrangian == "gradient" ? Rule::gradient
-           : c.lagrangian == "pid"    ? Rule::pid
-                                      : Rule::none),
+    : rule(c.lagrangian == Rule::gradient || c.lagrangian == Rule::pid ? c.lagrangian : Rule::none),
       limit(c.cost_limit),
       lambda_max(c.lambda_max),
       lr(c.lambda_lr),

@@ -11,10 +11,28 @@ using navenv::read_json_file;
 
 TEST_CASE("an empty object gives the defaults, and to_json round-trips", "[config]") {
   const auto c = agent_config_from_json(nlohmann::json::object(), "x.json");
-  CHECK(c.lagrangian == "none");
+  CHECK(c.lagrangian == Lagrangian::none);
   CHECK(!c.uses_cost());
   const auto back = agent_config_from_json(to_json(c), "x.json");
   CHECK(to_json(back) == to_json(c));
+}
+
+TEST_CASE("lagrangian is an enum read and written as its JSON name", "[config]") {
+  for (const char* name : {"none", "gradient", "pid"}) {
+    const auto c = agent_config_from_json({{"lagrangian", name}}, "x.json");
+    CHECK(std::string(to_string(c.lagrangian)) == name);
+    CHECK(to_json(c).at("lagrangian") == name);
+  }
+  CHECK(agent_config_from_json({{"lagrangian", "pid"}}, "x.json").lagrangian == Lagrangian::pid);
+  CHECK_THROWS_WITH(agent_config_from_json({{"lagrangian", "lag"}}, "a.json"),
+                    "a.json: lagrangian: must be \"none\", \"gradient\" or \"pid\"");
+  CHECK_THROWS_WITH(agent_config_from_json({{"lagrangian", 1}}, "a.json"),
+                    "a.json: lagrangian: expected a string");
+  // An unknown name is refused in validate's order: the faults checked before it come first.
+  CHECK_THROWS_WITH(agent_config_from_json({{"lagrangian", "lag"}, {"gama", 1}}, "a.json"),
+                    "a.json: gama: unknown key");
+  CHECK_THROWS_WITH(agent_config_from_json({{"lagrangian", "lag"}, {"gamma", 2}}, "a.json"),
+                    Catch::Contains("gamma: must be in (0, 1]"));
 }
 
 TEST_CASE("the shipped configs parse: PPO holds lambda at 0, LPPO uses a rule", "[config]") {
@@ -26,14 +44,14 @@ TEST_CASE("the shipped configs parse: PPO holds lambda at 0, LPPO uses a rule", 
   };
   const auto ppo = load("ppo.json");
   const auto lppo = load("lppo.json");
-  CHECK(ppo.lagrangian == "none");
+  CHECK(ppo.lagrangian == Lagrangian::none);
   CHECK(lppo.uses_cost());
   CHECK(ppo.num_envs == lppo.num_envs);
   CHECK(ppo.total_steps == lppo.total_steps);
   // The polamp12 pair: the same PPO settings, LPPO adding only its multiplier keys.
   const auto ppo12 = load("ppo-polamp12.json");
   const auto lppo12 = load("lppo-polamp12.json");
-  CHECK(ppo12.lagrangian == "none");
+  CHECK(ppo12.lagrangian == Lagrangian::none);
   CHECK(lppo12.uses_cost());
   auto j_ppo = to_json(ppo12);
   auto j_lppo = to_json(lppo12);

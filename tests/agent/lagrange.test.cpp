@@ -6,14 +6,15 @@
 
 using navenv::agent::AgentConfig;
 using navenv::agent::Lagrange;
+using navenv::agent::Lagrangian;
 
 TEST_CASE("lambda rises above the cost limit and decays below it", "[lagrange]") {
   AgentConfig c;
-  c.lagrangian = GENERATE(std::string("gradient"), std::string("pid"));
+  c.lagrangian = GENERATE(Lagrangian::gradient, Lagrangian::pid);
   c.cost_limit = 10.0;
   c.lambda_init = 0.0;
   Lagrange g(c);
-  INFO("rule " << c.lagrangian);
+  INFO("rule " << to_string(c.lagrangian));
   double prev = g.lambda;
   for (int i = 0; i < 50; ++i) {
     const double l = g.update(30.0);
@@ -33,7 +34,7 @@ TEST_CASE("lambda rises above the cost limit and decays below it", "[lagrange]")
 
 TEST_CASE("gradient rule: Adam steps of lambda_lr toward the sign of J_c - d", "[lagrange]") {
   AgentConfig c;
-  c.lagrangian = "gradient";
+  c.lagrangian = Lagrangian::gradient;
   c.cost_limit = 25.0;
   c.lambda_lr = 0.035;
   c.lambda_init = 0.001;
@@ -44,7 +45,7 @@ TEST_CASE("gradient rule: Adam steps of lambda_lr toward the sign of J_c - d", "
 
 TEST_CASE("PID rule, first update by hand", "[lagrange]") {
   AgentConfig c;
-  c.lagrangian = "pid";
+  c.lagrangian = Lagrangian::pid;
   c.cost_limit = 10.0;
   c.pid_kp = 0.1;
   c.pid_ki = 0.01;
@@ -58,7 +59,7 @@ TEST_CASE("PID rule, first update by hand", "[lagrange]") {
 
 TEST_CASE("PPO: the multiplier is held at zero", "[lagrange]") {
   AgentConfig c;
-  c.lagrangian = "none";
+  c.lagrangian = Lagrangian::none;
   c.lambda_init = 5.0;
   Lagrange g(c);
   CHECK(g.lambda == 0.0);

@@ -31,7 +31,7 @@ double log_std_after_20(const AgentConfig& c) {
 
 TEST_CASE("the PPO ratio is exactly 1 on the first minibatch of every update", "[learner]") {
   auto c = synthetic_config();
-  c.lagrangian = GENERATE(std::string("none"), std::string("pid"));
+  c.lagrangian = GENERATE(Lagrangian::none, Lagrangian::pid);
   Learner l = make(c);
   SyntheticEnv env(c.num_envs, 1);
   for (int it = 0; it < 3; ++it) {
@@ -81,7 +81,7 @@ TEST_CASE("without a bonus the log std shrinks, down to log_std_min and no furth
 TEST_CASE("LPPO lowers the cost below PPO's on the synthetic task", "[learner]") {
   auto c = synthetic_config();
   Learner ppo = make(c);
-  c.lagrangian = GENERATE(std::string("gradient"), std::string("pid"));
+  c.lagrangian = GENERATE(Lagrangian::gradient, Lagrangian::pid);
   c.cost_limit = 0.5;  // per 5-step episode; PPO's optimum costs about 5 * 0.375
   c.lambda_lr = 0.2;
   c.pid_ki = 0.05;
@@ -95,8 +95,9 @@ TEST_CASE("LPPO lowers the cost below PPO's on the synthetic task", "[learner]")
   }
   const auto [ppo_err, ppo_cost] = evaluate(ppo);
   const auto [lppo_err, lppo_cost] = evaluate(lppo);
-  INFO(c.lagrangian << ": PPO cost/step " << ppo_cost << " err " << ppo_err << "; LPPO cost/step "
-                    << lppo_cost << " err " << lppo_err << " max lambda " << max_lambda);
+  INFO(to_string(c.lagrangian) << ": PPO cost/step " << ppo_cost << " err " << ppo_err
+                               << "; LPPO cost/step " << lppo_cost << " err " << lppo_err
+                               << " max lambda " << max_lambda);
   CHECK(max_lambda > 0.1);
   CHECK(lppo_cost < 0.6 * ppo_cost);
 }
@@ -119,7 +120,7 @@ TEST_CASE("same seed, same bytes; another seed, other bytes", "[learner]") {
 TEST_CASE("two update threads (a minibatch half each) give the same bytes as one thread",
           "[learner][threads]") {
   auto c = synthetic_config();
-  c.lagrangian = GENERATE(std::string("none"), std::string("pid"));
+  c.lagrangian = GENERATE(Lagrangian::none, Lagrangian::pid);
   // Minibatches of 64, of 15 (unequal halves, 7 and 8) and of 1 (the first half empty).
   const auto [rollout, minibatches] =
       GENERATE(std::pair{32, 4}, std::pair{30, 16}, std::pair{32, 256});
@@ -160,7 +161,7 @@ TEST_CASE("two update threads (a minibatch half each) give the same bytes as one
 
 TEST_CASE("a checkpoint restores the learner exactly", "[learner][checkpoint]") {
   auto c = synthetic_config();
-  c.lagrangian = "pid";
+  c.lagrangian = Lagrangian::pid;
   Learner a = make(c);
   SyntheticEnv env_a(c.num_envs, 5);
   iterate(a, env_a);
@@ -343,7 +344,7 @@ TEST_CASE("noise_correlation makes each env's exploration noise AR(1) within an 
 TEST_CASE("state_checksum of a fixed learner is pinned", "[learner]") {
   // The values the ranks of a data-parallel run compare: they must not change across versions.
   auto c = synthetic_config();
-  c.lagrangian = "pid";
+  c.lagrangian = Lagrangian::pid;
   Learner l = make(c);
   CHECK(l.state_checksum() == 0x877a8d1398862032ULL);
   SyntheticEnv env(c.num_envs, 1);

@@ -39,7 +39,7 @@ TEST_CASE("acting, recording and bootstrapping allocate nothing", "[learner][noa
   return;
 #endif
   auto c = synthetic_config();
-  c.lagrangian = "pid";
+  c.lagrangian = navenv::agent::Lagrangian::pid;
   c.num_envs = 64;
   c.groups = 2;
   c.actor_hidden = {64, 64};

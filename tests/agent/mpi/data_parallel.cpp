@@ -50,7 +50,7 @@ AgentConfig base_config() {
   c.total_steps = 1 << 20;
   c.actor_hidden = {16};
   c.critic_hidden = {16};
-  c.lagrangian = "pid";
+  c.lagrangian = Lagrangian::pid;
   c.cost_limit = 0.1;
   c.lambda_init = 0.5;
   c.target_kl = 0;

@@ -1,9 +1,9 @@
 #pragma once
 /// @file config.hpp
 /// The learner's configuration: one plain struct, a comment per field (CleanRL style). PPO is
-/// this config with `lagrangian = "none"` (the multiplier held at zero); LPPO sets it to
-/// "gradient" or "pid". Parsed from JSON at the edge; every key is optional and unknown keys are
-/// errors, so a typo never silently falls back to a default.
+/// this config with `lagrangian = none` (the multiplier held at zero); LPPO sets it to
+/// gradient or pid (in JSON "none", "gradient", "pid"). Parsed from JSON at the edge; every key is
+/// optional and unknown keys are errors, so a typo never silently falls back to a default.
 
 #include <cstdint>
 #include <string>
@@ -20,6 +20,16 @@ inline constexpr int kMaxNumEnvs = 1 << 16;
 inline constexpr int kMaxRolloutSteps = 1 << 20;
 inline constexpr std::int64_t kMaxBatch = (std::int64_t{1} << 31) - 1;  ///< an int indexes it
 inline constexpr int kMaxLayerWidth = 1 << 16;
+
+/// The rule of the Lagrange multiplier (lagrange.hpp). A value outside the three is one that
+/// agent_config_from_json read from an unknown name; validate() refuses it.
+enum class Lagrangian : std::uint8_t {
+  none,      ///< PPO: lambda held at 0
+  gradient,  ///< gradient ascent with Adam (OmniSafe's PPO-Lag)
+  pid,       ///< the PID Lagrangian (Stooke et al. 2020)
+};
+/// The rule's name in JSON: "none", "gradient" or "pid" ("unknown" for a value outside them).
+const char* to_string(Lagrangian rule);
 
 struct AgentConfig {
   // --- run ---
@@ -65,8 +75,7 @@ struct AgentConfig {
   double reward_clip = 10.0;   ///< clip of the scaled reward
 
   // --- Lagrangian (LPPO) ---
-  std::string lagrangian = "none";  ///< "none" (PPO, lambda = 0), "gradient" (OmniSafe PPO-Lag),
-                                    ///< "pid" (Stooke et al. 2020)
+  Lagrangian lagrangian = Lagrangian::none;  ///< the multiplier's rule (none: PPO)
   double cost_limit = 20.0;   ///< target mean episode cost d (20: docs/results.md, "Cost limit 20")
   double cost_gamma = 0.995;  ///< cost discount
   bool norm_cost_adv = true;  ///< standardise cost advantages per minibatch (else centre only)
@@ -85,7 +94,7 @@ struct AgentConfig {
     return static_cast<int>(static_cast<std::int64_t>(num_envs) * rollout_steps);
   }
   int minibatch_size() const { return num_minibatches > 0 ? batch_size() / num_minibatches : 0; }
-  bool uses_cost() const { return lagrangian != "none"; }
+  bool uses_cost() const { return lagrangian != Lagrangian::none; }
 };
 
 /// Parses a config. Throws std::runtime_error naming `source` and the field on a missing type,

@@ -17,7 +17,7 @@
 namespace navenv::agent {
 
 struct Lagrange {
-  enum class Rule : std::uint8_t { none, gradient, pid };
+  using Rule = Lagrangian;
   explicit Lagrange(const AgentConfig& c);
 
   /// One update from this iteration's mean episode cost; returns the new lambda.
