@@ -1,9 +1,10 @@
 #include "navenv/env/vector_env.hpp"
 
-#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
+
+#include "navenv/env/action_check.hpp"
 
 namespace navenv {
 
@@ -11,6 +12,14 @@ namespace {
 template <class T, class V>
 inline void put(T* p, int i, V v) {
   if (p) p[i] = static_cast<T>(v);
+}
+
+// Row i of the outputs that a StepResult fills: its table's fields and the outcome.
+inline void put_result(const StepOutputs& out, int i, const StepResult& r) {
+#define NAVENV_X(name, type) put(out.name, i, r.name);
+  NAVENV_STEP_RESULT_FIELDS(NAVENV_X)
+#undef NAVENV_X
+  put(out.outcome, i, static_cast<std::uint8_t>(r.outcome));
 }
 }  // namespace
 
@@ -105,20 +114,13 @@ void VecEnv::reset_one(int i, int e, const StepOutputs& out) {
   const double mc =
       reset_env(sc_, st, cfg_.split, task, out.obs + static_cast<std::ptrdiff_t>(i) * obs_dim());
   ended_[e] = 0;
-  put(out.reward, i, 0.0f);
-  put(out.cost, i, 0.0f);
-  put(out.terminated, i, 0);
-  put(out.truncated, i, 0);
+  StepResult r;  // a reset reports nothing but the clearance at the start pose
+  r.min_clearance = mc;
+  put_result(out, i, r);
   put(out.env_id, i, e);
   put(out.task_id, i, task);
   put(out.next_task_id, i, task);
   put(out.elapsed_step, i, 0);
-  put(out.min_clearance, i, mc);
-  put(out.collision, i, 0);
-  put(out.goal_reached, i, 0);
-  put(out.over_speed, i, 0);
-  put(out.over_steer, i, 0);
-  put(out.outcome, i, 0);
 }
 
 void VecEnv::reset(int first, int count, const StepOutputs& out) {
@@ -151,13 +153,8 @@ void VecEnv::reset_some(int first, int count, const std::uint8_t* ops, const std
 void VecEnv::check_actions(int first, int count, const float* actions) const {
   check_range(first, count, "step");
   for (int i = 0; i < count; ++i) {
-    const float a = actions[2 * i], w = actions[2 * i + 1];
-    if (!std::isfinite(a) || !std::isfinite(w)) {
-      char msg[160];
-      std::snprintf(msg, sizeof msg, "env %d: non-finite action (%g, %g); step refused", first + i,
-                    static_cast<double>(a), static_cast<double>(w));
-      throw std::invalid_argument(msg);
-    }
+    // Env by env, each with all its checks: the first env at fault is the one named.
+    check_finite_actions(first + i, 1, actions + action_dim * i, action_dim);
     if (states_[first + i].task < 0)
       throw std::invalid_argument("env " + std::to_string(first + i) + ": step before reset");
     if (ended_[first + i] && cfg_.autoreset == AutoresetMode::disabled)
@@ -179,19 +176,10 @@ void VecEnv::step(int first, int count, const float* actions, const StepOutputs&
     EnvState& st = states_[e];
     float* obs = out.obs + static_cast<std::ptrdiff_t>(i) * d;
     const StepResult r = step_env(sc_, st, cfg_.split, actions[2 * i], actions[2 * i + 1], obs);
-    put(out.reward, i, r.reward);
-    put(out.cost, i, r.cost);
-    put(out.terminated, i, r.terminated);
-    put(out.truncated, i, r.truncated);
+    put_result(out, i, r);
     put(out.env_id, i, e);
     put(out.task_id, i, st.task);
     put(out.elapsed_step, i, st.elapsed);
-    put(out.min_clearance, i, r.min_clearance);
-    put(out.collision, i, r.collision);
-    put(out.goal_reached, i, r.goal_reached);
-    put(out.over_speed, i, r.over_speed);
-    put(out.over_steer, i, r.over_steer);
-    put(out.outcome, i, static_cast<std::uint8_t>(r.outcome));
     if (!(r.terminated || r.truncated)) {
       put(out.next_task_id, i, st.task);
       continue;

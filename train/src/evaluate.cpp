@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "navenv/agent/checkpoint.hpp"
+#include "navenv/env/action_check.hpp"
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
 #include "navenv/env/env.hpp"
@@ -45,13 +46,11 @@ std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::
       policy.act_mean(obs.data(), 1, action);
       // VecEnv::check_actions' refusal, which a server gives too: a broken policy must not
       // pass as "100 % timeout".
-      if (!std::isfinite(action[0]) || !std::isfinite(action[1])) {
-        char msg[200];
-        std::snprintf(msg, sizeof msg,
-                      "env 0 (%s task %d, step %d): non-finite action (%g, %g); step refused",
-                      split_name(split), task, step, static_cast<double>(action[0]),
-                      static_cast<double>(action[1]));
-        throw std::invalid_argument(msg);
+      if (!finite_action(action, 2)) {
+        char who[96];
+        std::snprintf(who, sizeof who, "env 0 (%s task %d, step %d)", split_name(split), task,
+                      step);
+        refuse_nonfinite_action(who, action);
       }
       r = step_env(sc, st, split, action[0], action[1], obs.data());
       if (!traj_dir.empty()) {

@@ -262,8 +262,8 @@ void print_start(const agent::AgentConfig& cfg, const EnvStepper& stepper, const
   std::printf(
       "navenv-train: %s, %s, %s on %s; %lld iterations of %lld steps (seed %llu, %d update "
       "thread%s, kernel %s) -> %s\n",
-      cfg.uses_cost() ? "LPPO" : "PPO", cfg.lagrangian.c_str(), stepper.describe().c_str(),
-      o.dataset.empty() ? "(server's dataset)" : o.dataset.c_str(),
+      cfg.uses_cost() ? "LPPO" : "PPO", agent::to_string(cfg.lagrangian),
+      stepper.describe().c_str(), o.dataset.empty() ? "(server's dataset)" : o.dataset.c_str(),
       static_cast<long long>(total_iterations(cfg, world_size)),
       static_cast<long long>(cfg.batch_size() * world_size),
       static_cast<unsigned long long>(cfg.seed), cfg.update_threads,

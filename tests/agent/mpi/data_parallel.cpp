@@ -14,8 +14,8 @@
 
 namespace navenv::agent {
 struct LearnerTestAccess {
-  static std::vector<float>& actions(Learner& l) { return l.act_u_; }
-  static std::vector<float>& logp(Learner& l) { return l.logp_; }
+  static std::vector<float>& actions(Learner& l) { return l.act_unclipped_; }
+  static std::vector<float>& logp(Learner& l) { return l.logprob_; }
 };
 }  // namespace navenv::agent
 
@@ -50,7 +50,7 @@ AgentConfig base_config() {
   c.total_steps = 1 << 20;
   c.actor_hidden = {16};
   c.critic_hidden = {16};
-  c.lagrangian = "pid";
+  c.lagrangian = Lagrangian::pid;
   c.cost_limit = 0.1;
   c.lambda_init = 0.5;
   c.target_kl = 0;
