@@ -296,52 +296,6 @@ def make_agent(torch, obs_dim, act_dim, c):
     return Agent()
 
 
-# ---- the envs -------------------------------------------------------------------------------
-
-class EnvSource:
-    """The vector env by mode, and the spawned server it may run on (closed in that order)."""
-
-    def __init__(self, navenv, a, agent_cfg, env_cfg):
-        self.server = self.envs = None
-        # Same-step autoreset, as navenv-train steps: an ended episode's last step is in final_info.
-        kw = dict(split="train", order="random", seed=agent_cfg["seed"], config=env_cfg, autoreset_mode="same-step")
-        if a.in_process:
-            self.mode = "in-process"
-            self.envs = navenv.make_vec(a.dataset, agent_cfg["num_envs"], **kw)
-        elif a.server:
-            self.mode = "server"
-            self.envs = navenv.connect(a.server, timeout=10.0)
-            split = self.envs.navenv_spec.get("split", "train")
-            autoreset = self.envs.navenv_spec.get("autoreset")
-            if split != "train" or autoreset != "same-step":
-                self.envs.close()
-                raise ValueError(f"server '{a.server}' serves the {split} split with autoreset {autoreset}; training "
-                                 "draws from train with same-step autoreset (start it with --split train "
-                                 "--autoreset same-step, its defaults)")
-        else:
-            self.mode = "spawn-server"
-            cpu = None if a.cpu is None else (a.cpu + 1) % os.cpu_count()
-            self.server = navenv.spawn_server(a.dataset, agent_cfg["num_envs"], groups=agent_cfg["groups"], cpu=cpu,
-                                              **kw)
-            try:
-                self.envs = self.server.__enter__().connect()
-            except BaseException:  # the server goes with the failed connection
-                self.server.__exit__(None, None, None)
-                raise
-        if self.envs.num_envs != agent_cfg["num_envs"]:
-            n = self.envs.num_envs
-            self.close()
-            raise ValueError(f"the envs number {n}, but {a.config} asks for num_envs {agent_cfg['num_envs']}")
-
-    def close(self):
-        if self.envs is not None:
-            self.envs.close()
-            self.envs = None
-        if self.server is not None:
-            server, self.server = self.server, None
-            server.__exit__(None, None, None)
-
-
 # ---- the run's files ------------------------------------------------------------------------
 # The run folder, the episode sums, the metrics rows and the checkpoint schedule are navenv-train's
 # (navenv.train); config.json is this learner's own.
@@ -609,24 +563,26 @@ def main(argv=None):
         signal.signal(s, lambda signum, frame: stop.append(signum))
 
     try:
-        src = EnvSource(navenv, a, cfg, env_cfg)
+        src = navenv.train.TrainingEnvs(a.dataset, cfg, env_cfg, server=a.server, in_process=a.in_process,
+                                        server_cpu=None if a.cpu is None else (a.cpu + 1) % os.cpu_count(),
+                                        source=a.config)
     except (ValueError, OSError, RuntimeError, TimeoutError) as e:
         print(f"ppo_torch.py: error: {e}", file=sys.stderr)
         return 1
     envs = src.envs
     space = envs.single_action_space
     learner = Learner(torch, cfg, envs.single_observation_space.shape[0], space.low, space.high)
-    meta = {"env_config": env_cfg, "dataset": a.dataset or "", "backend": src.mode,
+    meta = {"env_config": env_cfg, "dataset": a.dataset or "", "backend": src.backend,
             "learner": "learners/ppo_torch.py"}
     command = " ".join([sys.executable, sys.argv[0]] + (sys.argv[1:] if argv is None else list(argv)))
-    write_json({"agent": cfg, "env": env_cfg, "dataset": a.dataset or "", "backend": src.mode,
+    write_json({"agent": cfg, "env": env_cfg, "dataset": a.dataset or "", "backend": src.backend,
                 "learner": "learners/ppo_torch.py", "torch": torch.__version__,
                 "torch_threads": torch.get_num_threads(), "cpu": a.cpu, "command": command},
                os.path.join(a.out, "config.json"))
     B, T = learner.B, learner.T
     iters_total = -(-cfg["total_steps"] // B)
     if not a.quiet:
-        print(f"ppo_torch.py: {'LPPO' if learner.uses_cost else 'PPO'}, {cfg['lagrangian']}, {src.mode} "
+        print(f"ppo_torch.py: {'LPPO' if learner.uses_cost else 'PPO'}, {cfg['lagrangian']}, {src.backend} "
               f"({learner.N} envs) on {a.dataset or '(server dataset)'}; {iters_total} iterations of {B} steps "
               f"(seed {seed}, torch {torch.__version__}, {torch.get_num_threads()} threads) -> {a.out}", flush=True)
 

@@ -4,6 +4,8 @@ A learner in Python keeps its networks, losses and optimiser steps; the rest is 
 code navenv-train uses, so that a Python run's folder, statistics and metrics mean what a C++
 run's do:
 
+- TrainingEnvs: the envs a trainer steps, navenv-train's three backends (a spawned server, a
+  running one, this process) with its checks;
 - RunFolder: the run folder, locked while the run lives; an earlier run refused, replaced or
   resumed; checkpoints/ and env_config.json made (train/src/run_folder.cpp);
 - EpisodeStats: the sums over the episodes that ended (return, cost, length, outcome, clearance,
@@ -48,6 +50,66 @@ class RunFolder:
     def close(self):
         """Releases the folder's lock."""
         self._f.release()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class TrainingEnvs:
+    """The vector env of a training run, as navenv-train opens it (same-step autoreset, the train
+    split, random task order, the agent config's num_envs, groups and seed), and the server it may
+    run on; close() closes them in that order.
+
+    Backends: a navenv.spawn_server child on `dataset` (the default; `server_cpu` pins it), a
+    running server named `server` (refused unless it serves the train split with same-step
+    autoreset), or this process (`in_process`, navenv.make_vec). `backend` says which
+    ("spawn-server", "server", "in-process", navenv-train's names); `envs` is the VectorEnv.
+    `source` names the agent config in errors."""
+
+    def __init__(self, dataset, agent_config, env_config, server=None, in_process=False, server_cpu=None,
+                 source="agent config"):
+        from .server import spawn_server
+        from .vector import connect, make_vec
+        self._server = self.envs = None
+        kw = dict(split="train", order="random", seed=agent_config["seed"], config=env_config,
+                  autoreset_mode="same-step")
+        if in_process:
+            self.backend = "in-process"
+            self.envs = make_vec(dataset, agent_config["num_envs"], **kw)
+        elif server:
+            self.backend = "server"
+            self.envs = connect(server, timeout=10.0)
+            split = self.envs.navenv_spec.get("split", "train")
+            autoreset = self.envs.navenv_spec.get("autoreset")
+            if split != "train" or autoreset != "same-step":
+                self.envs.close()
+                raise ValueError(f"server '{server}' serves the {split} split with autoreset {autoreset}; training "
+                                 "draws from train with same-step autoreset (start it with --split train "
+                                 "--autoreset same-step, its defaults)")
+        else:
+            self.backend = "spawn-server"
+            self._server = spawn_server(dataset, agent_config["num_envs"], groups=agent_config["groups"],
+                                        cpu=server_cpu, **kw)
+            try:
+                self.envs = self._server.__enter__().connect()
+            except BaseException:  # the server goes with the failed connection
+                self._server.__exit__(None, None, None)
+                raise
+        if self.envs.num_envs != agent_config["num_envs"]:
+            n = self.envs.num_envs
+            self.close()
+            raise ValueError(f"the envs number {n}, but {source} asks for num_envs {agent_config['num_envs']}")
+
+    def close(self):
+        if self.envs is not None:
+            self.envs.close()
+            self.envs = None
+        if self._server is not None:
+            server, self._server = self._server, None
+            server.__exit__(None, None, None)
 
     def __enter__(self):
         return self

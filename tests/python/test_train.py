@@ -117,3 +117,15 @@ def test_rollout_steps_records_and_counts_episodes():
         assert stopped is None
     finally:
         envs.close()
+
+
+def test_training_envs_open_as_navenv_train_does():
+    cfg, env_cfg = navenv.agent.load_config(os.path.join(SOURCE_DIR, "agent", "configs", "ppo.json"))
+    cfg = {**cfg, "num_envs": 4, "groups": 2}
+    with train.TrainingEnvs(SAFETY, cfg, env_cfg, in_process=True) as src:
+        assert src.backend == "in-process" and src.envs.num_envs == 4
+    with train.TrainingEnvs(SAFETY, cfg, env_cfg) as src:
+        assert src.backend == "spawn-server" and src.envs.navenv_spec["autoreset"] == "same-step"
+    with navenv.spawn_server(SAFETY, 4, groups=2, split="val", order="ordered", autoreset_mode="same-step") as srv:
+        with pytest.raises(ValueError, match="serves the val split with autoreset same-step"):
+            train.TrainingEnvs(SAFETY, cfg, env_cfg, server=srv.name)
