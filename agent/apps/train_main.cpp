@@ -6,11 +6,13 @@
 // itself is navenv::train::run_training (train/src/trainer.cpp).
 #include <CLI/CLI.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "navenv/train/trainer.hpp"
 #include "navenv/util/cli.hpp"
@@ -122,6 +124,12 @@ int main(int argc, char** argv) {
     // the server child and this rank's files were released on the way out of run().
     std::fprintf(stderr, "navenv-train: error on %s of %d: %s\n", comm.where().c_str(), comm.size(),
                  e.what());
+    // Rank 0's message names every rank's differing settings: let its MPI_Abort end this rank
+    // rather than race it (the first abort kills the job, maybe before rank 0 has printed).
+    if (comm.rank() != 0 && dynamic_cast<const SettingsDiffer*>(&e)) {
+      std::fflush(stderr);
+      std::this_thread::sleep_for(std::chrono::seconds(10));
+    }
 #ifdef NAVENV_HAVE_MPI
     MpiSession::abort(1);
 #endif

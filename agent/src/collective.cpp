@@ -87,15 +87,15 @@ void check_same_settings(Collective& comm, const nlohmann::json& settings) {
       if (all[r] != all[0] && !keys_of.count(static_cast<int>(r)))
         ranks += (ranks.empty() ? "rank " : "; rank ") + std::to_string(r) +
                  " in keys rank 0 does not have";
-    throw std::runtime_error("the ranks' settings differ from rank 0's: " + ranks + fix);
+    throw SettingsDiffer("the ranks' settings differ from rank 0's: " + ranks + fix);
   }
   if (here.empty() && all[static_cast<std::size_t>(comm.rank())] == all[0])
-    throw std::runtime_error(
+    throw SettingsDiffer(
         "the ranks' settings differ (rank 0 names them); this rank's are "
         "rank 0's");
-  throw std::runtime_error(
-      "this rank's settings differ from rank 0's: " +
-      (here.empty() ? std::string("keys rank 0 does not have") : listed(here)) + fix);
+  throw SettingsDiffer("this rank's settings differ from rank 0's: " +
+                       (here.empty() ? std::string("keys rank 0 does not have") : listed(here)) +
+                       fix);
 }
 
 std::uint64_t rank_seed(std::uint64_t seed, int rank) {

@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -57,11 +58,16 @@ Collective& single_process();
 /// The ranks must train with the same settings: compares an FNV-1a 64 hash of each rank's
 /// `settings` (canonical JSON: nlohmann's sorted keys) with one allgather. If they differ, the
 /// values are compared key by key (a hash per flattened key, e.g. "gamma", "env.reward.w_goal")
-/// and every rank throws std::runtime_error: rank 0 names each differing rank with its values
+/// and every rank throws SettingsDiffer: rank 0 names each differing rank with its values
 /// beside rank 0's (gathered, as rank 0's error may end the job before the others print), a
 /// differing rank its own. `settings` holds only what must agree, not
 /// what may differ per rank (server names, CPUs, the update threads). Nothing to do for one rank.
 void check_same_settings(Collective& comm, const nlohmann::json& settings);
+
+/// check_same_settings' error, on every rank alike.
+struct SettingsDiffer : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 
 /// The seed of rank r's envs and action noise: the config's seed on rank 0 (so one rank is a
 /// plain run), an unrelated stream on the others.
