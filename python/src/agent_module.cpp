@@ -30,30 +30,18 @@
 #include "navenv/util/json_file.hpp"
 #include "navenv/util/run_lock.hpp"
 
+#include "guarded.hpp"
+
 namespace py = pybind11;
 using namespace navenv::agent;
 
 namespace {
 
+using navenv::python::guarded;
+
 using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
 using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
-// C++ errors as ValueError (the message names the file and field); Python errors pass through.
-template <class F>
-auto guarded(F&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const py::error_already_set&) {
-    throw;
-  } catch (const py::builtin_exception&) {
-    throw;
-  } catch (const std::bad_alloc&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw py::value_error(e.what());
-  }
-}
 
 [[noreturn]] void fail(const std::string& what) { throw std::runtime_error(what); }
 

@@ -18,23 +18,14 @@
 #include "navenv/train/run_folder.hpp"
 #include "navenv/util/json_file.hpp"
 
+#include "guarded.hpp"
+
 namespace py = pybind11;
 using navenv::EpisodeStats;
 
 namespace {
 
-template <class F>
-auto guarded(F&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const py::error_already_set&) {
-    throw;
-  } catch (const py::builtin_exception&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw py::value_error(e.what());
-  }
-}
+using navenv::python::guarded;
 
 template <class T>
 using Array = py::array_t<T, py::array::c_style | py::array::forcecast>;
