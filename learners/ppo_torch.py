@@ -358,9 +358,10 @@ class Learner:
     def _values(self, net, obs_n):
         return net(self.torch.from_numpy(obs_n)).squeeze(-1).numpy()
 
-    def act_step(self, obs):
+    def act_step(self, obs, sample=None):
         """Samples actions for the raw observations (N, obs_dim): updates the normaliser, stores
-        the normalised observation, unclipped sample, log-prob and values; physical actions out."""
+        the normalised observation, unclipped sample, log-prob and values; physical actions out.
+        `sample` (N, act_dim) replaces the draw (to replay another learner's rollout)."""
         torch, t, ag = self.torch, self.t, self.agent
         self.obs_norm.update(obs)
         on = self.obs_norm.normalize(obs)
@@ -376,7 +377,8 @@ class Learner:
                                       np.float32(rho) * self.noise + np.float32(np.sqrt(1 - rho * rho)) * xi)
                 self.noise_fresh[:] = False
                 xi = torch.from_numpy(self.noise)
-            u = mean + ag.actor_logstd.exp() * xi
+            u = mean + ag.actor_logstd.exp() * xi if sample is None else torch.from_numpy(
+                np.asarray(sample, dtype=np.float32))
             self.logp[t] = gaussian_log_prob(torch, mean, ag.actor_logstd, u).numpy()
             self.act[t] = u.numpy()
             self.val[t] = ag.critic(on_t).squeeze(-1).numpy()

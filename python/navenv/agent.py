@@ -152,3 +152,74 @@ class PolicyFile:
 def read_policy(path):
     """PolicyFile(path)."""
     return PolicyFile(path)
+
+
+class Learner:
+    """navenv-train's C++ learner over envs the caller steps, one iteration at a time:
+
+        for t in range(config["rollout_steps"]):
+            actions = learner.act(obs)                 # (num_envs, act_dim) physical actions
+            obs, reward, cost, terminated, truncated, final_obs = <step the envs>
+            learner.record(reward, cost, terminated, truncated, final_obs)
+        learner.bootstrap(obs)
+        stats = learner.update(mean_episode_cost)      # None when no episode ended
+
+    config: an agent config dict (resolve_config fills the defaults). rollout() gives the stored
+    rollout and layers("actor" | "critic" | "cost_critic") the networks ([(W (out, in), b)]), as
+    copies: what tests/python/test_ppo_torch.py holds the PyTorch learner against.
+    """
+
+    def __init__(self, config, obs_dim, act_low, act_high):
+        self.config = resolve_config(config)
+        self._l = _agent.Learner(json.dumps(self.config), int(obs_dim),
+                                 [float(x) for x in act_low], [float(x) for x in act_high])
+
+    def act(self, obs):
+        return self._l.act(np.asarray(obs, dtype=np.float32))
+
+    def record(self, reward, cost, terminated, truncated, final_obs):
+        self._l.record(np.asarray(reward, dtype=np.float32), np.asarray(cost, dtype=np.float32),
+                       np.asarray(terminated, dtype=np.uint8), np.asarray(truncated, dtype=np.uint8),
+                       np.asarray(final_obs, dtype=np.float32))
+
+    def bootstrap(self, obs):
+        self._l.bootstrap(np.asarray(obs, dtype=np.float32))
+
+    def update(self, mean_episode_cost=None):
+        return self._l.update(mean_episode_cost)
+
+    def rollout(self):
+        """{obs_normalized (T, N, D), actions_unclipped (T, N, A), logprob (T, N), values and
+        cost_values (T + 1, N; the bootstrap row last), rewards (T, N; scaled)}."""
+        return self._l.rollout()
+
+    def layers(self, net="actor"):
+        return [(w, b) for w, b in self._l.layers(net)]
+
+    @property
+    def log_std(self):
+        return np.array(self._l.log_std, dtype=np.float32)
+
+    @property
+    def obs_mean(self):
+        return np.array(self._l.obs_mean)
+
+    @property
+    def obs_var(self):
+        return np.array(self._l.obs_var)
+
+    @property
+    def reward_var(self):
+        return self._l.reward_var
+
+    @property
+    def lagrange_multiplier(self):
+        return self._l.lagrange_multiplier
+
+    @property
+    def global_step(self):
+        return self._l.global_step
+
+    @property
+    def iteration(self):
+        return self._l.iteration

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <new>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -23,6 +24,7 @@
 #include "navenv/agent/config.hpp"
 #include "navenv/agent/gae.hpp"
 #include "navenv/agent/lagrange.hpp"
+#include "navenv/agent/learner.hpp"
 #include "navenv/agent/losses.hpp"
 #include "navenv/agent/metrics.hpp"
 #include "navenv/agent/normalizer.hpp"
@@ -41,6 +43,7 @@ using navenv::python::guarded;
 
 using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
 using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using U8Array = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
 using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 [[noreturn]] void fail(const std::string& what) { throw std::runtime_error(what); }
@@ -185,6 +188,21 @@ void write_policy(const std::string& path, const std::string& config_json,
   navenv::write_json_atomic(j, path);
 }
 
+// layers[l] = (W (out, in), b (out,)) of a network, as copies.
+py::list layers_of(Mlp<float>& net) {
+  py::list out;
+  for (int l = 0; l < net.num_layers(); ++l) {
+    const RowMajor w = net.weight(l);
+    py::array_t<float> wa({w.rows(), w.cols()});
+    std::copy(w.data(), w.data() + w.size(), wa.mutable_data());
+    const auto b = net.bias(l);
+    py::array_t<float> ba(b.rows());
+    std::copy(b.data(), b.data() + b.rows(), ba.mutable_data());
+    out.append(py::make_tuple(wa, ba));
+  }
+  return out;
+}
+
 // A policy or checkpoint file through the C++ loader (what navenv-eval runs).
 class PolicyFile {
  public:
@@ -209,29 +227,132 @@ class PolicyFile {
     return out;
   }
 
-  // layers[l] = (W (out, in), b (out,)) as copies.
-  py::list layers() {
-    py::list out;
-    Mlp<float>& net = policy().net;
-    for (int l = 0; l < net.num_layers(); ++l) {
-      const RowMajor w = net.weight(l);
-      py::array_t<float> wa({w.rows(), w.cols()});
-      std::copy(w.data(), w.data() + w.size(), wa.mutable_data());
-      const auto b = net.bias(l);
-      py::array_t<float> ba(b.rows());
-      std::copy(b.data(), b.data() + b.rows(), ba.mutable_data());
-      out.append(py::make_tuple(wa, ba));
-    }
-    return out;
-  }
+  py::list layers() { return layers_of(policy().net); }
 
  private:
   LoadedPolicy lp_;
 };
 
-// ---- references for the Python learner's tests ---------------------------------------------
+// ---- the C++ learner -----------------------------------------------------------------------
 
-using U8Array = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
+// The C++ learner over envs the caller steps (all of them in one group): act, record, bootstrap,
+// update, as agent/include/navenv/agent/learner.hpp; the learned state and the stored rollout as
+// numpy copies, for a Python driver and for the tests that hold another learner against it.
+class CppLearner {
+ public:
+  CppLearner(const std::string& config_json, int obs_dim, std::vector<float> low,
+             std::vector<float> high)
+      : l_(config_of(config_json, "Learner: config"), obs_dim, std::move(low), std::move(high)) {}
+
+  int num_envs() const { return l_.config().num_envs; }
+
+  // Physical actions (N, A) for the raw observations (N, D) of every env.
+  py::array_t<float> act(const FloatArray& obs) {
+    need_rows(obs, "act: obs", l_.obs_dim());
+    // The C++ learner trusts its caller's order (it writes where the step count points).
+    if (acted_) fail("act: called twice without record");
+    if (t_ == l_.config().rollout_steps)
+      fail("act: the rollout is full (rollout_steps steps): bootstrap and update first");
+    py::array_t<float> out(
+        {static_cast<py::ssize_t>(num_envs()), static_cast<py::ssize_t>(l_.act_dim())});
+    l_.act(0, num_envs(), obs.data(), out.mutable_data());
+    acted_ = true;
+    return out;
+  }
+
+  void record(const FloatArray& reward, const FloatArray& cost, const U8Array& terminated,
+              const U8Array& truncated, const FloatArray& final_obs) {
+    need_rows(reward, "record: reward", 0);
+    need_rows(cost, "record: cost", 0);
+    need_rows(terminated, "record: terminated", 0);
+    need_rows(truncated, "record: truncated", 0);
+    need_rows(final_obs, "record: final_obs", l_.obs_dim());
+    if (!acted_) fail("record: no act before it");
+    l_.record(0, num_envs(), reward.data(), cost.data(), terminated.data(), truncated.data(),
+              final_obs.data());
+    acted_ = false;
+    ++t_;
+  }
+
+  void bootstrap(const FloatArray& obs) {
+    need_rows(obs, "bootstrap: obs", l_.obs_dim());
+    if (t_ != l_.config().rollout_steps || bootstrapped_)
+      fail("bootstrap: expected once, after rollout_steps (" +
+           std::to_string(l_.config().rollout_steps) + ") act/record pairs; " + std::to_string(t_) +
+           " so far");
+    l_.bootstrap(0, num_envs(), obs.data());
+    bootstrapped_ = true;
+  }
+
+  py::dict update(std::optional<double> mean_episode_cost) {
+    if (!l_.rollout_complete())
+      fail("update: the rollout is not complete (rollout_steps act/record pairs and a bootstrap)");
+    const UpdateStats st = l_.update(mean_episode_cost);
+    t_ = 0;
+    bootstrapped_ = false;
+    py::dict d;
+    d["lambda"] = st.lambda;
+    d["learning_rate"] = st.learning_rate;
+    d["pg_loss"] = st.pg_loss;
+    d["v_loss"] = st.v_loss;
+    d["c_loss"] = st.c_loss;
+    d["entropy"] = st.entropy;
+    d["approx_kl"] = st.approx_kl;
+    d["clipfrac"] = st.clipfrac;
+    d["explained_variance"] = st.explained_variance;
+    d["epochs"] = st.epochs;
+    d["minibatches"] = st.minibatches;
+    d["kl_stop"] = st.kl_stop;
+    return d;
+  }
+
+  // The stored rollout, (T, N, ...) copies; values have T + 1 rows (the bootstrap last).
+  py::dict rollout() const {
+    const Learner::RolloutView v = l_.rollout_view();
+    const auto T = static_cast<py::ssize_t>(l_.config().rollout_steps);
+    const auto N = static_cast<py::ssize_t>(num_envs());
+    auto arr = [](std::span<const float> s, std::vector<py::ssize_t> shape) {
+      py::array_t<float> a(shape);
+      std::copy(s.begin(), s.end(), a.mutable_data());
+      return a;
+    };
+    py::dict d;
+    d["obs_normalized"] = arr(v.obs_normalized, {T, N, l_.obs_dim()});
+    d["actions_unclipped"] = arr(v.actions_unclipped, {T, N, l_.act_dim()});
+    d["logprob"] = arr(v.logprob, {T, N});
+    d["values"] = arr(v.values, {T + 1, N});
+    d["cost_values"] = arr(v.cost_values, {T + 1, N});
+    d["rewards"] = arr(v.rewards, {T, N});
+    return d;
+  }
+
+  // layers[l] = (W (out, in), b (out,)) of "actor", "critic" or "cost_critic".
+  py::list layers(const std::string& net) {
+    if (net == "actor") return layers_of(l_.policy.net);
+    if (net == "critic") return layers_of(l_.critic);
+    if (net == "cost_critic") return layers_of(l_.cost_critic);
+    fail("layers: expected 'actor', 'critic' or 'cost_critic', got '" + net + "'");
+  }
+
+  Learner& learner() { return l_; }
+
+ private:
+  // (N,) or, with width > 0, (N, width).
+  void need_rows(const py::array& a, const char* name, int width) const {
+    const auto N = static_cast<py::ssize_t>(num_envs());
+    const bool ok = width > 0 ? a.ndim() == 2 && a.shape(0) == N && a.shape(1) == width
+                              : a.ndim() == 1 && a.shape(0) == N;
+    if (!ok)
+      fail(std::string(name) + ": expected shape (" + std::to_string(N) +
+           (width > 0 ? ", " + std::to_string(width) + ")" : ",)") + ", got " + shape_of(a));
+  }
+
+  Learner l_;
+  int t_ = 0;  // act/record pairs of this rollout
+  bool acted_ = false, bootstrapped_ = false;
+};
+
+// ---- references for the Python learner's tests ---------------------------------------------
 
 // compute_gae over time-major (T, N) arrays; values has T + 1 rows (the bootstrap last).
 py::tuple gae(const FloatArray& rewards, const FloatArray& values, const FloatArray& final_values,
@@ -369,6 +490,46 @@ PYBIND11_MODULE(_agent, m) {
       .def_property_readonly("meta_json", [](PolicyFile& p) { return p.loaded().meta.dump(); })
       .def_property_readonly("global_step", [](PolicyFile& p) { return p.loaded().global_step; })
       .def_property_readonly("iteration", [](PolicyFile& p) { return p.loaded().iteration; });
+  py::class_<CppLearner>(m, "Learner")
+      .def(py::init([](const std::string& config_json, int obs_dim, std::vector<float> low,
+                       std::vector<float> high) {
+             return guarded([&] {
+               return std::make_unique<CppLearner>(config_json, obs_dim, std::move(low),
+                                                   std::move(high));
+             });
+           }),
+           py::arg("config_json"), py::arg("obs_dim"), py::arg("act_low"), py::arg("act_high"))
+      .def("act",
+           [](CppLearner& l, const FloatArray& obs) { return guarded([&] { return l.act(obs); }); })
+      .def("record", [](CppLearner& l, const FloatArray& r, const FloatArray& c, const U8Array& te,
+                        const U8Array& tr,
+                        const FloatArray& fo) { guarded([&] { l.record(r, c, te, tr, fo); }); })
+      .def("bootstrap",
+           [](CppLearner& l, const FloatArray& obs) { guarded([&] { l.bootstrap(obs); }); })
+      .def(
+          "update",
+          [](CppLearner& l, std::optional<double> jc) {
+            return guarded([&] { return l.update(jc); });
+          },
+          py::arg("mean_episode_cost") = py::none())
+      .def("rollout", &CppLearner::rollout)
+      .def("layers", [](CppLearner& l,
+                        const std::string& net) { return guarded([&] { return l.layers(net); }); })
+      .def_property_readonly("log_std",
+                             [](CppLearner& l) {
+                               const auto e = l.learner().policy.net.extra();
+                               return std::vector<float>(e.begin(), e.end());
+                             })
+      .def_property_readonly("obs_mean",
+                             [](CppLearner& l) { return l.learner().policy.norm.rms.mean; })
+      .def_property_readonly("obs_var",
+                             [](CppLearner& l) { return l.learner().policy.norm.rms.var; })
+      .def_property_readonly("reward_var",
+                             [](CppLearner& l) { return l.learner().reward_scaler.rms.var[0]; })
+      .def_property_readonly("lagrange_multiplier",
+                             [](CppLearner& l) { return l.learner().lambda(); })
+      .def_property_readonly("global_step", [](CppLearner& l) { return l.learner().global_step(); })
+      .def_property_readonly("iteration", [](CppLearner& l) { return l.learner().iteration(); });
   m.def(
       "compute_gae",
       [](const FloatArray& r, const FloatArray& v, const FloatArray& fv, const U8Array& te,

@@ -252,3 +252,36 @@ def test_the_shipped_policy_acts_like_its_parts():
         h = np.tanh(h) if k < len(kw["layers"]) - 1 else h
     want = kw["act_low"] + 0.5 * (np.clip(h, -1, 1) + 1) * (kw["act_high"] - kw["act_low"])
     np.testing.assert_allclose(p.act_mean(obs), want, atol=1e-4)
+
+
+def test_the_cpp_learner_refuses_calls_out_of_order_and_wrong_shapes():
+    cfg = dict(num_envs=2, rollout_steps=2, num_minibatches=1, actor_hidden=[4], critic_hidden=[4], total_steps=100)
+    learner = agent.Learner(cfg, 3, [-1.0], [1.0])
+    obs, zero = np.zeros((2, 3), np.float32), np.zeros(2)
+    with pytest.raises(ValueError, match=r"act: obs: expected shape \(2, 3\), got \(3, 3\)"):
+        learner.act(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="record: no act before it"):
+        learner.record(zero, zero, zero, zero, obs)
+    learner.act(obs)
+    with pytest.raises(ValueError, match="act: called twice without record"):
+        learner.act(obs)
+    with pytest.raises(ValueError, match=r"record: reward: expected shape \(2,\)"):
+        learner.record(np.zeros(3), zero, zero, zero, obs)
+    learner.record(zero, zero, zero, zero, obs)
+    with pytest.raises(ValueError, match=r"bootstrap: expected once, after rollout_steps \(2\) .* 1 so far"):
+        learner.bootstrap(obs)
+    learner.act(obs)
+    learner.record(zero, zero, zero, zero, obs)
+    with pytest.raises(ValueError, match="act: the rollout is full"):
+        learner.act(obs)
+    with pytest.raises(ValueError, match="update: the rollout is not complete"):
+        learner.update()
+    learner.bootstrap(obs)
+    assert learner.update()["epochs"] == 10 and learner.iteration == 1 and learner.global_step == 4
+    learner.act(obs)  # the next rollout
+    with pytest.raises(ValueError, match="layers: expected 'actor', 'critic' or 'cost_critic', got 'x'"):
+        learner.layers("x")
+    with pytest.raises(ValueError, match="action bounds of different sizes"):
+        agent.Learner(cfg, 3, [-1.0], [1.0, 2.0])
+    with pytest.raises(ValueError, match=r"gamma: must be in \(0, 1\]"):
+        agent.Learner(dict(cfg, gamma=2.0), 3, [-1.0], [1.0])

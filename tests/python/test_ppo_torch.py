@@ -465,3 +465,75 @@ def test_two_runs_of_one_seed_write_the_same_metrics(tmp_path):
         with open(os.path.join(out, "metrics.csv"), newline="") as f:
             tables.append([{k: v for k, v in r.items() if k not in timing} for r in csv.DictReader(f)])
     assert len(tables[0]) == 2 and tables[0] == tables[1]
+
+
+# ---- the whole update against the C++ learner ------------------------------------------------
+
+def copy_cpp_weights(cpp, learner):
+    """The C++ learner's networks and log-std into the PyTorch learner's."""
+    ag = learner.agent
+    for name, seq in (("actor", ag.actor_mean), ("critic", ag.critic), ("cost_critic", ag.cost_critic)):
+        lins = [m for m in seq if isinstance(m, torch.nn.Linear)]
+        layers = cpp.layers(name)
+        assert len(lins) == len(layers)
+        for lin, (w, b) in zip(lins, layers):
+            assert tuple(lin.weight.shape) == w.shape
+            lin.weight.data.copy_(torch.from_numpy(w))
+            lin.bias.data.copy_(torch.from_numpy(b))
+    ag.actor_logstd.data.copy_(torch.from_numpy(cpp.log_std))
+
+
+def assert_same_weights(cpp, learner, atol):
+    ag = learner.agent
+    for name, seq in (("actor", ag.actor_mean), ("critic", ag.critic), ("cost_critic", ag.cost_critic)):
+        lins = [m for m in seq if isinstance(m, torch.nn.Linear)]
+        for k, (lin, (w, b)) in enumerate(zip(lins, cpp.layers(name))):
+            np.testing.assert_allclose(lin.weight.detach().numpy(), w, rtol=0, atol=atol, err_msg=f"{name} W{k}")
+            np.testing.assert_allclose(lin.bias.detach().numpy(), b, rtol=0, atol=atol, err_msg=f"{name} b{k}")
+    np.testing.assert_allclose(ag.actor_logstd.detach().numpy(), cpp.log_std, rtol=0, atol=atol, err_msg="log_std")
+
+
+@pytest.mark.parametrize("variant", ["ppo", "lppo-pid", "lppo-gradient"])
+def test_the_updates_are_the_cpp_learners_term_by_term(variant):
+    # The two learners from the same weights, on the same rollouts (the PyTorch one replays the
+    # C++ samples): every stored term, every loss and every weight after three iterations agree
+    # to float32 rounding. One minibatch per epoch, so the minibatch order (each learner's own
+    # random numbers) does not enter; four epochs, so Adam's moments and the clip carry over.
+    over = dict(num_envs=8, rollout_steps=32, num_minibatches=1, update_epochs=4, learning_rate=3e-3,
+                total_steps=256 * 4, actor_hidden=[16, 16], critic_hidden=[16, 16], gamma=0.99, ent_coef=0.01,
+                max_grad_norm=0.5, seed=5)
+    if variant != "ppo":
+        over.update(lagrangian=variant.split("-")[1], cost_limit=0.5, lambda_init=0.1)
+    cfg = cpp_config(**over)
+    cpp = navenv.agent.Learner(cfg, 3, [-2.0], [2.0])
+    learner = ppo_torch.Learner(torch, cfg, 3, [-2.0], [2.0])
+    copy_cpp_weights(cpp, learner)
+    env = SyntheticEnv(cfg["num_envs"], seed=3)
+    T = cfg["rollout_steps"]
+    for it in range(3):
+        env.costs = []
+        for t in range(T):
+            actions = cpp.act(env.obs)
+            sample = cpp.rollout()["actions_unclipped"][t]
+            np.testing.assert_allclose(learner.act_step(env.obs, sample=sample), actions, rtol=0, atol=1e-6)
+            reward, cost, term, trunc, final = env.step(actions)
+            cpp.record(reward, cost, term, trunc, final)
+            learner.record(reward, cost, term, trunc, final)
+        cpp.bootstrap(env.obs)
+        learner.bootstrap(env.obs)
+        ro = cpp.rollout()
+        np.testing.assert_allclose(learner.obs, ro["obs_normalized"], rtol=0, atol=1e-5, err_msg=f"obs, it {it}")
+        np.testing.assert_allclose(learner.logp, ro["logprob"], rtol=0, atol=1e-4, err_msg=f"logprob, it {it}")
+        np.testing.assert_allclose(learner.val, ro["values"], rtol=0, atol=1e-5, err_msg=f"values, it {it}")
+        np.testing.assert_allclose(learner.rew, ro["rewards"], rtol=1e-5, atol=1e-6, err_msg=f"rewards, it {it}")
+        if variant != "ppo":
+            np.testing.assert_allclose(learner.cval, ro["cost_values"], rtol=0, atol=1e-5, err_msg=f"cvalues, it {it}")
+        jc = float(np.mean(env.costs)) if env.costs else None
+        want, got = cpp.update(jc), learner.update(jc)
+        for k in ("lambda", "learning_rate", "pg_loss", "v_loss", "c_loss", "entropy", "approx_kl", "clipfrac",
+                  "explained_variance", "epochs", "minibatches"):
+            assert got[k] == pytest.approx(want[k], rel=1e-4, abs=1e-6), (k, it, got[k], want[k])
+        assert_same_weights(cpp, learner, atol=1e-5)
+    np.testing.assert_allclose(learner.obs_norm.rms.mean, cpp.obs_mean, rtol=1e-9)
+    np.testing.assert_allclose(learner.obs_norm.rms.var, cpp.obs_var, rtol=1e-9)
+    assert learner.rew_scaler.rms.var[0] == pytest.approx(cpp.reward_var, rel=1e-9)

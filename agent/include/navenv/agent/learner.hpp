@@ -107,6 +107,20 @@ class Learner {
   void set_counters(std::int64_t global_step, std::int64_t iteration);
   double lambda() const { return lagrange.lambda; }
 
+  /// The current rollout as stored, time-major (row t * num_envs + env): read by the bindings
+  /// and by the tests that check another learner against this one, step by step.
+  struct RolloutView {
+    std::span<const float> obs_normalized;     ///< rows x obs_dim, as the networks saw them
+    std::span<const float> actions_unclipped;  ///< rows x act_dim, the samples before clipping
+    std::span<const float> logprob;            ///< rows
+    std::span<const float> values;             ///< rows + num_envs: the bootstrap values are last
+    std::span<const float> cost_values;        ///< as values (zero unless the config uses the cost)
+    std::span<const float> rewards;            ///< rows, after reward scaling
+  };
+  RolloutView rollout_view() const {
+    return {obs_normalized_, act_unclipped_, logprob_, values_, cost_values_, rewards_};
+  }
+
   // The learned state; public for checkpoints and tests.
   Policy policy;
   Mlp<float> critic, cost_critic;
