@@ -24,8 +24,9 @@ if(NAVENV_LIBRT)
   target_link_libraries(navenv_protocol PUBLIC ${NAVENV_LIBRT})
 endif()
 
-# The two adapters between the protocol and the vector env, the only parts of protocol/ that link
-# all of navenv::env. navenv::vec_env_backend plugs the vector env into the server.
+# The small targets beside the protocol that link all of navenv::env: the two adapters between
+# the protocol and the vector env, and the benchmark navenv::shm_bench. navenv::vec_env_backend
+# plugs the vector env into the server.
 add_library(navenv_vec_env_backend src/vec_env_backend.cpp)
 add_library(navenv::vec_env_backend ALIAS navenv_vec_env_backend)
 target_link_libraries(navenv_vec_env_backend PUBLIC navenv::protocol navenv::env
@@ -37,6 +38,13 @@ add_library(navenv::served_stepper ALIAS navenv_served_stepper)
 target_link_libraries(navenv_served_stepper PUBLIC navenv::protocol navenv::env
   PRIVATE navenv::options)
 
+# navenv::shm_bench is navenv-shm-bench's run (run_shm_bench): its baseline steps the same envs
+# in-process.
+add_library(navenv_shm_bench src/shm_bench.cpp)
+add_library(navenv::shm_bench ALIAS navenv_shm_bench)
+target_link_libraries(navenv_shm_bench PUBLIC navenv::protocol PRIVATE navenv::env navenv::util
+  navenv::options)
+
 # The env process, a minimal learner, the benchmark of the served rings and the soak.
 add_executable(navenv-server apps/server_main.cpp)
 target_link_libraries(navenv-server PRIVATE navenv::vec_env_backend navenv::env CLI11::CLI11
@@ -47,8 +55,8 @@ target_link_libraries(navenv-random-agent PRIVATE navenv::protocol CLI11::CLI11 
 
 # navenv-shm-bench: the vector env served over shared memory against the same envs in-process.
 add_executable(navenv-shm-bench apps/shm_bench_main.cpp)
-target_link_libraries(navenv-shm-bench PRIVATE navenv::protocol navenv::env navenv::util
-  CLI11::CLI11 navenv::options)
+target_link_libraries(navenv-shm-bench PRIVATE navenv::shm_bench navenv::util CLI11::CLI11
+  navenv::options)
 # It starts navenv-server from its own directory.
 add_dependencies(navenv-shm-bench navenv-server)
 

@@ -2,8 +2,8 @@
 /// @file vec_env_backend.hpp
 /// The Backend navenv-server serves: a group's arrays in the segment -> VecEnv calls on its env
 /// range. The VecEnv's output arrays point straight at the group's slots, so every result is
-/// written once, where the learner reads it. Target navenv::vec_env_backend (the one part of
-/// protocol/ that links all of navenv::env).
+/// written once, where the learner reads it. Target navenv::vec_env_backend (one of the small
+/// targets of protocol/ that link all of navenv::env).
 
 #include <cstdint>
 #include <utility>
