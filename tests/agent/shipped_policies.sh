@@ -23,6 +23,7 @@ datasets=$src/datasets
 expected=(
   "ppo-safety safety 100.00 0.00 0.544 31.75"
   "lppo-safety safety 100.00 0.00 0.613 21.90"
+  "ppo-safety-torch safety 100.00 0.00 0.581 31.27"
   "ppo-polamp12 polamp12 91.25 5.00 1.442 17.97"
   "lppo-polamp12 polamp12 91.25 4.58 1.603 5.59"
 )
