@@ -37,6 +37,8 @@ except ImportError:
 _MODE_NAMES = {AutoresetMode.NEXT_STEP: "next-step", AutoresetMode.SAME_STEP: "same-step",
                AutoresetMode.DISABLED: "disabled"}
 _MODES = {**{m.value: m for m in _MODE_NAMES}, **{n: m for m, n in _MODE_NAMES.items()}}
+# _env.StepResult's codes of the modes.
+_MODE_CODES = {AutoresetMode.NEXT_STEP: 0, AutoresetMode.SAME_STEP: 1, AutoresetMode.DISABLED: 2}
 
 # The step-field table, with the column that says where a Gymnasium env reports each field.
 _TABLE = tuple(_env.step_fields())  # (name, dtype, width, info, meaning)
@@ -48,11 +50,15 @@ INFO_FIELDS = tuple(n for n in STEP_FIELDS if _KIND[n] in ("reset", "step", "fla
 RESET_FIELDS = tuple(n for n in STEP_FIELDS if _KIND[n] == "reset")
 END_FIELDS = tuple(n for n in STEP_FIELDS if _KIND[n] == "end")
 _STEP_ONLY = tuple(n for n in INFO_FIELDS if _KIND[n] != "reset")
+# Where _env.StepResult finds them among the info arrays.
+_STEP_ONLY_AT = tuple(INFO_FIELDS.index(n) for n in _STEP_ONLY)
+_RESET_AT = tuple(INFO_FIELDS.index(n) for n in RESET_FIELDS)
 # The value a reset field has in the env now, after any autoreset: the vector's own column.
 # (task_id names the task of the step, which for an episode that ended is the old one.)
 _NOW = {"task_id": "next_task_id"}
 assert set(_NOW) == set(RESET_FIELDS), "a new `reset` step field needs its column here"
 _MAX_SEED = 2**64 - 1
+_FLOAT32 = np.dtype(np.float32)
 # The most envs one VecEnv takes (the C++ env config's kMaxEnvs): make_vec and spawn_server check
 # it before any C++ allocation.
 MAX_ENVS = _env.MAX_ENVS
@@ -199,11 +205,13 @@ class VectorEnv(_Base):
                                 (self.num_envs, self.action_dim), np.float32)
         self.groups = tuple(tuple(g) for g in core.groups)
         self.num_groups = len(self.groups)
-        self._group_views = [_Views(core.fields(g)) for g in range(self.num_groups)]
-        # One view of all envs where their rows are contiguous (in this process; one group).
-        self._all = _Views(core.fields(-1)) if core.contiguous else None
         # Masks of info keys present in every env: one read-only array for all of them.
         self._true = {}
+        self._group_views = [_Views(core.fields(g)) for g in range(self.num_groups)]
+        self._group_results = [self._step_result(v, self._copy) for v in self._group_views]
+        # One view of all envs where their rows are contiguous (in this process; one group).
+        self._all = _Views(core.fields(-1)) if core.contiguous else None
+        self._all_result = self._step_result(self._all, self._copy) if self._all is not None else None
 
     # ---- Gymnasium's VectorEnv ---------------------------------------------------------------
     @property
@@ -270,13 +278,21 @@ class VectorEnv(_Base):
             infos.update(("_" + n, m) for n in RESET_FIELDS)
         return obs, infos
 
-    @_one_call("step()")
     def step(self, actions):
         """Steps every env with actions (num_envs, action_dim), physical units, clipped to the
         action bounds: (obs, rewards, terminations, truncations, infos). Where an episode ended,
         autoreset_mode says what obs holds and when the next episode starts."""
-        self._core.step(self._actions(actions, "step()"))
-        return self._result(*self._all_views())
+        a = self._actions(actions, "step()")
+        if self._all_result is not None:
+            # The step and its results in one C++ call, under the env's claim (Core.enter).
+            return self._core.step_result(a, self._all_result)
+        return self._step_groups(a)
+
+    @_one_call("step()")
+    def _step_groups(self, a):
+        # A server of several groups: their rows concatenated, and copied like copy=True's.
+        self._core.step(a)
+        return self._step_result(_Views.concatenate(self._group_views), True).build()
 
     def render(self):
         """navenv renders no frames (render_mode None); navenv-render draws tasks and
@@ -337,7 +353,7 @@ class VectorEnv(_Base):
         arrays of that group's rows (envs groups[group][0] ... + count). Groups come back in the
         order they were sent."""
         g = self._core.recv()
-        return (g,) + self._result(self._group_views[g], self._copy)
+        return (g,) + self._group_results[g].build()
 
     @property
     def in_flight(self):
@@ -368,6 +384,8 @@ class VectorEnv(_Base):
 
     @staticmethod
     def _actions(actions, what):
+        if type(actions) is np.ndarray and actions.dtype is _FLOAT32:
+            return actions  # the common case, in one test (numpy's dtype != costs 0.1 us)
         a = actions if type(actions) is np.ndarray else np.asarray(actions)
         if a.dtype != np.float32:
             if not np.can_cast(a.dtype, np.float32, "same_kind"):
@@ -376,47 +394,15 @@ class VectorEnv(_Base):
                 a = a.astype(np.float32)
         return a
 
-    def _result(self, v, copy):
-        """The step's tuple with Gymnasium's infos: every key with its `_key` mask; the rows
-        under a False mask are 0 when copied (stale views otherwise)."""
-        out = _env.copies(v.per_step, v.rows) if copy else v.per_step
-        obs, rew, term, trunc = out[:4]
-        info = out[4:]
-        flags = _env.episode_flags(*v.flag_arrays)
-        any_ended = flags & 1
-        ended = (term | trunc) if any_ended else None
-        gone = None
-        if self._mode is AutoresetMode.NEXT_STEP:
-            # An env that starts its next episode in this step reports only a reset's info.
-            if flags & 2:
-                gone = v.f["elapsed_step"] == 0
-        elif any_ended and self._mode is AutoresetMode.SAME_STEP:
-            gone = ended
-        infos = dict(zip(INFO_FIELDS, info))
-        if gone is None:
-            infos.update(self._all_true(INFO_FIELDS, v.rows))
-        else:
-            keep = _read_only(~gone)
-            infos.update(("_" + n, keep) for n in _STEP_ONLY)
-            infos.update(self._all_true(RESET_FIELDS, v.rows))
-            if copy:
-                _env.zero_rows(tuple(infos[n] for n in _STEP_ONLY), keep)
-        if not any_ended:
-            return obs, rew, term, trunc, infos
-        mask = _read_only(ended.copy())
-        if self._mode is AutoresetMode.SAME_STEP:
-            # The ended envs' last step goes to final_obs/final_info (their top-level info is
-            # the new episode's reset info), as Gymnasium's SyncVectorEnv puts it.
-            fo, *fin = _env.masked_copies(v.final, ended) if copy else v.final
-            final_info = dict(zip(INFO_FIELDS + END_FIELDS, fin))
-            final_info.update(("_" + n, mask) for n in INFO_FIELDS + END_FIELDS)
-            infos["final_obs"], infos["_final_obs"] = fo, mask
-            infos["final_info"], infos["_final_info"] = final_info, mask
-        else:
-            end = _env.masked_copies(v.end, ended) if copy else v.end
-            infos.update(zip(END_FIELDS, end))
-            infos.update(("_" + n, mask) for n in END_FIELDS)
-        return obs, rew, term, trunc, infos
+    def _step_result(self, v, copy):
+        """The maker of a step's results over the views v (_env.StepResult, in C++): the tuple
+        with Gymnasium's infos, every key with its `_key` mask; where an env lacks a key its
+        mask is False and, copied, its rows are 0 (stale views otherwise). Where every env has
+        the keys, their masks are the shared read-only arrays of _all_true."""
+        def true(names):
+            return self._all_true(names, v.rows)["_" + names[0]]
+        return _env.StepResult(v.per_step, v.final, v.end, v.flag_arrays, INFO_FIELDS, END_FIELDS, _STEP_ONLY_AT,
+                               _RESET_AT, _MODE_CODES[self._mode], copy, true(INFO_FIELDS), true(RESET_FIELDS))
 
 
 def spaces_of(spec):

@@ -9,6 +9,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -101,6 +103,376 @@ void check_shape(const Actions& a, int rows, int dim, const char* what) {
   }
 }
 
+// True for the dtypes copied and zeroed as bytes: numbers and bools (not objects, whose bytes
+// are references, nor strings and records).
+bool plain_dtype(const py::array& a) {
+  const char k = a.dtype().kind();
+  return k == 'b' || k == 'i' || k == 'u' || k == 'f' || k == 'c';
+}
+
+// A fresh, uninitialised C-order array of dtype `descr` (borrowed) and shape dims[0..nd).
+py::object fresh_array(PyObject* descr, int nd, const Py_intptr_t* dims) {
+  auto& api = py::detail::npy_api::get();
+  Py_INCREF(descr);  // PyArray_NewFromDescr steals it
+  PyObject* p =
+      api.PyArray_NewFromDescr_(api.PyArray_Type_, descr, nd, dims, nullptr, nullptr, 0, nullptr);
+  if (!p) throw py::error_already_set();
+  return py::reinterpret_steal<py::object>(p);
+}
+
+char* array_data(const py::handle& a) { return py::detail::array_proxy(a.ptr())->data; }
+
+void set_read_only(const py::handle& a) {
+  py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+}
+
+// An empty dict with room for n keys (no resizes while it is filled).
+py::dict presized_dict(std::size_t n) {
+  PyObject* p = _PyDict_NewPresized(static_cast<Py_ssize_t>(n));
+  if (!p) throw py::error_already_set();
+  return py::reinterpret_steal<py::dict>(p);
+}
+
+void set_item(const py::dict& d, const py::object& key, const py::handle& value) {
+  if (PyDict_SetItem(d.ptr(), key.ptr(), value.ptr()) != 0) throw py::error_already_set();
+}
+
+py::object interned(const std::string& s) {
+  PyObject* p = PyUnicode_InternFromString(s.c_str());
+  if (!p) throw py::error_already_set();
+  return py::reinterpret_steal<py::object>(p);
+}
+
+/// navenv.VectorEnv's step results in one call: over the views of one row range (a group, or
+/// all envs) it makes what step()/recv() return, (obs, rewards, terminations, truncations,
+/// infos), Gymnasium's infos with every `_key` mask. It reads the episode flags in one pass;
+/// with copy, every array returned is fresh (rows under a False mask zeroed, as Gymnasium
+/// leaves them); without, the views themselves. The masks: one shared read-only all-True array
+/// per key set where every env has the key (true_info, true_reset), else a fresh read-only one.
+/// Made once per row range by python/navenv/vector.py, which passes the tables' names: its
+/// _Views says which arrays are which. (The Python code it replaced did this with a dozen numpy
+/// and dict calls, 6.5 us of a 64-env step on average, 1.2 us now: docs/performance.md, Python.)
+class StepResult {
+ public:
+  // per_step: obs, reward, terminated, truncated, then one array per info name; final (same-step):
+  // final_obs, the info names' arrays, the end names'; end: the end names' arrays. flags:
+  // (terminated as uint8, truncated as uint8, elapsed_step int32). step_only: the info names
+  // that a restarted env does not report (masked), reset: the others. mode: 0 next-step, 1
+  // same-step, 2 disabled.
+  StepResult(const py::tuple& per_step, const py::tuple& final_fields, const py::tuple& end,
+             const py::tuple& flags, const py::tuple& info_names, const py::tuple& end_names,
+             const std::vector<int>& step_only, const std::vector<int>& reset, int mode, bool copy,
+             const py::array& true_info, const py::array& true_reset)
+      : mode_(mode), copy_(copy), true_info_(true_info), true_reset_(true_reset) {
+    if (mode < 0 || mode > 2) throw py::value_error("StepResult: mode must be 0, 1 or 2");
+    if (flags.size() != 3) throw py::value_error("StepResult: flags must be 3 arrays");
+    const auto term = flag_array(flags[0], 1), trunc = flag_array(flags[1], 1);
+    const auto elapsed = flag_array(flags[2], 4);
+    rows_ = static_cast<std::size_t>(term.size());
+    if (static_cast<std::size_t>(trunc.size()) != rows_ ||
+        static_cast<std::size_t>(elapsed.size()) != rows_)
+      throw py::value_error("StepResult: flag arrays of different lengths");
+    term_ = reinterpret_cast<const std::uint8_t*>(term.data());
+    trunc_ = reinterpret_cast<const std::uint8_t*>(trunc.data());
+    elapsed_ = static_cast<const std::int32_t*>(elapsed.data());
+    flags_ = flags;
+    const std::size_t ni = info_names.size(), ne = end_names.size();
+    if (per_step.size() != 4 + ni || final_fields.size() != 1 + ni + ne || end.size() != ne)
+      throw py::value_error("StepResult: the array tuples do not match the names");
+    for (const py::handle h : per_step) per_step_.push_back(field(h));
+    for (const py::handle h : final_fields) final_.push_back(field(h));
+    for (const py::handle h : end) end_.push_back(field(h));
+    keys(info_names, info_keys_, info_masks_);
+    keys(end_names, end_keys_, end_masks_);
+    step_only_.assign(ni, false);
+    for (int i : step_only) step_only_.at(index(i, ni)) = true;
+    for (int i : reset) reset_.push_back(static_cast<int>(index(i, ni)));
+    step_only_idx_ = step_only;
+    for (const char* k : {"final_obs", "_final_obs", "final_info", "_final_info"})
+      final_keys_.push_back(interned(k));
+    bool_descr_ = py::dtype::of<bool>();
+    const auto n = static_cast<Py_intptr_t>(rows_);
+    mask_dims_ = {n};
+    if (true_info_.size() != n || true_reset_.size() != n)
+      throw py::value_error("StepResult: true masks of the wrong length");
+  }
+
+  std::size_t rows() const { return rows_; }
+
+  py::tuple build() {
+    int flags = 0;  // bit 0: an episode ended; bit 1: an env restarted (elapsed 0)
+    for (std::size_t i = 0; i < rows_; ++i)
+      flags |= ((term_[i] | trunc_[i]) ? 1 : 0) | (elapsed_[i] == 0 ? 2 : 0);
+    const bool any_ended = flags & 1;
+    const bool next = mode_ == 0, same = mode_ == 1;
+    // Where the step-only infos are reported: all envs but those that restarted (next-step) or
+    // whose episode ended (same-step: their top-level info is the new episode's reset info).
+    py::object keep;
+    if ((next && (flags & 2)) || (same && any_ended)) {
+      keep = mask_array(keep_ring_);
+      bool* k = reinterpret_cast<bool*>(array_data(keep));
+      for (std::size_t i = 0; i < rows_; ++i)
+        k[i] = next ? elapsed_[i] != 0 : !(term_[i] | trunc_[i]);
+    }
+    const Rows all, keep_rows = keep ? rows_of(keep) : Rows{};
+    py::tuple result(5);
+    for (std::size_t k = 0; k < 4; ++k)
+      PyTuple_SET_ITEM(result.ptr(), k, out(per_step_[k], all).release().ptr());
+    const std::size_t ni = info_keys_.size(), ne = end_keys_.size();
+    py::dict infos = presized_dict(2 * (ni + ne) + 4);
+    for (std::size_t i = 0; i < ni; ++i)
+      set_item(infos, info_keys_[i], out(per_step_[4 + i], step_only_[i] ? keep_rows : all));
+    if (!keep) {
+      for (std::size_t i = 0; i < ni; ++i) set_item(infos, info_masks_[i], true_info_);
+    } else {
+      for (int i : step_only_idx_) set_item(infos, info_masks_[static_cast<std::size_t>(i)], keep);
+      for (int i : reset_) set_item(infos, info_masks_[static_cast<std::size_t>(i)], true_reset_);
+    }
+    if (any_ended) {
+      py::object mask = mask_array(mask_ring_);  // where an episode ended
+      bool* m = reinterpret_cast<bool*>(array_data(mask));
+      for (std::size_t i = 0; i < rows_; ++i) m[i] = (term_[i] | trunc_[i]) != 0;
+      const Rows ended = rows_of(mask);
+      if (same) {
+        // The ended envs' last step goes to final_obs/final_info, as SyncVectorEnv puts it.
+        py::object fo = out(final_[0], ended);
+        py::dict fin = presized_dict(2 * (ni + ne));
+        for (std::size_t i = 0; i < ni; ++i)
+          set_item(fin, info_keys_[i], out(final_[1 + i], ended));
+        for (std::size_t j = 0; j < ne; ++j)
+          set_item(fin, end_keys_[j], out(final_[1 + ni + j], ended));
+        for (std::size_t i = 0; i < ni; ++i) set_item(fin, info_masks_[i], mask);
+        for (std::size_t j = 0; j < ne; ++j) set_item(fin, end_masks_[j], mask);
+        set_item(infos, final_keys_[0], fo);
+        set_item(infos, final_keys_[1], mask);
+        set_item(infos, final_keys_[2], fin);
+        set_item(infos, final_keys_[3], mask);
+      } else {
+        for (std::size_t j = 0; j < ne; ++j) set_item(infos, end_keys_[j], out(end_[j], ended));
+        for (std::size_t j = 0; j < ne; ++j) set_item(infos, end_masks_[j], mask);
+      }
+    }
+    PyTuple_SET_ITEM(result.ptr(), 4, infos.release().ptr());
+    return result;
+  }
+
+ private:
+  // The arrays one output handed out in the last two builds (copy). When the older one is
+  // referenced by nothing else any more (refcount 1: only this ring; no weak reference) and is
+  // as it was made (its dtype, shape, strides, flags, data, no base), the next build fills it
+  // again instead of making a fresh array: nothing else can reach it, so it cannot be told
+  // from a fresh one, and the arrays a caller keeps are never touched. Two deep, as a loop
+  // `obs, ... = envs.step(a)` still holds the previous step's arrays while the next is made.
+  struct Ring {
+    static constexpr int kMaxDims = 4;  // arrays of more dimensions are always fresh
+    struct Entry {
+      py::object a;
+      char* data = nullptr;
+      int flags = 0;
+      std::array<Py_intptr_t, kMaxDims> strides{};
+    };
+    Entry older, newer;
+  };
+
+  struct Field {
+    py::array a;  // the view (holds the memory)
+    const char* data = nullptr;
+    std::size_t bytes = 0, row = 0;
+    std::vector<Py_intptr_t> dims;
+    py::object dtype;  // a's dtype when the StepResult was made
+    Ring ring;
+  };
+
+  // The keys of names (str): each, and its mask's "_" + name.
+  static void keys(const py::tuple& names, std::vector<py::object>& key,
+                   std::vector<py::object>& mask) {
+    for (const py::handle h : names) {
+      if (!PyUnicode_CheckExact(h.ptr())) throw py::value_error("StepResult: names must be str");
+      key.push_back(py::reinterpret_borrow<py::object>(h));
+      mask.push_back(interned("_" + py::cast<std::string>(h)));
+    }
+  }
+
+  static std::size_t index(int i, std::size_t n) {
+    if (i < 0 || static_cast<std::size_t>(i) >= n)
+      throw py::value_error("StepResult: info index out of range");
+    return static_cast<std::size_t>(i);
+  }
+
+  static py::array flag_array(const py::handle& h, int itemsize) {
+    if (!py::isinstance<py::array>(h))
+      throw py::value_error("StepResult: flags must be numpy arrays");
+    const auto a = py::reinterpret_borrow<py::array>(h);
+    const char k = a.dtype().kind();
+    if (!(a.flags() & py::array::c_style) || a.ndim() != 1 || a.itemsize() != itemsize ||
+        (itemsize == 1 ? k != 'u' : k != 'i'))
+      throw py::value_error("StepResult: flags must be C-contiguous uint8, uint8, int32 arrays");
+    return a;
+  }
+
+  Field field(const py::handle& h) const {
+    if (!py::isinstance<py::array>(h))
+      throw py::value_error("StepResult: expected numpy arrays, got " +
+                            std::string(py::str(py::type::of(h).attr("__name__"))));
+    const auto a = py::reinterpret_borrow<py::array>(h);
+    if (!(a.flags() & py::array::c_style) || a.ndim() < 1 || !plain_dtype(a) ||
+        static_cast<std::size_t>(a.shape(0)) != rows_)
+      throw py::value_error("StepResult: expected C-contiguous numeric arrays of " +
+                            std::to_string(rows_) + " rows");
+    Field f;
+    f.a = a;
+    f.data = static_cast<const char*>(a.data());
+    f.bytes = static_cast<std::size_t>(a.nbytes());
+    f.row = rows_ ? f.bytes / rows_ : 0;
+    f.dims.assign(a.shape(), a.shape() + a.ndim());
+    f.dtype = py::reinterpret_borrow<py::object>(py::detail::array_proxy(a.ptr())->descr);
+    return f;
+  }
+
+  // numpy's PyArrayObject_fields up to weakreflist (the same in numpy 1.x and 2.x).
+  struct ArrayFields {
+    PyObject ob_base;  // PyObject_HEAD
+    char* data;
+    int nd;
+    Py_intptr_t* dimensions;
+    Py_intptr_t* strides;
+    PyObject* base;
+    PyObject* descr;
+    int flags;
+    PyObject* weakreflist;
+  };
+
+  static bool reusable(const Ring::Entry& e, PyObject* descr,
+                       const std::vector<Py_intptr_t>& dims) {
+    PyObject* o = e.a.ptr();
+    if (!o || Py_REFCNT(o) != 1 || Py_TYPE(o) != py::detail::npy_api::get().PyArray_Type_)
+      return false;
+    const auto* p = reinterpret_cast<const ArrayFields*>(o);
+    return p->data == e.data && p->flags == e.flags && p->base == nullptr && p->descr == descr &&
+           p->weakreflist == nullptr && p->nd == static_cast<int>(dims.size()) &&
+           p->nd <= Ring::kMaxDims && std::equal(dims.begin(), dims.end(), p->dimensions) &&
+           std::equal(p->strides, p->strides + p->nd, e.strides.begin());
+  }
+
+  // An array of dtype descr and shape dims to fill: the ring's older one if it can be used
+  // again (see Ring), else a fresh one (read-only if asked); it becomes the ring's newer one.
+  static py::object take(Ring& r, PyObject* descr, const std::vector<Py_intptr_t>& dims,
+                         bool read_only) {
+    py::object a;
+    if (reusable(r.older, descr, dims)) {
+      a = std::move(r.older.a);
+    } else {
+      a = fresh_array(descr, static_cast<int>(dims.size()), dims.data());
+      if (read_only) set_read_only(a);
+    }
+    const auto* p = reinterpret_cast<const ArrayFields*>(a.ptr());
+    r.older = std::move(r.newer);
+    Ring::Entry& n = r.newer;
+    n.a = a;
+    n.data = p->data;
+    n.flags = p->flags;
+    std::copy(p->strides, p->strides + std::min(p->nd, Ring::kMaxDims), n.strides.begin());
+    return a;
+  }
+
+  // Rows of a mask: where it is true, and how many are.
+  struct Rows {
+    const bool* m = nullptr;  // nullptr: all rows
+    std::size_t count = 0;
+  };
+
+  Rows rows_of(const py::object& mask) const {
+    Rows r;
+    r.m = reinterpret_cast<const bool*>(array_data(mask));
+    for (std::size_t i = 0; i < rows_; ++i) r.count += r.m[i] ? 1 : 0;
+    return r;
+  }
+
+  // The array handed out for a field: the view, or (copy) a fresh copy, the rows outside `rows`
+  // zeroed: a block copy (or zeroing) with the few rows that differ done one by one, as
+  // ended or restarted envs are few.
+  py::object out(Field& f, const Rows& rows) {
+    if (!copy_) return f.a;
+    py::object c = take(f.ring, f.dtype.ptr(), f.dims, false);
+    char* dst = array_data(c);
+    if (!rows.m) {
+      std::memcpy(dst, f.data, f.bytes);
+    } else if (2 * rows.count >= rows_) {
+      std::memcpy(dst, f.data, f.bytes);
+      for (std::size_t i = 0; i < rows_; ++i)
+        if (!rows.m[i]) std::memset(dst + i * f.row, 0, f.row);
+    } else {
+      std::memset(dst, 0, f.bytes);
+      for (std::size_t i = 0; i < rows_; ++i)
+        if (rows.m[i]) std::memcpy(dst + i * f.row, f.data + i * f.row, f.row);
+    }
+    return c;
+  }
+
+  // A read-only bool mask of rows_ to fill (from the ring: see Ring).
+  py::object mask_array(Ring& r) { return take(r, bool_descr_.ptr(), mask_dims_, true); }
+
+  int mode_;
+  bool copy_;
+  std::size_t rows_ = 0;
+  const std::uint8_t *term_ = nullptr, *trunc_ = nullptr;
+  const std::int32_t* elapsed_ = nullptr;
+  py::tuple flags_;  // holds the flag arrays' memory
+  std::vector<Field> per_step_, final_, end_;
+  std::vector<py::object> info_keys_, info_masks_, end_keys_, end_masks_, final_keys_;
+  std::vector<bool> step_only_;
+  std::vector<int> step_only_idx_, reset_;
+  py::array true_info_, true_reset_;
+  py::dtype bool_descr_;
+  std::vector<Py_intptr_t> mask_dims_;
+  Ring keep_ring_, mask_ring_;  // the masks' (fresh ones in copy=False too)
+};
+
+/// navenv.wrappers.ClipAction's clip over a box (low, high): a fresh float32 array of x limited
+/// to [low, high] element by element, exactly np.minimum(np.maximum(x, low), high) (NaN kept),
+/// for x a C-contiguous, aligned, native float32 ndarray (not a subclass) of the box's shape;
+/// None for anything else, which numpy then clips (broadcasting, other dtypes, subclasses).
+class Clip {
+ public:
+  Clip(const py::array_t<float, py::array::c_style | py::array::forcecast>& low,
+       const py::array_t<float, py::array::c_style | py::array::forcecast>& high) {
+    if (low.ndim() != high.ndim() ||
+        !std::equal(low.shape(), low.shape() + low.ndim(), high.shape()))
+      throw py::value_error("Clip: low and high of different shapes");
+    dims_.assign(low.shape(), low.shape() + low.ndim());
+    low_.assign(low.data(), low.data() + low.size());
+    high_.assign(high.data(), high.data() + high.size());
+    descr_ = py::dtype::of<float>();
+  }
+
+  py::object operator()(const py::handle& x) const {
+    auto& api = py::detail::npy_api::get();
+    if (Py_TYPE(x.ptr()) != api.PyArray_Type_) return py::none();
+    const auto* a = py::detail::array_proxy(x.ptr());
+    const auto* d = py::detail::array_descriptor_proxy(a->descr);
+    constexpr int kNeed =
+        py::detail::npy_api::NPY_ARRAY_C_CONTIGUOUS_ | py::detail::npy_api::NPY_ARRAY_ALIGNED_;
+    if (d->type_num != py::detail::npy_api::NPY_FLOAT_ || d->byteorder == '>' ||
+        (a->flags & kNeed) != kNeed || a->nd != static_cast<int>(dims_.size()) ||
+        !std::equal(dims_.begin(), dims_.end(), a->dimensions))
+      return py::none();
+    py::object c = fresh_array(descr_.ptr(), static_cast<int>(dims_.size()), dims_.data());
+    const auto* src = reinterpret_cast<const float*>(a->data);
+    auto* dst = reinterpret_cast<float*>(array_data(c));
+    for (std::size_t i = 0; i < low_.size(); ++i) {
+      // numpy's maximum then minimum: a NaN operand wins in each.
+      float v = (src[i] >= low_[i] || std::isnan(src[i])) ? src[i] : low_[i];
+      dst[i] = (v <= high_[i] || std::isnan(v)) ? v : high_[i];
+    }
+    return c;
+  }
+
+ private:
+  std::vector<Py_intptr_t> dims_;
+  std::vector<float> low_, high_;
+  py::dtype descr_;
+};
+
 /// What navenv.VectorEnv drives: reset and step of all envs, and the group pair send/recv.
 class Core {
  public:
@@ -144,12 +516,26 @@ class Core {
   virtual void reset(std::optional<std::uint64_t> seed) = 0;
   /// VecEnv::reset_some over all envs: ops (num_envs,) ResetOp codes, seeds (num_envs,).
   virtual void reset_some(const ResetOps& ops, const Seeds& seeds) = 0;
-  virtual void step(const Actions& a) = 0;
+  /// Steps every env with actions (num_envs, action_dim).
+  void step(const Actions& a) {
+    Call call(*this, "step()");
+    step_all(a);
+  }
+  /// step(a), then r.build() under the same claim: navenv.VectorEnv.step in one call (the
+  /// results are read before any other call of this env can rewrite the buffers).
+  py::tuple step_result(const Actions& a, StepResult& r) {
+    Call call(*this, "step()");
+    step_all(a);
+    return r.build();
+  }
   virtual void send(int g, const Actions& a) = 0;
   virtual int recv() = 0;
   virtual void close() = 0;
 
  protected:
+  // The step of every env, inside step()'s claim.
+  virtual void step_all(const Actions& a) = 0;
+
   // enter/leave around one C++ call; while it runs (the GIL maybe released) no other call of
   // this env gets in, not even one of the same thread (a signal handler run by a wait's hook).
   class Call {
@@ -280,8 +666,7 @@ class InProcess final : public Core {
     env_->reset_some(0, num_envs_, ops.data(), seeds.data(), buffers_->view());
   }
 
-  void step(const Actions& a) override {
-    Call call(*this, "step()");
+  void step_all(const Actions& a) override {
     check_open("step()");
     check_idle("step()");
     check_shape(a, num_envs_, action_dim_, "step()");
@@ -405,8 +790,7 @@ class Remote final : public Core {
     });
   }
 
-  void step(const Actions& a) override {
-    Call call(*this, "step()");
+  void step_all(const Actions& a) override {
     check_open("step()");
     check_idle("step()");
     check_shape(a, num_envs_, action_dim_, "step()");
@@ -561,13 +945,6 @@ class Child {
  private:
   navenv::ChildProcess p_;
 };
-
-// True for the dtypes copied and zeroed as bytes: numbers and bools (not objects, whose bytes
-// are references, nor strings and records).
-bool plain_dtype(const py::array& a) {
-  const char k = a.dtype().kind();
-  return k == 'b' || k == 'i' || k == 'u' || k == 'f' || k == 'c';
-}
 
 // Fresh copies of C-contiguous arrays of `rows` rows; with a mask, the rows where it is false
 // zeroed. copy=True's results in one call each: a numpy call per array, or numpy's masked
@@ -724,6 +1101,23 @@ PYBIND11_MODULE(_env, m) {
       "navenv-server's command line after the program (protocol/launch.hpp); None leaves a "
       "flag to the server's default");
 
+  py::class_<StepResult>(m, "StepResult")
+      .def(py::init<const py::tuple&, const py::tuple&, const py::tuple&, const py::tuple&,
+                    const py::tuple&, const py::tuple&, const std::vector<int>&,
+                    const std::vector<int>&, int, bool, const py::array&, const py::array&>(),
+           py::arg("per_step"), py::arg("final"), py::arg("end"), py::arg("flags"),
+           py::arg("info_names"), py::arg("end_names"), py::arg("step_only"), py::arg("reset"),
+           py::arg("mode"), py::arg("copy"), py::arg("true_info"), py::arg("true_reset"))
+      .def_property_readonly("rows", &StepResult::rows)
+      .def("build", &StepResult::build,
+           "(obs, rewards, terminations, truncations, infos) of the views as they are now");
+  py::class_<Clip>(m, "Clip")
+      .def(py::init<const py::array_t<float, py::array::c_style | py::array::forcecast>&,
+                    const py::array_t<float, py::array::c_style | py::array::forcecast>&>(),
+           py::arg("low"), py::arg("high"))
+      .def("__call__", &Clip::operator(), py::arg("x"),
+           "x clipped to [low, high] (a fresh array), or None where numpy must do it");
+
   py::class_<Core>(m, "Core")
       .def_property_readonly("num_envs", &Core::num_envs)
       .def_property_readonly("obs_dim", &Core::obs_dim)
@@ -739,6 +1133,8 @@ PYBIND11_MODULE(_env, m) {
       .def("reset", &Core::reset, py::arg("seed") = py::none())
       .def("reset_some", &Core::reset_some, py::arg("ops"), py::arg("seeds"))
       .def("step", &Core::step, py::arg("actions"))
+      .def("step_result", &Core::step_result, py::arg("actions"), py::arg("result"),
+           "step(actions), then result.build() under the same claim")
       .def("send", &Core::send, py::arg("group"), py::arg("actions"))
       .def("recv", &Core::recv)
       .def("close", &Core::close)

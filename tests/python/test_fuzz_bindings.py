@@ -111,14 +111,32 @@ FUZZER = textwrap.dedent(r"""
                                lambda: core.reset_some(array(rng, n, 0), array(rng, n, 0)),
                                lambda: core.send(rng.randint(-1, 3), array(rng, 2, 2)), core.recv,
                                lambda: core.fields(rng.randint(-2, 3)), lambda: core.enter("fuzz") or core.leave(),
+                               lambda: core.step_result(array(rng, n, 2), rng.choice([envs._all_result, step_result(rng)])),
                                core.leave]), CLEAN_RAW
         return (lambda: envs.step(np.zeros((n, 2), np.float32))), CLEAN_API
+
+    def step_result(rng):
+        # A StepResult over random arrays (the names' counts right or not), or what it refuses.
+        rows, ni, ne = rng.randint(0, 5), rng.randint(0, 3), rng.randint(0, 2)
+        def arrays(k):
+            return tuple(array(rng, rows, rng.randint(0, 3)) for _ in range(k + rng.choice([0, 0, 0, 1])))
+        names = tuple(rng.choice(["a", "b", "c", 3]) for _ in range(ni))
+        try:
+            return _env.StepResult(arrays(4 + ni), arrays(1 + ni + ne), arrays(ne),
+                                   (array(rng, rows, 0), array(rng, rows, 0), array(rng, rows, 0)),
+                                   names, tuple(f"e{j}" for j in range(ne)), [rng.randint(-1, ni)], [rng.randint(-1, ni)],
+                                   rng.randint(-1, 3), rng.random() < 0.5, array(rng, rows, 0), array(rng, rows, 0))
+        except CLEAN_RAW:
+            return None
 
     def module_call(rng):
         rows = rng.randint(0, 5)
         arrays = tuple(array(rng, rows, rng.randint(0, 3)) for _ in range(rng.randint(0, 3)))
         mask = array(rng, rows, 0)
-        return rng.choice([lambda: _env.copies(arrays, rows), lambda: _env.masked_copies(arrays, mask),
+        r = step_result(rng)
+        return rng.choice([lambda: r.build() if r is not None else None,
+                           lambda: _env.Clip(array(rng, rows, 2), array(rng, rows, 2))(array(rng, rows, 2)),
+                           lambda: _env.copies(arrays, rows), lambda: _env.masked_copies(arrays, mask),
                            lambda: _env.zero_rows(arrays, mask),
                            lambda: _env.episode_flags(array(rng, rows, 0), array(rng, rows, 0), array(rng, rows, 0)),
                            lambda: _env.check_timeout("timeout", rng.choice(VALUES)),

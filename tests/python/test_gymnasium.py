@@ -288,6 +288,28 @@ def test_pickling_makes_the_env_again():
     assert as_bytes(env.reset(seed=4)) == as_bytes(gym.make("navenv/Safety-v0").reset(seed=4))
 
 
+def test_navenv_clip_action_fast_path_is_numpys_clip():
+    # The C++ clip (navenv._env.Clip) of a float32 C-contiguous batch, and numpy's for anything
+    # else, give np.minimum(np.maximum(a, low), high) bit for bit: NaN kept, infinities clipped,
+    # the dtype numpy gives, always a fresh array.
+    import navenv.wrappers
+    ours = navenv.wrappers.ClipAction(navenv.make_vec(SAFETY, 5, seed=1))
+    low, high = ours.env.action_space.low, ours.env.action_space.high
+    a = action_table(1, 5, seed=4)[0] * 3
+    a[0] = [np.nan, -np.nan]
+    a[1] = [np.inf, -np.inf]
+    a[2] = [-0.0, 0.0]
+    a[3] = high[3]
+    batches = [a, a.astype(np.float64), np.asfortranarray(a), np.repeat(a, 2, axis=1)[:, ::2], a.tolist(),
+               a[:1], a.astype(np.float16), a.view(np.ndarray).copy(order="C")]
+    for b in batches:
+        want = np.minimum(np.maximum(b, low), high)
+        got = ours.actions(b)
+        assert type(got) is np.ndarray and got.dtype == want.dtype and got.shape == want.shape
+        assert got.tobytes() == want.tobytes()
+        assert not isinstance(b, np.ndarray) or not np.shares_memory(got, b)
+
+
 def test_navenv_clip_action_is_gymnasiums_in_one_call():
     import navenv.wrappers
     theirs = W.ClipAction(navenv.make_vec(SAFETY, 6, seed=1))

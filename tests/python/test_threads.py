@@ -32,7 +32,9 @@ def calls(envs):
 
 
 class GatedCore:
-    """A core whose step() waits for `gate` once it is inside (the claim held by VectorEnv)."""
+    """A core whose step() waits for `gate` once it is inside (the claim held by VectorEnv), and
+    whose step_result() (VectorEnv.step's one C++ call, which claims the core itself) waits
+    holding the claim as the C++ call holds it across its step."""
 
     def __init__(self, core):
         self._c, self.entered, self.gate = core, threading.Event(), threading.Event()
@@ -44,6 +46,15 @@ class GatedCore:
         self.entered.set()
         self.gate.wait(30)
         return self._c.step(actions)
+
+    def step_result(self, actions, result):
+        self._c.enter("step()")
+        try:
+            self.entered.set()
+            self.gate.wait(30)
+            return self._c.step_result(actions, result)
+        finally:
+            self._c.leave()
 
 
 def in_thread(call):
@@ -84,15 +95,20 @@ def test_every_call_is_refused_while_another_thread_is_inside_step(where):
         assert envs.closed
 
 
-def test_the_core_refuses_a_second_thread_while_its_step_waits_for_a_server():
-    # The C++ side alone (navenv._env.Remote), its step waiting on a stopped server, GIL released.
-    with navenv.spawn_server(SAFETY, 4, groups=2) as srv:
+@pytest.mark.parametrize("what", ["step", "step_result"])
+def test_the_core_refuses_a_second_thread_while_its_step_waits_for_a_server(what):
+    # The C++ side alone (navenv._env.Remote), its step waiting on a stopped server, GIL released;
+    # step_result (VectorEnv.step's one call: the step, then its results, for a server of one
+    # group) claims the core as step does.
+    with navenv.spawn_server(SAFETY, 4, groups=2 if what == "step" else 1) as srv:
         envs = srv.connect(timeout=30)
         envs.reset()
         core = envs._core
+        z4 = np.zeros((4, 2), np.float32)
+        stepper = (lambda: core.step(z4)) if what == "step" else (lambda: core.step_result(z4, envs._all_result))
         os.kill(srv.pid, signal.SIGSTOP)
         try:
-            t, errors = in_thread(lambda: core.step(np.zeros((4, 2), np.float32)))
+            t, errors = in_thread(stepper)
             for _ in range(3000):  # until the stepper holds the core
                 try:
                     core.enter("probe")

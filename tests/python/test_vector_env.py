@@ -284,6 +284,70 @@ def test_copy_false_views_are_the_buffers():
     copied.close()
 
 
+def _arrays(x):
+    """Every ndarray of a step's result (tuples, dicts, final_info), in a fixed order."""
+    if isinstance(x, np.ndarray):
+        return [x]
+    if isinstance(x, dict):
+        return [a for k in sorted(x) for a in _arrays(x[k])]
+    if isinstance(x, (tuple, list)):
+        return [a for v in x for a in _arrays(v)]
+    return []
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_copies_are_the_callers_whatever_it_keeps(mode):
+    # copy=True: every array is the caller's. The env fills again an array it handed out only
+    # once nothing else holds it (python/src/env_module.cpp, StepResult's Ring): what a caller
+    # keeps (results, single arrays, views of them, weak references, arrays reshaped in place)
+    # never changes, and an env whose results are all dropped gives a keeping twin's bytes.
+    n = 6
+    dropping = navenv.make_vec(SAFETY, n, seed=5, autoreset_mode=mode)
+    keeping = navenv.make_vec(SAFETY, n, seed=5, autoreset_mode=mode)
+    assert as_bytes(dropping.reset()) == as_bytes(keeping.reset())
+    kept, weak = [], []
+    import weakref
+    prev_obs = None
+    for t, a in enumerate(action_table(400, n, seed=7)):
+        r = keeping.step(a)
+        assert as_bytes(dropping.step(a)) == as_bytes(r)
+        arrays = _arrays(r)
+        for x in arrays:  # fresh: its own memory, nothing shared with another array of the step
+            if x.flags.writeable:
+                assert x.flags.owndata and x.base is None
+        owned = [x for x in arrays if x.flags.writeable]
+        assert not any(np.shares_memory(x, y) for i, x in enumerate(owned) for y in owned[i + 1:])
+        if prev_obs is not None:
+            assert not np.shares_memory(r[0], prev_obs)
+        prev_obs = r[0]
+        if mode == "disabled" and (r[2] | r[3]).any():
+            m = (r[2] | r[3]).copy()
+            assert as_bytes(dropping.reset(options={"reset_mask": m})) == \
+                as_bytes(keeping.reset(options={"reset_mask": m}))
+        k = t % 5
+        if k == 0:
+            kept.append((r, as_bytes(r)))  # the whole result
+        elif k == 1:
+            kept.append((r[0][:, :3], r[0][:, :3].copy()))  # a view of obs
+        elif k == 2:
+            x = r[4]["cost"]
+            weak.append((weakref.ref(x), x.copy()))  # only a weak reference
+        elif k == 3:
+            x = r[0]
+            x.shape = (-1,)  # reshaped in place, then dropped
+        elif k == 4 and ("episode_length" in r[4] or "final_info" in r[4]):
+            kept.append((r[4], as_bytes(r[4])))  # an infos dict with the episode fields
+        del r, arrays, owned
+    for value, before in kept:
+        assert (as_bytes(value) if not isinstance(value, np.ndarray) else value.tobytes()) == \
+            (before if not isinstance(before, np.ndarray) else before.tobytes())
+    for ref, before in weak:
+        x = ref()
+        assert x is None or np.array_equal(x, before)
+    dropping.close()
+    keeping.close()
+
+
 @pytest.mark.parametrize("mode", ("next-step", "same-step"))
 def test_group_pair_in_process_matches_step(mode):
     table = action_table(200, 7)
