@@ -291,18 +291,9 @@ class CppLearner {
     t_ = 0;
     bootstrapped_ = false;
     py::dict d;
-    d["lambda"] = st.lambda;
-    d["learning_rate"] = st.learning_rate;
-    d["pg_loss"] = st.pg_loss;
-    d["v_loss"] = st.v_loss;
-    d["c_loss"] = st.c_loss;
-    d["entropy"] = st.entropy;
-    d["approx_kl"] = st.approx_kl;
-    d["clipfrac"] = st.clipfrac;
-    d["explained_variance"] = st.explained_variance;
-    d["epochs"] = st.epochs;
-    d["minibatches"] = st.minibatches;
-    d["kl_stop"] = st.kl_stop;
+#define NAVENV_X(type, name, meaning) d[#name] = st.name;
+    NAVENV_UPDATE_STATS(NAVENV_X)
+#undef NAVENV_X
     return d;
   }
 

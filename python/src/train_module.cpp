@@ -6,10 +6,14 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <iterator>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <type_traits>
 
 #include "navenv/agent/metrics.hpp"
 #include "navenv/env/episode_stats.hpp"
@@ -54,50 +58,35 @@ void add_rows(EpisodeStats& s, const Array<std::uint8_t>& outcome,
   }
 }
 
-// The fields of agent::UpdateStats that metrics_row reads, by the name a Python learner gives.
-struct UpdateField {
-  const char* name;
-  double navenv::agent::UpdateStats::*real;
-  int navenv::agent::UpdateStats::*integer;
-};
-constexpr UpdateField kUpdateFields[] = {
-    {"lambda", &navenv::agent::UpdateStats::lambda, nullptr},
-    {"learning_rate", &navenv::agent::UpdateStats::learning_rate, nullptr},
-    {"pg_loss", &navenv::agent::UpdateStats::pg_loss, nullptr},
-    {"v_loss", &navenv::agent::UpdateStats::v_loss, nullptr},
-    {"c_loss", &navenv::agent::UpdateStats::c_loss, nullptr},
-    {"entropy", &navenv::agent::UpdateStats::entropy, nullptr},
-    {"approx_kl", &navenv::agent::UpdateStats::approx_kl, nullptr},
-    {"clipfrac", &navenv::agent::UpdateStats::clipfrac, nullptr},
-    {"explained_variance", &navenv::agent::UpdateStats::explained_variance, nullptr},
-    {"seconds", &navenv::agent::UpdateStats::seconds, nullptr},
-    {"samples_per_second", &navenv::agent::UpdateStats::samples_per_second, nullptr},
-    {"epochs", nullptr, &navenv::agent::UpdateStats::epochs},
-    // Known, not in metrics.csv: accepted and left out.
-    {"minibatches", nullptr, nullptr},
-    {"kl_stop", nullptr, nullptr},
-    {"first_ratio_min", nullptr, nullptr},
-    {"first_ratio_max", nullptr, nullptr},
-};
-
-// An update's figures: a dict with every field of kUpdateFields that metrics.csv reads, and
-// maybe the others; no other key.
+// An update's figures from a dict of agent::UpdateStats's fields by name (NAVENV_UPDATE_STATS):
+// every field that metrics_row reads, maybe the others, and no other key.
 navenv::agent::UpdateStats update_of(const py::dict& d) {
+  // The fields metrics.csv has no column for: accepted and left out.
+  static constexpr std::string_view kNotInMetrics[] = {"minibatches", "kl_stop", "first_ratio_min",
+                                                       "first_ratio_max"};
   navenv::agent::UpdateStats u;
-  for (const UpdateField& f : kUpdateFields) {
-    if (!f.real && !f.integer) continue;
-    if (!d.contains(f.name)) throw py::value_error(std::string("update: missing '") + f.name + "'");
-    if (f.real)
-      u.*f.real = d[f.name].cast<double>();
-    else
-      u.*f.integer = d[f.name].cast<int>();
-  }
-  for (const auto& kv : d) {
-    const std::string k = py::str(kv.first);
-    bool known = false;
-    for (const UpdateField& f : kUpdateFields) known = known || k == f.name;
-    if (!known) throw py::value_error("update: unknown key '" + k + "'");
-  }
+  std::size_t found = 0;
+  auto field = [&](const char* name, auto& member) {
+    if (d.contains(name)) {
+      member = d[name].cast<std::remove_reference_t<decltype(member)>>();
+      ++found;
+    } else if (std::find(std::begin(kNotInMetrics), std::end(kNotInMetrics), name) ==
+               std::end(kNotInMetrics)) {
+      throw py::value_error(std::string("update: missing '") + name + "'");
+    }
+  };
+#define NAVENV_X(type, name, meaning) field(#name, u.name);
+  NAVENV_UPDATE_STATS(NAVENV_X)
+#undef NAVENV_X
+  if (found != d.size())
+    for (const auto& kv : d) {
+      const std::string k = py::str(kv.first);
+      bool known = false;
+#define NAVENV_X(type, name, meaning) known = known || k == #name;
+      NAVENV_UPDATE_STATS(NAVENV_X)
+#undef NAVENV_X
+      if (!known) throw py::value_error("update: unknown key '" + k + "'");
+    }
   return u;
 }
 

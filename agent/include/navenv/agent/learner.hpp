@@ -35,18 +35,32 @@
 
 namespace navenv::agent {
 
-/// What one update did (means over the minibatches that ran).
+/// What one update did, X(type, name, meaning): the figures are means over the minibatches that
+/// ran. UpdateStats and the bindings' dicts of it (navenv._agent, navenv._train) are made from
+/// this table.
+#define NAVENV_UPDATE_STATS(X)                                                \
+  X(double, lambda, "multiplier used for this update")                        \
+  X(double, learning_rate, "after annealing")                                 \
+  X(double, pg_loss, "policy-gradient loss")                                  \
+  X(double, v_loss, "value loss")                                             \
+  X(double, c_loss, "cost-value loss")                                        \
+  X(double, entropy, "policy entropy")                                        \
+  X(double, approx_kl, "approximate KL")                                      \
+  X(double, clipfrac, "fraction of ratios clipped")                           \
+  X(double, explained_variance, "of the reward critic on the batch")          \
+  X(double, first_ratio_min, "smallest ratio on the first minibatch (1)")     \
+  X(double, first_ratio_max, "largest ratio on the first minibatch (1)")      \
+  X(int, epochs, "epochs started (fewer than update_epochs after a KL stop)") \
+  X(int, minibatches, "minibatches run")                                      \
+  X(bool, kl_stop, "the KL stop ended the update")                            \
+  X(double, seconds, "wall time of the update")                               \
+  X(double, samples_per_second, "minibatches * minibatch_size / seconds")
+
+/// What one update did: the fields of NAVENV_UPDATE_STATS.
 struct UpdateStats {
-  double lambda = 0;         ///< multiplier used for this update
-  double learning_rate = 0;  ///< after annealing
-  double pg_loss = 0, v_loss = 0, c_loss = 0, entropy = 0, approx_kl = 0, clipfrac = 0;
-  double explained_variance = 0;                    ///< of the reward critic on the batch
-  double first_ratio_min = 0, first_ratio_max = 0;  ///< ratio range on the first minibatch (1, 1)
-  int epochs = 0;       ///< epochs started (fewer than update_epochs after a KL stop)
-  int minibatches = 0;  ///< minibatches run
-  bool kl_stop = false;
-  double seconds = 0;             ///< wall time of the update
-  double samples_per_second = 0;  ///< minibatches * minibatch_size / seconds
+#define NAVENV_X(type, name, meaning) type name = type();
+  NAVENV_UPDATE_STATS(NAVENV_X)
+#undef NAVENV_X
 };
 
 /// Thrown by Learner::update when the update left a non-finite loss, weight or multiplier. The
