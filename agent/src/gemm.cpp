@@ -333,6 +333,12 @@ template void gemm<double>(int, int, int, View<double>, View<double>, double*, s
 
 const char* kernel_name() { return float_kernel().name; }
 
+Isa isa() {
+  const Kernel<float>* k = &float_kernel();
+  if (k == &kGenericF) return Isa::generic;
+  return Isa::avx2;
+}
+
 double peak_flops(double seconds) {
   const bool avx2 = &float_kernel() != &kGenericF;
   const double flops_per_iter = avx2 ? 192.0 : 96.0;

@@ -36,8 +36,12 @@ template <class T>
 void gemm(int m, int n, int k, View<T> x, View<T> y, T* c, std::ptrdiff_t ldc, bool accumulate,
           T* xpack, T* ypack);
 
-/// The float kernel in use: "avx2-fma" or "generic".
+/// The float kernel in use: "avx512", "avx2-fma" or "generic".
 const char* kernel_name();
+/// The instruction set of the float kernel in use, for the passes outside the products
+/// (elementwise.cpp) that dispatch with it.
+enum class Isa { generic, avx2, avx512 };
+Isa isa();
 /// FLOP/s of one thread running only the kernel's multiply-adds, from registers, for about
 /// `seconds`: the peak the learner's rate is compared with.
 double peak_flops(double seconds);
