@@ -40,12 +40,13 @@ double update_flops(const std::vector<int>& sizes) {
   }
   return f;
 }
-// The kernel's peak with `threads` threads at once (each on whichever CPU the mask gives it).
-double peak(int threads, double seconds) {
+// A kernel's peak with `threads` threads at once (each on whichever CPU the mask gives it).
+double peak(const char* kernel, int threads, double seconds) {
   std::vector<double> each(static_cast<std::size_t>(threads));
   std::vector<std::thread> ts;
   for (int i = 0; i < threads; ++i)
-    ts.emplace_back([&, i] { each[static_cast<std::size_t>(i)] = mlp_kernel_peak_flops(seconds); });
+    ts.emplace_back(
+        [&, i] { each[static_cast<std::size_t>(i)] = mlp_kernel_peak_flops(seconds, kernel); });
   for (auto& t : ts) t.join();
   double sum = 0;
   for (double x : each) sum += x;
@@ -140,13 +141,22 @@ int main(int argc, char** argv) {
     out["update_flops_per_sample"] = fps;
     out["update_gflops"] = fps * median(update_sps) / 1e9;
     if (peak_seconds > 0) {
+      // The kernel in use, then the AVX2 and AVX-512 FMA peaks, so one run gives the fraction
+      // of both (each 0 where the CPU lacks it).
       const int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-      const double p1 = peak(1, peak_seconds), pn = peak(hw, peak_seconds);
+      const double rate = fps * median(update_sps);
+      const int used = cfg.update_threads > 1 ? hw : 1;
+      const double p1 = peak(nullptr, 1, peak_seconds), pn = peak(nullptr, hw, peak_seconds);
       out["peak_gflops_1_thread"] = p1 / 1e9;
       out["peak_threads"] = hw;
       out["peak_gflops_all_threads"] = pn / 1e9;
-      out["update_fraction_of_peak"] =
-          fps * median(update_sps) / (cfg.update_threads > 1 ? pn : p1);
+      out["update_fraction_of_peak"] = rate / (used > 1 ? pn : p1);
+      for (const char* k : {"avx2-fma", "avx512"}) {
+        const double pk = peak(k, used, peak_seconds);
+        const std::string key = std::string(k) == "avx512" ? "avx512" : "avx2";
+        out["peak_gflops_" + key + "_update_threads"] = pk / 1e9;
+        out["update_fraction_of_" + key + "_peak"] = pk > 0 ? rate / pk : 0.0;
+      }
     }
     out["update_seconds_per_epoch_median"] = cfg.batch_size() / median(update_sps);
     out["act_group_us_median"] = median(act_us);

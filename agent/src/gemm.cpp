@@ -1,12 +1,15 @@
 #include "gemm.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <utility>
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -27,6 +30,9 @@ using Micro = void (*)(int k, const T* x, std::ptrdiff_t ldx, const T* yp, T* c,
 template <class T>
 using Micro1 = void (*)(int k, const T* x, std::ptrdiff_t ldx, const T* y, std::ptrdiff_t ys, T* c,
                         bool load_c);
+
+template <class T>
+void pack_x_panel(int i0, int mr, int k, View<T> x, int R, T* out);
 
 template <class T>
 struct Kernel {
@@ -141,8 +147,108 @@ bool cpu_has_avx2_fma() {
   __builtin_cpu_init();
   return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 }
+
+// AVX-512: a 32 x 8 tile in 16 zmm accumulators (per t two loads of X, eight broadcasts, sixteen
+// FMAs). Y is read where it lies, y(t, c) = y[c * yrs + t * ycs], so nothing is packed for it
+// (packing Y cost as much as a third of the products at 64 x 64), and rows past mr are masked
+// off, so the output layers (1 or 2 rows) and edge panels need no copies. Each element is still
+// one FMA per t in order from 0 or C: the bytes of avx2-fma, whatever the tile.
+#define NAVENV_AVX512 __attribute__((target("avx512f,avx512vl,avx512dq,avx512bw,fma")))
+template <int H, int NC>  // H: 16-row halves in use (1 or 2); NC: columns (1..8)
+NAVENV_AVX512 void micro_avx512(int k, const float* x, std::ptrdiff_t ldx, __mmask16 m0,
+                                __mmask16 m1, const float* y, std::ptrdiff_t yrs,
+                                std::ptrdiff_t ycs, float* c, std::ptrdiff_t ldc, bool load_c) {
+  __m512 acc[NC][H];
+  const float* yc[NC];
+#pragma GCC unroll 8
+  for (int j = 0; j < NC; ++j) {
+    yc[j] = y + j * yrs;
+    acc[j][0] = load_c ? _mm512_maskz_loadu_ps(m0, c + j * ldc) : _mm512_setzero_ps();
+    if constexpr (H == 2)
+      acc[j][1] = load_c ? _mm512_maskz_loadu_ps(m1, c + j * ldc + 16) : _mm512_setzero_ps();
+  }
+  std::ptrdiff_t yt = 0;
+  for (int t = 0; t < k; ++t, x += ldx, yt += ycs) {
+    const __m512 xa = _mm512_maskz_loadu_ps(m0, x);
+    __m512 xb;
+    if constexpr (H == 2) xb = _mm512_maskz_loadu_ps(m1, x + 16);
+#pragma GCC unroll 8
+    for (int j = 0; j < NC; ++j) {
+      const __m512 b = _mm512_set1_ps(yc[j][yt]);
+      acc[j][0] = _mm512_fmadd_ps(xa, b, acc[j][0]);
+      if constexpr (H == 2) acc[j][1] = _mm512_fmadd_ps(xb, b, acc[j][1]);
+    }
+  }
+#pragma GCC unroll 8
+  for (int j = 0; j < NC; ++j) {
+    _mm512_mask_storeu_ps(c + j * ldc, m0, acc[j][0]);
+    if constexpr (H == 2) _mm512_mask_storeu_ps(c + j * ldc + 16, m1, acc[j][1]);
+  }
+}
+
+using Micro512 = void (*)(int, const float*, std::ptrdiff_t, __mmask16, __mmask16, const float*,
+                          std::ptrdiff_t, std::ptrdiff_t, float*, std::ptrdiff_t, bool);
+template <int H, int... NC>
+constexpr std::array<Micro512, sizeof...(NC)> micro512_table(std::integer_sequence<int, NC...>) {
+  return {micro_avx512<H, NC + 1>...};
+}
+constexpr auto kMicro512One = micro512_table<1>(std::make_integer_sequence<int, 8>{});
+constexpr auto kMicro512Two = micro512_table<2>(std::make_integer_sequence<int, 8>{});
+
+NAVENV_AVX512 void gemm_avx512(int m, int n, int k, View<float> x, View<float> y, float* c,
+                               std::ptrdiff_t ldc, bool accumulate, float* xpack) {
+  constexpr int R = 32, NR = 8;
+  for (int i0 = 0; i0 < m; i0 += R) {
+    const int mr = std::min(R, m - i0);
+    const __mmask16 m0 = static_cast<__mmask16>(mr >= 16 ? 0xFFFF : (1u << mr) - 1);
+    const __mmask16 m1 = static_cast<__mmask16>(mr >= 32  ? 0xFFFF
+                                                : mr > 16 ? (1u << (mr - 16)) - 1
+                                                          : 0);
+    const float* xp;
+    std::ptrdiff_t ldx;
+    if (x.rs == 1) {  // masked loads read only the panel's rows: in place even at the edge
+      xp = x.p + i0;
+      ldx = x.cs;
+    } else {
+      pack_x_panel(i0, mr, k, x, R, xpack);
+      xp = xpack;
+      ldx = R;
+    }
+    const auto& table = mr > 16 ? kMicro512Two : kMicro512One;
+    for (int j0 = 0; j0 < n; j0 += NR) {
+      const int nc = std::min(NR, n - j0);
+      table[static_cast<std::size_t>(nc - 1)](k, xp, ldx, m0, m1, y.p + j0 * y.rs, y.rs, y.cs,
+                                              c + j0 * ldc + i0, ldc, accumulate);
+    }
+  }
+}
+
+// Peak probe: sixteen independent zmm FMA chains per iteration (512 flops), nothing from memory.
+NAVENV_AVX512 float peak_loop_avx512(long iters) {
+  const __m512 m = _mm512_set1_ps(0.9999999f), a = _mm512_set1_ps(1e-7f);
+  __m512 v[16];
+  for (int r = 0; r < 16; ++r) v[r] = _mm512_set1_ps(1.0f + 0.01f * static_cast<float>(r));
+  for (long i = 0; i < iters; ++i)
+    for (int r = 0; r < 16; ++r) v[r] = _mm512_fmadd_ps(v[r], m, a);
+  __m512 sum = v[0];
+  for (int r = 1; r < 16; ++r) sum = _mm512_add_ps(sum, v[r]);
+  float out[16];  // (GCC 12's _mm512_reduce_add_ps trips -Wuninitialized)
+  _mm512_storeu_ps(out, sum);
+  return out[0];
+}
+// The AVX-512 entry's micro kernels are the AVX2 ones: gemm() routes whole products to
+// gemm_avx512 and never calls them; they only give the entry a complete shape.
+constexpr Kernel<float> kAvx512{"avx512", 32, 8, micro_avx2, micro1_avx2, micro1w_avx2};
+
+bool cpu_has_avx512() {
+  __builtin_cpu_init();
+  return cpu_has_avx2_fma() && __builtin_cpu_supports("avx512f") &&
+         __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq") &&
+         __builtin_cpu_supports("avx512bw");
+}
 #else
 bool cpu_has_avx2_fma() { return false; }
+bool cpu_has_avx512() { return false; }
 #endif
 
 // The generic kernel's peak: multiplies and adds on 4-float SSE vectors, twelve chains (96 flops).
@@ -179,7 +285,10 @@ constexpr Kernel<double> kGenericD{"generic",
 const Kernel<float>* kernel_by_name(const std::string& name) {
   if (name == "generic") return &kGenericF;
 #ifdef NAVENV_GEMM_X86
-  if (name == "avx2-fma" || name == "auto") return cpu_has_avx2_fma() ? &kAvx2 : nullptr;
+  if (name == "avx512") return cpu_has_avx512() ? &kAvx512 : nullptr;
+  if (name == "avx2-fma") return cpu_has_avx2_fma() ? &kAvx2 : nullptr;
+  if (name == "auto" && cpu_has_avx512()) return &kAvx512;
+  if (name == "auto" && cpu_has_avx2_fma()) return &kAvx2;
 #endif
   if (name == "auto") return &kGenericF;
   return nullptr;
@@ -192,11 +301,13 @@ const Kernel<float>* initial_kernel() {
     const Kernel<float>* k = kernel_by_name("auto");
     return k != nullptr ? k : &kGenericF;
   }
-  if (want != "generic" && want != "avx2-fma")
-    throw std::runtime_error("NAVENV_KERNEL=" + want + ": expected auto, avx2-fma or generic");
+  if (want != "generic" && want != "avx2-fma" && want != "avx512")
+    throw std::runtime_error("NAVENV_KERNEL=" + want +
+                             ": expected auto, avx512, avx2-fma or generic");
   const Kernel<float>* k = kernel_by_name(want);
   if (k == nullptr)
-    throw std::runtime_error("NAVENV_KERNEL=" + want + ": this CPU lacks AVX2 or FMA");
+    throw std::runtime_error("NAVENV_KERNEL=" + want + ": this CPU lacks " +
+                             (want == "avx512" ? "AVX-512 (F, VL, DQ, BW)" : "AVX2 or FMA"));
   return k;
 }
 
@@ -271,6 +382,10 @@ void gemm(int m, int n, int k, View<T> x, View<T> y, T* c, std::ptrdiff_t ldc, b
           T* xpack, T* ypack) {
   if (m <= 0 || n <= 0) return;
   const Kernel<T>& K = kernel_for<T>();
+#ifdef NAVENV_GEMM_X86
+  if constexpr (std::is_same_v<T, float>)
+    if (&K == &kAvx512) return gemm_avx512(m, n, k, x, y, c, ldc, accumulate, xpack);
+#endif
   const int R = K.R, NR = K.NR;
   const int n_full = n / NR * NR;  // columns in whole NR-wide tiles; the rest one by one
   if (n_full > 0) pack_y(n_full, k, y, NR, ypack);
@@ -336,15 +451,25 @@ const char* kernel_name() { return float_kernel().name; }
 Isa isa() {
   const Kernel<float>* k = &float_kernel();
   if (k == &kGenericF) return Isa::generic;
+#ifdef NAVENV_GEMM_X86
+  if (k == &kAvx512) return Isa::avx512;
+#endif
   return Isa::avx2;
 }
 
-double peak_flops(double seconds) {
-  const bool avx2 = &float_kernel() != &kGenericF;
-  const double flops_per_iter = avx2 ? 192.0 : 96.0;
+double peak_flops(double seconds, Isa which) {
+#ifdef NAVENV_GEMM_X86
+  if (which == Isa::avx512 && !cpu_has_avx512()) return 0;
+  if (which == Isa::avx2 && !cpu_has_avx2_fma()) return 0;
+#else
+  if (which != Isa::generic) return 0;
+#endif
+  const double flops_per_iter = which == Isa::avx512 ? 512.0 : which == Isa::avx2 ? 192.0 : 96.0;
   auto run = [&](long iters) {
 #ifdef NAVENV_GEMM_X86
-    volatile float sink = avx2 ? peak_loop_avx2(iters) : peak_loop_generic(iters);
+    volatile float sink = which == Isa::avx512 ? peak_loop_avx512(iters)
+                          : which == Isa::avx2 ? peak_loop_avx2(iters)
+                                               : peak_loop_generic(iters);
 #else
     volatile float sink = peak_loop_generic(iters);
 #endif

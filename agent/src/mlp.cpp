@@ -4,6 +4,7 @@
 #include <cassert>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include <Eigen/QR>
 
@@ -187,7 +188,13 @@ double clip_grad_norm(std::span<T> g, double max_norm) {
 }
 
 const char* mlp_kernel() { return gemm::kernel_name(); }
-double mlp_kernel_peak_flops(double seconds) { return gemm::peak_flops(seconds); }
+double mlp_kernel_peak_flops(double seconds, const char* kernel) {
+  const std::string k = kernel != nullptr ? kernel : gemm::kernel_name();
+  if (k == "avx512") return gemm::peak_flops(seconds, gemm::Isa::avx512);
+  if (k == "avx2-fma") return gemm::peak_flops(seconds, gemm::Isa::avx2);
+  if (k == "generic") return gemm::peak_flops(seconds, gemm::Isa::generic);
+  throw std::invalid_argument("mlp_kernel_peak_flops: unknown kernel " + k);
+}
 
 template class Mlp<float>;
 template class Mlp<double>;

@@ -255,13 +255,14 @@ TEST_CASE("NAVENV_KERNEL picks the matrix kernel; an unknown name is refused wit
   const std::string policy = std::string(NAVENV_SOURCE_DIR) + "/agent/policies/ppo-safety.json";
   const std::string eval =
       "navenv-eval --policy " + policy + " --dataset " + kDataset + " --split val --json";
-  ::setenv("NAVENV_KERNEL", "avx512", 1);
+  ::setenv("NAVENV_KERNEL", "avx1024", 1);
   const Run bad = run(eval);
   ::setenv("NAVENV_KERNEL", "generic", 1);
   const Run generic = run(eval);
   ::unsetenv("NAVENV_KERNEL");
   CHECK(bad.code == 1);
-  CHECK_THAT(bad.out, Catch::Contains("NAVENV_KERNEL=avx512: expected auto, avx2-fma or generic"));
+  CHECK_THAT(bad.out,
+             Catch::Contains("NAVENV_KERNEL=avx1024: expected auto, avx512, avx2-fma or generic"));
   CHECK(generic.code == 0);
   CHECK_THAT(generic.out, Catch::Contains("\"success_rate\""));
 }

@@ -22,6 +22,7 @@ struct KernelGuard {
 std::vector<std::string> runnable_kernels() {
   std::vector<std::string> k{"generic"};
   if (gemm::select_kernel("avx2-fma")) k.push_back("avx2-fma");
+  if (gemm::select_kernel("avx512")) k.push_back("avx512");
   gemm::select_kernel("auto");
   return k;
 }
@@ -49,9 +50,9 @@ TEST_CASE("gemm gives the in-order sum's bits on every kernel, shape, layout and
   for (const std::string& name : runnable_kernels()) {
     REQUIRE(gemm::select_kernel(name.c_str()));
     CHECK(std::string(gemm::kernel_name()) == name);
-    const bool fma = name == "avx2-fma";
-    for (int m : {1, 2, 15, 16, 17, 64, 70})
-      for (int n : {1, 5, 6, 7, 13, 32})
+    const bool fma = name != "generic";
+    for (int m : {1, 2, 15, 16, 17, 31, 32, 33, 64, 70})
+      for (int n : {1, 5, 6, 7, 8, 9, 13, 32})
         for (int k : {1, 3, 49, 64}) {
           // X (m x k) and Y (n x k), each stored column-major (rs = 1) or transposed (cs = 1).
           std::vector<float> x(static_cast<std::size_t>(m * k)), y(static_cast<std::size_t>(n * k));
@@ -137,6 +138,35 @@ TEST_CASE("the kernels agree to rounding, and an unknown kernel is refused", "[g
     }
     CHECK(differ > 0);  // FMA rounds once per term: the kernels are told apart by their bytes
   }
-  CHECK_FALSE(gemm::select_kernel("avx512"));
+  CHECK_FALSE(gemm::select_kernel("avx1024"));
   CHECK_FALSE(gemm::select_kernel(""));
+}
+
+TEST_CASE("avx512 and avx2-fma give the same bytes through a network's forward and backward",
+          "[gemm]") {
+  KernelGuard guard;
+  const auto kernels = runnable_kernels();
+  if (kernels.back() != "avx512") {
+    WARN("this CPU has no AVX-512: avx512 is not tested");
+    return;
+  }
+  std::vector<float> out[2], grads[2], dx[2];
+  for (int i = 0; i < 2; ++i) {
+    REQUIRE(gemm::select_kernel(i == 0 ? "avx2-fma" : "avx512"));
+    navenv::Rng rng(9);
+    navenv::agent::Mlp<float> net({49, 64, 64, 2}, 256);
+    net.init_orthogonal(rng, std::sqrt(2.0), 0.01);
+    std::vector<float> x(49 * 256), dy(2 * 256);
+    for (float& v : x) v = static_cast<float>(rng.normal());
+    for (float& v : dy) v = static_cast<float>(rng.normal());
+    const auto y = net.forward(x.data(), 256);
+    out[i].assign(y.data(), y.data() + y.size());
+    dx[i].resize(x.size());
+    net.zero_grad();
+    net.backward(dy.data(), dx[i].data());
+    grads[i].assign(net.grads().begin(), net.grads().end());
+  }
+  CHECK(out[0] == out[1]);
+  CHECK(grads[0] == grads[1]);
+  CHECK(dx[0] == dx[1]);
 }

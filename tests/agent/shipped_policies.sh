@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The committed policies give the figures docs/results.md reports for them: each one evaluated
 # with navenv-eval (deterministic, every task of the split once) on the avx2-fma kernel they were
-# trained and evaluated on. The generic kernel rounds differently (agent/src/gemm.cpp), so on a
-# CPU without AVX2 and FMA this test is skipped (exit 77).
+# trained and evaluated on, and again on avx512 where the CPU has it (it gives avx2-fma's bytes).
+# The generic kernel rounds differently (agent/src/gemm.cpp), so on a CPU without AVX2 and FMA
+# this test is skipped (exit 77).
 # With SHARED_DIR (the agent.shipped_policies.ref test) it checks instead the polamp12 policies on
 # the reference's own tasks, ../shared/polamp/maps read through the importer (1,200 tasks that no
 # policy was trained or picked on; docs/results.md, "On POLAMP's own tasks").
@@ -15,7 +16,11 @@ if ! grep -qw avx2 /proc/cpuinfo || ! grep -qw fma /proc/cpuinfo; then
   echo "skipped: this CPU has no AVX2+FMA, the kernel the shipped policies' figures were measured on"
   exit 77
 fi
-export NAVENV_KERNEL=avx2-fma
+kernels=(avx2-fma)
+if grep -qw avx512f /proc/cpuinfo && grep -qw avx512vl /proc/cpuinfo &&
+  grep -qw avx512dq /proc/cpuinfo && grep -qw avx512bw /proc/cpuinfo; then
+  kernels+=(avx512)
+fi
 # policy, dataset, then SR %, CR %, MMC m and mean episode cost on the split, as docs/results.md
 # prints them.
 split=val
@@ -38,18 +43,20 @@ if [ -n "$shared" ]; then
   )
 fi
 fail=0
-for e in "${expected[@]}"; do
-  read -r policy dataset want <<< "$e"
-  got=$("$bin/navenv-eval" --policy "$src/agent/policies/$policy.json" --dataset "$datasets/$dataset.json" \
-    --split $split --json | /usr/bin/python3 -c '
+for kernel in "${kernels[@]}"; do
+  for e in "${expected[@]}"; do
+    read -r policy dataset want <<< "$e"
+    got=$(NAVENV_KERNEL=$kernel "$bin/navenv-eval" --policy "$src/agent/policies/$policy.json" \
+      --dataset "$datasets/$dataset.json" --split $split --json | /usr/bin/python3 -c '
 import json, sys
 j = json.load(sys.stdin)
 print("%.2f %.2f %.3f %.2f" % (j["success_rate"], j["collision_rate"], j["mmc"], j["mean_episode_cost"]))')
-  if [ "$got" = "$want" ]; then
-    echo "$policy on $dataset $split: $got"
-  else
-    echo "$policy on $dataset $split: got SR CR MMC cost $got, docs/results.md has $want"
-    fail=1
-  fi
+    if [ "$got" = "$want" ]; then
+      echo "$policy on $dataset $split ($kernel): $got"
+    else
+      echo "$policy on $dataset $split ($kernel): got SR CR MMC cost $got, docs/results.md has $want"
+      fail=1
+    fi
+  done
 done
 exit $fail

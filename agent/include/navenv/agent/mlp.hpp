@@ -119,12 +119,14 @@ inline double clip_scale(double norm, double max_norm) {
 template <class T>
 double clip_grad_norm(std::span<T> g, double max_norm);
 
-/// The matrix kernel the float networks run on: "avx2-fma", chosen when cpuid reports AVX2 and
-/// FMA, or "generic" (forced with NAVENV_KERNEL=generic). A run's bytes depend on it.
+/// The matrix kernel the float networks run on: "avx512" when cpuid reports AVX-512 (F, VL, DQ,
+/// BW), else "avx2-fma" with AVX2 and FMA, else "generic" (forced with NAVENV_KERNEL). avx512 and
+/// avx2-fma give the same bytes; generic rounds differently.
 const char* mlp_kernel();
-/// Single-precision FLOP/s of one thread doing only that kernel's multiply-adds from registers
-/// for about `seconds`: the peak the learner's rate is measured against.
-double mlp_kernel_peak_flops(double seconds);
+/// Single-precision FLOP/s of one thread doing only the multiply-adds of `kernel` (the one in use
+/// when null: "avx512", "avx2-fma" or "generic") from registers for about `seconds`: the peak the
+/// learner's rate is measured against. 0 when this CPU cannot run that kernel.
+double mlp_kernel_peak_flops(double seconds, const char* kernel = nullptr);
 
 extern template class Mlp<float>;
 extern template class Mlp<double>;
