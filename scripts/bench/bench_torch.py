@@ -15,9 +15,14 @@ PyTorch runs with torch.set_num_threads(THREADS) (2: both cores) on the BLAS tha
 libblas.so.3 resolves to (reported: it must be OpenBLAS, not the reference BLAS); the C++ learner
 with its config's update_threads (2). Ratios are C++ / PyTorch, medians of the paired runs.
 
+--openblas native (the default) removes OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE from the PyTorch
+processes' environment alone, so OpenBLAS picks its kernels for this CPU; a machine that sets them
+(this project's VM sets Haswell) otherwise holds PyTorch to those. --openblas inherit keeps them.
+The kernel OpenBLAS ran (openblas_get_corename) is reported either way.
+
 Usage: scripts/bench/bench_torch.py [--build DIR] [--config agent/configs/ppo.json] [--dataset datasets/safety.json]
            [--pairs 3] [--repeats 5] [--sizes 64,256,512] [--steps 163840] [--runs 3] [--threads 2]
-           [--to90 CPP_RUN TORCH_RUN]
+           [--to90 CPP_RUN TORCH_RUN] [--openblas native|inherit]
            [--skip-update] [--skip-end-to-end]
 """
 import argparse
@@ -45,8 +50,16 @@ def run(cmd, env=None):
     return p.stdout
 
 
-def py_env(build):
+OPENBLAS_OVERRIDES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")
+
+
+def torch_env(build, openblas):
+    """The PyTorch processes' environment: the build's package on PYTHONPATH and, with
+    openblas == "native", none of the variables that pin OpenBLAS's kernels."""
     env = dict(os.environ)
+    if openblas == "native":
+        for k in OPENBLAS_OVERRIDES:
+            env.pop(k, None)
     env["PYTHONPATH"] = os.path.join(os.path.abspath(build), "python") + os.pathsep + env.get("PYTHONPATH", "")
     return env
 
@@ -97,7 +110,23 @@ def torch_update_bench(config, repeats, threads, build):
             act_us.append(1e6 * t_act / T)
     return {"update_samples_per_s_median": statistics.median(sps), "act_all_envs_us_median": statistics.median(act_us),
             "runs": [round(x) for x in sps], "torch": torch.__version__, "threads": torch.get_num_threads(),
-            "blas": sorted({ln.split()[-1] for ln in open("/proc/self/maps") if "blas" in ln.lower()})}
+            "blas": blas_libraries(), "openblas_core": openblas_core(),
+            "openblas_env": {k: os.environ.get(k) for k in OPENBLAS_OVERRIDES}}
+
+
+def blas_libraries():
+    return sorted({ln.split()[-1] for ln in open("/proc/self/maps") if "blas" in ln.lower()})
+
+
+def openblas_core():
+    """The kernel set the loaded OpenBLAS runs ("Haswell", "SkylakeX", "Zen", ...), or None."""
+    import ctypes
+    for lib in blas_libraries():
+        if "openblas" in os.path.basename(lib):
+            f = ctypes.CDLL(lib).openblas_get_corename
+            f.restype = ctypes.c_char_p
+            return f().decode()
+    return None
 
 
 # ---- the comparisons -------------------------------------------------------------------------
@@ -111,7 +140,8 @@ def update_bench(a, tmp):
             cpp.append(json.loads(run([tool(a.build, "navenv-agent-bench"), "--config", cfg,
                                        "--repeats", str(a.repeats)])))
             tor.append(json.loads(run([sys.executable, __file__, "--torch-update-bench", cfg, "--repeats",
-                                       str(a.repeats), "--threads", str(a.threads), "--build", a.build])))
+                                       str(a.repeats), "--threads", str(a.threads), "--build", a.build],
+                                      env=torch_env(a.build, a.openblas))))
         c = [x["update_samples_per_s_median"] for x in cpp]
         t = [x["update_samples_per_s_median"] for x in tor]
         peak = [x.get("peak_gflops_all_threads") for x in cpp]
@@ -124,8 +154,14 @@ def update_bench(a, tmp):
             "peak_gflops_all_threads": statistics.median(peak) if None not in peak else None,
             "cpp_fraction_of_peak": statistics.median(x["update_fraction_of_peak"] for x in cpp)
             if all("update_fraction_of_peak" in x for x in cpp) else None,
+            **{f"cpp_fraction_of_{isa}_peak": statistics.median(x[f"update_fraction_of_{isa}_peak"] for x in cpp)
+               for isa in ("avx2", "avx512") if all(f"update_fraction_of_{isa}_peak" in x for x in cpp)},
+            **{f"peak_gflops_{isa}_update_threads": statistics.median(x[f"peak_gflops_{isa}_update_threads"]
+                                                                        for x in cpp)
+               for isa in ("avx2", "avx512") if all(f"peak_gflops_{isa}_update_threads" in x for x in cpp)},
             "torch_update_gflops": statistics.median(t) * cpp[0]["update_flops_per_sample"] / 1e9,
-            "torch_blas": tor[0]["blas"], "torch_threads": tor[0]["threads"]}
+            "torch_blas": tor[0]["blas"], "torch_threads": tor[0]["threads"],
+            "torch_openblas_core": tor[0]["openblas_core"], "torch_openblas_env": tor[0]["openblas_env"]}
     return out
 
 
@@ -147,7 +183,8 @@ def end_to_end(a, tmp):
         cpp.append(iteration_medians(out))
         out = os.path.join(tmp, f"torch-{r}")
         run([sys.executable, PPO_TORCH, "--config", a.config, "--dataset", a.dataset, "--out", out, "--steps",
-             str(a.steps), "--threads", str(a.threads), "--build", a.build, "--quiet"], env=py_env(a.build))
+             str(a.steps), "--threads", str(a.threads), "--build", a.build, "--quiet"],
+            env=torch_env(a.build, a.openblas))
         tor.append(iteration_medians(out))
     res = {}
     for k in ("steps_per_s", "rollout_steps_per_s", "update_s"):
@@ -184,6 +221,9 @@ def main():
     ap.add_argument("--runs", type=int, default=3, help="alternating end-to-end runs of each learner")
     ap.add_argument("--threads", type=int, default=2, help="torch.set_num_threads")
     ap.add_argument("--to90", nargs=2, metavar=("CPP_RUN", "TORCH_RUN"))
+    ap.add_argument("--openblas", choices=("native", "inherit"), default="native",
+                    help="native (default): PyTorch without OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE, so OpenBLAS "
+                    "picks this CPU's kernels; inherit: this environment's")
     ap.add_argument("--skip-update", action="store_true")
     ap.add_argument("--skip-end-to-end", action="store_true")
     ap.add_argument("--torch-update-bench", metavar="CONFIG", help=argparse.SUPPRESS)
@@ -195,7 +235,8 @@ def main():
     out = {"benchmark": "scripts/bench/bench_torch.py", "command": " ".join(sys.argv),
            "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
                        "load_avg_at_start": os.getloadavg()},
-           "config": a.config, "dataset": a.dataset, "libblas.so.3": blas, "torch_threads": a.threads}
+           "config": a.config, "dataset": a.dataset, "libblas.so.3": blas, "torch_threads": a.threads,
+           "openblas": a.openblas}
     t0 = time.time()
     with tempfile.TemporaryDirectory(prefix="navenv-bench-torch-") as tmp:
         if not a.skip_update:
