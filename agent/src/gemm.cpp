@@ -195,6 +195,24 @@ constexpr std::array<Micro512, sizeof...(NC)> micro512_table(std::integer_sequen
 constexpr auto kMicro512One = micro512_table<1>(std::make_integer_sequence<int, 8>{});
 constexpr auto kMicro512Two = micro512_table<2>(std::make_integer_sequence<int, 8>{});
 
+// A transposed X panel (x.rs != 1: W^T in the input gradient) into 32-row columns, t by t:
+// each t gathers the panel's rows (they stay in L1 as t advances) and writes one contiguous
+// column, where the scalar packer's row-by-row writes spread over the whole panel.
+NAVENV_AVX512 void pack_x_panel_avx512(int i0, int mr, int k, View<float> x, __mmask16 m0,
+                                       __mmask16 m1, float* out) {
+  const __m512i lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m512i idx = _mm512_mullo_epi32(lane, _mm512_set1_epi32(static_cast<int>(x.rs)));
+  const float* base0 = x.p + i0 * x.rs;
+  const float* base1 = mr > 16 ? base0 + 16 * x.rs : base0;
+  for (int t = 0; t < k; ++t, out += 32) {
+    const std::ptrdiff_t at = t * x.cs;
+    _mm512_storeu_ps(out, _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m0, idx, base0 + at, 4));
+    _mm512_storeu_ps(out + 16,
+                     mr > 16 ? _mm512_mask_i32gather_ps(_mm512_setzero_ps(), m1, idx, base1 + at, 4)
+                             : _mm512_setzero_ps());
+  }
+}
+
 NAVENV_AVX512 void gemm_avx512(int m, int n, int k, View<float> x, View<float> y, float* c,
                                std::ptrdiff_t ldc, bool accumulate, float* xpack) {
   constexpr int R = 32, NR = 8;
@@ -209,6 +227,10 @@ NAVENV_AVX512 void gemm_avx512(int m, int n, int k, View<float> x, View<float> y
     if (x.rs == 1) {  // masked loads read only the panel's rows: in place even at the edge
       xp = x.p + i0;
       ldx = x.cs;
+    } else if (x.rs <= (1 << 26)) {  // the gather's 32-bit offsets reach 15 rows
+      pack_x_panel_avx512(i0, mr, k, x, m0, m1, xpack);
+      xp = xpack;
+      ldx = R;
     } else {
       pack_x_panel(i0, mr, k, x, R, xpack);
       xp = xpack;
