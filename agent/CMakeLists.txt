@@ -3,6 +3,7 @@
 add_library(navenv_agent
   src/config.cpp
   src/gemm.cpp
+  src/elementwise.cpp
   src/mlp.cpp
   src/policy.cpp
   src/normalizer.cpp
@@ -26,7 +27,8 @@ target_link_libraries(navenv_agent PUBLIC navenv::util Eigen3::Eigen nlohmann_js
 target_compile_options(navenv_agent PRIVATE -ffp-contract=off)
 
 # The learner's matrix products (src/gemm.cpp) pick AVX2 + FMA at run time where cpuid has them,
-# so a default build runs on any x86-64 and is fast on the machines that have them.
+# so a default build runs on any x86-64 and is fast on the machines that have them; the passes
+# around them (src/elementwise.cpp) follow on the same instruction set, with the same bytes.
 
 # The programs parse flags and call navenv::train (train/), which steps the envs.
 foreach(tool train eval)

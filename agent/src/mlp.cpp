@@ -4,9 +4,11 @@
 #include <cassert>
 #include <cmath>
 #include <stdexcept>
+#include <type_traits>
 
 #include <Eigen/QR>
 
+#include "elementwise.hpp"
 #include "gemm.hpp"
 
 namespace navenv::agent {
@@ -60,7 +62,7 @@ typename Mlp<T>::Workspace Mlp<T>::make_workspace(int max_batch) const {
   ws.delta_b.assign(static_cast<std::size_t>(widest) * mb, T(0));
   ws.xpack.assign(xp, T(0));
   ws.ypack.assign(yp, T(0));
-  ws.col.setZero((widest + 15) / 16 * 16);
+  if constexpr (!std::is_same_v<T, float>) ws.col.setZero((widest + 15) / 16 * 16);
   return ws;
 }
 
@@ -97,15 +99,21 @@ typename Mlp<T>::ConstMap Mlp<T>::forward(Workspace& ws, const T* x, int batch) 
     T* z = ws.acts[l + 1].data();
     gemm::gemm<T>(out, batch, in, {params_.data() + w_off_[l], 1, out}, {ws.acts[l].data(), in, 1},
                   z, out, false, ws.xpack.data(), ws.ypack.data());
-    // Bias and tanh per column in an aligned, packet-padded scratch column: a sample's output is
-    // then bit-identical whatever the batch size or its position in it (an unaligned tanh tail
-    // is not).
-    const auto b = bias(l).col(0);
-    for (int j = 0; j < batch; ++j) {
-      Map zj(z + static_cast<std::ptrdiff_t>(j) * out, out, 1);
-      ws.col.head(out) = zj.col(0) + b;
-      if (l < L - 1) ws.col = ws.col.array().tanh().matrix();
-      zj.col(0) = ws.col.head(out);
+    if constexpr (std::is_same_v<T, float>) {
+      // In place over the block: the vector tanh gives each element the bits of Eigen's packet
+      // tanh wherever it sits (elementwise.cpp), so the scratch column below is not needed.
+      elementwise::bias_tanh(z, out, batch, params_.data() + b_off_[l], l < L - 1);
+    } else {
+      // Bias and tanh per column in an aligned, packet-padded scratch column: a sample's output
+      // is then bit-identical whatever the batch size or its position in it (an unaligned tanh
+      // tail is not).
+      const auto b = bias(l).col(0);
+      for (int j = 0; j < batch; ++j) {
+        Map zj(z + static_cast<std::ptrdiff_t>(j) * out, out, 1);
+        ws.col.head(out) = zj.col(0) + b;
+        if (l < L - 1) ws.col = ws.col.array().tanh().matrix();
+        zj.col(0) = ws.col.head(out);
+      }
     }
   }
   return {ws.acts[L].data(), out_dim(), batch};
@@ -120,17 +128,26 @@ void Mlp<T>::backward(Workspace& ws, const T* dy, std::span<T> grads, T* dx) con
   std::copy(dy, dy + static_cast<std::ptrdiff_t>(out_dim()) * B, cur);
   for (int l = L - 1; l >= 0; --l) {
     const int in = sizes_[l], out = sizes_[l + 1];
-    Map dz(cur, out, B);
     if (l < L - 1) {  // cur holds dL/d(tanh output); through tanh' = 1 - h^2
-      ConstMap h(ws.acts[l + 1].data(), out, B);
-      dz.array() *= (T(1) - h.array().square());
+      if constexpr (std::is_same_v<T, float>) {
+        elementwise::tanh_backward(cur, ws.acts[l + 1].data(),
+                                   static_cast<std::size_t>(out) * static_cast<std::size_t>(B));
+      } else {
+        Map dz(cur, out, B);
+        ConstMap h(ws.acts[l + 1].data(), out, B);
+        dz.array() *= (T(1) - h.array().square());
+      }
     }
     const T* a = ws.acts[l].data();
     // dW += dz a^T (summed over the batch), db += row sums of dz.
     gemm::gemm<T>(out, in, B, {cur, 1, out}, {a, 1, in}, grads.data() + w_off_[l], out, true,
                   ws.xpack.data(), ws.ypack.data());
-    Map gb(grads.data() + b_off_[l], out, 1);
-    gb.col(0).noalias() += dz.rowwise().sum();
+    if constexpr (std::is_same_v<T, float>) {
+      elementwise::add_row_sums(grads.data() + b_off_[l], cur, out, B);
+    } else {
+      Map gb(grads.data() + b_off_[l], out, 1);
+      gb.col(0).noalias() += Map(cur, out, B).rowwise().sum();
+    }
     T* da = l > 0 ? nxt : dx;
     if (da != nullptr)  // dL/da = W^T dz
       gemm::gemm<T>(in, B, out, {params_.data() + w_off_[l], out, 1}, {cur, out, 1}, da, in, false,
@@ -161,12 +178,10 @@ void Adam<T>::update(std::span<T> params, std::span<const T> grads, double lr, s
   const T step_size = static_cast<T>(lr / bc1);
   const T inv_sqrt_bc2 = static_cast<T>(1.0 / std::sqrt(bc2));
   const T e = static_cast<T>(eps);
-  for (std::size_t i = first; i < last; ++i) {
-    const T g = grad_scale == T(1) ? grads[i] : grads[i] * grad_scale;
-    m[i] = b1 * m[i] + (T(1) - b1) * g;
-    v[i] = b2 * v[i] + (T(1) - b2) * g * g;
-    params[i] -= step_size * m[i] / (std::sqrt(v[i]) * inv_sqrt_bc2 + e);
-  }
+  // float on the vector paths, double on the scalar loop (elementwise.cpp).
+  elementwise::adam_update(
+      params.data() + first, grads.data() + first, m.data() + first, v.data() + first, last - first,
+      elementwise::AdamCoeffs<T>{b1, b2, step_size, inv_sqrt_bc2, e, grad_scale});
 }
 
 template <class T>

@@ -48,7 +48,7 @@ class Mlp {
     std::vector<std::vector<T>> acts;         // acts[0] = input copy, acts[l] = output of layer l
     std::vector<T> delta_a, delta_b;          // backward ping-pong, widest layer x max_batch
     std::vector<T> xpack, ypack;              // the kernels' packed operands
-    Eigen::Matrix<T, Eigen::Dynamic, 1> col;  // aligned scratch column, widest layer padded to 16
+    Eigen::Matrix<T, Eigen::Dynamic, 1> col;  // aligned scratch column (double only), padded to 16
   };
   /// A workspace for up to max_batch columns (allocates).
   Workspace make_workspace(int max_batch) const;
