@@ -270,9 +270,13 @@ TEST_CASE("the passes run on the matrix kernel's instruction set", "[elementwise
     CHECK(gemm::isa() == Isa::avx2);
     CHECK(ew::supported(Isa::avx2));
   }
+  if (gemm::select_kernel("avx512")) {  // (once gemm has the kernel)
+    CHECK(gemm::isa() == Isa::avx512);
+    CHECK(ew::supported(Isa::avx512));
+  }
   // And an Mlp forward, backward and Adam step on each kernel give the bytes of the kernel's
   // products with the generic passes around them.
-  for (const char* kernel : {"generic", "avx2-fma"}) {
+  for (const char* kernel : {"generic", "avx2-fma", "avx512"}) {
     if (!gemm::select_kernel(kernel)) continue;
     navenv::Rng rng(41);
     const int in = 5, hid = 67, out = 2, batch = 37;
