@@ -440,14 +440,14 @@ void Learner::shuffle_rollout() {
   }
 }
 
-// Copies the rollout columns perm_[mb * M, mb * M + M) into the minibatch buffers.
+// Copies the per-sample scalars of rollout columns perm_[mb * M, mb * M + M) into the minibatch
+// buffers; their observations and actions are gathered by each update thread for its own half
+// (gather_columns, in the forward phase), where they are then read.
 void Learner::gather_minibatch(int mb) {
   const int M = cfg_.minibatch_size();
+  mb_index_ = mb;
   for (int j = 0; j < M; ++j) {
     const auto k = static_cast<std::ptrdiff_t>(perm_[sz(static_cast<long long>(mb) * M + j)]);
-    const auto col = static_cast<std::ptrdiff_t>(j);
-    std::copy_n(obs_normalized_.data() + k * obs_dim_, obs_dim_, mb_obs_.data() + col * obs_dim_);
-    std::copy_n(act_unclipped_.data() + k * act_dim_, act_dim_, mb_act_.data() + col * act_dim_);
     mb_logprob_[sz(j)] = logprob_[sz(k)];
     mb_advantages_[sz(j)] = advantages_[sz(k)];
     mb_returns_[sz(j)] = returns_[sz(k)];
@@ -457,6 +457,18 @@ void Learner::gather_minibatch(int mb) {
       mb_cost_returns_[sz(j)] = cost_returns_[sz(k)];
       mb_old_cost_values_[sz(j)] = cost_values_[sz(k)];
     }
+  }
+}
+
+// Observations and actions of minibatch columns [first, first + count).
+void Learner::gather_columns(int first, int count) {
+  const int M = cfg_.minibatch_size();
+  for (int j = first; j < first + count; ++j) {
+    const auto k =
+        static_cast<std::ptrdiff_t>(perm_[sz(static_cast<long long>(mb_index_) * M + j)]);
+    const auto col = static_cast<std::ptrdiff_t>(j);
+    std::copy_n(obs_normalized_.data() + k * obs_dim_, obs_dim_, mb_obs_.data() + col * obs_dim_);
+    std::copy_n(act_unclipped_.data() + k * act_dim_, act_dim_, mb_act_.data() + col * act_dim_);
   }
 }
 
@@ -561,6 +573,7 @@ void Learner::parallel(Phase p) {
 void Learner::run_phase(Phase p, int part) {
   const int M = cfg_.minibatch_size();
   const int first = part == 0 ? 0 : M / 2, count = part == 0 ? M / 2 : M - M / 2;
+  if (p == Phase::kForward) gather_columns(first, count);
   float* outs[3] = {mb_mean_.data(), mb_value_.data(), mb_cost_value_.data()};
   const float* dys[3] = {mb_grad_mean_.data(), mb_grad_value_.data(), mb_grad_cost_value_.data()};
   for (int i = 0; i < active_nets(); ++i) {

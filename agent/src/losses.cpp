@@ -1,13 +1,26 @@
 #include "navenv/agent/losses.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 
 namespace navenv::agent {
 
 namespace {
 constexpr double kHalfLog2Pi = 0.91893853320467274178;  // 0.5 * log(2 pi)
+constexpr int kMaxActions = 16;
+
+// gaussian_log_prob with std = exp(log_std) given: the same operations, so the same bits.
+template <class T>
+T log_prob_with_std(const T* mean, const T* log_std, const T* std, const T* action, int A) {
+  T s = T(0);
+  for (int k = 0; k < A; ++k) {
+    const T z = (action[k] - mean[k]) / std[k];
+    s += T(-0.5) * z * z - log_std[k] - static_cast<T>(kHalfLog2Pi);
+  }
+  return s;
 }
+}  // namespace
 
 template <class T>
 T gaussian_log_prob(const T* mean, const T* log_std, const T* action, int A) {
@@ -34,13 +47,21 @@ PolicyLossStats ppo_policy_loss(const T* mean, const T* log_std, const T* action
   st.ratio_min = 1e300;
   st.ratio_max = -1e300;
   for (int k = 0; k < A; ++k) dlog_std[k] = T(0);
+  // The exponentials of log-std once per minibatch, not per sample (the same values).
+  assert(A <= kMaxActions);
+  T std_t[kMaxActions];
+  double std_d[kMaxActions];
+  for (int k = 0; k < A; ++k) {
+    std_t[k] = std::exp(log_std[k]);
+    std_d[k] = std::exp(static_cast<double>(log_std[k]));
+  }
   const double invB = 1.0 / B;
   double pg = 0, kl = 0, clipped = 0;
   for (int b = 0; b < B; ++b) {
     const T* mu = mean + static_cast<std::ptrdiff_t>(b) * A;
     const T* a = actions + static_cast<std::ptrdiff_t>(b) * A;
     T* dmu = dmean + static_cast<std::ptrdiff_t>(b) * A;
-    const T logp = gaussian_log_prob(mu, log_std, a, A);
+    const T logp = log_prob_with_std(mu, log_std, std_t, a, A);
     const double logratio = static_cast<double>(logp) - static_cast<double>(old_logp[b]);
     const double r = std::exp(logratio);
     const double ad = adv[b];
@@ -54,7 +75,7 @@ PolicyLossStats ppo_policy_loss(const T* mean, const T* log_std, const T* action
     // d(-min)/dlogp: -r * adv where the unclipped term is the minimum, else 0 (clip is flat).
     const double g = (u <= c) ? -r * ad * invB : 0.0;
     for (int k = 0; k < A; ++k) {
-      const double sd = std::exp(static_cast<double>(log_std[k]));
+      const double sd = std_d[k];
       const double z = (static_cast<double>(a[k]) - static_cast<double>(mu[k])) / sd;
       dmu[k] = static_cast<T>(g * z / sd);
       dlog_std[k] = static_cast<T>(static_cast<double>(dlog_std[k]) + g * (z * z - 1.0));

@@ -151,6 +151,7 @@ class Learner {
   double annealed_learning_rate() const;
   void shuffle_rollout();
   void gather_minibatch(int mb);
+  void gather_columns(int first, int count);
   void normalize_advantages(double lambda);
   PolicyLossStats train_minibatch(double lr);
   // A minibatch is trained in phases. The parallel ones run part 0 on this thread and part 1
@@ -198,6 +199,7 @@ class Learner {
       mb_returns_, mb_old_values_, mb_cost_returns_, mb_old_cost_values_, mb_grad_mean_,
       mb_grad_value_, mb_grad_cost_value_;
   double mb_learning_rate_ = 0, mb_value_loss_ = 0, mb_cost_loss_ = 0;
+  int mb_index_ = 0;  // the minibatch gather_minibatch() took
   // Each network trains on the minibatch's two halves (columns [0, M/2) and [M/2, M)), each
   // with its workspace and gradient buffer (part 0's is the network's own grads()), summed in
   // a fixed order; the optimiser steps split the parameters in two fixed ranges.
