@@ -22,6 +22,22 @@ if(TARGET navenv-train AND TARGET navenv-eval)
   add_dependencies(test_agent_cli navenv-train navenv-eval)
 endif()
 
+# The learner benchmark end to end, on every kernel this CPU runs (a tiny run: it proves the
+# program works and reports both peaks, it measures nothing).
+if(TARGET navenv-agent-bench)
+  add_test(NAME agent.agent_bench COMMAND bash -c
+    "set -euo pipefail
+     kernels=generic
+     grep -qw fma /proc/cpuinfo && grep -qw avx2 /proc/cpuinfo && kernels=\"$kernels avx2-fma\"
+     grep -qw avx512bw /proc/cpuinfo && grep -qw avx512vl /proc/cpuinfo && grep -qw avx512dq /proc/cpuinfo && kernels=\"$kernels avx512\"
+     for k in $kernels; do
+       NAVENV_KERNEL=$k \"$0\" --repeats 1 --peak-seconds 0.01 |
+         grep -E \"\\\"kernel\\\":\\\"$k\\\".*\\\"update_samples_per_s_median\\\":[0-9].*\\\"update_fraction_of_avx2_peak\\\":[0-9].*\\\"update_fraction_of_avx512_peak\\\":[0-9]\"
+     done"
+    $<TARGET_FILE:navenv-agent-bench>)
+  set_tests_properties(agent.agent_bench PROPERTIES LABELS agent TIMEOUT 300)
+endif()
+
 # The learner test runs under ThreadSanitizer too (its update helper thread): label threads.
 set_tests_properties(agent.learner PROPERTIES LABELS "agent;threads")
 
