@@ -38,6 +38,15 @@ if(TARGET navenv-agent-bench)
   set_tests_properties(agent.agent_bench PROPERTIES LABELS agent TIMEOUT 300)
 endif()
 
+# The vector tanh against Eigen's on all 2^32 floats (about 30 s; not under the sanitizers,
+# where it would take minutes and check nothing more).
+if(NOT NAVENV_SANITIZE)
+  add_executable(test_agent_tanh_exhaustive tanh_exhaustive.cpp)
+  target_link_libraries(test_agent_tanh_exhaustive PRIVATE navenv::agent navenv::options)
+  add_test(NAME agent.tanh_exhaustive COMMAND test_agent_tanh_exhaustive)
+  set_tests_properties(agent.tanh_exhaustive PROPERTIES LABELS "agent;slow" TIMEOUT 600)
+endif()
+
 # The learner test runs under ThreadSanitizer too (its update helper thread): label threads.
 set_tests_properties(agent.learner PROPERTIES LABELS "agent;threads")
 
