@@ -516,8 +516,8 @@ PolicyLossStats Learner::train_minibatch(double lr) {
   const int M = cfg_.minibatch_size();
   mb_learning_rate_ = lr;
   parallel(Phase::kForward);
-  float dlog_std[16];
-  assert(act_dim_ <= 16);
+  float dlog_std[kMaxPolicyLossActions];
+  assert(act_dim_ <= kMaxPolicyLossActions);
   PolicyLossStats ps = ppo_policy_loss(
       mb_mean_.data(), policy.log_std(), mb_act_.data(), mb_logprob_.data(), mb_advantages_.data(),
       act_dim_, M, cfg_.clip_coef, cfg_.ent_coef, mb_grad_mean_.data(), dlog_std);

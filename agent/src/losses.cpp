@@ -1,14 +1,15 @@
 #include "navenv/agent/losses.hpp"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 namespace navenv::agent {
 
 namespace {
 constexpr double kHalfLog2Pi = 0.91893853320467274178;  // 0.5 * log(2 pi)
-constexpr int kMaxActions = 16;
+constexpr int kMaxActions = kMaxPolicyLossActions;
 
 // gaussian_log_prob with std = exp(log_std) given: the same operations, so the same bits.
 template <class T>
@@ -48,7 +49,9 @@ PolicyLossStats ppo_policy_loss(const T* mean, const T* log_std, const T* action
   st.ratio_max = -1e300;
   for (int k = 0; k < A; ++k) dlog_std[k] = T(0);
   // The exponentials of log-std once per minibatch, not per sample (the same values).
-  assert(A <= kMaxActions);
+  if (A < 1 || A > kMaxActions)
+    throw std::invalid_argument("ppo_policy_loss: action dimension " + std::to_string(A) +
+                                " outside 1.." + std::to_string(kMaxActions));
   T std_t[kMaxActions];
   double std_d[kMaxActions];
   for (int k = 0; k < A; ++k) {

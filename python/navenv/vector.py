@@ -115,7 +115,7 @@ class _Views:
         self.final = (f["final_obs"], *(f[n] for n in INFO_FIELDS), *(f[n] for n in END_FIELDS))
         self.end = tuple(f[n] for n in END_FIELDS)
         self.now = tuple(f[_NOW[n]] for n in RESET_FIELDS)
-        # What _env.episode_flags reads: did an episode end, did an env restart.
+        # What StepResult reads for the step's flags: did an episode end, did an env restart.
         self.flag_arrays = (f["terminated"].view(np.uint8), f["truncated"].view(np.uint8), f["elapsed_step"])
 
     @staticmethod

@@ -110,6 +110,20 @@ bool plain_dtype(const py::array& a) {
   return k == 'b' || k == 'i' || k == 'u' || k == 'f' || k == 'c';
 }
 
+// h as a C-contiguous numeric array of `rows` rows, or a ValueError that starts with `who`. A
+// borrow of what is not an ndarray would read a str's bytes as an array's.
+py::array rows_array(const py::handle& h, std::size_t rows, const char* who) {
+  if (!py::isinstance<py::array>(h))
+    throw py::value_error(std::string(who) + ": expected numpy arrays, got " +
+                          std::string(py::str(py::type::of(h).attr("__name__"))));
+  auto a = py::reinterpret_borrow<py::array>(h);
+  if (!(a.flags() & py::array::c_style) || a.ndim() < 1 || !plain_dtype(a) ||
+      static_cast<std::size_t>(a.shape(0)) != rows)
+    throw py::value_error(std::string(who) + ": expected C-contiguous numeric arrays of " +
+                          std::to_string(rows) + " rows");
+  return a;
+}
+
 // A fresh, uninitialised C-order array of dtype `descr` (borrowed) and shape dims[0..nd).
 py::object fresh_array(PyObject* descr, int nd, const Py_intptr_t* dims) {
   auto& api = py::detail::npy_api::get();
@@ -311,14 +325,7 @@ class StepResult {
   }
 
   Field field(const py::handle& h) const {
-    if (!py::isinstance<py::array>(h))
-      throw py::value_error("StepResult: expected numpy arrays, got " +
-                            std::string(py::str(py::type::of(h).attr("__name__"))));
-    const auto a = py::reinterpret_borrow<py::array>(h);
-    if (!(a.flags() & py::array::c_style) || a.ndim() < 1 || !plain_dtype(a) ||
-        static_cast<std::size_t>(a.shape(0)) != rows_)
-      throw py::value_error("StepResult: expected C-contiguous numeric arrays of " +
-                            std::to_string(rows_) + " rows");
+    const py::array a = rows_array(h, rows_, "StepResult");
     Field f;
     f.a = a;
     f.data = static_cast<const char*>(a.data());
@@ -953,15 +960,7 @@ py::tuple copies(const py::tuple& arrays, std::size_t rows, const bool* mask) {
   py::tuple out(arrays.size());
   std::size_t k = 0;
   for (const py::handle h : arrays) {
-    // A borrow of what is not an ndarray would read a str's bytes as an array's.
-    if (!py::isinstance<py::array>(h))
-      throw py::value_error("copies: expected numpy arrays, got " +
-                            std::string(py::str(py::type::of(h).attr("__name__"))));
-    const auto a = py::reinterpret_borrow<py::array>(h);
-    if (!(a.flags() & py::array::c_style) || a.ndim() < 1 || !plain_dtype(a) ||
-        static_cast<std::size_t>(a.shape(0)) != rows)
-      throw py::value_error("copies: expected C-contiguous numeric arrays of " +
-                            std::to_string(rows) + " rows");
+    const py::array a = rows_array(h, rows, "copies");
     py::array c(a.dtype(), std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim()));
     const auto bytes = static_cast<std::size_t>(a.nbytes());
     const auto* src = static_cast<const char*>(a.data());
@@ -979,43 +978,6 @@ py::tuple copies(const py::tuple& arrays, std::size_t rows, const bool* mask) {
     out[k++] = c;
   }
   return out;
-}
-
-// Zeroes, in place, the rows of C-contiguous arrays of mask.size() rows where mask is false
-// (the values under a False `_key` mask of a copied info, as Gymnasium leaves them).
-void zero_rows(const py::tuple& arrays, const py::array_t<bool, py::array::c_style>& mask) {
-  const auto rows = static_cast<std::size_t>(mask.size());
-  const bool* m = mask.data();
-  for (const py::handle h : arrays) {
-    if (!py::isinstance<py::array>(h))
-      throw py::value_error("zero_rows: expected numpy arrays, got " +
-                            std::string(py::str(py::type::of(h).attr("__name__"))));
-    auto a = py::reinterpret_borrow<py::array>(h);
-    if (!(a.flags() & py::array::c_style) || !a.writeable() || a.ndim() < 1 || !plain_dtype(a) ||
-        static_cast<std::size_t>(a.shape(0)) != rows)
-      throw py::value_error("zero_rows: expected writeable C-contiguous numeric arrays of " +
-                            std::to_string(rows) + " rows");
-    const std::size_t row = rows ? static_cast<std::size_t>(a.nbytes()) / rows : 0;
-    auto* p = static_cast<char*>(a.mutable_data());
-    for (std::size_t i = 0; i < rows; ++i)
-      if (!m[i]) std::memset(p + i * row, 0, row);
-  }
-}
-
-// Bit 0: some row has terminated or truncated set; bit 1: some row has elapsed_step 0 (an env
-// that started its next episode in this step, next-step autoreset). One pass, no temporaries:
-// numpy's `(term | trunc).any()` and `(elapsed == 0).any()` cost more than the check.
-int episode_flags(const py::array_t<std::uint8_t, py::array::c_style>& term,
-                  const py::array_t<std::uint8_t, py::array::c_style>& trunc,
-                  const py::array_t<std::int32_t, py::array::c_style>& elapsed) {
-  const auto n = static_cast<std::size_t>(term.size());
-  if (static_cast<std::size_t>(trunc.size()) != n || static_cast<std::size_t>(elapsed.size()) != n)
-    throw py::value_error("episode_flags: arrays of different lengths");
-  const std::uint8_t *a = term.data(), *b = trunc.data();
-  const std::int32_t* e = elapsed.data();
-  int flags = 0;
-  for (std::size_t i = 0; i < n; ++i) flags |= ((a[i] | b[i]) ? 1 : 0) | (e[i] == 0 ? 2 : 0);
-  return flags;
 }
 
 // True once server `name` of process `pid` has published a ready segment.
@@ -1076,10 +1038,6 @@ PYBIND11_MODULE(_env, m) {
       },
       py::arg("arrays"), py::arg("mask"),
       "fresh copies of the arrays with the rows where mask is false zeroed");
-  m.def("episode_flags", &episode_flags, py::arg("terminated"), py::arg("truncated"),
-        py::arg("elapsed_step"), "bit 0: an episode ended; bit 1: an env restarted (elapsed 0)");
-  m.def("zero_rows", &zero_rows, py::arg("arrays"), py::arg("mask"),
-        "zeroes, in place, the rows of the arrays where mask is false");
   m.def("remove_segment_if_server", &proto::Segment::remove_if_server, py::arg("name"),
         py::arg("pid"), "removes NAME's segment if server pid created it (a killed server's)");
   m.def(

@@ -83,6 +83,18 @@ TEST_CASE("PPO policy loss at ratio 1: -mean(adv), zero KL, no clipping", "[loss
   CHECK(st.ratio_max == 1.0);
 }
 
+TEST_CASE("PPO policy loss refuses an action dimension it has no room for", "[losses]") {
+  constexpr int A = kMaxPolicyLossActions + 1;
+  std::vector<double> mean(A), ls(A), a(A), dm(A), dl(A);
+  const double old = 0.0, adv = 1.0;
+  CHECK_THROWS_WITH(ppo_policy_loss(mean.data(), ls.data(), a.data(), &old, &adv, A, 1, 0.2, 0.0,
+                                    dm.data(), dl.data()),
+                    "ppo_policy_loss: action dimension 17 outside 1..16");
+  std::vector<double> ok(kMaxPolicyLossActions);
+  CHECK_NOTHROW(ppo_policy_loss(ok.data(), ok.data(), ok.data(), &old, &adv, kMaxPolicyLossActions,
+                                1, 0.2, 0.0, dm.data(), dl.data()));
+}
+
 TEST_CASE("value loss with and without clipping: value and finite differences", "[losses]") {
   const bool clip = GENERATE(false, true);
   const std::vector<double> old_v{0.0, 1.0, 2.0, -1.0}, ret{1.0, 0.0, 2.5, -3.0};

@@ -137,8 +137,6 @@ FUZZER = textwrap.dedent(r"""
         return rng.choice([lambda: r.build() if r is not None else None,
                            lambda: _env.Clip(array(rng, rows, 2), array(rng, rows, 2))(array(rng, rows, 2)),
                            lambda: _env.copies(arrays, rows), lambda: _env.masked_copies(arrays, mask),
-                           lambda: _env.zero_rows(arrays, mask),
-                           lambda: _env.episode_flags(array(rng, rows, 0), array(rng, rows, 0), array(rng, rows, 0)),
                            lambda: _env.check_timeout("timeout", rng.choice(VALUES)),
                            lambda: _env.shm_path(rng.choice(["", "a b", "x" * 300, "ok"]))])
 
@@ -198,4 +196,7 @@ def test_the_module_helpers_refuse_what_is_not_an_array():
         with pytest.raises(ValueError, match="expected numpy arrays, got"):
             _env.masked_copies((bad,), np.ones(1, np.bool_))
         with pytest.raises(ValueError, match="expected numpy arrays, got"):
-            _env.zero_rows((bad,), np.ones(1, np.bool_))
+            ok = np.zeros(1, np.float32)
+            flags = (np.zeros(1, np.uint8), np.zeros(1, np.uint8), np.zeros(1, np.int32))
+            _env.StepResult((bad, ok, ok, ok), (ok,), (), flags, (), (), [], [], 0, False,
+                            np.ones(1, np.bool_), np.ones(1, np.bool_))

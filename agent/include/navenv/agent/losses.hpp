@@ -14,6 +14,9 @@ T gaussian_log_prob(const T* mean, const T* log_std, const T* action, int A);
 template <class T>
 double gaussian_entropy(const T* log_std, int A);
 
+/// The largest action dimension ppo_policy_loss takes (the learner's is 2).
+inline constexpr int kMaxPolicyLossActions = 16;
+
 struct PolicyLossStats {
   double loss = 0;     ///< pg_loss - ent_coef * entropy
   double pg_loss = 0;  ///< -mean_b min(r_b A_b, clip(r_b) A_b)
@@ -26,7 +29,8 @@ struct PolicyLossStats {
 /// Clipped surrogate with entropy bonus over B samples of action dimension A:
 ///   L = -1/B sum_b min(r_b adv_b, clip(r_b, 1 - eps, 1 + eps) adv_b) - ent_coef * H,
 ///   r_b = exp(log pi(a_b) - old_logp_b).
-/// Writes dL/dmean (A x B) to dmean and dL/dlog_std (A) to dlog_std.
+/// Writes dL/dmean (A x B) to dmean and dL/dlog_std (A) to dlog_std. A is at most
+/// kMaxPolicyLossActions (std::invalid_argument otherwise).
 template <class T>
 PolicyLossStats ppo_policy_loss(const T* mean, const T* log_std, const T* actions,
                                 const T* old_logp, const T* adv, int A, int B, double clip_eps,
