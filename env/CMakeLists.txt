@@ -15,6 +15,7 @@ add_library(navenv_env
   src/env_spec.cpp
   src/generate.cpp
   src/polamp_import.cpp
+  src/polamp_model.cpp
   src/render.cpp
   src/trajectory.cpp
 )

@@ -1,6 +1,9 @@
 #include "navenv/env/config.hpp"
 
 #include <cmath>
+#include <span>
+#include <string_view>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
@@ -17,23 +20,73 @@ using nlohmann::json;
 // clang-format off
 #define NAVENV_VEHICLE_FIELDS(X) \
   X(length) X(width) X(wheelbase) X(rear_overhang) X(v_min) X(v_max) X(gamma_max) X(a_max) \
-  X(omega_max) X(dt)
-#define NAVENV_LIDAR_FIELDS(X) X(n_rays) X(range_max)
+  X(omega_max) X(dt) X(kinematics)
+#define NAVENV_LIDAR_FIELDS(X) X(n_rays) X(range_max) X(origin) X(model)
 #define NAVENV_REWARD_FIELDS(X) \
-  X(w_collision) X(w_goal) X(w_time) X(w_progress) X(w_over_speed) X(w_over_steer)
+  X(w_collision) X(w_goal) X(w_time) X(w_progress) X(w_over_speed) X(w_over_steer) \
+  X(w_clearance) X(progress_floor)
 #define NAVENV_EPISODE_FIELDS(X) \
   X(goal_tolerance) X(goal_heading_tolerance) X(goal_speed_tolerance) X(r_safety) \
-  X(max_episode_steps) X(frame_stack)
+  X(max_episode_steps) X(frame_stack) X(goal_point) X(last_step_goal) X(min_distance) \
+  X(cost_zone) X(cost) X(cost_speed_threshold) X(collision_test) X(edge_box) X(observation)
 #define NAVENV_ENV_SECTIONS(X) \
   X(vehicle, NAVENV_VEHICLE_FIELDS) X(lidar, NAVENV_LIDAR_FIELDS) \
   X(reward, NAVENV_REWARD_FIELDS) X(episode, NAVENV_EPISODE_FIELDS)
 // clang-format on
 
+// The JSON names of each enum's values, in the enum's order (config.hpp).
+constexpr std::string_view kKinematics[] = {"rear_axle", "polamp"};
+constexpr std::string_view kLidarOrigin[] = {"body_centre", "front_axle"};
+constexpr std::string_view kLidarModel[] = {"box2d", "polamp"};
+constexpr std::string_view kGoalPoint[] = {"rear_axle", "front_axle"};
+constexpr std::string_view kLastStepGoal[] = {"success", "failure"};
+constexpr std::string_view kMinDistance[] = {"clearance", "min_range"};
+constexpr std::string_view kCostZone[] = {"clearance", "polamp_box"};
+constexpr std::string_view kCostValue[] = {"speed", "indicator"};
+constexpr std::string_view kCollisionTest[] = {"exact", "polamp_beams"};
+constexpr std::string_view kObservationFrame[] = {"car", "polamp_goal_line"};
+std::span<const std::string_view> names_of(Kinematics) { return kKinematics; }
+std::span<const std::string_view> names_of(LidarOrigin) { return kLidarOrigin; }
+std::span<const std::string_view> names_of(LidarModel) { return kLidarModel; }
+std::span<const std::string_view> names_of(GoalPoint) { return kGoalPoint; }
+std::span<const std::string_view> names_of(LastStepGoal) { return kLastStepGoal; }
+std::span<const std::string_view> names_of(MinDistance) { return kMinDistance; }
+std::span<const std::string_view> names_of(CostZone) { return kCostZone; }
+std::span<const std::string_view> names_of(CostValue) { return kCostValue; }
+std::span<const std::string_view> names_of(CollisionTest) { return kCollisionTest; }
+std::span<const std::string_view> names_of(ObservationFrame) { return kObservationFrame; }
+
 template <class T>
 json value_of(const T& v) {
-  return json(v);
+  if constexpr (std::is_enum_v<T>)
+    return json(std::string(names_of(v)[static_cast<std::size_t>(v)]));
+  else
+    return json(v);
 }
 json value_of(const std::optional<double>& o) { return o ? json(*o) : json(nullptr); }
+json value_of(const std::optional<std::array<double, 4>>& o) {
+  return o ? json(*o) : json(nullptr);
+}
+
+template <class E>
+  requires std::is_enum_v<E>
+void read_opt(const json& obj, const char* key, E& field, const std::string& src,
+              const std::string& path) {
+  auto it = obj.find(key);
+  if (it == obj.end()) return;
+  const auto names = names_of(field);
+  std::string choices;
+  for (std::string_view n : names) choices += (choices.empty() ? "" : ", ") + std::string(n);
+  if (it->is_string()) {
+    const std::string& v = it->get_ref<const std::string&>();
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == v) {
+        field = static_cast<E>(i);
+        return;
+      }
+  }
+  json_fail(src, path + "." + key, "expected one of " + choices + ", got " + it->dump());
+}
 
 // Overrides `field` with obj[key] when present.
 void read_opt(const json& obj, const char* key, double& field, const std::string& src,
@@ -43,6 +96,21 @@ void read_opt(const json& obj, const char* key, double& field, const std::string
 void read_opt(const json& obj, const char* key, int& field, const std::string& src,
               const std::string& path) {
   if (auto it = obj.find(key); it != obj.end()) field = as_int(*it, src, path + "." + key);
+}
+void read_opt(const json& obj, const char* key, std::optional<std::array<double, 4>>& field,
+              const std::string& src, const std::string& path) {
+  auto it = obj.find(key);
+  if (it == obj.end()) return;
+  const std::string p = path + "." + key;
+  if (it->is_null()) {
+    field.reset();
+    return;
+  }
+  if (!it->is_array() || it->size() != 4) json_fail(src, p, "expected null or [xmin, ymin, xmax, ymax]");
+  std::array<double, 4> b{};
+  for (std::size_t i = 0; i < 4; ++i) b[i] = as_number((*it)[i], src, p + "[" + std::to_string(i) + "]");
+  if (!(b[0] < b[2]) || !(b[1] < b[3])) json_fail(src, p, "needs xmin < xmax and ymin < ymax");
+  field = b;
 }
 void read_opt(const json& obj, const char* key, std::optional<double>& field,
               const std::string& src, const std::string& path) {
@@ -89,6 +157,18 @@ void validate(const EnvConfig& c, const std::string& src) {
   if (c.episode.max_episode_steps < 1) json_fail(src, "episode.max_episode_steps", "must be >= 1");
   if (c.episode.frame_stack < 1 || c.episode.frame_stack > 64)
     json_fail(src, "episode.frame_stack", "must be in [1, 64]");
+  if (!(std::abs(c.episode.cost_speed_threshold) <= 1e6))
+    json_fail(src, "episode.cost_speed_threshold", "must be in [-1e6, 1e6]");
+  if (!(std::abs(c.reward.w_clearance) <= 1e6))
+    json_fail(src, "reward.w_clearance", "must be in [-1e6, 1e6]");
+  if (!(c.reward.progress_floor >= 0 && c.reward.progress_floor <= 1e6))
+    json_fail(src, "reward.progress_floor", "must be in [0, 1e6]");
+  // The reference's collision test reads its own beams: which obstacles a beam met within reach.
+  if (c.episode.collision_test == CollisionTest::polamp_beams &&
+      (c.lidar.model != LidarModel::polamp || c.lidar.origin != LidarOrigin::front_axle))
+    json_fail(src, "episode.collision_test",
+              "polamp_beams needs lidar.model \"polamp\" and lidar.origin \"front_axle\" (it reads "
+              "those beams)");
 }
 
 }  // namespace

@@ -37,15 +37,69 @@ void write_frame_tail(const EnvState& st, const CarState& goal, float* tail) {
   tail[9] = static_cast<float>(st.omega_prev);
 }
 
-// Fills the newest frame of `obs` (lidar and tail) and returns min_clearance.
-double observe(const Scenario& sc, EnvState& st, const CarState& goal, float* obs) {
+// What the lidar of a step says besides its ranges.
+struct Reading {
+  double min_clearance = 0;  // as reported: EpisodeConfig::min_distance's measure
+  double min_range = 0;      // the shortest range (LidarModel::polamp only)
+  bool in_zone = false;      // inside the safety zone (EpisodeConfig::cost_zone)
+};
+
+// Fills the newest frame of `obs` (lidar and tail). With the reference's beams, st.scratch
+// holds their collision candidates afterwards (Scenario::cast_polamp).
+Reading observe(const Scenario& sc, EnvState& st, const CarState& goal, float* obs) {
+  const EnvConfig& c = sc.config();
   const int fd = sc.frame_dim();
-  const int k = sc.config().episode.frame_stack;
+  const int n = c.lidar.n_rays;
+  const int k = c.episode.frame_stack;
   float* frame = obs + static_cast<std::ptrdiff_t>(k - 1) * fd;
-  const double mc =
-      sc.cast_lidar(st.map, body_pose(sc.config().vehicle, st.car), frame, st.scratch.data());
-  write_frame_tail(st, goal, frame + sc.config().lidar.n_rays);
-  return mc;
+  const BodyPose pose = lidar_pose(c, st.car);
+  Reading r;
+  double clearance = 0;
+  const auto body = sc.body_k();
+  if (c.lidar.model == LidarModel::box2d) {
+    clearance = sc.cast_lidar(st.map, pose, frame, st.scratch.data());
+    if (c.episode.min_distance == MinDistance::min_range)
+      r.min_range = *std::min_element(frame, frame + n);
+  } else {
+    double* ranges = st.beams.data();
+    r.min_range = sc.cast_polamp(st.map, pose, ranges, ranges + n, st.scratch.data());
+    clearance = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < n; ++i) {
+      frame[i] = static_cast<float>(ranges[i]);
+      clearance = std::min(clearance, ranges[i] - body[static_cast<std::size_t>(i)]);
+    }
+  }
+  if (c.episode.cost_zone == CostZone::clearance) {
+    r.in_zone = clearance <= c.episode.r_safety;
+  } else {  // generation_min_rays: in the zone unless every range clears the inflated box
+    const auto safe = sc.safe_k();
+    for (int i = 0; i < n && !r.in_zone; ++i) {
+      const double range = c.lidar.model == LidarModel::box2d ? static_cast<double>(frame[i])
+                                                                : st.beams[static_cast<std::size_t>(i)];
+      r.in_zone = !(range > safe[static_cast<std::size_t>(i)]);
+    }
+  }
+  r.min_clearance = c.episode.min_distance == MinDistance::clearance ? clearance : r.min_range;
+  if (c.episode.observation == ObservationFrame::car)
+    write_frame_tail(st, goal, frame + n);
+  else
+    polamp::frame_tail(c.vehicle, st.car, goal, st.a_prev, st.omega_prev, frame + n);
+  return r;
+}
+
+// The distance the goal test and the progress term use (EpisodeConfig::goal_point).
+double goal_distance(const EnvConfig& c, const CarState& s, const CarState& g) {
+  if (c.episode.goal_point == GoalPoint::rear_axle) return goal_distance(s, g);
+  const polamp::Point a = polamp::front_axle(c.vehicle, s), b = polamp::front_axle(c.vehicle, g);
+  return std::hypot(b.x - a.x, b.y - a.y);
+}
+
+// The wrapper's map edge: the front axle outside EpisodeConfig::edge_box.
+bool off_edge(const EnvConfig& c, const CarState& s) {
+  if (!c.episode.edge_box) return false;
+  const auto& b = *c.episode.edge_box;
+  const polamp::Point f = polamp::front_axle(c.vehicle, s);
+  return f.x < b[0] || f.y < b[1] || f.x > b[2] || f.y > b[3];
 }
 
 // Frame stack: obs = [history, newest]; then history drops its oldest frame.
@@ -73,6 +127,9 @@ const char* outcome_name(Outcome o) {
 
 CarState integrate(const VehicleConfig& v, const CarState& s, double a_raw, double omega_raw,
                    double* a_clipped, double* omega_clipped, bool* over_speed, bool* over_steer) {
+  if (v.kinematics == Kinematics::polamp)
+    return polamp::integrate(v, s, a_raw, omega_raw, a_clipped, omega_clipped, over_speed,
+                             over_steer);
   const double a = std::clamp(a_raw, -v.a_max, v.a_max);
   const double om = std::clamp(omega_raw, -v.omega_max, v.omega_max);
   *a_clipped = a;
@@ -93,6 +150,8 @@ EnvState make_env_state(const Scenario& sc) {
   const int k = sc.config().episode.frame_stack;
   st.history.assign(static_cast<std::size_t>((k - 1) * sc.frame_dim()), 0.0f);
   st.scratch.assign(static_cast<std::size_t>(std::max(1, sc.max_obstacles())), 0);
+  if (sc.config().lidar.model == LidarModel::polamp)
+    st.beams.assign(4 * static_cast<std::size_t>(sc.config().lidar.n_rays), 0.0);
   return st;
 }
 
@@ -106,8 +165,9 @@ double reset_env(const Scenario& sc, EnvState& st, Split split, int task, float*
   st.car.theta = wrap_angle(st.car.theta);
   st.a_prev = st.omega_prev = 0.0;
   st.elapsed = 0;
-  const double mc = observe(sc, st, t.goal, obs);
+  const double mc = observe(sc, st, t.goal, obs).min_clearance;
   st.episode_return = st.episode_cost = 0.0;
+  st.episode_contact = false;
   st.episode_min_clearance = std::numeric_limits<double>::infinity();  // over the steps
   const int k = sc.config().episode.frame_stack;
   const auto fd = static_cast<std::size_t>(sc.frame_dim());
@@ -132,18 +192,29 @@ StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
     // Never integrate on from a non-finite state: keep the last finite one and truncate.
     r.nonfinite = r.truncated = true;
     r.outcome = Outcome::timeout;
-    r.min_clearance = observe(sc, st, task.goal, obs);
+    r.min_clearance = observe(sc, st, task.goal, obs).min_clearance;
     stack_frames(sc, st, obs);
     return r;
   }
-  const double d0 = goal_distance(st.car, task.goal);
+  const double d0 = goal_distance(cfg, st.car, task.goal);
   st.car = next;
   st.a_prev = a;
   st.omega_prev = om;
-  const double d1 = goal_distance(st.car, task.goal);
+  const double d1 = goal_distance(cfg, st.car, task.goal);
 
-  r.collision = sc.collides(st.map, body_pose(cfg.vehicle, st.car), st.scratch.data());
-  r.min_clearance = observe(sc, st, task.goal, obs);
+  const BodyPose body = body_pose(cfg.vehicle, st.car);
+  Reading seen;
+  if (cfg.episode.collision_test == CollisionTest::exact) {
+    r.collision = r.contact = sc.collides(st.map, body, st.scratch.data());
+    seen = observe(sc, st, task.goal, obs);
+  } else {  // the reference's test reads the beams' candidates; the exact one is kept apart
+    seen = observe(sc, st, task.goal, obs);
+    r.collision = sc.collides_polamp(st.map, body, seen.min_range, st.scratch.data());
+    r.contact = sc.collides(st.map, body, st.scratch.data());
+  }
+  st.episode_contact = st.episode_contact || r.contact;
+  if (off_edge(cfg, st.car)) r.collision = seen.in_zone = true;
+  r.min_clearance = seen.min_clearance;
   stack_frames(sc, st, obs);
 
   const auto& ep = cfg.episode;
@@ -155,18 +226,27 @@ StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
     goal = goal && std::abs(task.goal.v - st.car.v) <= *ep.goal_speed_tolerance;
   r.goal_reached = goal && !r.collision;  // both at once count as a collision
 
-  r.cost = r.min_clearance <= ep.r_safety ? std::abs(st.car.v) : 0.0;
+  if (seen.in_zone) {
+    const double speed = std::abs(st.car.v);
+    r.cost = ep.cost == CostValue::indicator       ? 1.0
+             : speed >= ep.cost_speed_threshold ? speed
+                                                : 0.0;
+  }
   const auto& w = cfg.reward;
+  // progress_floor: base.py counts a distance under 0.5 m as 0.5 (0 by default: d1 itself).
   r.reward = -w.w_collision * r.collision + w.w_goal * r.goal_reached - w.w_time +
-             w.w_progress * (d0 - d1) - w.w_over_speed * r.over_speed -
-             w.w_over_steer * r.over_steer;
+             w.w_progress * (d0 - std::max(d1, w.progress_floor)) - w.w_over_speed * r.over_speed -
+             w.w_over_steer * r.over_steer - w.w_clearance * seen.in_zone;
 
   r.terminated = r.collision || r.goal_reached;
   r.truncated = !r.terminated && st.elapsed >= ep.max_episode_steps;
   if (r.collision)
     r.outcome = Outcome::collision;
   else if (r.goal_reached)
-    r.outcome = Outcome::success;
+    // tests/validation.py: a goal on the last step has SoftEps False, not a success.
+    r.outcome = ep.last_step_goal == LastStepGoal::failure && st.elapsed >= ep.max_episode_steps
+                    ? Outcome::timeout
+                    : Outcome::success;
   else if (r.truncated)
     r.outcome = Outcome::timeout;
 

@@ -139,6 +139,12 @@ BodyPose body_pose(const VehicleConfig& v, const CarState& s) {
   return BodyPose{s.x + off * std::cos(s.theta), s.y + off * std::sin(s.theta), s.theta};
 }
 
+BodyPose lidar_pose(const EnvConfig& c, const CarState& s) {
+  if (c.lidar.origin == LidarOrigin::body_centre) return body_pose(c.vehicle, s);
+  const polamp::Point f = polamp::front_axle(c.vehicle, s);
+  return BodyPose{f.x, f.y, s.theta};
+}
+
 bool car_collides(const VehicleConfig& v, const Map& map, const CarState& s) {
   const CarGeom car = car_geom(v, body_pose(v, s));
   if (map.bounds && outside_bounds(*map.bounds, car.aabb)) return true;
@@ -150,18 +156,30 @@ bool car_collides(const VehicleConfig& v, const Map& map, const CarState& s) {
 Scenario::Scenario(Dataset dataset, EnvConfig config)
     : dataset_(std::move(dataset)), config_(std::move(config)) {
   const int n = config_.lidar.n_rays;
-  const double hl = 0.5 * config_.vehicle.length, hw = 0.5 * config_.vehicle.width;
+  const VehicleConfig& vc = config_.vehicle;
+  const double hl = 0.5 * vc.length, hw = 0.5 * vc.width;
+  // The lidar origin ahead of the body centre, along the car's axis.
+  const double ox =
+      config_.lidar.origin == LidarOrigin::body_centre ? 0.0 : vc.wheelbase - vc.centre_offset();
   body_k_.resize(n);
+  safe_k_.resize(n);
   ray_cos_.resize(n);
   ray_sin_.resize(n);
+  const double eps = config_.episode.r_safety;
+  const polamp::Box inflated = polamp::box_sides(-ox, 0.0, 0.0, hl + eps, hw + eps);
   for (int k = 0; k < n; ++k) {
     const double a = 2.0 * kPi * k / n;
     ray_cos_[k] = std::cos(a);
     ray_sin_[k] = std::sin(a);
-    const double c = std::abs(ray_cos_[k]), s = std::abs(ray_sin_[k]);
-    const double tx = c > 1e-12 ? hl / c : std::numeric_limits<double>::infinity();
+    const double c = ray_cos_[k], s = std::abs(ray_sin_[k]);
+    const double tx = c > 1e-12    ? (hl - ox) / c
+                      : c < -1e-12 ? (-hl - ox) / c
+                                   : std::numeric_limits<double>::infinity();
     const double ty = s > 1e-12 ? hw / s : std::numeric_limits<double>::infinity();
     body_k_[k] = std::min(tx, ty);
+    // generation_min_rays: a beam of the reference's own angles against every inflated side.
+    safe_k_[k] = polamp::beam_to_sides({0.0, 0.0}, polamp::normalize_angle(k * (2.0 * kPi / n)),
+                                       inflated, config_.lidar.range_max);
   }
 
   for (const Map& m : dataset_.maps) {
@@ -203,6 +221,15 @@ Scenario::Scenario(Dataset dataset, EnvConfig config)
     }
     max_obstacles_ = std::max(max_obstacles_, static_cast<int>(m.obstacles.size()));
     maps_.push_back(std::move(g));
+    auto& boxes = polamp_boxes_.emplace_back();
+    for (const Rect& r : m.obstacles)
+      boxes.push_back(polamp::box_sides(r.cx, r.cy, r.theta, r.half_length, r.half_width));
+    auto& walls = polamp_walls_.emplace_back();
+    if (m.bounds) {
+      const auto& b = *m.bounds;
+      const polamp::Point c[4] = {{b.xmin, b.ymin}, {b.xmax, b.ymin}, {b.xmax, b.ymax}, {b.xmin, b.ymax}};
+      for (int e = 0; e < 4; ++e) walls.push_back({c[e], c[(e + 1) % 4]});
+    }
   }
 
   // A config may change the vehicle after the dataset was validated: re-check the starts.
@@ -279,6 +306,28 @@ double Scenario::cast_lidar(int map, const BodyPose& pose, float* ranges, int* s
     min_clear = std::min(min_clear, range - body_k_[static_cast<std::size_t>(k)]);
   }
   return min_clear;
+}
+
+double Scenario::cast_polamp(int map, const BodyPose& pose, double* ranges, double* work,
+                             int* hit) const {
+  const auto m = static_cast<std::size_t>(map);
+  return polamp::cast_beams(polamp_boxes_[m], polamp_walls_[m], {pose.cx, pose.cy}, pose.theta,
+                            config_.lidar.n_rays, config_.lidar.range_max,
+                            polamp::collision_reach(config_.vehicle), ranges, work, hit);
+}
+
+bool Scenario::collides_polamp(int map, const BodyPose& pose, double min_range,
+                               const int* hit) const {
+  const MapGeometry& g = *maps_[static_cast<std::size_t>(map)];
+  const VehicleConfig& v = config_.vehicle;
+  if (g.bounds && outside_bounds(*g.bounds, car_geom(v, pose).aabb)) return true;
+  if (polamp::collision_reach(v) < min_range) return false;
+  const polamp::Box car =
+      polamp::box_sides(pose.cx, pose.cy, pose.theta, 0.5 * v.length, 0.5 * v.width);
+  const auto& boxes = polamp_boxes_[static_cast<std::size_t>(map)];
+  for (std::size_t i = 0; i < boxes.size(); ++i)
+    if (hit[i] && polamp::boxes_intersect(boxes[i], car)) return true;
+  return false;
 }
 
 bool Scenario::collides(int map, const BodyPose& pose, int* scratch) const {

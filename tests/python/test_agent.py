@@ -159,9 +159,10 @@ SHIPPED_CONFIGS = [("ppo-safety", "ppo"), ("lppo-safety", "lppo"), ("ppo-safety-
 
 
 @pytest.mark.parametrize("policy,config", SHIPPED_CONFIGS)
-def test_a_shipped_policy_was_trained_with_its_config_file(policy, config):
+def test_a_shipped_policy_was_trained_with_its_config_file(policy, config, tmp_path):
     """The config record in the policy is the file's: training from the file reproduces it.
-    update_threads is left out: the bytes do not depend on it (tests/agent/learner.test.cpp)."""
+    update_threads is left out: the bytes do not depend on it (tests/agent/learner.test.cpp).
+    The env record is compared resolved: keys added since (defaults) are not a difference."""
     with open(os.path.join(ROOT, "agent", "policies", policy + ".json")) as f:
         p = json.load(f)
     want, env = agent.load_config(os.path.join(ROOT, "agent", "configs", config + ".json"))
@@ -169,7 +170,9 @@ def test_a_shipped_policy_was_trained_with_its_config_file(policy, config):
     got.pop("update_threads")
     want.pop("update_threads")
     assert got == want
-    assert p["meta"]["env_config"] == env
+    stored = tmp_path / "stored.json"
+    stored.write_text(json.dumps({"env": p["meta"]["env_config"]}))
+    assert agent.load_config(stored)[1] == env
 
 
 def small_policy(rng, obs_dim=5, hidden=(4, 3), act_dim=2):

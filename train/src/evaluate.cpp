@@ -64,7 +64,8 @@ std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::
         {task,
          {r.outcome, st.elapsed, static_cast<float>(st.episode_return),
           static_cast<float>(st.episode_cost), static_cast<float>(st.episode_min_clearance)},
-         -1});
+         -1,
+         st.episode_contact ? 1 : 0});
     if (!traj_dir.empty()) {
       char name[64];
       std::snprintf(name, sizeof name, "%s_task%03d.jsonl", split_name(split), task);
@@ -109,7 +110,7 @@ std::vector<TaskResult> eval_server(EnvStepper& be, const std::string& name, int
       if (seen[static_cast<std::size_t>(task)]) continue;
       seen[static_cast<std::size_t>(task)] = 1;
       --remaining;
-      results[static_cast<std::size_t>(task)] = {task, episode_of(io.out, i), -1};
+      results[static_cast<std::size_t>(task)] = {task, episode_of(io.out, i), -1, -1};
     }
     if (remaining > 0) act_and_submit(g);
   }
@@ -173,6 +174,15 @@ void write_figures(const EpisodeStats& s, nlohmann::ordered_json& j) {
 
 }  // namespace
 
+double Evaluation::contact_rate() const {
+  long n = 0;
+  for (const TaskResult& t : tasks) {
+    if (t.contact < 0) return std::nan("");
+    n += t.contact;
+  }
+  return tasks.empty() ? std::nan("") : 100.0 * static_cast<double>(n) / static_cast<double>(tasks.size());
+}
+
 EpisodeStats Evaluation::all() const {
   EpisodeStats s;
   for (const TaskResult& t : tasks) s.add(t.episode);
@@ -230,6 +240,7 @@ Evaluation evaluate(const EvalOptions& o) {
                                std::to_string(sc.obs_dim()) + " (frame_stack/n_rays differ)");
     e.dataset_hash = dataset_hash(sc.dataset());
     e.tasks = eval_in_process(sc, parse_split(o.split), *lp.policy, o.trajectories);
+    e.beam_collisions = cfg.episode.collision_test == CollisionTest::polamp_beams;
     maps_of = sc.dataset();
   }
   if (maps_of) {
@@ -248,6 +259,8 @@ nlohmann::ordered_json evaluation_json(const Evaluation& e, const EvalOptions& o
   j["split"] = o.split;
   j["trained_steps"] = e.trained_steps;
   write_figures(e.all(), j);
+  // Under the reference's beam test, which can miss an overlap: the episodes with an exact one.
+  if (e.beam_collisions) j["contact_rate"] = e.contact_rate();
   if (e.maps_known) {
     auto& pm = j["per_map"] = nlohmann::ordered_json::array();
     for (const auto& [m, sum] : e.per_map()) {
@@ -258,7 +271,7 @@ nlohmann::ordered_json evaluation_json(const Evaluation& e, const EvalOptions& o
     }
   }
   auto& per = j["per_task"] = nlohmann::ordered_json::array();
-  for (const auto& t : e.tasks)
+  for (const auto& t : e.tasks) {
     per.push_back({{"task", t.task},
                    {"map", t.map},
                    {"outcome", outcome_name(t.episode.outcome)},
@@ -266,6 +279,8 @@ nlohmann::ordered_json evaluation_json(const Evaluation& e, const EvalOptions& o
                    {"return", t.episode.ret},
                    {"episode_cost", t.episode.cost},
                    {"episode_min_clearance", t.episode.min_clearance}});
+    if (e.beam_collisions) per.back()["contact"] = t.contact == 1;
+  }
   return j;
 }
 
@@ -293,6 +308,9 @@ void print_evaluation(const Evaluation& e, const EvalOptions& o) {
       "return %.2f\n",
       all.success_rate(), all.collision_rate(), all.timeout_rate(), all.mmc(), all.mean_cost(),
       all.mean_return());
+  if (e.beam_collisions)
+    std::printf("episodes with an exact contact %.2f %% (collisions above are the reference's beam test)\n",
+                e.contact_rate());
 }
 
 }  // namespace navenv::train

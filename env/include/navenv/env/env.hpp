@@ -23,8 +23,10 @@ struct EnvState {
   int map = 0;
   int elapsed = 0;  ///< steps since reset
   double episode_return = 0, episode_cost = 0, episode_min_clearance = 0;
+  bool episode_contact = false;  ///< some step's car overlapped an obstacle exactly
   std::vector<float> history;  ///< previous (K-1) frames, oldest first (frame stack)
   std::vector<int> scratch;    ///< lidar/collision candidates, max_obstacles() long
+  std::vector<double> beams;   ///< the reference's beams and their work (LidarModel::polamp)
 };
 
 EnvState make_env_state(const Scenario& sc);
@@ -36,6 +38,9 @@ struct StepResult {
   NAVENV_STEP_RESULT_FIELDS(NAVENV_X)
 #undef NAVENV_X
   bool nonfinite = false;  ///< the state became non-finite (truncated, never integrated on)
+  /// The car overlaps an obstacle (the exact test), whichever test decides `collision`
+  /// (EpisodeConfig::collision_test): the reference's beam test can miss a contact.
+  bool contact = false;
   Outcome outcome = Outcome::none;
 };
 

@@ -10,6 +10,7 @@
 
 #include "navenv/env/config.hpp"
 #include "navenv/env/dataset.hpp"
+#include "navenv/env/polamp_model.hpp"
 
 namespace navenv {
 
@@ -20,6 +21,10 @@ struct BodyPose {
 
 /// Body pose of a state: the rectangle centre is centre_offset() ahead of the rear axle.
 BodyPose body_pose(const VehicleConfig& v, const CarState& s);
+
+/// The lidar's origin for a state (LidarConfig::origin): the body centre or the front axle,
+/// with the state's heading.
+BodyPose lidar_pose(const EnvConfig& c, const CarState& s);
 
 /// Slow-path check for tools (dataset generation and validation): does the car rectangle of
 /// state `s` overlap an obstacle of `map` (or leave its bounds)? Uses the same Box2D overlap
@@ -44,23 +49,38 @@ class Scenario {
   /// Largest obstacle count over the maps: the size of a lidar candidate scratch buffer.
   int max_obstacles() const { return max_obstacles_; }
 
-  /// body_k: distance from the body centre to the car's own boundary along ray k.
+  /// body_k: distance from the lidar origin to the car's own boundary along ray k.
   std::span<const double> body_k() const { return body_k_; }
+  /// safe_k: distance from the lidar origin to the car's box inflated by r_safety on every
+  /// side, along ray k (CostZone::polamp_box; the reference's safe_vehicle_array).
+  std::span<const double> safe_k() const { return safe_k_; }
 
-  /// Casts the lidar from the body centre of `pose` on map `map` and writes n_rays ranges.
-  /// `scratch` holds at least max_obstacles() entries (caller-owned; no allocation here).
-  /// Returns min over k of (range_k - body_k).
+  /// Casts the lidar (Box2D) from `pose` (lidar_pose of the state) on map `map` and writes
+  /// n_rays ranges. `scratch` holds at least max_obstacles() entries (caller-owned; no
+  /// allocation here). Returns min over k of (range_k - body_k).
   double cast_lidar(int map, const BodyPose& pose, float* ranges, int* scratch) const;
+
+  /// The reference's beams (LidarModel::polamp, polamp::cast_beams) from `pose`: writes n_rays
+  /// ranges, and hit[i] = 1 for each obstacle a beam met within polamp::collision_reach.
+  /// `work` holds 3 n_rays doubles, `hit` max_obstacles() ints. Returns the shortest range.
+  double cast_polamp(int map, const BodyPose& pose, double* ranges, double* work, int* hit) const;
 
   /// True when the car rectangle at `pose` overlaps an obstacle of `map` (b2TestOverlap) or
   /// leaves the map's bounds.
   bool collides(int map, const BodyPose& pose, int* scratch) const;
 
+  /// The reference's is_robot_in_collision (CollisionTest::polamp_beams): no collision while
+  /// `min_range` exceeds polamp::collision_reach; otherwise the separating-axis test against
+  /// the obstacles with hit[i] set (from cast_polamp). A map's bounds are tested exactly.
+  bool collides_polamp(int map, const BodyPose& pose, double min_range, const int* hit) const;
+
  private:
   Dataset dataset_;
   EnvConfig config_;
   std::vector<std::unique_ptr<MapGeometry>> maps_;
-  std::vector<double> body_k_;
+  std::vector<double> body_k_, safe_k_;
+  std::vector<std::vector<polamp::Box>> polamp_boxes_;       // per map, the reference's sides
+  std::vector<std::vector<polamp::Segment>> polamp_walls_;  // per map, its bounds' edges
   std::vector<double> ray_cos_, ray_sin_;  // ray directions in the car frame
   int max_obstacles_ = 0;
 };

@@ -29,6 +29,9 @@ struct TaskResult {
   int task = 0;
   Episode episode;
   int map = -1;  ///< the task's map, -1 if the dataset is not known
+  /// 1 if a step of the episode overlapped an obstacle exactly (StepResult::contact), 0 if
+  /// none did, -1 if not known (through a server).
+  int contact = -1;
 };
 
 /// The results of an evaluation.
@@ -38,6 +41,11 @@ struct Evaluation {
   std::string dataset_hash;
   std::int64_t trained_steps = 0;  ///< the policy's
   bool maps_known = false;         ///< TaskResult::map is set
+  /// The env ends episodes by the reference's beam test (CollisionTest::polamp_beams), so an
+  /// exact contact can differ from a collision; known in-process only.
+  bool beam_collisions = false;
+  /// Percent of the tasks whose episode had an exact contact; nan unless every task's is known.
+  double contact_rate() const;
   EpisodeStats all() const;
   /// One EpisodeStats per map, in map order (maps without a task of the split are left out).
   std::vector<std::pair<int, EpisodeStats>> per_map() const;
