@@ -20,10 +20,12 @@ def curve_split(curve):
     return "val" if curve == "val_curve.csv" else os.path.splitext(curve)[0].replace("_curve", "")
 
 
-def evaluate(build, policy, dataset, split="val"):
-    """navenv-eval --json of one policy (deterministic, every task of the split once), as a dict."""
+def evaluate(build, policy, dataset, split="val", trajectories=None):
+    """navenv-eval --json of one policy (deterministic, every task of the split once), as a dict;
+    with `trajectories`, every step is also written there (<split>_task<NNN>.jsonl)."""
+    extra = ["--trajectories", trajectories] if trajectories else []
     p = subprocess.run([tool(build, "navenv-eval"), "--policy", policy, "--dataset", dataset, "--split", split,
-                        "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                        "--json"] + extra, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     if p.returncode != 0:
         sys.exit(f"{os.path.basename(sys.argv[0])}: navenv-eval failed on {policy}:\n{p.stderr}")
     return json.loads(p.stdout)

@@ -1,6 +1,7 @@
 #include "navenv/env/config.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <span>
 #include <string_view>
 #include <type_traits>
@@ -198,6 +199,30 @@ EnvConfig env_config_from_json(const json& j, const std::string& src) {
 
 EnvConfig load_env_config(const std::string& path) {
   return env_config_from_json(read_json_file(path, "env config"), path);
+}
+
+EnvConfig env_config_of_agent_file(const json& agent_file, const std::string& path) {
+  const auto it = agent_file.find("env");
+  if (it == agent_file.end()) return EnvConfig{};
+  // A file named relative to the agent config's folder.
+  auto read_named = [&](const json& name, const char* key) {
+    if (!name.is_string()) json_fail(path, key, "expected the path of an env config file");
+    const std::filesystem::path file =
+        std::filesystem::path(path).parent_path() / name.get<std::string>();
+    if (!std::filesystem::is_regular_file(file))
+      json_fail(path, key, "no env config file " + file.string());
+    return read_json_file(file.string(), "env config");
+  };
+  if (it->is_string()) return env_config_from_json(read_named(*it, "env"), path + ": env");
+  if (it->is_object() && it->contains("base")) {
+    // {"base": file, section: {key: value}}: the file's config with these keys replaced.
+    json merged = read_named(it->at("base"), "env.base");
+    json over = *it;
+    over.erase("base");
+    merged.merge_patch(over);
+    return env_config_from_json(merged, path + ": env (on " + it->at("base").get<std::string>() + ")");
+  }
+  return env_config_from_json(*it, path + ": env");
 }
 
 json to_json(const EnvConfig& c) {

@@ -167,7 +167,9 @@ double cast_beams(std::span<const Box> obstacles, std::span<const Segment> walls
     for (int k = 0; k < 4; ++k)
       key[k] = std::min(std::hypot(o.x - box[k].p.x, o.y - box[k].p.y),
                         std::hypot(o.x - box[k].q.x, o.y - box[k].q.y));
-    std::stable_sort(order, order + 4, [&](int a, int b) { return key[a] < key[b]; });
+    // Insertion sort: stable, and unlike std::stable_sort it never allocates a buffer.
+    for (int k = 1; k < 4; ++k)
+      for (int j = k; j > 0 && key[order[j]] < key[order[j - 1]]; --j) std::swap(order[j], order[j - 1]);
     Kept two[2];
     for (int k = 0; k < 2; ++k) {
       const Segment& s = box[static_cast<std::size_t>(order[k])];

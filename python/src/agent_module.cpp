@@ -58,13 +58,9 @@ AgentConfig config_of(const std::string& text, const std::string& source) {
 std::string load_config(const std::string& path) {
   nlohmann::json j = navenv::read_json_file(path, "agent config");
   if (!j.is_object()) fail(path + ": expected a JSON object");
-  nlohmann::json env_j = nlohmann::json::object();
-  if (j.contains("env")) {
-    env_j = j.at("env");
-    j.erase("env");
-  }
+  const navenv::EnvConfig env = navenv::env_config_of_agent_file(j, path);
+  j.erase("env");
   const AgentConfig agent = agent_config_from_json(j, path);
-  const navenv::EnvConfig env = navenv::env_config_from_json(env_j, path + ": env");
   return nlohmann::json{{"agent", to_json(agent)}, {"env", to_json(env)}}.dump();
 }
 

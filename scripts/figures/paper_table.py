@@ -3,13 +3,21 @@
 the split once) and prints SR / CR / MMC / mean episode cost beside the paper's figures.
 
 Usage: scripts/figures/paper_table.py [--build DIR] [--dataset datasets/safety.json] [--split val]
-                              PPO=agent/policies/ppo-safety.json LPPO=agent/policies/lppo-safety.json
+                              [--reference-metrics] PPO=agent/policies/ppo-safety.json LPPO=...
 Labels PPO and LPPO get the paper's row (TAROS 2023, validation set); other labels print alone.
+--reference-metrics adds the distance figures of the reference's validation (polamp_env
+tests/validation.py), from every step of every episode: the mean over the tasks of the mean
+min_clearance of the episode's steps ("avg min distance"; min_beam under env/configs/polamp.json),
+the smallest episode minimum ("min avg min distance"), and, where the env config uses the
+reference's beam collision test, the share of episodes with an exact contact.
 """
 import argparse
+import glob
 import json
 import os
+import statistics
 import sys
+import tempfile
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))  # scripts/navenv_tools.py
 from navenv_tools import evaluate, tool  # noqa: E402
@@ -24,6 +32,8 @@ def main():
     ap.add_argument("--dataset", default="datasets/safety.json")
     ap.add_argument("--split", default="val")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON instead of markdown")
+    ap.add_argument("--reference-metrics", action="store_true",
+                    help="add tests/validation.py's distance figures and the exact-contact rate")
     a = ap.parse_args()
     tool(a.build, "navenv-eval")  # fail early when it is not built
     rows = []
@@ -31,12 +41,33 @@ def main():
         if "=" not in spec:
             sys.exit(f"paper_table.py: {spec}: expected LABEL=POLICY")
         label, path = spec.split("=", 1)
-        r = evaluate(a.build, path, a.dataset, a.split)
+        if a.reference_metrics:
+            with tempfile.TemporaryDirectory() as traj:
+                r = evaluate(a.build, path, a.dataset, a.split, trajectories=traj)
+                r.update(reference_distances(traj))
+        else:
+            r = evaluate(a.build, path, a.dataset, a.split)
         r["label"] = label
         rows.append(r)
+    keys = ["label", "policy", "tasks", "success_rate", "collision_rate", "timeout_rate", "mmc", "mean_episode_cost"]
+    if a.reference_metrics:
+        keys += ["avg_min_distance", "min_min_distance", "contact_rate"]
     if a.json:
-        print(json.dumps([{k: r[k] for k in ("label", "policy", "tasks", "success_rate", "collision_rate",
-                                             "timeout_rate", "mmc", "mean_episode_cost")} for r in rows], indent=1))
+        print(json.dumps([{k: r.get(k) for k in keys} for r in rows], indent=1))
+        return
+    if a.reference_metrics:
+        print(f"{a.dataset}, split {a.split} ({rows[0]['tasks']} tasks), deterministic policy\n")
+        print("| policy | SR % | CR % | timeout % | MMC m | avg min distance m | min min distance m | "
+              "exact contact % | mean episode cost | paper SR % | paper CR % | paper MMC m |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            ps = PAPER.get(r["label"])
+            paper = " | ".join(f"{x}" for x in ps) if ps else "- | - | -"
+            contact = "-" if r.get("contact_rate") is None else f"{r['contact_rate']:.2f}"
+            mmc = "-" if r["mmc"] is None else f"{r['mmc']:.3f}"
+            print(f"| {r['label']} | {r['success_rate']:.2f} | {r['collision_rate']:.2f} | {r['timeout_rate']:.2f} | "
+                  f"{mmc} | {r['avg_min_distance']:.3f} | {r['min_min_distance']:.3f} | {contact} | "
+                  f"{r['mean_episode_cost']:.2f} | {paper} |")
         return
     print(f"{a.dataset}, split {a.split} ({rows[0]['tasks']} tasks), deterministic policy\n")
     print("| policy | SR % | CR % | timeout % | MMC m | mean episode cost | paper SR % | paper CR % | paper MMC m |")
@@ -47,6 +78,19 @@ def main():
         paper = " | ".join(f"{x}" for x in ps) if ps else "- | - | -"
         print(f"| {r['label']} | {r['success_rate']:.2f} | {r['collision_rate']:.2f} | {r['timeout_rate']:.2f} | "
               f"{mmc} | {r['mean_episode_cost']:.2f} | {paper} |")
+
+
+def reference_distances(traj_dir):
+    """tests/validation.py's figures from navenv-eval's trajectory lines: the per-step distance
+    after each action (step 0, the reset, is not one; the reference records min_beam after
+    env.step)."""
+    means, mins = [], []
+    for path in sorted(glob.glob(os.path.join(traj_dir, "*.jsonl"))):
+        with open(path) as f:
+            d = [json.loads(line)["min_clearance"] for line in f][1:]
+        means.append(statistics.fmean(d))
+        mins.append(min(d))
+    return {"avg_min_distance": statistics.fmean(means), "min_min_distance": min(mins)}
 
 
 if __name__ == "__main__":

@@ -40,7 +40,10 @@ void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); 
 
 TEST_CASE("VecEnv::step allocates nothing, autoresets included") {
   auto frame_stack = GENERATE(1, 3);
+  auto reference_profile = GENERATE(false, true);  // env/configs/polamp.json's rows
   navenv::EnvConfig cfg;
+  if (reference_profile)
+    cfg = navenv::load_env_config(std::string(NAVENV_SOURCE_DIR) + "/env/configs/polamp.json");
   cfg.episode.frame_stack = frame_stack;
   cfg.episode.max_episode_steps = 40;  // many truncations as well as collisions and goals
   auto sc = navenv::test::make_scenario(nlohmann::json::parse(navenv::test::kSafetyScene), cfg);

@@ -342,16 +342,12 @@ const char* backend_name(Backend b) {
 Configs load_configs(const TrainOptions& o) {
   nlohmann::json j = read_json_file(o.config, "agent config");
   if (!j.is_object()) throw std::runtime_error(o.config + ": expected a JSON object");
-  nlohmann::json env_j = nlohmann::json::object();
-  if (j.contains("env")) {
-    env_j = j.at("env");
-    j.erase("env");
-  }
-  Configs c{agent::agent_config_from_json(j, o.config), {}};
+  const EnvConfig env = env_config_of_agent_file(j, o.config);
+  j.erase("env");
+  Configs c{agent::agent_config_from_json(j, o.config), env};
   if (o.seed) c.agent.seed = *o.seed;
   if (o.steps) c.agent.total_steps = *o.steps;
   agent::validate(c.agent, "command line");
-  c.env = env_config_from_json(env_j, o.config + ": env");
   return c;
 }
 

@@ -145,6 +145,12 @@ struct EnvConfig {
 EnvConfig env_config_from_json(const nlohmann::json& j, const std::string& source);
 /// Reads and parses a JSON config file.
 EnvConfig load_env_config(const std::string& path);
+/// The "env" entry of the agent config file `path`, as navenv-train and navenv.agent read it:
+/// an object of env config keys; or the path of an env config file relative to the folder of
+/// `path`; or an object whose "base" names such a file and whose other keys replace the file's
+/// (agent/configs/ppo-polamp.json: "../../env/configs/polamp.json" with the spec's reward).
+/// Without the entry, the defaults.
+EnvConfig env_config_of_agent_file(const nlohmann::json& agent_file, const std::string& path);
 /// The full config, every field written (the resolved config of a run).
 nlohmann::json to_json(const EnvConfig& c);
 
