@@ -151,7 +151,7 @@ EnvState make_env_state(const Scenario& sc) {
   st.history.assign(static_cast<std::size_t>((k - 1) * sc.frame_dim()), 0.0f);
   st.scratch.assign(static_cast<std::size_t>(std::max(1, sc.max_obstacles())), 0);
   if (sc.config().lidar.model == LidarModel::polamp)
-    st.beams.assign(4 * static_cast<std::size_t>(sc.config().lidar.n_rays), 0.0);
+    st.beams.assign(7 * static_cast<std::size_t>(sc.config().lidar.n_rays), 0.0);
   return st;
 }
 

@@ -80,23 +80,38 @@ bool angle_within(double a1, double a2, double angle) {
   return !(angle <= a1 || angle >= a2);
 }
 
-// The distance from the beam's start to where it meets `s`, or a negative value if it does not.
-double beam_hit(Point p1, Point q1, const Line& beam, const Segment& s) {
+// The distance from the beam's start to where it meets `s` (whose line is `sl`), or a negative
+// value if it does not.
+double beam_hit(Point p1, Point q1, const Line& beam, const Segment& s, const Line& sl) {
   if (!do_intersect(p1, q1, s.p, s.q)) return -1.0;
-  const Point i = intersect(beam, make_line(s.p, s.q));
-  return std::hypot(p1.x - i.x, p1.y - i.y);
+  const Point i = intersect(beam, sl);
+  const double dx = p1.x - i.x, dy = p1.y - i.y;
+  return std::sqrt(dx * dx + dy * dy);
+}
+double beam_hit(Point p1, Point q1, const Line& beam, const Segment& s) {
+  return beam_hit(p1, q1, beam, s, make_line(s.p, s.q));
 }
 
-// A kept side and its angular span from the origin (get_relevant_segment with_angles).
+// A kept side, its line and its angular span from the origin (get_relevant_segment with_angles).
 struct Kept {
   double lo, hi;
   const Segment* side;
+  Line line;
 };
+
+double dist2(Point a, Point b) { return (a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y); }
 
 }  // namespace
 
 double normalize_angle(double a) {
-  double r = std::fmod(a + kPi, kTwoPi);
+  double r = a + kPi;
+  // For r in [0, 4 pi) fmod(r, 2 pi) is r or r - 2 pi, and r - 2 pi is exact there (Sterbenz):
+  // the same bits without the division.
+  if (r >= 0 && r < 2 * kTwoPi) {
+    if (r >= kTwoPi) r -= kTwoPi;
+    return r - kPi;
+  }
+  r = std::fmod(r, kTwoPi);
   if (r < 0) r += kTwoPi;
   return r - kPi;
 }
@@ -145,28 +160,44 @@ double beam_to_sides(Point o, double angle, std::span<const Segment> sides, doub
 double cast_beams(std::span<const Box> obstacles, std::span<const Segment> walls, Point o,
                   double theta, int n_rays, double range_max, double reach, double* ranges,
                   double* work, int* hit) {
-  // Each beam's angle and far end, once (work: 3 n_rays doubles).
+  // Each beam's angle, far end and line, once (work: 6 n_rays doubles).
   double* angles = work;
   double* qx = work + n_rays;
   double* qy = work + 2 * n_rays;
+  double* la = work + 3 * n_rays;
+  double* lb = work + 4 * n_rays;
+  double* lc = work + 5 * n_rays;
   const double step = kTwoPi / n_rays;
   for (int k = 0; k < n_rays; ++k) {
     angles[k] = normalize_angle(theta + k * step);
-    qx[k] = o.x + range_max * std::cos(angles[k]);
-    qy[k] = o.y + range_max * std::sin(angles[k]);
+    double sn, cs;
+    ::sincos(angles[k], &sn, &cs);  // glibc's, the same values as its sin and cos
+    qx[k] = o.x + range_max * cs;
+    qy[k] = o.y + range_max * sn;
+    const Line l = make_line(o, {qx[k], qy[k]});
+    la[k] = l.a;
+    lb[k] = l.b;
+    lc[k] = l.c;
     ranges[k] = range_max;
   }
+  auto beam_line = [&](int k) { return Line{la[k], lb[k], lc[k], o}; };
   // Obstacle-major: a beam's range is the minimum over the sides it meets, whatever the order.
   for (std::size_t i = 0; i < obstacles.size(); ++i) {
     hit[i] = 0;
     const Box& box = obstacles[i];
-    // get_relevant_segment: the two sides with the nearest end (a stable sort keeps ties in
-    // the sides' order), or the one whose angular span holds the other's.
+    // A box wholly beyond range_max meets no beam (its bounding box is already that far).
+    double xlo = box[0].p.x, xhi = xlo, ylo = box[0].p.y, yhi = ylo;
+    for (const Segment& s : box) {
+      xlo = std::min(xlo, s.p.x), xhi = std::max(xhi, s.p.x);
+      ylo = std::min(ylo, s.p.y), yhi = std::max(yhi, s.p.y);
+    }
+    const double ex = std::max({xlo - o.x, 0.0, o.x - xhi}), ey = std::max({ylo - o.y, 0.0, o.y - yhi});
+    if (ex * ex + ey * ey > range_max * range_max * (1 + 1e-9)) continue;
+    // get_relevant_segment: the two sides with the nearest end (ties kept in the sides'
+    // order), or the one whose angular span holds the other's.
     double key[4];
     int order[4] = {0, 1, 2, 3};
-    for (int k = 0; k < 4; ++k)
-      key[k] = std::min(std::hypot(o.x - box[k].p.x, o.y - box[k].p.y),
-                        std::hypot(o.x - box[k].q.x, o.y - box[k].q.y));
+    for (int k = 0; k < 4; ++k) key[k] = std::min(dist2(o, box[k].p), dist2(o, box[k].q));
     // Insertion sort: stable, and unlike std::stable_sort it never allocates a buffer.
     for (int k = 1; k < 4; ++k)
       for (int j = k; j > 0 && key[order[j]] < key[order[j - 1]]; --j) std::swap(order[j], order[j - 1]);
@@ -175,7 +206,7 @@ double cast_beams(std::span<const Box> obstacles, std::span<const Segment> walls
       const Segment& s = box[static_cast<std::size_t>(order[k])];
       const double a1 = std::atan2(s.p.y - o.y, s.p.x - o.x);
       const double a2 = std::atan2(s.q.y - o.y, s.q.x - o.x);
-      two[k] = Kept{std::min(a1, a2), std::max(a1, a2), &s};
+      two[k] = Kept{std::min(a1, a2), std::max(a1, a2), &s, make_line(s.p, s.q)};
     }
     int first = 0, count = 2;
     if (angle_within(two[0].lo, two[0].hi, two[1].lo) &&
@@ -184,24 +215,31 @@ double cast_beams(std::span<const Box> obstacles, std::span<const Segment> walls
     else if (angle_within(two[1].lo, two[1].hi, two[0].lo) &&
              angle_within(two[1].lo, two[1].hi, two[0].hi))
       first = 1, count = 1;
-    for (int k = 0; k < n_rays; ++k) {
-      const Point q{qx[k], qy[k]};
-      const Line beam = make_line(o, q);
-      for (int j = first; j < first + count; ++j) {
-        if (!angle_within(two[j].lo, two[j].hi, angles[k])) continue;
-        const double h = beam_hit(o, q, beam, *two[j].side);
+    for (int j = first; j < first + count; ++j) {
+      // Only the rays near the side's span can pass angle_within (and only those that pass can
+      // meet the side): a ray of margin on each side of it, then the reference's own tests.
+      const Kept& kept = two[j];
+      const bool through_pi = !(kept.lo * kept.hi > 0) && kept.hi - kept.lo > kPi;
+      const double from = through_pi ? kept.hi : kept.lo;
+      const double width = through_pi ? kept.lo + kTwoPi - kept.hi : kept.hi - kept.lo;
+      double rel = std::fmod(from - theta, kTwoPi);
+      if (rel < 0) rel += kTwoPi;
+      const int k_first = static_cast<int>(std::floor(rel / step)) - 1;
+      const int span = std::min(n_rays, static_cast<int>(std::ceil(width / step)) + 3);
+      for (int m = 0; m < span; ++m) {
+        const int k = ((k_first + m) % n_rays + n_rays) % n_rays;
+        if (!angle_within(kept.lo, kept.hi, angles[k])) continue;
+        const double h = beam_hit(o, {qx[k], qy[k]}, beam_line(k), *kept.side, kept.line);
         if (h < 0) continue;
         ranges[k] = std::min(ranges[k], h);
         if (h < reach) hit[i] = 1;
       }
     }
   }
-  for (int k = 0; k < n_rays && !walls.empty(); ++k) {
-    const Point q{qx[k], qy[k]};
-    const Line beam = make_line(o, q);
+  for (int k = 0; k < n_rays && !walls.empty(); ++k)
     for (const Segment& w : walls)
-      if (const double h = beam_hit(o, q, beam, w); h >= 0) ranges[k] = std::min(ranges[k], h);
-  }
+      if (const double h = beam_hit(o, {qx[k], qy[k]}, beam_line(k), w); h >= 0)
+        ranges[k] = std::min(ranges[k], h);
   double min_range = std::numeric_limits<double>::infinity();
   for (int k = 0; k < n_rays; ++k) min_range = std::min(min_range, ranges[k]);
   return min_range;

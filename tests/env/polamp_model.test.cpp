@@ -339,7 +339,7 @@ TEST_CASE("reference profile: the beam test misses a corner between two beams") 
       test::one_task_scene(stick.dump(), front_pose(20, 17, 0), front_pose(25, 17, 0)), profile());
   const CarState at{10 - kL, 17, 0, 0, 0};
   const BodyPose body = body_pose(sc->config().vehicle, at);
-  std::vector<double> ranges(39), work(3 * 39);
+  std::vector<double> ranges(39), work(6 * 39);
   int hit[1] = {0};
   const double min_range =
       sc->cast_polamp(0, lidar_pose(sc->config(), at), ranges.data(), work.data(), hit);
@@ -354,7 +354,7 @@ TEST_CASE("reference profile: the lidar keeps two sides per obstacle, ties in si
   // get_relevant_segment keeps the two sides with the nearest end. From (0, 0.001) a box
   // centred at (5, 0) keeps its near side x = 4: beam 0 stops there, the one at 45 deg passes.
   std::vector<polamp::Box> boxes{polamp::box_sides(5, 0, 0, 1, 1)};
-  std::vector<double> ranges(8), work(24);
+  std::vector<double> ranges(8), work(48);
   int hit[1];
   double m =
       polamp::cast_beams(boxes, {}, {0, 0.001}, 0, 8, 10, 3.3, ranges.data(), work.data(), hit);

@@ -53,7 +53,7 @@ double beam_to_sides(Point o, double angle, std::span<const Segment> sides, doub
 /// angular span holds the other's. `walls` (a map's bounds, which the reference has not) are
 /// tested on every beam. Writes the n_rays ranges, and sets hit[i] to 1 for each obstacle i
 /// that some beam met nearer than `reach` (the collision test's candidates; hit holds
-/// obstacles.size() entries). `work` holds 3 n_rays doubles (caller-owned: no allocation).
+/// obstacles.size() entries). `work` holds 6 n_rays doubles (caller-owned: no allocation).
 /// Returns the shortest range (the reference's min_beam).
 double cast_beams(std::span<const Box> obstacles, std::span<const Segment> walls, Point o,
                   double theta, int n_rays, double range_max, double reach, double* ranges,

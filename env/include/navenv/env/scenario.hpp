@@ -62,7 +62,7 @@ class Scenario {
 
   /// The reference's beams (LidarModel::polamp, polamp::cast_beams) from `pose`: writes n_rays
   /// ranges, and hit[i] = 1 for each obstacle a beam met within polamp::collision_reach.
-  /// `work` holds 3 n_rays doubles, `hit` max_obstacles() ints. Returns the shortest range.
+  /// `work` holds 6 n_rays doubles, `hit` max_obstacles() ints. Returns the shortest range.
   double cast_polamp(int map, const BodyPose& pose, double* ranges, double* work, int* hit) const;
 
   /// True when the car rectangle at `pose` overlaps an obstacle of `map` (b2TestOverlap) or
