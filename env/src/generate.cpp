@@ -92,12 +92,18 @@ std::vector<Task> safety_tasks(const Map& map, int n, Rng& rng, const char* spli
     for (int i = 0; i < per_type[static_cast<std::size_t>(type)]; ++i) {
       bool placed = false;
       for (int attempt = 0; attempt < kMaxAttempts && !placed; ++attempt) {
+        // The layout's ranges are front-axle ranges (spec v1.2 section 10), as in the
+        // reference safety/ files: draw the front axle, move it to the rear axle as the
+        // importer does, and check the car there.
+        const CarState start_front{rng.uniform(4, 12), 17, 0, 0, 0};
+        CarState goal_front;
+        goal_front.x = rng.uniform(g.x_lo, g.x_hi);
+        goal_front.y = rng.uniform(g.y_lo, g.y_hi);
+        goal_front.theta = g.theta;
         Task t;
         t.map = 0;
-        t.start = CarState{rng.uniform(4, 12), 17, 0, 0, 0};
-        t.goal.x = rng.uniform(g.x_lo, g.x_hi);
-        t.goal.y = rng.uniform(g.y_lo, g.y_hi);
-        t.goal.theta = g.theta;
+        t.start = polamp_to_rear_axle(start_front, vc);
+        t.goal = polamp_to_rear_axle(goal_front, vc);
         if (clear(vc, map, t.start) && clear(vc, map, t.goal)) {
           tasks.push_back(t);
           placed = true;
@@ -283,7 +289,9 @@ Dataset generate_dataset(GenerateOptions opt) {
   d.name = layout_name(opt.layout);
   // polamp12 v2: the reference's heading rule and front-axle grid (v1 drew headings uniformly);
   // v3: a start must pass start_can_creep (v2 had starts 1 cm from a wall the car faced).
-  d.version = opt.layout == Layout::polamp12 ? 3 : 1;
+  // safety v2: the ranges are front-axle ranges, converted to the rear axle (spec v1.2; v1 put
+  // the rear axle there, 2.5 m ahead of the reference's cars).
+  d.version = opt.layout == Layout::polamp12 ? 3 : 2;
   d.provenance = generate_command(opt);
   Rng train_rng(opt.seed, kTrainStream);
   Rng val_rng(opt.seed, kValStream);

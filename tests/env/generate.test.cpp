@@ -31,7 +31,17 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
-// Goal type (0-based) of the safety table whose region and heading hold `g`, or -1.
+// The middle of the front axle of a rear-axle state: rear + L (cos, sin), written out here
+// rather than taken from the importer, so the test does not check the code with itself.
+CarState front_axle(const CarState& rear, const VehicleConfig& vc = {}) {
+  CarState f = rear;
+  f.x = rear.x + vc.wheelbase * std::cos(rear.theta);
+  f.y = rear.y + vc.wheelbase * std::sin(rear.theta);
+  return f;
+}
+
+// Goal type (0-based) of the safety table whose region and heading hold `g` (a front-axle
+// pose: the table's ranges are front-axle ranges, spec v1.2 section 10), or -1.
 int safety_goal_type(const CarState& g) {
   struct Box {
     double x_lo, x_hi, y_lo, y_hi, theta;
@@ -187,15 +197,16 @@ TEST_CASE("safety tasks: start row, seven goal types grouped in order, all clear
       INFO(split_name(split) << " task " << i);
       const Task& t = tasks[i];
       CHECK(t.map == 0);
-      CHECK(t.start.x >= 4);
-      CHECK(t.start.x <= 12);
+      // The start row is a front-axle row: the rear axle is L = 2.5 m behind it.
+      CHECK(t.start.x >= 4 - vc.wheelbase);
+      CHECK(t.start.x <= 12 - vc.wheelbase);
       CHECK(t.start.y == 17);
       CHECK(t.start.theta == 0);
       CHECK(t.start.v == 0);
       CHECK(t.start.gamma == 0);
       CHECK(t.goal.v == 0);
       CHECK(t.goal.gamma == 0);
-      const int type = safety_goal_type(t.goal);
+      const int type = safety_goal_type(front_axle(t.goal));
       REQUIRE(type >= 0);
       CHECK(type >= previous_type);  // grouped by type, in table order
       previous_type = type;
@@ -207,11 +218,71 @@ TEST_CASE("safety tasks: start row, seven goal types grouped in order, all clear
   }
 }
 
+TEST_CASE("safety tasks: the front axle lies in the spec's ranges, the rear axle L behind it") {
+  // Spec v1.2 section 10: the layout's (x, y) ranges are front-axle ranges. Dataset version 2;
+  // version 1 put the rear axle in them, 2.5 m ahead of where the reference puts its cars.
+  const Dataset d = generate_dataset(GenerateOptions{Layout::safety, 2023, 700, 35, false});
+  CHECK(d.version == 2);
+  const VehicleConfig vc;
+  REQUIRE(vc.wheelbase == 2.5);
+  struct Range {
+    double x_lo, x_hi, y_lo, y_hi, theta;
+  };
+  // Spec section 10's goal table, in type order.
+  const Range goals[kSafetyGoalTypes] = {
+      {4, 12, 0.5, 1.5, kPi},         {4, 12, 32.5, 33.5, kPi},      {24, 32, 0.5, 1.5, 0},
+      {24, 32, 32.5, 33.5, 0},        {17.8, 18.2, 6, 12, -kPi / 2}, {17.8, 18.2, 22, 28, kPi / 2},
+      {24, 32, 16.5, 17.5, 0},
+  };
+  const auto in = [](const CarState& p, const Range& r) {
+    return p.x >= r.x_lo && p.x <= r.x_hi && p.y >= r.y_lo && p.y <= r.y_hi && p.theta == r.theta;
+  };
+  for (const Split split : {Split::train, Split::val}) {
+    const auto& tasks = d.tasks(split);
+    const std::vector<int> per_type =
+        spread_evenly(static_cast<int>(tasks.size()), kSafetyGoalTypes);
+    std::size_t i = 0;
+    for (int type = 0; type < kSafetyGoalTypes; ++type)
+      for (int k = 0; k < per_type[static_cast<std::size_t>(type)]; ++k, ++i) {
+        INFO(split_name(split) << " task " << i << ", goal type " << type + 1);
+        const Task& t = tasks[i];
+        const CarState sf = front_axle(t.start, vc), gf = front_axle(t.goal, vc);
+        CHECK(in(sf, Range{4, 12, 17, 17, 0}));
+        CHECK(in(gf, goals[type]));
+        // The rear axle is 2.5 m behind along the heading: start x and goal types 1-4 and 7 in
+        // x, types 5 and 6 in y.
+        CHECK_THAT(t.start.x, WithinAbs(sf.x - 2.5, 1e-12));
+        CHECK_THAT(std::hypot(gf.x - t.goal.x, gf.y - t.goal.y), WithinAbs(2.5, 1e-12));
+        CHECK_FALSE(car_collides(vc, d.maps[0], t.start));
+        CHECK_FALSE(car_collides(vc, d.maps[0], t.goal));
+      }
+    CHECK(i == tasks.size());
+  }
+}
+
+TEST_CASE("reference safety/ tasks: their front axles lie in the generator's ranges", "[ref]") {
+  // The importer converts the files' front axles to the rear axle; front_axle undoes it, and the
+  // result must fall in the ranges the generator draws from (the start row and some goal type).
+  if (!navenv::test::have_polamp_ref()) return;
+  const auto imp = import_polamp(navenv::test::kPolampRef + "/safety");
+  REQUIRE(imp.dataset.train.size() == 70);
+  for (const Task& t : imp.dataset.train) {
+    const CarState sf = front_axle(t.start), gf = front_axle(t.goal);
+    INFO("start front axle " << sf.x << ", " << sf.y << ", goal front axle " << gf.x << ", "
+                             << gf.y << ", " << gf.theta);
+    CHECK(sf.x >= 4);
+    CHECK(sf.x <= 12);
+    CHECK_THAT(sf.y, WithinAbs(17, 1e-12));
+    CHECK(safety_goal_type(gf) >= 0);
+  }
+}
+
 TEST_CASE("safety 70/35: ten and five tasks of each goal type") {
   const Dataset d = generate_dataset(GenerateOptions{Layout::safety, 1, 70, 35, false});
   std::vector<int> train(kSafetyGoalTypes, 0), val(kSafetyGoalTypes, 0);
-  for (const Task& t : d.train) ++train[static_cast<std::size_t>(safety_goal_type(t.goal))];
-  for (const Task& t : d.val) ++val[static_cast<std::size_t>(safety_goal_type(t.goal))];
+  for (const Task& t : d.train)
+    ++train[static_cast<std::size_t>(safety_goal_type(front_axle(t.goal)))];
+  for (const Task& t : d.val) ++val[static_cast<std::size_t>(safety_goal_type(front_axle(t.goal)))];
   CHECK(train == std::vector<int>(kSafetyGoalTypes, 10));
   CHECK(val == std::vector<int>(kSafetyGoalTypes, 5));
 }

@@ -54,8 +54,9 @@ bool start_can_creep(const VehicleConfig& vc, const Map& map, const CarState& st
 /// The command line that generate_dataset records in Dataset::provenance for `opt`.
 std::string generate_command(const GenerateOptions& opt);
 
-/// Generates a dataset: name = layout name, provenance = generate_command(opt). Start and goal
-/// car rectangles (default VehicleConfig) are clear of obstacles by rejection sampling, and a
+/// Generates a dataset: name = layout name, provenance = generate_command(opt). Both layouts
+/// draw front-axle points (spec v1.2 section 10) and move them to the rear axle with
+/// polamp_to_rear_axle, as the importer does. Start and goal car rectangles (default VehicleConfig) are clear of obstacles by rejection sampling, and a
 /// polamp12 start passes start_can_creep (safety's face along a 6 m corridor).
 /// Train and val tasks come from separate RNG streams of `seed`, so changing one count does not
 /// change the other split. Throws std::invalid_argument on train < 1 (a dataset needs training
