@@ -22,13 +22,14 @@ if grep -qw avx512f /proc/cpuinfo && grep -qw avx512vl /proc/cpuinfo &&
   kernels+=(avx512)
 fi
 # policy, dataset, then SR %, CR %, MMC m and mean episode cost on the split, as docs/results.md
-# prints them.
+# prints them. The three safety policies were trained on safety dataset version 1; these are their
+# figures on the shipped version 2 (docs/results.md, "Dataset version 2").
 split=val
 datasets=$src/datasets
 expected=(
-  "ppo-safety safety 100.00 0.00 0.544 31.75"
-  "lppo-safety safety 100.00 0.00 0.613 21.90"
-  "ppo-safety-torch safety 100.00 0.00 0.581 31.27"
+  "ppo-safety safety 94.29 2.86 0.396 43.97"
+  "lppo-safety safety 100.00 0.00 0.488 30.71"
+  "ppo-safety-torch safety 97.14 2.86 0.461 40.79"
   "ppo-polamp12 polamp12 91.25 5.00 1.442 17.97"
   "lppo-polamp12 polamp12 91.25 4.58 1.603 5.59"
 )
