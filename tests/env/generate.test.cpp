@@ -230,8 +230,8 @@ TEST_CASE("safety tasks: the front axle lies in the spec's ranges, the rear axle
   };
   // Spec section 10's goal table, in type order.
   const Range goals[kSafetyGoalTypes] = {
-      {4, 12, 0.5, 1.5, kPi},         {4, 12, 32.5, 33.5, kPi},      {24, 32, 0.5, 1.5, 0},
-      {24, 32, 32.5, 33.5, 0},        {17.8, 18.2, 6, 12, -kPi / 2}, {17.8, 18.2, 22, 28, kPi / 2},
+      {4, 12, 0.5, 1.5, kPi},  {4, 12, 32.5, 33.5, kPi},      {24, 32, 0.5, 1.5, 0},
+      {24, 32, 32.5, 33.5, 0}, {17.8, 18.2, 6, 12, -kPi / 2}, {17.8, 18.2, 22, 28, kPi / 2},
       {24, 32, 16.5, 17.5, 0},
   };
   const auto in = [](const CarState& p, const Range& r) {
@@ -268,8 +268,8 @@ TEST_CASE("reference safety/ tasks: their front axles lie in the generator's ran
   REQUIRE(imp.dataset.train.size() == 70);
   for (const Task& t : imp.dataset.train) {
     const CarState sf = front_axle(t.start), gf = front_axle(t.goal);
-    INFO("start front axle " << sf.x << ", " << sf.y << ", goal front axle " << gf.x << ", "
-                             << gf.y << ", " << gf.theta);
+    INFO("start front axle " << sf.x << ", " << sf.y << ", goal front axle " << gf.x << ", " << gf.y
+                             << ", " << gf.theta);
     CHECK(sf.x >= 4);
     CHECK(sf.x <= 12);
     CHECK_THAT(sf.y, WithinAbs(17, 1e-12));

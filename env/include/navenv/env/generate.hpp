@@ -56,11 +56,12 @@ std::string generate_command(const GenerateOptions& opt);
 
 /// Generates a dataset: name = layout name, provenance = generate_command(opt). Both layouts
 /// draw front-axle points (spec v1.2 section 10) and move them to the rear axle with
-/// polamp_to_rear_axle, as the importer does. Start and goal car rectangles (default VehicleConfig) are clear of obstacles by rejection sampling, and a
-/// polamp12 start passes start_can_creep (safety's face along a 6 m corridor).
-/// Train and val tasks come from separate RNG streams of `seed`, so changing one count does not
-/// change the other split. Throws std::invalid_argument on train < 1 (a dataset needs training
-/// tasks), val < 0, train or val over kMaxTasksPerSplit, or bounds with the safety layout.
+/// polamp_to_rear_axle, as the importer does. Start and goal car rectangles (default VehicleConfig)
+/// are clear of obstacles by rejection sampling, and a polamp12 start passes start_can_creep
+/// (safety's face along a 6 m corridor). Train and val tasks come from separate RNG streams of
+/// `seed`, so changing one count does not change the other split. Throws std::invalid_argument on
+/// train < 1 (a dataset needs training tasks), val < 0, train or val over kMaxTasksPerSplit, or
+/// bounds with the safety layout.
 Dataset generate_dataset(GenerateOptions opt);
 
 }  // namespace navenv
