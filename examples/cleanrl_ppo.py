@@ -6,7 +6,8 @@ iterations with navenv.evaluate (navenv-eval's numbers).
 
 What it changes from CleanRL's defaults, and why:
 - navenv-train's settings (agent/configs/ppo.json): 64 envs x 256 steps, 32 minibatches,
-  10 epochs, gamma 0.995, entropy bonus 0.01, 64x64 tanh actor and critic;
+  10 epochs, gamma 0.995, entropy bonus 0.01, 64x64 tanh actor and critic, and its env's time
+  weight 0.25 (the spec's 1 leaves safety version 2's detours unlearned; docs/results.md);
 - actions in [-1, 1] (RescaleAction, then ClipAction): the steering-rate bound is 0.26 rad/s,
   so CleanRL's unit Gaussian on the physical space spends almost every sample at the clip;
 - next-step autoreset (Gymnasium's default, which NormalizeObservation needs): the step after
@@ -79,6 +80,8 @@ class Args:
     """value loss weight"""
     max_grad_norm: float = 0.5
     """gradient-norm clip"""
+    w_time: float = 0.25
+    """the env's reward per step spent (reward.w_time; agent/configs/ppo.json's, the spec's default is 1)"""
     reward_norm: str = "episodic"
     """'episodic' (each env's discounted return restarted at every episode end, as navenv-train and SB3's VecNormalize keep it) or 'gymnasium' (Gymnasium's NormalizeReward)"""
     clip_per_network: bool = True
@@ -137,7 +140,8 @@ class NormalizeEpisodeReward(gym.vector.VectorWrapper):
 
 
 def make_envs(args):
-    envs = gym.make_vec(args.env_id, num_envs=args.num_envs)  # navenv's own vector env, next-step
+    envs = gym.make_vec(args.env_id, num_envs=args.num_envs,  # navenv's own vector env, next-step
+                        config={"reward": {"w_time": args.w_time}})
     envs = W.RescaleAction(envs, -1.0, 1.0)
     envs = W.ClipAction(envs)
     envs = W.RecordEpisodeStatistics(envs)
