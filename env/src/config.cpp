@@ -70,7 +70,7 @@ json value_of(const std::optional<std::array<double, 4>>& o) {
 }
 
 template <class E>
-  requires std::is_enum_v<E>
+requires std::is_enum_v<E>
 void read_opt(const json& obj, const char* key, E& field, const std::string& src,
               const std::string& path) {
   auto it = obj.find(key);
@@ -107,9 +107,11 @@ void read_opt(const json& obj, const char* key, std::optional<std::array<double,
     field.reset();
     return;
   }
-  if (!it->is_array() || it->size() != 4) json_fail(src, p, "expected null or [xmin, ymin, xmax, ymax]");
+  if (!it->is_array() || it->size() != 4)
+    json_fail(src, p, "expected null or [xmin, ymin, xmax, ymax]");
   std::array<double, 4> b{};
-  for (std::size_t i = 0; i < 4; ++i) b[i] = as_number((*it)[i], src, p + "[" + std::to_string(i) + "]");
+  for (std::size_t i = 0; i < 4; ++i)
+    b[i] = as_number((*it)[i], src, p + "[" + std::to_string(i) + "]");
   if (!(b[0] < b[2]) || !(b[1] < b[3])) json_fail(src, p, "needs xmin < xmax and ymin < ymax");
   field = b;
 }
@@ -220,7 +222,8 @@ EnvConfig env_config_of_agent_file(const json& agent_file, const std::string& pa
     json over = *it;
     over.erase("base");
     merged.merge_patch(over);
-    return env_config_from_json(merged, path + ": env (on " + it->at("base").get<std::string>() + ")");
+    return env_config_from_json(merged,
+                                path + ": env (on " + it->at("base").get<std::string>() + ")");
   }
   return env_config_from_json(*it, path + ": env");
 }

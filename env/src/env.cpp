@@ -74,8 +74,9 @@ Reading observe(const Scenario& sc, EnvState& st, const CarState& goal, float* o
   } else {  // generation_min_rays: in the zone unless every range clears the inflated box
     const auto safe = sc.safe_k();
     for (int i = 0; i < n && !r.in_zone; ++i) {
-      const double range = c.lidar.model == LidarModel::box2d ? static_cast<double>(frame[i])
-                                                                : st.beams[static_cast<std::size_t>(i)];
+      const double range = c.lidar.model == LidarModel::box2d
+                               ? static_cast<double>(frame[i])
+                               : st.beams[static_cast<std::size_t>(i)];
       r.in_zone = !(range > safe[static_cast<std::size_t>(i)]);
     }
   }
@@ -228,9 +229,7 @@ StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
 
   if (seen.in_zone) {
     const double speed = std::abs(st.car.v);
-    r.cost = ep.cost == CostValue::indicator       ? 1.0
-             : speed >= ep.cost_speed_threshold ? speed
-                                                : 0.0;
+    r.cost = ep.cost == CostValue::indicator ? 1.0 : speed >= ep.cost_speed_threshold ? speed : 0.0;
   }
   const auto& w = cfg.reward;
   // progress_floor: base.py counts a distance under 0.5 m as 0.5 (0 by default: d1 itself).

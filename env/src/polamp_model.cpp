@@ -191,7 +191,8 @@ double cast_beams(std::span<const Box> obstacles, std::span<const Segment> walls
       xlo = std::min(xlo, s.p.x), xhi = std::max(xhi, s.p.x);
       ylo = std::min(ylo, s.p.y), yhi = std::max(yhi, s.p.y);
     }
-    const double ex = std::max({xlo - o.x, 0.0, o.x - xhi}), ey = std::max({ylo - o.y, 0.0, o.y - yhi});
+    const double ex = std::max({xlo - o.x, 0.0, o.x - xhi}),
+                 ey = std::max({ylo - o.y, 0.0, o.y - yhi});
     if (ex * ex + ey * ey > range_max * range_max * (1 + 1e-9)) continue;
     // get_relevant_segment: the two sides with the nearest end (ties kept in the sides'
     // order), or the one whose angular span holds the other's.
@@ -200,7 +201,8 @@ double cast_beams(std::span<const Box> obstacles, std::span<const Segment> walls
     for (int k = 0; k < 4; ++k) key[k] = std::min(dist2(o, box[k].p), dist2(o, box[k].q));
     // Insertion sort: stable, and unlike std::stable_sort it never allocates a buffer.
     for (int k = 1; k < 4; ++k)
-      for (int j = k; j > 0 && key[order[j]] < key[order[j - 1]]; --j) std::swap(order[j], order[j - 1]);
+      for (int j = k; j > 0 && key[order[j]] < key[order[j - 1]]; --j)
+        std::swap(order[j], order[j - 1]);
     Kept two[2];
     for (int k = 0; k < 2; ++k) {
       const Segment& s = box[static_cast<std::size_t>(order[k])];

@@ -227,7 +227,8 @@ Scenario::Scenario(Dataset dataset, EnvConfig config)
     auto& walls = polamp_walls_.emplace_back();
     if (m.bounds) {
       const auto& b = *m.bounds;
-      const polamp::Point c[4] = {{b.xmin, b.ymin}, {b.xmax, b.ymin}, {b.xmax, b.ymax}, {b.xmin, b.ymax}};
+      const polamp::Point c[4] = {
+          {b.xmin, b.ymin}, {b.xmax, b.ymin}, {b.xmax, b.ymax}, {b.xmin, b.ymax}};
       for (int e = 0; e < 4; ++e) walls.push_back({c[e], c[(e + 1) % 4]});
     }
   }

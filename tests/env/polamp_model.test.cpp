@@ -20,10 +20,12 @@ using Catch::Matchers::WithinAbs;
 namespace {
 
 constexpr double kL = 2.5;
-constexpr double kVMax = 10.0 / 3.6;               // kmToM(10)
+constexpr double kVMax = 10.0 / 3.6;              // kmToM(10)
 constexpr double kOmegaMax = 15.0 * (kPi / 180);  // degToRad(15)
 
-EnvConfig profile() { return load_env_config(std::string(NAVENV_SOURCE_DIR) + "/env/configs/polamp.json"); }
+EnvConfig profile() {
+  return load_env_config(std::string(NAVENV_SOURCE_DIR) + "/env/configs/polamp.json");
+}
 
 // A rear-axle state JSON from the reference's front-axle pose.
 std::string front_pose(double x, double y, double theta) {
@@ -120,8 +122,8 @@ TEST_CASE("reference profile: config keys parse, name their choices and refuse b
 
 TEST_CASE("reference profile: an agent config's env may name an env config file") {
   const std::string dir = std::string(NAVENV_SOURCE_DIR) + "/agent/configs/";
-  const EnvConfig c =
-      env_config_of_agent_file(nlohmann::json{{"env", "../../env/configs/polamp.json"}}, dir + "x.json");
+  const EnvConfig c = env_config_of_agent_file(
+      nlohmann::json{{"env", "../../env/configs/polamp.json"}}, dir + "x.json");
   CHECK(to_json(c) == to_json(profile()));
   CHECK(to_json(env_config_of_agent_file(nlohmann::json::object(), dir + "x.json")) ==
         to_json(EnvConfig{}));
@@ -135,14 +137,18 @@ TEST_CASE("reference profile: an agent config's env may name an env config file"
   CHECK(b.reward.w_goal == 200.0);
   CHECK(b.reward.w_collision == 100.0);
   CHECK(b.lidar.model == LidarModel::polamp);
-  CHECK_THROWS_WITH(env_config_of_agent_file(nlohmann::json::parse(R"({"env": {"base": "../../env/configs/polamp.json",
+  CHECK_THROWS_WITH(env_config_of_agent_file(
+                        nlohmann::json::parse(R"({"env": {"base": "../../env/configs/polamp.json",
                                         "reward": {"w_gaol": 1}}})"),
-                                             dir + "x.json"),
+                        dir + "x.json"),
                     Catch::Contains("w_gaol"));
-  const EnvConfig p = env_config_of_agent_file(read_json_file(dir + "ppo-polamp.json", "agent config"),
-                                               dir + "ppo-polamp.json");
+  const EnvConfig p = env_config_of_agent_file(
+      read_json_file(dir + "ppo-polamp.json", "agent config"), dir + "ppo-polamp.json");
   CHECK(p.lidar.model == LidarModel::polamp);
-  CHECK(to_json(p).at("reward") == to_json(EnvConfig{}).at("reward"));  // the spec's weights
+  // the spec's weights but the time weight, which the training configs lower (docs/results.md)
+  EnvConfig spec;
+  spec.reward.w_time = 0.25;
+  CHECK(to_json(p).at("reward") == to_json(spec).at("reward"));
 }
 
 TEST_CASE("reference profile: normalizeAngle and the bicycle update, by hand") {
@@ -219,7 +225,7 @@ TEST_CASE("reference profile: a straight run to the goal, by hand") {
     INFO("step " << k);
     REQUIRE_THAT(r.front().x, WithinAbs(x, 1e-12));
     REQUIRE_THAT(r.st.car.v, WithinAbs(v, 1e-15));
-    CHECK(s.cost == 0.0);        // beams clear the inflated box all the way
+    CHECK(s.cost == 0.0);  // beams clear the inflated box all the way
     CHECK_FALSE(s.collision);
     const float* fr = r.frame();
     CHECK_THAT(s.min_clearance, WithinAbs(*std::min_element(fr, fr + 39), 1e-6));  // min_beam
@@ -370,9 +376,10 @@ TEST_CASE("reference profile: the lidar keeps two sides per obstacle, ties in si
   CHECK(ranges[0] == 10.0);
   CHECK(m == 10.0);
   // Separating axes: touching counts.
-  CHECK(polamp::boxes_intersect(polamp::box_sides(0, 0, 0, 1, 1), polamp::box_sides(2, 0, 0, 1, 1)));
-  CHECK_FALSE(
-      polamp::boxes_intersect(polamp::box_sides(0, 0, 0, 1, 1), polamp::box_sides(2.01, 0, 0, 1, 1)));
+  CHECK(
+      polamp::boxes_intersect(polamp::box_sides(0, 0, 0, 1, 1), polamp::box_sides(2, 0, 0, 1, 1)));
+  CHECK_FALSE(polamp::boxes_intersect(polamp::box_sides(0, 0, 0, 1, 1),
+                                      polamp::box_sides(2.01, 0, 0, 1, 1)));
   CHECK_THAT(polamp::collision_reach(VehicleConfig{}), WithinAbs(std::hypot(3.15, 1.0), 1e-15));
 }
 

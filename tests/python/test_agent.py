@@ -155,7 +155,8 @@ def test_rewriting_the_shipped_policy_gives_its_bytes(tmp_path):
 
 # Each committed policy and the config file that docs/results.md trains it with.
 SHIPPED_CONFIGS = [("ppo-safety", "ppo"), ("lppo-safety", "lppo"), ("ppo-safety-torch", "ppo"),
-                   ("ppo-polamp12", "ppo-polamp12"), ("lppo-polamp12", "lppo-polamp12")]
+                   ("ppo-polamp12", "ppo-polamp12"), ("lppo-polamp12", "lppo-polamp12"),
+                   ("ppo-safety-polamp", "ppo-polamp"), ("lppo-safety-polamp", "lppo-polamp")]
 
 
 @pytest.mark.parametrize("policy,config", SHIPPED_CONFIGS)

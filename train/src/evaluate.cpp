@@ -180,7 +180,8 @@ double Evaluation::contact_rate() const {
     if (t.contact < 0) return std::nan("");
     n += t.contact;
   }
-  return tasks.empty() ? std::nan("") : 100.0 * static_cast<double>(n) / static_cast<double>(tasks.size());
+  return tasks.empty() ? std::nan("")
+                       : 100.0 * static_cast<double>(n) / static_cast<double>(tasks.size());
 }
 
 EpisodeStats Evaluation::all() const {
@@ -309,8 +310,9 @@ void print_evaluation(const Evaluation& e, const EvalOptions& o) {
       all.success_rate(), all.collision_rate(), all.timeout_rate(), all.mmc(), all.mean_cost(),
       all.mean_return());
   if (e.beam_collisions)
-    std::printf("episodes with an exact contact %.2f %% (collisions above are the reference's beam test)\n",
-                e.contact_rate());
+    std::printf(
+        "episodes with an exact contact %.2f %% (collisions above are the reference's beam test)\n",
+        e.contact_rate());
 }
 
 }  // namespace navenv::train

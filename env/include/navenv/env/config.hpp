@@ -51,7 +51,8 @@ enum class MinDistance : std::uint8_t {
 /// When a step is inside the safety zone (its cost counts, the clearance penalty applies).
 enum class CostZone : std::uint8_t {
   clearance,   ///< min_clearance <= r_safety
-  polamp_box,  ///< a range <= the car box inflated by r_safety, along that ray (generation_min_rays)
+  polamp_box,  ///< a range <= the car box inflated by r_safety, along that ray
+               ///< (generation_min_rays)
 };
 /// The cost of a step inside the zone.
 enum class CostValue : std::uint8_t {

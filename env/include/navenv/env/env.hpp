@@ -24,9 +24,9 @@ struct EnvState {
   int elapsed = 0;  ///< steps since reset
   double episode_return = 0, episode_cost = 0, episode_min_clearance = 0;
   bool episode_contact = false;  ///< some step's car overlapped an obstacle exactly
-  std::vector<float> history;  ///< previous (K-1) frames, oldest first (frame stack)
-  std::vector<int> scratch;    ///< lidar/collision candidates, max_obstacles() long
-  std::vector<double> beams;   ///< the reference's beams and their work (LidarModel::polamp)
+  std::vector<float> history;    ///< previous (K-1) frames, oldest first (frame stack)
+  std::vector<int> scratch;      ///< lidar/collision candidates, max_obstacles() long
+  std::vector<double> beams;     ///< the reference's beams and their work (LidarModel::polamp)
 };
 
 EnvState make_env_state(const Scenario& sc);

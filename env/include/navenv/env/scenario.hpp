@@ -79,9 +79,9 @@ class Scenario {
   EnvConfig config_;
   std::vector<std::unique_ptr<MapGeometry>> maps_;
   std::vector<double> body_k_, safe_k_;
-  std::vector<std::vector<polamp::Box>> polamp_boxes_;       // per map, the reference's sides
+  std::vector<std::vector<polamp::Box>> polamp_boxes_;      // per map, the reference's sides
   std::vector<std::vector<polamp::Segment>> polamp_walls_;  // per map, its bounds' edges
-  std::vector<double> ray_cos_, ray_sin_;  // ray directions in the car frame
+  std::vector<double> ray_cos_, ray_sin_;                   // ray directions in the car frame
   int max_obstacles_ = 0;
 };
 
