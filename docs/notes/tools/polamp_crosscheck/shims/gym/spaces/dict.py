@@ -1,0 +1,3 @@
+class Dict:
+    def __init__(self, spaces):
+        self.spaces = spaces
