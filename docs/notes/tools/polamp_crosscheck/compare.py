@@ -6,8 +6,9 @@ stepped in
   * the reference (its files from --ref, see README.md): POLAMPEnvironment (SPEIS polamp_env/lib,
     mode "lib") or the study's wrapper GCPOLAMPEnvironment (bark_ml_ris
     envs/goal_polamp_env/env.py, mode "wrapper"), reading the raw task files with its own reader;
-  * navenv: navenv-replay on the same folder imported by navenv-dataset, under navenv-lib.json
-    (mode lib) or env/configs/polamp.json (mode wrapper);
+  * navenv: navenv-replay on the same folder imported by navenv-dataset, under
+    env/configs/polamp.json (mode wrapper) or the same without its goal reward and map edge
+    (mode lib), with --nav-keys replaced;
 and every step is compared: vehicle state (navenv's rear axle moved to the front axle), lidar
 beams, observation, reward, cost and the collision / goal / done / over flags.
 
@@ -62,6 +63,20 @@ def reference_config(ref, task_dir, wrapper, risk_agent_velocity, use_velocity_c
                      "risk_agent_velocity": risk_agent_velocity})
         cfg["goal_our_env_config"] = goal
     return cfg
+
+
+# lib/ alone has no goal reward (its weights: collision 100, time 1, goal 0) and no map edge; the
+# rest of env/configs/polamp.json is the lib's too.
+LIB_KEYS = {"reward": {"w_goal": 0.0}, "episode": {"edge_box": None}}
+
+
+def merge(cfg, keys):
+    """Replaces cfg's keys by keys', recursing into objects."""
+    for k, v in keys.items():
+        if isinstance(v, dict) and isinstance(cfg.get(k), dict):
+            merge(cfg[k], v)
+        else:
+            cfg[k] = v
 
 
 def make_actions(task, seed, n, kind, max_acc, max_ang_vel):
@@ -187,7 +202,10 @@ def main():
     ap.add_argument("--horizon", type=int, default=250, help="steps at most per episode")
     ap.add_argument("--name", help="results name (default MODE-ACTIONS)")
     ap.add_argument("--out", help="results file (default OUT_DIR/results/NAME.json)")
-    ap.add_argument("--nav-config", help="navenv env config instead of the mode's (variants, negative controls)")
+    ap.add_argument("--nav-config", help="navenv env config instead of the mode's (negative controls)")
+    ap.add_argument("--nav-keys", default="{}",
+                    help="JSON object of env config keys replaced in the mode's navenv config (variants), "
+                         "e.g. '{\"episode\": {\"cost\": \"indicator\"}}'")
     ap.add_argument("--risk-velocity", type=float, default=0.0,
                     help="wrapper's risk_agent_velocity (navenv: episode.cost_speed_threshold)")
     ap.add_argument("--indicator-cost", action="store_true",
@@ -200,14 +218,35 @@ def main():
     common.check_ref(ap, args.ref, wrapper)
     common.check_dir(ap, "--task-dir", args.task_dir, ["train_map0.txt", "obstacle_map0.txt"])
     replay = common.tool(ap, args.build, "navenv-replay")
-    nav_config = os.path.abspath(args.nav_config) if args.nav_config else (
-        os.path.join(common.HERE, "navenv-lib.json") if not wrapper
-        else os.path.join(common.ROOT, "env", "configs", "polamp.json"))
-    if not os.path.isfile(nav_config):
-        ap.error(f"no navenv config {nav_config}")
     name = args.name or f"{args.mode}-{args.actions}"
     out = args.out or os.path.join(args.out_dir, "results", name + ".json")
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    try:
+        keys = json.loads(args.nav_keys)
+    except json.JSONDecodeError as e:
+        ap.error(f"--nav-keys: not JSON: {e}")
+    if not isinstance(keys, dict):
+        ap.error("--nav-keys: expected a JSON object")
+    if args.nav_config:
+        if keys:
+            ap.error("--nav-keys replaces keys of the mode's config; give it without --nav-config")
+        nav_config = os.path.abspath(args.nav_config)
+        if not os.path.isfile(nav_config):
+            ap.error(f"no navenv config {nav_config}")
+    else:
+        # The mode's config is the profile (lib/: without the wrapper's goal reward and map edge)
+        # with --nav-keys on top, written where navenv-replay can read it.
+        base = os.path.join(common.ROOT, "env", "configs", "polamp.json")
+        if not os.path.isfile(base):
+            ap.error(f"no navenv config {base}")
+        with open(base) as f:
+            cfg = json.load(f)
+        merge(cfg, LIB_KEYS if not wrapper else {})
+        merge(cfg, keys)
+        nav_config = os.path.join(args.out_dir, "configs", name + ".json")
+        os.makedirs(os.path.dirname(nav_config), exist_ok=True)
+        with open(nav_config, "w") as f:
+            json.dump(cfg, f, indent=2)
 
     common.import_reference(args.ref, wrapper)
     from polamp_env.lib.utils_operations import degToRad

@@ -54,9 +54,9 @@ for mode in lib wrapper; do
   done
 done
 # 2. The wrapper's other cost settings against the matching navenv keys.
-run wrapper-box-indicator --mode wrapper --indicator-cost --nav-config "$HERE/navenv-wrapper-indicator.json" \
+run wrapper-box-indicator --mode wrapper --indicator-cost --nav-keys '{"episode": {"cost": "indicator"}}' \
   --seeds $SEEDS --tasks $TASKS
-run wrapper-box-risk1 --mode wrapper --risk-velocity 1.0 --nav-config "$HERE/navenv-wrapper-risk1.json" \
+run wrapper-box-risk1 --mode wrapper --risk-velocity 1.0 --nav-keys '{"episode": {"cost_speed_threshold": 1.0}}' \
   --seeds $SEEDS --tasks $TASKS
 # 3. Probes: moving starts next to the blocks, 8 steps of wide actions each.
 py make_probes.py --n $PROBES > /dev/null
