@@ -8,6 +8,7 @@ target_include_directories(navenv_step_fields INTERFACE ${CMAKE_CURRENT_SOURCE_D
 add_library(navenv_env
   src/config.cpp
   src/dataset.cpp
+  src/moving.cpp
   src/scenario.cpp
   src/env.cpp
   src/vector_env.cpp

@@ -29,7 +29,8 @@ using nlohmann::json;
 #define NAVENV_EPISODE_FIELDS(X) \
   X(goal_tolerance) X(goal_heading_tolerance) X(goal_speed_tolerance) X(r_safety) \
   X(max_episode_steps) X(frame_stack) X(goal_point) X(last_step_goal) X(min_distance) \
-  X(cost_zone) X(cost) X(cost_speed_threshold) X(collision_test) X(edge_box) X(observation)
+  X(cost_zone) X(cost) X(cost_speed_threshold) X(collision_test) X(edge_box) X(observation) \
+  X(observe_moving)
 #define NAVENV_ENV_SECTIONS(X) \
   X(vehicle, NAVENV_VEHICLE_FIELDS) X(lidar, NAVENV_LIDAR_FIELDS) \
   X(reward, NAVENV_REWARD_FIELDS) X(episode, NAVENV_EPISODE_FIELDS)
@@ -160,6 +161,9 @@ void validate(const EnvConfig& c, const std::string& src) {
   if (c.episode.max_episode_steps < 1) json_fail(src, "episode.max_episode_steps", "must be >= 1");
   if (c.episode.frame_stack < 1 || c.episode.frame_stack > 64)
     json_fail(src, "episode.frame_stack", "must be in [1, 64]");
+  if (c.episode.observe_moving < 0 || c.episode.observe_moving > kMaxObservedMoving)
+    json_fail(src, "episode.observe_moving",
+              "must be in [0, " + std::to_string(kMaxObservedMoving) + "]");
   if (!(std::abs(c.episode.cost_speed_threshold) <= 1e6))
     json_fail(src, "episode.cost_speed_threshold", "must be in [-1e6, 1e6]");
   if (!(std::abs(c.reward.w_clearance) <= 1e6))

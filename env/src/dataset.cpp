@@ -79,8 +79,77 @@ CarState parse_state(const json& j, const std::string& src, const std::string& p
   return s;
 }
 
+Point2 parse_point(const json& j, const std::string& src, const std::string& p) {
+  if (!j.is_array() || j.size() != 2) json_fail(src, p, "expected [x, y]");
+  return Point2{bounded(j[0], src, p + "[0]"), bounded(j[1], src, p + "[1]")};
+}
+
+// The keys of each motion: a program reads no key it does not list.
+MovingObstacle parse_moving(const json& j, const std::string& src, const std::string& p) {
+  if (!j.is_object()) json_fail(src, p, "expected an object");
+  Motion motion{};
+  try {
+    motion = parse_motion(as_string(require(j, "motion", src, p), src, p + ".motion"));
+  } catch (const std::invalid_argument& e) {
+    json_fail(src, p + ".motion", e.what());
+  }
+  switch (motion) {
+    case Motion::constant:
+      check_keys(
+          j, {"motion", "x", "y", "theta", "v", "steer", "wheelbase", "half_length", "half_width"},
+          src, p);
+      break;
+    case Motion::waypoints:
+      check_keys(j, {"motion", "x", "y", "v", "path", "half_length", "half_width"}, src, p);
+      break;
+    case Motion::shuttle:
+      check_keys(j, {"motion", "x", "y", "v", "to", "half_length", "half_width"}, src, p);
+      break;
+  }
+  MovingObstacle m;
+  m.motion = motion;
+  auto num = [&](const char* key) { return bounded(require(j, key, src, p), src, p + "." + key); };
+  m.x = num("x");
+  m.y = num("y");
+  m.v = num("v");
+  m.half_length = num("half_length");
+  m.half_width = num("half_width");
+  if (!(m.half_length > 0)) json_fail(src, p + ".half_length", "must be > 0");
+  if (!(m.half_width > 0)) json_fail(src, p + ".half_width", "must be > 0");
+  if (motion == Motion::constant) {
+    m.theta = num("theta");
+    m.steer = num("steer");
+    m.wheelbase = num("wheelbase");
+    if (!(m.wheelbase > 0)) json_fail(src, p + ".wheelbase", "must be > 0");
+    if (!(std::abs(m.steer) < 1.5)) json_fail(src, p + ".steer", "must be within (-1.5, 1.5) rad");
+    return m;
+  }
+  if (!(m.v >= 0)) json_fail(src, p + ".v", "a path's speed must be >= 0");
+  if (motion == Motion::shuttle) {
+    m.path.push_back(parse_point(require(j, "to", src, p), src, p + ".to"));
+  } else {
+    const json& path = require(j, "path", src, p);
+    if (!path.is_array() || path.empty())
+      json_fail(src, p + ".path", "expected a non-empty array of [x, y] points");
+    check_count(path, kMaxWaypoints, "waypoints", src, p + ".path");
+    for (std::size_t i = 0; i < path.size(); ++i)
+      m.path.push_back(parse_point(path[i], src, p + ".path[" + std::to_string(i) + "]"));
+  }
+  double px = m.x, py = m.y;
+  for (std::size_t i = 0; i < m.path.size(); ++i) {
+    // A zero-length segment has no heading (and the shuttle's would divide by zero).
+    if (!(std::hypot(m.path[i].x - px, m.path[i].y - py) > 1e-6))
+      json_fail(src, p + (motion == Motion::shuttle ? ".to" : ".path[" + std::to_string(i) + "]"),
+                "point repeats the one before it");
+    px = m.path[i].x;
+    py = m.path[i].y;
+  }
+  return m;
+}
+
 std::vector<Task> parse_split(const json& splits, const char* name, const Dataset& d,
-                              const VehicleConfig& vehicle, const std::string& src) {
+                              const VehicleConfig& vehicle, int format_version,
+                              const std::string& src) {
   const std::string sp = std::string("splits.") + name;
   const json& arr = require(splits, name, src, "splits");
   if (!arr.is_array()) json_fail(src, sp, "expected an array of tasks");
@@ -90,7 +159,7 @@ std::vector<Task> parse_split(const json& splits, const char* name, const Datase
   for (std::size_t i = 0; i < arr.size(); ++i) {
     const std::string p = sp + "[" + std::to_string(i) + "]";
     const json& t = arr[i];
-    check_keys(t, {"map", "start", "goal"}, src, p);
+    check_keys(t, {"map", "start", "goal", "moving"}, src, p);
     Task task;
     task.map = as_int(require(t, "map", src, p), src, p + ".map");
     if (task.map < 0 || task.map >= static_cast<int>(d.maps.size()))
@@ -115,13 +184,54 @@ std::vector<Task> parse_split(const json& splits, const char* name, const Datase
       json_fail(src, p + ".goal",
                 "goal pose collides with an obstacle (or leaves the bounds) of map " +
                     std::to_string(task.map));
-    tasks.push_back(task);
+    if (auto it = t.find("moving"); it != t.end()) {
+      if (format_version < 2)
+        json_fail(src, p + ".moving", "moving obstacles need format_version 2 (file has 1)");
+      if (!it->is_array()) json_fail(src, p + ".moving", "expected an array of moving obstacles");
+      check_count(*it, kMaxMovingPerTask, "moving obstacles", src, p + ".moving");
+      for (std::size_t k = 0; k < it->size(); ++k) {
+        const std::string q = p + ".moving[" + std::to_string(k) + "]";
+        MovingObstacle m = parse_moving((*it)[k], src, q);
+        if (car_overlaps(vehicle, mover_rect(m, mover_start(m)), task.start))
+          json_fail(src, q, "overlaps the start pose at step 0");
+        task.moving.push_back(std::move(m));
+      }
+    }
+    tasks.push_back(std::move(task));
   }
   return tasks;
 }
 
 ojson state_json(const CarState& s) {
   return ojson{{"x", s.x}, {"y", s.y}, {"theta", s.theta}, {"v", s.v}, {"gamma", s.gamma}};
+}
+
+ojson moving_json(const MovingObstacle& m) {
+  ojson o{{"motion", motion_name(m.motion)}, {"x", m.x}, {"y", m.y}};
+  if (m.motion == Motion::constant) {
+    o["theta"] = m.theta;
+    o["v"] = m.v;
+    o["steer"] = m.steer;
+    o["wheelbase"] = m.wheelbase;
+  } else {
+    o["v"] = m.v;
+    if (m.motion == Motion::shuttle) {
+      o["to"] = ojson::array({m.path.front().x, m.path.front().y});
+    } else {
+      o["path"] = ojson::array();
+      for (const Point2& q : m.path) o["path"].push_back(ojson::array({q.x, q.y}));
+    }
+  }
+  o["half_length"] = m.half_length;
+  o["half_width"] = m.half_width;
+  return o;
+}
+
+bool has_moving(const Dataset& d) {
+  for (Split s : {Split::train, Split::val})
+    for (const Task& t : d.tasks(s))
+      if (!t.moving.empty()) return true;
+  return false;
 }
 
 }  // namespace
@@ -140,10 +250,10 @@ Dataset dataset_from_json(const json& j, const std::string& src, const VehicleCo
   if (as_string(require(j, "format", src, ""), src, "format") != kFormatName)
     json_fail(src, "format", std::string("expected \"") + kFormatName + "\"");
   const int fv = as_int(require(j, "format_version", src, ""), src, "format_version");
-  if (fv != kDatasetFormatVersion)
+  if (fv < 1 || fv > kDatasetFormatVersion)
     json_fail(src, "format_version",
-              "file has format version " + std::to_string(fv) + ", this build reads version " +
-                  std::to_string(kDatasetFormatVersion));
+              "file has format version " + std::to_string(fv) +
+                  ", this build reads versions 1 to " + std::to_string(kDatasetFormatVersion));
   Dataset d;
   d.name = as_string(require(j, "name", src, ""), src, "name");
   if (d.name.empty()) json_fail(src, "name", "must not be empty");
@@ -170,8 +280,8 @@ Dataset dataset_from_json(const json& j, const std::string& src, const VehicleCo
   }
   const json& splits = require(j, "splits", src, "");
   check_keys(splits, {"train", "val"}, src, "splits");
-  d.train = parse_split(splits, "train", d, vehicle, src);
-  d.val = parse_split(splits, "val", d, vehicle, src);
+  d.train = parse_split(splits, "train", d, vehicle, fv, src);
+  d.val = parse_split(splits, "val", d, vehicle, fv, src);
   if (d.train.empty())
     json_fail(src, "splits.train", "empty split: a dataset needs training tasks");
   return d;
@@ -185,7 +295,8 @@ std::string dataset_to_string(const Dataset& d) {
   std::ostringstream o;
   o << "{\n";
   o << "  \"format\": " << ojson(kFormatName).dump() << ",\n";
-  o << "  \"format_version\": " << kDatasetFormatVersion << ",\n";
+  // Version 1 where no task moves: static datasets keep their bytes and hashes.
+  o << "  \"format_version\": " << (has_moving(d) ? kDatasetFormatVersion : 1) << ",\n";
   o << "  \"name\": " << ojson(d.name).dump() << ",\n";
   o << "  \"version\": " << d.version << ",\n";
   o << "  \"provenance\": " << ojson(d.provenance).dump() << ",\n";
@@ -213,6 +324,10 @@ std::string dataset_to_string(const Dataset& d) {
       ojson t{{"map", tasks[i].map},
               {"start", state_json(tasks[i].start)},
               {"goal", state_json(tasks[i].goal)}};
+      if (!tasks[i].moving.empty()) {
+        t["moving"] = ojson::array();
+        for (const MovingObstacle& m : tasks[i].moving) t["moving"].push_back(moving_json(m));
+      }
       o << "      " << t.dump() << (i + 1 < tasks.size() ? ",\n" : "\n");
     }
     o << (tasks.empty() ? "]" : "    ]") << (s == Split::train ? ",\n" : "\n");

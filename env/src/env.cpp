@@ -37,6 +37,48 @@ void write_frame_tail(const EnvState& st, const CarState& goal, float* tail) {
   tail[9] = static_cast<float>(st.omega_prev);
 }
 
+// The moving-obstacle slots of a frame (EpisodeConfig::observe_moving): the nearest movers
+// within range_max, nearest first, relative to the car in its frame; empty slots are zeros.
+void write_moving_slots(const EnvConfig& c, const EnvState& st, float* slots) {
+  const int k_max = c.episode.observe_moving;
+  std::fill(slots, slots + kMovingSlotDim * k_max, 0.0f);
+  if (k_max == 0 || st.n_moving == 0) return;
+  const CarState& car = st.car;
+  const double r2max = c.lidar.range_max * c.lidar.range_max;
+  int order[kMaxMovingPerTask];
+  double d2[kMaxMovingPerTask];
+  int n = 0;
+  for (int i = 0; i < st.n_moving; ++i) {
+    const MoverState& m = st.moving[static_cast<std::size_t>(i)];
+    const double d = (m.x - car.x) * (m.x - car.x) + (m.y - car.y) * (m.y - car.y);
+    if (!(d <= r2max)) continue;
+    int j = n++;  // insertion by distance; ties keep the task's order
+    for (; j > 0 && d2[j - 1] > d; --j) {
+      d2[j] = d2[j - 1];
+      order[j] = order[j - 1];
+    }
+    d2[j] = d;
+    order[j] = i;
+  }
+  const double c0 = std::cos(car.theta), s0 = std::sin(car.theta);
+  const double cvx = car.v * c0, cvy = car.v * s0;
+  for (int j = 0; j < std::min(n, k_max); ++j) {
+    const MoverState& m = st.moving[static_cast<std::size_t>(order[j])];
+    const double px = m.x - car.x, py = m.y - car.y;
+    const double vx = m.v * std::cos(m.theta) - cvx, vy = m.v * std::sin(m.theta) - cvy;
+    float* q = slots + kMovingSlotDim * j;
+    q[0] = 1.0f;
+    q[1] = static_cast<float>(c0 * px + s0 * py);
+    q[2] = static_cast<float>(-s0 * px + c0 * py);
+    q[3] = static_cast<float>(c0 * vx + s0 * vy);
+    q[4] = static_cast<float>(-s0 * vx + c0 * vy);
+  }
+}
+
+std::span<const Rect> moving_rects(const EnvState& st) {
+  return {st.moving_rects.data(), static_cast<std::size_t>(st.n_moving)};
+}
+
 // What the lidar of a step says besides its ranges.
 struct Reading {
   double min_clearance = 0;  // as reported: EpisodeConfig::min_distance's measure
@@ -57,7 +99,7 @@ Reading observe(const Scenario& sc, EnvState& st, const CarState& goal, float* o
   double clearance = 0;
   const auto body = sc.body_k();
   if (c.lidar.model == LidarModel::box2d) {
-    clearance = sc.cast_lidar(st.map, pose, frame, st.scratch.data());
+    clearance = sc.cast_lidar(st.map, pose, frame, st.scratch.data(), moving_rects(st));
     if (c.episode.min_distance == MinDistance::min_range)
       r.min_range = *std::min_element(frame, frame + n);
   } else {
@@ -85,6 +127,7 @@ Reading observe(const Scenario& sc, EnvState& st, const CarState& goal, float* o
     write_frame_tail(st, goal, frame + n);
   else
     polamp::frame_tail(c.vehicle, st.car, goal, st.a_prev, st.omega_prev, frame + n);
+  write_moving_slots(c, st, frame + n + 10);
   return r;
 }
 
@@ -153,6 +196,8 @@ EnvState make_env_state(const Scenario& sc) {
   st.scratch.assign(static_cast<std::size_t>(std::max(1, sc.max_obstacles())), 0);
   if (sc.config().lidar.model == LidarModel::polamp)
     st.beams.assign(7 * static_cast<std::size_t>(sc.config().lidar.n_rays), 0.0);
+  st.moving.assign(static_cast<std::size_t>(sc.max_moving()), MoverState{});
+  st.moving_rects.assign(static_cast<std::size_t>(sc.max_moving()), Rect{});
   return st;
 }
 
@@ -166,6 +211,12 @@ double reset_env(const Scenario& sc, EnvState& st, Split split, int task, float*
   st.car.theta = wrap_angle(st.car.theta);
   st.a_prev = st.omega_prev = 0.0;
   st.elapsed = 0;
+  st.n_moving = static_cast<int>(t.moving.size());
+  for (int i = 0; i < st.n_moving; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    st.moving[u] = mover_start(t.moving[u]);
+    st.moving_rects[u] = mover_rect(t.moving[u], st.moving[u]);
+  }
   const double mc = observe(sc, st, t.goal, obs).min_clearance;
   st.episode_return = st.episode_cost = 0.0;
   st.episode_contact = false;
@@ -202,11 +253,19 @@ StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
   st.a_prev = a;
   st.omega_prev = om;
   const double d1 = goal_distance(cfg, st.car, task.goal);
+  // The obstacles move after the car and before any test, so that the collision test, the
+  // lidar and the cost all see one instant (the reference's order too).
+  for (int i = 0; i < st.n_moving; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    st.moving[u] = mover_step(task.moving[u], st.moving[u], st.elapsed, cfg.vehicle.dt);
+    st.moving_rects[u] = mover_rect(task.moving[u], st.moving[u]);
+  }
 
   const BodyPose body = body_pose(cfg.vehicle, st.car);
   Reading seen;
   if (cfg.episode.collision_test == CollisionTest::exact) {
-    r.collision = r.contact = sc.collides(st.map, body, st.scratch.data());
+    r.moving_collision = sc.collides_moving(body, moving_rects(st));
+    r.collision = r.contact = r.moving_collision || sc.collides(st.map, body, st.scratch.data());
     seen = observe(sc, st, task.goal, obs);
   } else {  // the reference's test reads the beams' candidates; the exact one is kept apart
     seen = observe(sc, st, task.goal, obs);

@@ -16,6 +16,9 @@ std::vector<std::string> obs_field_names(const EnvConfig& c) {
   for (const char* f :
        {"dx", "dy", "dtheta", "dv", "dgamma", "theta", "v", "gamma", "a_prev", "omega_prev"})
     frame.emplace_back(f);
+  for (int m = 0; m < c.episode.observe_moving; ++m)
+    for (const char* f : {"present", "dx", "dy", "dvx", "dvy"})
+      frame.push_back("moving" + std::to_string(m) + "." + f);
   const int K = c.episode.frame_stack;
   if (K == 1) return frame;
   std::vector<std::string> all;  // oldest frame first
@@ -32,9 +35,10 @@ ObsBounds obs_bounds(const Scenario& sc) {
   // start states before; goals are the dataset's.
   double v_lo = vc.v_min, v_hi = vc.v_max, g_lo = -vc.gamma_max, g_hi = vc.gamma_max;
   double th_lo = -kPi, th_hi = kPi;
-  double gv_lo = inf, gv_hi = -inf, gg_lo = inf, gg_hi = -inf, reach = 0;
+  double gv_lo = inf, gv_hi = -inf, gg_lo = inf, gg_hi = -inf, reach = 0, mover_v = 0;
   for (Split split : {Split::train, Split::val})
     for (const Task& t : sc.dataset().tasks(split)) {
+      for (const MovingObstacle& m : t.moving) mover_v = std::max(mover_v, std::abs(m.v));
       reach = std::max(reach, std::hypot(t.goal.x - t.start.x, t.goal.y - t.start.y));
       v_lo = std::min(v_lo, t.start.v);
       v_hi = std::max(v_hi, t.start.v);
@@ -66,6 +70,18 @@ ObsBounds obs_bounds(const Scenario& sc) {
     for (int f = 0; f < 10; ++f) {
       b.low.push_back(static_cast<float>(lo[f]));
       b.high.push_back(static_cast<float>(hi[f]));
+    }
+    // A described mover's centre is within range_max of the car's; its speed is the task's,
+    // the car's within its limits.
+    const double rel_v = mover_v + std::max(std::abs(vc.v_min), std::abs(vc.v_max)) + 0.01;
+    const double rel_p = cfg.lidar.range_max + 0.01;
+    for (int m = 0; m < cfg.episode.observe_moving; ++m) {
+      const double mlo[kMovingSlotDim] = {0.0, -rel_p, -rel_p, -rel_v, -rel_v};
+      const double mhi[kMovingSlotDim] = {1.0, rel_p, rel_p, rel_v, rel_v};
+      for (int f = 0; f < kMovingSlotDim; ++f) {
+        b.low.push_back(static_cast<float>(mlo[f]));
+        b.high.push_back(static_cast<float>(mhi[f]));
+      }
     }
   }
   return b;

@@ -153,6 +153,10 @@ bool car_collides(const VehicleConfig& v, const Map& map, const CarState& s) {
   return false;
 }
 
+bool car_overlaps(const VehicleConfig& v, const Rect& r, const CarState& s) {
+  return overlaps(car_geom(v, body_pose(v, s)), make_obstacle(r));
+}
+
 Scenario::Scenario(Dataset dataset, EnvConfig config)
     : dataset_(std::move(dataset)), config_(std::move(config)) {
   const int n = config_.lidar.n_rays;
@@ -236,17 +240,34 @@ Scenario::Scenario(Dataset dataset, EnvConfig config)
   // A config may change the vehicle after the dataset was validated: re-check the starts.
   for (Split s : {Split::train, Split::val}) {
     const auto& tasks = dataset_.tasks(s);
-    for (std::size_t i = 0; i < tasks.size(); ++i)
-      if (car_collides(config_.vehicle, dataset_.maps[tasks[i].map], tasks[i].start))
-        throw std::runtime_error("dataset '" + dataset_.name + "': splits." + split_name(s) + "[" +
-                                 std::to_string(i) + "].start collides with map " +
-                                 std::to_string(tasks[i].map) + " under this env config's vehicle");
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      const Task& t = tasks[i];
+      const std::string where = "dataset '" + dataset_.name + "': splits." + split_name(s) + "[" +
+                                std::to_string(i) + "]";
+      if (car_collides(config_.vehicle, dataset_.maps[t.map], t.start))
+        throw std::runtime_error(where + ".start collides with map " + std::to_string(t.map) +
+                                 " under this env config's vehicle");
+      for (std::size_t k = 0; k < t.moving.size(); ++k)
+        if (car_overlaps(config_.vehicle, mover_rect(t.moving[k], mover_start(t.moving[k])),
+                         t.start))
+          throw std::runtime_error(where + ".moving[" + std::to_string(k) +
+                                   "] overlaps the start under this env config's vehicle");
+      max_moving_ = std::max(max_moving_, static_cast<int>(t.moving.size()));
+    }
   }
+  // The reference's beams and collision test know static boxes only (its moving-obstacle
+  // hooks are dead code: docs/notes/2026-12-dynamic-obstacles-in-the-reference.md).
+  if (max_moving_ > 0 && (config_.lidar.model != LidarModel::box2d ||
+                          config_.episode.collision_test != CollisionTest::exact))
+    throw std::runtime_error("dataset '" + dataset_.name +
+                             "' has moving obstacles, which lidar.model \"polamp\" and "
+                             "episode.collision_test \"polamp_beams\" do not model");
 }
 
 Scenario::~Scenario() = default;
 
-double Scenario::cast_lidar(int map, const BodyPose& pose, float* ranges, int* scratch) const {
+double Scenario::cast_lidar(int map, const BodyPose& pose, float* ranges, int* scratch,
+                            std::span<const Rect> moving) const {
   const MapGeometry& g = *maps_[static_cast<std::size_t>(map)];
   const int n = config_.lidar.n_rays;
   const double rmax = config_.lidar.range_max;
@@ -272,8 +293,7 @@ double Scenario::cast_lidar(int map, const BodyPose& pose, float* ranges, int* s
   // Obstacle-major: each obstacle is cast only on the rays of the angular sector it spans
   // from the origin (one ray of margin each side). The nearest hit per ray does not depend on
   // the order, so this equals casting every ray against every obstacle.
-  for (int i = 0; i < nc; ++i) {
-    const Obstacle& o = g.obstacles[static_cast<std::size_t>(scratch[i])];
+  auto cast_obstacle = [&](const Obstacle& o) {
     int k_first = 0, count = n;
     const bool inside_box = pose.cx >= o.aabb.lowerBound.x && pose.cx <= o.aabb.upperBound.x &&
                             pose.cy >= o.aabb.lowerBound.y && pose.cy <= o.aabb.upperBound.y;
@@ -295,6 +315,12 @@ double Scenario::cast_lidar(int map, const BodyPose& pose, float* ranges, int* s
       const int k = ((k_first + j) % n + n) % n;
       cast(k, o.shape, o.xf);
     }
+  };
+  for (int i = 0; i < nc; ++i) cast_obstacle(g.obstacles[static_cast<std::size_t>(scratch[i])]);
+  // Moving boxes: built here from their pose (a value, no allocation), culled by the disc.
+  for (const Rect& r : moving) {
+    const Obstacle o = make_obstacle(r);
+    if (b2TestOverlap(disc, o.aabb)) cast_obstacle(o);
   }
   const b2Transform identity(b2Vec2_zero, b2Rot(0.0f));
   for (const b2EdgeShape& e : g.edges)
@@ -340,6 +366,18 @@ bool Scenario::collides(int map, const BodyPose& pose, int* scratch) const {
     if (b2TestOverlap(&car.shape, 0, &g.obstacles[static_cast<std::size_t>(scratch[i])].shape, 0,
                       car.xf, g.obstacles[static_cast<std::size_t>(scratch[i])].xf))
       return true;
+  return false;
+}
+
+}  // namespace navenv
+
+namespace navenv {
+
+bool Scenario::collides_moving(const BodyPose& pose, std::span<const Rect> moving) const {
+  if (moving.empty()) return false;
+  const CarGeom car = car_geom(config_.vehicle, pose);
+  for (const Rect& r : moving)
+    if (overlaps(car, make_obstacle(r))) return true;
   return false;
 }
 

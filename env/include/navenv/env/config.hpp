@@ -128,7 +128,16 @@ struct EpisodeConfig {
   /// bounds, the lidar does not see it.
   std::optional<std::array<double, 4>> edge_box;
   ObservationFrame observation = ObservationFrame::car;
+  /// Moving obstacles a frame describes (docs/env.md, "Moving obstacles"): the nearest ones whose
+  /// centre is within lidar.range_max, kMovingSlotDim values each (present, dx, dy, dvx, dvy:
+  /// centre and velocity relative to the car, in its frame); 0 adds nothing.
+  int observe_moving = 0;
 };
+
+/// The most moving obstacles a frame can describe (EpisodeConfig::observe_moving).
+inline constexpr int kMaxObservedMoving = 16;
+/// Values per described moving obstacle.
+inline constexpr int kMovingSlotDim = 5;
 
 /// Everything that configures one environment; constant for the life of a Scenario.
 struct EnvConfig {
@@ -137,7 +146,7 @@ struct EnvConfig {
   RewardConfig reward;
   EpisodeConfig episode;
 
-  int frame_dim() const { return lidar.n_rays + 10; }
+  int frame_dim() const { return lidar.n_rays + 10 + kMovingSlotDim * episode.observe_moving; }
   int obs_dim() const { return episode.frame_stack * frame_dim(); }
 };
 

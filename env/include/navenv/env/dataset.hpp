@@ -11,6 +11,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "navenv/env/config.hpp"
+#include "navenv/env/moving.hpp"
 
 namespace navenv {
 
@@ -38,7 +39,13 @@ struct Task {
   int map = 0;
   CarState start;
   CarState goal;
+  std::vector<MovingObstacle> moving;  ///< moving obstacles (format version 2), often none
 };
+
+/// The rectangle of moving obstacle `m` in state `s`.
+inline Rect mover_rect(const MovingObstacle& m, const MoverState& s) {
+  return Rect{s.x, s.y, s.theta, m.half_length, m.half_width};
+}
 
 enum class Split { train, val };
 /// "train" or "val".
@@ -57,7 +64,9 @@ struct Dataset {
   const std::vector<Task>& tasks(Split s) const { return s == Split::train ? train : val; }
 };
 
-inline constexpr int kDatasetFormatVersion = 1;
+/// The newest format version, written when a task has moving obstacles; a dataset without them
+/// is written as version 1, byte for byte as before. Both versions are read.
+inline constexpr int kDatasetFormatVersion = 2;
 /// Every number of a dataset (coordinates and extents in m, angles in rad, speeds, steering)
 /// has |value| <= kDatasetBound: beyond it float32 observations overflow or lose their metres.
 inline constexpr double kDatasetBound = 1e6;
@@ -68,10 +77,15 @@ inline constexpr double kDatasetBound = 1e6;
 inline constexpr int kMaxMaps = 10'000;
 inline constexpr int kMaxObstaclesPerMap = 256;
 inline constexpr int kMaxTasksPerSplit = 100'000;
+/// Moving obstacles of one task, and waypoints of one of them.
+inline constexpr int kMaxMovingPerTask = 16;
+inline constexpr int kMaxWaypoints = 64;
 
 /// Parses and validates (spec section 8): types, finiteness, |value| <= kDatasetBound, positive
 /// extents, map indices, non-empty splits, start and goal poses clear of obstacles for `vehicle`,
-/// counts within kMaxMaps, kMaxObstaclesPerMap and kMaxTasksPerSplit.
+/// counts within kMaxMaps, kMaxObstaclesPerMap and kMaxTasksPerSplit; moving obstacles (format
+/// version 2): their numbers bounded, positive sizes, distinct path points, a start pose clear of
+/// each at step 0, within kMaxMovingPerTask and kMaxWaypoints.
 /// Throws std::runtime_error naming `source`, the split and task (or map) index and the field.
 /// Nothing is half-loaded.
 Dataset dataset_from_json(const nlohmann::json& j, const std::string& source,

@@ -23,10 +23,13 @@ struct EnvState {
   int map = 0;
   int elapsed = 0;  ///< steps since reset
   double episode_return = 0, episode_cost = 0, episode_min_clearance = 0;
-  bool episode_contact = false;  ///< some step's car overlapped an obstacle exactly
-  std::vector<float> history;    ///< previous (K-1) frames, oldest first (frame stack)
-  std::vector<int> scratch;      ///< lidar/collision candidates, max_obstacles() long
-  std::vector<double> beams;     ///< the reference's beams and their work (LidarModel::polamp)
+  bool episode_contact = false;    ///< some step's car overlapped an obstacle exactly
+  int n_moving = 0;                ///< the task's moving obstacles (the first n_moving entries)
+  std::vector<MoverState> moving;  ///< their states now, max_moving() long
+  std::vector<Rect> moving_rects;  ///< their rectangles now
+  std::vector<float> history;      ///< previous (K-1) frames, oldest first (frame stack)
+  std::vector<int> scratch;        ///< lidar/collision candidates, max_obstacles() long
+  std::vector<double> beams;       ///< the reference's beams and their work (LidarModel::polamp)
 };
 
 EnvState make_env_state(const Scenario& sc);
@@ -41,6 +44,8 @@ struct StepResult {
   /// The car overlaps an obstacle (the exact test), whichever test decides `collision`
   /// (EpisodeConfig::collision_test): the reference's beam test can miss a contact.
   bool contact = false;
+  /// The car overlaps a moving obstacle (part of `collision`): where a collision came from.
+  bool moving_collision = false;
   Outcome outcome = Outcome::none;
 };
 

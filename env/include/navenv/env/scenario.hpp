@@ -31,12 +31,16 @@ BodyPose lidar_pose(const EnvConfig& c, const CarState& s);
 /// test as Scenario::collides, without building a world.
 bool car_collides(const VehicleConfig& v, const Map& map, const CarState& s);
 
+/// Does the car rectangle of state `s` overlap the rectangle `r` (a moving obstacle's)?
+bool car_overlaps(const VehicleConfig& v, const Rect& r, const CarState& s);
+
 struct MapGeometry;  // Box2D world and flat obstacle table of one map (scenario.cpp)
 
 class Scenario {
  public:
   /// Builds the worlds. Throws std::runtime_error if a task's start pose collides under this
-  /// config's vehicle (naming the split and task), or the config is invalid.
+  /// config's vehicle (naming the split and task), or the config is invalid, or the dataset
+  /// has moving obstacles under the reference's lidar or collision test (which has none).
   Scenario(Dataset dataset, EnvConfig config);
   ~Scenario();
   Scenario(const Scenario&) = delete;
@@ -48,6 +52,8 @@ class Scenario {
   int obs_dim() const { return config_.obs_dim(); }
   /// Largest obstacle count over the maps: the size of a lidar candidate scratch buffer.
   int max_obstacles() const { return max_obstacles_; }
+  /// Largest moving-obstacle count over the tasks: the size of EnvState's mover buffers.
+  int max_moving() const { return max_moving_; }
 
   /// body_k: distance from the lidar origin to the car's own boundary along ray k.
   std::span<const double> body_k() const { return body_k_; }
@@ -57,8 +63,10 @@ class Scenario {
 
   /// Casts the lidar (Box2D) from `pose` (lidar_pose of the state) on map `map` and writes
   /// n_rays ranges. `scratch` holds at least max_obstacles() entries (caller-owned; no
-  /// allocation here). Returns min over k of (range_k - body_k).
-  double cast_lidar(int map, const BodyPose& pose, float* ranges, int* scratch) const;
+  /// allocation here). `moving` are the rectangles of the task's moving obstacles now; the rays
+  /// see them as they see the map's. Returns min over k of (range_k - body_k).
+  double cast_lidar(int map, const BodyPose& pose, float* ranges, int* scratch,
+                    std::span<const Rect> moving = {}) const;
 
   /// The reference's beams (LidarModel::polamp, polamp::cast_beams) from `pose`: writes n_rays
   /// ranges, and hit[i] = 1 for each obstacle a beam met within polamp::collision_reach.
@@ -68,6 +76,9 @@ class Scenario {
   /// True when the car rectangle at `pose` overlaps an obstacle of `map` (b2TestOverlap) or
   /// leaves the map's bounds.
   bool collides(int map, const BodyPose& pose, int* scratch) const;
+
+  /// True when the car rectangle at `pose` overlaps one of `moving` (b2TestOverlap).
+  bool collides_moving(const BodyPose& pose, std::span<const Rect> moving) const;
 
   /// The reference's is_robot_in_collision (CollisionTest::polamp_beams): no collision while
   /// `min_range` exceeds polamp::collision_reach; otherwise the separating-axis test against
@@ -83,6 +94,7 @@ class Scenario {
   std::vector<std::vector<polamp::Segment>> polamp_walls_;  // per map, its bounds' edges
   std::vector<double> ray_cos_, ray_sin_;                   // ray directions in the car frame
   int max_obstacles_ = 0;
+  int max_moving_ = 0;
 };
 
 }  // namespace navenv
