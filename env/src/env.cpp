@@ -220,6 +220,7 @@ double reset_env(const Scenario& sc, EnvState& st, Split split, int task, float*
   const double mc = observe(sc, st, t.goal, obs).min_clearance;
   st.episode_return = st.episode_cost = 0.0;
   st.episode_contact = false;
+  st.episode_min_moving_distance = std::numeric_limits<double>::infinity();
   st.episode_min_clearance = std::numeric_limits<double>::infinity();  // over the steps
   const int k = sc.config().episode.frame_stack;
   const auto fd = static_cast<std::size_t>(sc.frame_dim());
@@ -273,6 +274,8 @@ StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
     r.contact = sc.collides(st.map, body, st.scratch.data());
   }
   st.episode_contact = st.episode_contact || r.contact;
+  r.moving_distance = sc.moving_distance(body, moving_rects(st));
+  st.episode_min_moving_distance = std::min(st.episode_min_moving_distance, r.moving_distance);
   if (off_edge(cfg, st.car)) r.collision = seen.in_zone = true;
   r.min_clearance = seen.min_clearance;
   stack_frames(sc, st, obs);

@@ -1,5 +1,6 @@
 #include "navenv/env/scenario.hpp"
 
+#include <box2d/b2_distance.h>
 #include <box2d/box2d.h>
 
 #include <algorithm>
@@ -369,16 +370,33 @@ bool Scenario::collides(int map, const BodyPose& pose, int* scratch) const {
   return false;
 }
 
-}  // namespace navenv
-
-namespace navenv {
-
 bool Scenario::collides_moving(const BodyPose& pose, std::span<const Rect> moving) const {
   if (moving.empty()) return false;
   const CarGeom car = car_geom(config_.vehicle, pose);
   for (const Rect& r : moving)
     if (overlaps(car, make_obstacle(r))) return true;
   return false;
+}
+
+double Scenario::moving_distance(const BodyPose& pose, std::span<const Rect> moving) const {
+  double best = std::numeric_limits<double>::infinity();
+  if (moving.empty()) return best;
+  const CarGeom car = car_geom(config_.vehicle, pose);
+  for (const Rect& r : moving) {
+    const Obstacle o = make_obstacle(r);
+    b2DistanceInput in;
+    in.proxyA.Set(&car.shape, 0);
+    in.proxyB.Set(&o.shape, 0);
+    in.transformA = car.xf;
+    in.transformB = o.xf;
+    in.useRadii = false;
+    b2SimplexCache cache;
+    cache.count = 0;
+    b2DistanceOutput out;
+    b2Distance(&out, &cache, &in);
+    best = std::min(best, static_cast<double>(out.distance));
+  }
+  return best;
 }
 
 }  // namespace navenv

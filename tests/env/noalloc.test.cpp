@@ -41,12 +41,19 @@ void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); 
 TEST_CASE("VecEnv::step allocates nothing, autoresets included") {
   auto frame_stack = GENERATE(1, 3);
   auto reference_profile = GENERATE(false, true);  // env/configs/polamp.json's rows
+  auto moving = GENERATE(false, true);      // every task with moving obstacles, and observing them
+  if (moving && reference_profile) return;  // the profile refuses them
   navenv::EnvConfig cfg;
   if (reference_profile)
     cfg = navenv::load_env_config(std::string(NAVENV_SOURCE_DIR) + "/env/configs/polamp.json");
   cfg.episode.frame_stack = frame_stack;
   cfg.episode.max_episode_steps = 40;  // many truncations as well as collisions and goals
-  auto sc = navenv::test::make_scenario(nlohmann::json::parse(navenv::test::kSafetyScene), cfg);
+  auto scene = nlohmann::json::parse(navenv::test::kSafetyScene);
+  if (moving) {
+    navenv::test::add_movers(scene);
+    cfg.episode.observe_moving = 2;
+  }
+  auto sc = navenv::test::make_scenario(scene, cfg);
   navenv::VecEnv env(*sc, {8, navenv::Split::train, navenv::TaskOrder::random, 5});
   navenv::StepBuffers b(8, sc->obs_dim());
   const navenv::StepOutputs out = b.view();

@@ -45,6 +45,20 @@ inline nlohmann::json one_task_scene(const std::string& obstacles, const std::st
                "val": []}})");
 }
 
+// Gives every task of a kSafetyScene-like dataset two moving obstacles (format version 2): a car
+// shuttling along the vertical corridor through the crossroads and one driving west against
+// the start in the horizontal corridor's far lane.
+inline void add_movers(nlohmann::json& j) {
+  j["format_version"] = 2;
+  const nlohmann::json movers = nlohmann::json::parse(R"([
+    {"motion": "shuttle", "x": 16.6, "y": 6, "v": 1.2, "to": [16.6, 28],
+     "half_length": 2.0, "half_width": 0.9},
+    {"motion": "waypoints", "x": 33, "y": 18.9, "v": 0.8, "path": [[-12, 18.9]],
+     "half_length": 2.0, "half_width": 0.9}])");
+  for (const char* split : {"train", "val"})
+    for (auto& t : j["splits"][split]) t["moving"] = movers;
+}
+
 inline std::unique_ptr<Scenario> make_scenario(const nlohmann::json& j, EnvConfig cfg = {}) {
   return std::make_unique<Scenario>(dataset_from_json(j, "inline", cfg.vehicle), cfg);
 }

@@ -65,7 +65,9 @@ std::vector<TaskResult> eval_in_process(const Scenario& sc, Split split, agent::
          {r.outcome, st.elapsed, static_cast<float>(st.episode_return),
           static_cast<float>(st.episode_cost), static_cast<float>(st.episode_min_clearance)},
          -1,
-         st.episode_contact ? 1 : 0});
+         st.episode_contact ? 1 : 0,
+         r.moving_collision ? 1 : 0,
+         st.episode_min_moving_distance});
     if (!traj_dir.empty()) {
       char name[64];
       std::snprintf(name, sizeof name, "%s_task%03d.jsonl", split_name(split), task);
@@ -110,7 +112,8 @@ std::vector<TaskResult> eval_server(EnvStepper& be, const std::string& name, int
       if (seen[static_cast<std::size_t>(task)]) continue;
       seen[static_cast<std::size_t>(task)] = 1;
       --remaining;
-      results[static_cast<std::size_t>(task)] = {task, episode_of(io.out, i), -1, -1};
+      results[static_cast<std::size_t>(task)] = {task, episode_of(io.out, i), -1, -1,
+                                                 -1,   std::nan("")};
     }
     if (remaining > 0) act_and_submit(g);
   }
@@ -184,6 +187,28 @@ double Evaluation::contact_rate() const {
                        : 100.0 * static_cast<double>(n) / static_cast<double>(tasks.size());
 }
 
+double Evaluation::moving_collision_rate() const {
+  long n = 0;
+  for (const TaskResult& t : tasks) {
+    if (t.moving_collision < 0) return std::nan("");
+    n += t.moving_collision;
+  }
+  return tasks.empty() ? std::nan("")
+                       : 100.0 * static_cast<double>(n) / static_cast<double>(tasks.size());
+}
+
+double Evaluation::mean_min_moving_distance(int* count) const {
+  double sum = 0;
+  int n = 0;
+  for (const TaskResult& t : tasks)
+    if (t.episode.outcome == Outcome::success && std::isfinite(t.min_moving_distance)) {
+      sum += t.min_moving_distance;
+      ++n;
+    }
+  if (count) *count = n;
+  return n ? sum / n : std::nan("");
+}
+
 EpisodeStats Evaluation::all() const {
   EpisodeStats s;
   for (const TaskResult& t : tasks) s.add(t.episode);
@@ -242,6 +267,7 @@ Evaluation evaluate(const EvalOptions& o) {
     e.dataset_hash = dataset_hash(sc.dataset());
     e.tasks = eval_in_process(sc, parse_split(o.split), *lp.policy, o.trajectories);
     e.beam_collisions = cfg.episode.collision_test == CollisionTest::polamp_beams;
+    e.moving_known = sc.max_moving() > 0;
     maps_of = sc.dataset();
   }
   if (maps_of) {
@@ -262,6 +288,15 @@ nlohmann::ordered_json evaluation_json(const Evaluation& e, const EvalOptions& o
   write_figures(e.all(), j);
   // Under the reference's beam test, which can miss an overlap: the episodes with an exact one.
   if (e.beam_collisions) j["contact_rate"] = e.contact_rate();
+  if (e.moving_known) {
+    // Where the collisions came from, and the clearance kept from the moving obstacles.
+    const double moving = e.moving_collision_rate();
+    j["moving_collision_rate"] = moving;
+    j["static_collision_rate"] = e.all().collision_rate() - moving;
+    int n = 0;
+    const double d = e.mean_min_moving_distance(&n);
+    j["mmc_moving"] = n ? nlohmann::ordered_json(d) : nlohmann::ordered_json(nullptr);
+  }
   if (e.maps_known) {
     auto& pm = j["per_map"] = nlohmann::ordered_json::array();
     for (const auto& [m, sum] : e.per_map()) {
@@ -281,6 +316,12 @@ nlohmann::ordered_json evaluation_json(const Evaluation& e, const EvalOptions& o
                    {"episode_cost", t.episode.cost},
                    {"episode_min_clearance", t.episode.min_clearance}});
     if (e.beam_collisions) per.back()["contact"] = t.contact == 1;
+    if (e.moving_known) {
+      per.back()["moving_collision"] = t.moving_collision == 1;
+      per.back()["min_moving_distance"] = std::isfinite(t.min_moving_distance)
+                                              ? nlohmann::ordered_json(t.min_moving_distance)
+                                              : nlohmann::ordered_json(nullptr);
+    }
   }
   return j;
 }
@@ -313,6 +354,14 @@ void print_evaluation(const Evaluation& e, const EvalOptions& o) {
     std::printf(
         "episodes with an exact contact %.2f %% (collisions above are the reference's beam test)\n",
         e.contact_rate());
+  if (e.moving_known) {
+    int n = 0;
+    const double d = e.mean_min_moving_distance(&n);
+    std::printf(
+        "collisions with moving obstacles %.2f %%, with the map's %.2f %%; MMC to the moving "
+        "obstacles %.3f m (%d successes)\n",
+        e.moving_collision_rate(), all.collision_rate() - e.moving_collision_rate(), d, n);
+  }
 }
 
 }  // namespace navenv::train

@@ -23,8 +23,11 @@ struct EnvState {
   int map = 0;
   int elapsed = 0;  ///< steps since reset
   double episode_return = 0, episode_cost = 0, episode_min_clearance = 0;
-  bool episode_contact = false;    ///< some step's car overlapped an obstacle exactly
-  int n_moving = 0;                ///< the task's moving obstacles (the first n_moving entries)
+  bool episode_contact = false;  ///< some step's car overlapped an obstacle exactly
+  int n_moving = 0;              ///< the task's moving obstacles (the first n_moving entries)
+  /// Smallest distance between the car and a moving obstacle over the episode's steps
+  /// (Scenario::moving_distance); infinity on a task without them.
+  double episode_min_moving_distance = 0;
   std::vector<MoverState> moving;  ///< their states now, max_moving() long
   std::vector<Rect> moving_rects;  ///< their rectangles now
   std::vector<float> history;      ///< previous (K-1) frames, oldest first (frame stack)
@@ -46,6 +49,8 @@ struct StepResult {
   bool contact = false;
   /// The car overlaps a moving obstacle (part of `collision`): where a collision came from.
   bool moving_collision = false;
+  /// The distance from the car to the nearest moving obstacle; infinity without them.
+  double moving_distance = 0;
   Outcome outcome = Outcome::none;
 };
 

@@ -80,6 +80,10 @@ class Scenario {
   /// True when the car rectangle at `pose` overlaps one of `moving` (b2TestOverlap).
   bool collides_moving(const BodyPose& pose, std::span<const Rect> moving) const;
 
+  /// The distance between the car rectangle at `pose` and the nearest of `moving` (Box2D's
+  /// GJK, b2Distance; 0 when they overlap); infinity when there is none.
+  double moving_distance(const BodyPose& pose, std::span<const Rect> moving) const;
+
   /// The reference's is_robot_in_collision (CollisionTest::polamp_beams): no collision while
   /// `min_range` exceeds polamp::collision_reach; otherwise the separating-axis test against
   /// the obstacles with hit[i] set (from cast_polamp). A map's bounds are tested exactly.

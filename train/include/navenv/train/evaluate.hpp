@@ -3,6 +3,7 @@
 /// navenv-eval's run: the deterministic policy (the action mean) on every task of a split, once
 /// each, in this process or on a running navenv-server; the paper's metrics (spec section 9:
 /// SR, CR, timeout rate, MMC, mean episode cost) over the split and per map.
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -32,6 +33,12 @@ struct TaskResult {
   /// 1 if a step of the episode overlapped an obstacle exactly (StepResult::contact), 0 if
   /// none did, -1 if not known (through a server).
   int contact = -1;
+  /// 1 if the episode ended in a collision with a moving obstacle, 0 if not, -1 if not known
+  /// (through a server).
+  int moving_collision = -1;
+  /// Smallest car-to-moving-obstacle distance over the episode [m]; infinity on a task
+  /// without them, nan if not known.
+  double min_moving_distance = std::nan("");
 };
 
 /// The results of an evaluation.
@@ -46,6 +53,14 @@ struct Evaluation {
   bool beam_collisions = false;
   /// Percent of the tasks whose episode had an exact contact; nan unless every task's is known.
   double contact_rate() const;
+  /// Some task of the split has moving obstacles, and the figures below are known (in-process).
+  bool moving_known = false;
+  /// Percent of the tasks that ended in a collision with a moving obstacle (the rest of the
+  /// collision rate is with the map's).
+  double moving_collision_rate() const;
+  /// Over the successful episodes of tasks with moving obstacles: the mean of their smallest
+  /// distance to one (nan without such an episode); the tasks counted.
+  double mean_min_moving_distance(int* count = nullptr) const;
   EpisodeStats all() const;
   /// One EpisodeStats per map, in map order (maps without a task of the split are left out).
   std::vector<std::pair<int, EpisodeStats>> per_map() const;
