@@ -74,9 +74,14 @@ int run_env_bench(const EnvBenchOptions& o) {
       std::fprintf(stderr, "repeat %d/%d: %.0f steps/s\n", rep + 1, o.repeats, rates.back());
   }
   const double median = navenv::median_of(rates);
+  // Moving obstacles per training task: what a dynamic dataset adds to each step.
+  double moving = 0;
+  for (const navenv::Task& t : sc.dataset().train) moving += static_cast<double>(t.moving.size());
+  moving /= static_cast<double>(sc.dataset().train.size());
   nlohmann::json j{{"bench", "env"},
                    {"dataset", sc.dataset().name},
                    {"num_envs", o.num_envs},
+                   {"moving_per_task", moving},
                    {"repeats", o.repeats},
                    {"seconds", o.seconds},
                    {"steps_per_second", median},

@@ -34,6 +34,8 @@ def main():
     ap.add_argument("--json", action="store_true", help="print the rows as JSON instead of markdown")
     ap.add_argument("--reference-metrics", action="store_true",
                     help="add tests/validation.py's distance figures and the exact-contact rate")
+    ap.add_argument("--moving", action="store_true",
+                    help="add the collisions with moving obstacles and the MMC to them")
     a = ap.parse_args()
     tool(a.build, "navenv-eval")  # fail early when it is not built
     rows = []
@@ -52,8 +54,24 @@ def main():
     keys = ["label", "policy", "tasks", "success_rate", "collision_rate", "timeout_rate", "mmc", "mean_episode_cost"]
     if a.reference_metrics:
         keys += ["avg_min_distance", "min_min_distance", "contact_rate"]
+    if a.moving:
+        keys += ["moving_collision_rate", "static_collision_rate", "mmc_moving"]
     if a.json:
         print(json.dumps([{k: r.get(k) for k in keys} for r in rows], indent=1))
+        return
+    if a.moving:
+        for r in rows:
+            if "moving_collision_rate" not in r:
+                sys.exit(f"paper_table.py: {a.dataset} has no moving obstacles (--moving)")
+        print(f"{a.dataset}, split {a.split} ({rows[0]['tasks']} tasks), deterministic policy\n")
+        print("| policy | SR % | CR % | with moving % | with the map's % | timeout % | MMC m | MMC to moving m | "
+              "mean episode cost |")
+        print("|---|---|---|---|---|---|---|---|---|")
+        fmt = lambda x: "-" if x is None else f"{x:.3f}"  # noqa: E731
+        for r in rows:
+            print(f"| {r['label']} | {r['success_rate']:.2f} | {r['collision_rate']:.2f} | "
+                  f"{r['moving_collision_rate']:.2f} | {r['static_collision_rate']:.2f} | {r['timeout_rate']:.2f} | "
+                  f"{fmt(r['mmc'])} | {fmt(r['mmc_moving'])} | {r['mean_episode_cost']:.2f} |")
         return
     if a.reference_metrics:
         print(f"{a.dataset}, split {a.split} ({rows[0]['tasks']} tasks), deterministic policy\n")
