@@ -37,10 +37,10 @@ struct Point2 {
 /// One moving obstacle of a task: its initial state, its size and its program.
 struct MovingObstacle {
   Motion motion = Motion::constant;
-  double x = 0, y = 0;  ///< initial box centre [m]
-  double theta = 0;     ///< initial heading [rad] (constant only; the path's otherwise)
-  double v = 0;         ///< speed [m/s]; constant: signed; waypoints and shuttle: >= 0
-  double steer = 0;     ///< steering angle [rad] (constant only)
+  double x = 0, y = 0;     ///< initial box centre [m]
+  double theta = 0;        ///< initial heading [rad] (constant only; the path's otherwise)
+  double v = 0;            ///< speed [m/s]; constant: signed; waypoints and shuttle: >= 0
+  double steer = 0;        ///< steering angle [rad] (constant only)
   double wheelbase = 2.5;  ///< [m] (constant only)
   double half_length = 2.1, half_width = 0.9;  ///< box half extents [m]
   std::vector<Point2> path;  ///< waypoints: the points after (x, y); shuttle: one point, `to`
