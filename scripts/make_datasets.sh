@@ -14,6 +14,10 @@ fi
 # The same layout, seed and val split (val draws from its own stream) with 100 training tasks per goal type.
 "$tool" generate --layout safety --seed 2023 --train 700 --val 35 -o datasets/safety700.json
 "$tool" generate --layout polamp12 --seed 2023 --train 1200 --val 240 -o datasets/polamp12.json
+# safety's tasks (the same seed: the same starts and goals as safety700) plus 1..3 moving obstacles each.
+"$tool" generate --layout safety-dynamic --seed 2023 --train 700 --val 35 --moving-min 1 --moving-max 3 \
+  -o datasets/safety-dynamic.json
 "$tool" validate datasets/safety.json
 "$tool" validate datasets/safety700.json
 "$tool" validate datasets/polamp12.json
+"$tool" validate datasets/safety-dynamic.json

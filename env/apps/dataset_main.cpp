@@ -24,15 +24,19 @@ void print_summary(const navenv::Dataset& d) {
 }
 
 int cmd_generate(const std::string& layout, std::uint64_t seed, std::optional<int> train,
-                 std::optional<int> val, bool bounds, const std::string& out) {
+                 std::optional<int> val, bool bounds, std::optional<int> moving_min,
+                 std::optional<int> moving_max, const std::string& out) {
   navenv::GenerateOptions opt;
   opt.layout = navenv::parse_layout(layout);
   opt.seed = seed;
   // Defaults are the reference sizes of each layout.
-  const bool safety = opt.layout == navenv::Layout::safety;
+  const bool safety =
+      opt.layout == navenv::Layout::safety || opt.layout == navenv::Layout::safety_dynamic;
   opt.train = train.value_or(safety ? 70 : 1200);
   opt.val = val.value_or(safety ? 35 : 240);
   opt.bounds = bounds;
+  opt.moving_min = moving_min.value_or(opt.moving_min);
+  opt.moving_max = moving_max.value_or(opt.moving_max);
   const navenv::Dataset d = navenv::generate_dataset(opt);
   navenv::save_dataset(d, out);
   std::cout << "wrote " << out << ": ";
@@ -101,21 +105,28 @@ int main(int argc, char** argv) {
 
   std::string layout, out, dir, name, file;
   std::uint64_t seed = 0;
-  std::optional<int> train, val;
+  std::optional<int> train, val, moving_min, moving_max;
   bool bounds = false;
 
   auto* gen = app.add_subcommand("generate", "Generate a dataset from a built-in layout");
   gen->add_option("--layout", layout, "Layout")
       ->required()
-      ->check(CLI::IsMember({"safety", "polamp12"}));
+      ->check(CLI::IsMember({"safety", "polamp12", "safety-dynamic"}));
   gen->add_option("--seed", seed, "RNG seed (same seed, same bytes)")
       ->required()
       ->check(navenv::cli::unsigned_integer());
-  gen->add_option("--train", train, "Training tasks (default: 70 safety, 1200 polamp12)")
+  gen->add_option("--train", train,
+                  "Training tasks (default: 70 safety and safety-dynamic, 1200 polamp12)")
       ->check(navenv::cli::integer(1, kMaxTasks));
-  gen->add_option("--val", val, "Validation tasks (default: 35 safety, 240 polamp12)")
+  gen->add_option("--val", val,
+                  "Validation tasks (default: 35 safety and safety-dynamic, 240 polamp12)")
       ->check(navenv::cli::integer(0, kMaxTasks));
   gen->add_flag("--bounds", bounds, "polamp12: give every map the bounds (0, 0, 40, 40)");
+  gen->add_option("--moving-min", moving_min,
+                  "Dynamic layouts: fewest moving obstacles per task (default 1)");
+  gen->add_option("--moving-max", moving_max,
+                  "Dynamic layouts: most moving obstacles per task (default 3); the count is "
+                  "uniform in [min, max]");
   gen->add_option("-o,--output", out, "Output JSON file (written atomically)")
       ->required()
       ->check(navenv::cli::non_empty_path());
@@ -145,7 +156,7 @@ int main(int argc, char** argv) {
   NAVENV_CLI_PARSE(app, argc, argv);
 
   try {
-    if (*gen) return cmd_generate(layout, seed, train, val, bounds, out);
+    if (*gen) return cmd_generate(layout, seed, train, val, bounds, moving_min, moving_max, out);
     if (*imp) return cmd_import(dir, out, name);
     if (*validate) return cmd_validate(file);
     if (*info) return cmd_info(file);

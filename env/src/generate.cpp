@@ -5,6 +5,8 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "navenv/env/env.hpp"
 #include "navenv/env/polamp_import.hpp"
@@ -24,6 +26,13 @@ constexpr std::uint64_t kTrainStream = 0;
 constexpr std::uint64_t kValStream = 1;
 constexpr std::uint64_t kTrainRedrawStream = 2;
 constexpr std::uint64_t kValRedrawStream = 3;
+// The moving obstacles of the dynamic layouts, drawn after the tasks (whose streams above they
+// leave alone), with their redraws in the same stream.
+constexpr std::uint64_t kSafetyTrainMoverStream = 4;
+constexpr std::uint64_t kSafetyValMoverStream = 5;
+
+// Draws of one moving obstacle before the generator gives up on it.
+constexpr int kMaxMoverAttempts = 10000;
 
 // A goal region of the safety layout: x and y ranges and a fixed heading.
 struct GoalType {
@@ -113,6 +122,105 @@ std::vector<Task> safety_tasks(const Map& map, int n, Rng& rng, const char* spli
     }
   }
   return tasks;
+}
+
+// The moving obstacles of safety-dynamic: one home for the kinds (docs/datasets.md copies it).
+// The kind is uniform over the three; every mover is a 4.0 x 1.8 m car (kMoverHalfLength,
+// kMoverHalfWidth) at a speed uniform in [kMoverSpeedMin, kMoverSpeedMax].
+//
+//   kind            | motion    | from                           | to
+//   ----------------+-----------+--------------------------------+-----------------------------
+//   cross traffic   | shuttle   | x = 16.6 or 19.4, y in [5, 9]  | same x, y in [25, 29]; the
+//                   |           | (vertical corridor lanes)      | two ends swapped with p 1/2
+//   oncoming        | waypoints | x in [26, 34], y = 18.9 (the   | (-12, 18.9): it leaves the map
+//                   |           | horizontal corridor's far lane)| westwards and stops there
+//   outer road      | waypoints | y = 1.0 or 33.0; eastbound     | (45, y) eastbound, (-9, y)
+//                   |           | x in [-5, 0], westbound [36,41]| westbound
+//
+// A draw that fails mover_fits is redrawn whole (kind included) from the same stream, so kinds
+// that would block a task's goal are rarer there: cross traffic never joins a goal in the
+// vertical corridor, an outer-road mover never drives the goal's road.
+MovingObstacle draw_safety_mover(Rng& rng) {
+  MovingObstacle m;
+  m.motion = Motion::waypoints;
+  m.half_length = kMoverHalfLength;
+  m.half_width = kMoverHalfWidth;
+  const int kind = uniform_int_i(rng, 0, 2);
+  m.v = rng.uniform(kMoverSpeedMin, kMoverSpeedMax);
+  switch (kind) {
+    case 0: {  // cross traffic
+      m.motion = Motion::shuttle;
+      const double x = rng.below(2) == 0 ? 16.6 : 19.4;
+      double y0 = rng.uniform(5, 9), y1 = rng.uniform(25, 29);
+      if (rng.below(2) == 1) std::swap(y0, y1);
+      m.x = x;
+      m.y = y0;
+      m.path = {Point2{x, y1}};
+      break;
+    }
+    case 1:  // oncoming
+      m.x = rng.uniform(26, 34);
+      m.y = 18.9;
+      m.path = {Point2{-12, 18.9}};
+      break;
+    default: {  // outer road
+      const double y = rng.below(2) == 0 ? 1.0 : 33.0;
+      const bool east = rng.below(2) == 0;
+      m.x = east ? rng.uniform(-5, 0) : rng.uniform(36, 41);
+      m.y = y;
+      m.path = {Point2{east ? 45.0 : -9.0, y}};
+      break;
+    }
+  }
+  return m;
+}
+
+[[noreturn]] void give_up_mover(const char* layout, const char* split, std::size_t task,
+                                int mover) {
+  throw std::runtime_error(std::string("generate ") + layout + ": no clear moving obstacle " +
+                           std::to_string(mover) + " found for " + split + " task " +
+                           std::to_string(task) + " after " + std::to_string(kMaxMoverAttempts) +
+                           " draws");
+}
+
+// Adds uniform [lo, hi] movers from `draw` to every task, each redrawn until mover_fits.
+template <class Draw>
+void add_movers(std::vector<Task>& tasks, const std::vector<Map>& maps, int lo, int hi, Rng& rng,
+                Draw draw, const char* layout, const char* split) {
+  const VehicleConfig vc;
+  for (std::size_t i = 0; i < tasks.size(); ++i) {
+    Task& t = tasks[i];
+    const Map& map = maps[static_cast<std::size_t>(t.map)];
+    const int n = uniform_int_i(rng, lo, hi);
+    for (int j = 0; j < n; ++j) {
+      bool placed = false;
+      for (int attempt = 0; attempt < kMaxMoverAttempts && !placed; ++attempt) {
+        MovingObstacle m = draw(rng, t);
+        if (mover_fits(vc, map, t, m, t.moving)) {
+          t.moving.push_back(std::move(m));
+          placed = true;
+        }
+      }
+      if (!placed) give_up_mover(layout, split, i, j);
+    }
+  }
+}
+
+// The mover's rectangle as a "car" whose rear axle is its centre, so that the Box2D tests of
+// car_collides and car_overlaps apply to it.
+VehicleConfig mover_body(const MovingObstacle& m) {
+  VehicleConfig b;
+  b.length = 2 * m.half_length;
+  b.width = 2 * m.half_width;
+  b.rear_overhang = m.half_length;
+  return b;
+}
+
+CarState mover_pose(const MoverState& s) { return CarState{s.x, s.y, s.theta, 0, 0}; }
+
+// A cheap sufficient test of no overlap: the circumscribed circles are apart.
+bool far_apart(double ax, double ay, double ra, double bx, double by, double rb) {
+  return std::hypot(ax - bx, ay - by) > ra + rb;
 }
 
 // polamp12 draws as the reference maps/ files do (measured in docs/datasets.md): front-axle
@@ -222,10 +330,45 @@ bool start_can_creep(const VehicleConfig& vc, const Map& map, const CarState& st
   return false;
 }
 
+bool mover_fits(const VehicleConfig& vehicle, const Map& map, const Task& t,
+                const MovingObstacle& m, const std::vector<MovingObstacle>& others) {
+  const double dt = vehicle.dt;
+  const std::vector<MoverState> path = mover_trajectory(m, kMoverCheckSteps, dt);
+  const VehicleConfig body = mover_body(m);
+  const double r = std::hypot(m.half_length, m.half_width);
+  // The car's circumscribed circle around its body centre.
+  const double rc = std::hypot(0.5 * vehicle.length, 0.5 * vehicle.width);
+  const BodyPose start = body_pose(vehicle, t.start), goal = body_pose(vehicle, t.goal);
+  std::vector<std::vector<MoverState>> other_paths;
+  for (const MovingObstacle& o : others)
+    other_paths.push_back(mover_trajectory(o, kMoverStartSteps, dt));
+  for (int k = 0; k <= kMoverCheckSteps; ++k) {
+    const MoverState& s = path[static_cast<std::size_t>(k)];
+    const Rect rect = mover_rect(m, s);
+    if (car_collides(body, map, mover_pose(s))) return false;
+    if (!far_apart(s.x, s.y, r, goal.cx, goal.cy, rc) && car_overlaps(vehicle, rect, t.goal))
+      return false;
+    if (k > kMoverStartSteps) continue;
+    if (!far_apart(s.x, s.y, r, start.cx, start.cy, rc) && car_overlaps(vehicle, rect, t.start))
+      return false;
+    for (std::size_t o = 0; o < others.size(); ++o) {
+      const MovingObstacle& om = others[o];
+      const MoverState& os = other_paths[o][static_cast<std::size_t>(k)];
+      if (!far_apart(s.x, s.y, r, os.x, os.y, std::hypot(om.half_length, om.half_width)) &&
+          car_overlaps(body, mover_rect(om, os), mover_pose(s)))
+        return false;
+    }
+  }
+  return true;
+}
+
+bool is_dynamic(Layout l) { return l == Layout::safety_dynamic; }
+
 const char* layout_name(Layout l) {
   switch (l) {
     case Layout::safety: return "safety";
     case Layout::polamp12: return "polamp12";
+    case Layout::safety_dynamic: return "safety-dynamic";
   }
   return "?";
 }
@@ -233,7 +376,9 @@ const char* layout_name(Layout l) {
 Layout parse_layout(const std::string& s) {
   if (s == "safety") return Layout::safety;
   if (s == "polamp12") return Layout::polamp12;
-  throw std::invalid_argument("unknown layout '" + s + "' (expected safety or polamp12)");
+  if (s == "safety-dynamic") return Layout::safety_dynamic;
+  throw std::invalid_argument("unknown layout '" + s +
+                              "' (expected safety, polamp12 or safety-dynamic)");
 }
 
 Map safety_map() {
@@ -268,6 +413,9 @@ std::string generate_command(const GenerateOptions& opt) {
   s += " --train " + std::to_string(opt.train);
   s += " --val " + std::to_string(opt.val);
   if (opt.bounds) s += " --bounds";
+  if (is_dynamic(opt.layout))
+    s += " --moving-min " + std::to_string(opt.moving_min) + " --moving-max " +
+         std::to_string(opt.moving_max);
   return s;
 }
 
@@ -284,6 +432,21 @@ Dataset generate_dataset(GenerateOptions opt) {
                                 " (the dataset limit of tasks per split)");
   if (opt.bounds && opt.layout != Layout::polamp12)
     throw std::invalid_argument("generate: --bounds applies to the polamp12 layout only");
+  if (is_dynamic(opt.layout)) {
+    if (opt.moving_min < 0 || opt.moving_min > kMaxMovingPerTask)
+      throw std::invalid_argument("generate: --moving-min must be in [0, " +
+                                  std::to_string(kMaxMovingPerTask) + "] (got " +
+                                  std::to_string(opt.moving_min) + ")");
+    if (opt.moving_max < opt.moving_min || opt.moving_max > kMaxMovingPerTask)
+      throw std::invalid_argument("generate: --moving-max must be in [--moving-min, " +
+                                  std::to_string(kMaxMovingPerTask) + "] (got " +
+                                  std::to_string(opt.moving_max) + ", --moving-min " +
+                                  std::to_string(opt.moving_min) + ")");
+  } else if (opt.moving_min != GenerateOptions{}.moving_min ||
+             opt.moving_max != GenerateOptions{}.moving_max) {
+    throw std::invalid_argument(
+        "generate: --moving-min and --moving-max apply to the dynamic layouts only");
+  }
 
   Dataset d;
   d.name = layout_name(opt.layout);
@@ -291,7 +454,8 @@ Dataset generate_dataset(GenerateOptions opt) {
   // v3: a start must pass start_can_creep (v2 had starts 1 cm from a wall the car faced).
   // safety v2: the ranges are front-axle ranges, converted to the rear axle (spec v1.2; v1 put
   // the rear axle there, 2.5 m ahead of the reference's cars).
-  d.version = opt.layout == Layout::polamp12 ? 3 : 2;
+  // safety-dynamic v1: safety v2's tasks plus movers.
+  d.version = opt.layout == Layout::polamp12 ? 3 : opt.layout == Layout::safety ? 2 : 1;
   d.provenance = generate_command(opt);
   Rng train_rng(opt.seed, kTrainStream);
   Rng val_rng(opt.seed, kValStream);
@@ -308,6 +472,19 @@ Dataset generate_dataset(GenerateOptions opt) {
       d.train = polamp12_tasks(d.maps, opt.train, train_rng, train_redraw, "train");
       d.val = polamp12_tasks(d.maps, opt.val, val_rng, val_redraw, "val");
       break;
+    case Layout::safety_dynamic: {
+      d.maps = {safety_map()};
+      d.train = safety_tasks(d.maps[0], opt.train, train_rng, "train");
+      d.val = safety_tasks(d.maps[0], opt.val, val_rng, "val");
+      const auto draw = [](Rng& rng, const Task&) { return draw_safety_mover(rng); };
+      Rng train_movers(opt.seed, kSafetyTrainMoverStream);
+      Rng val_movers(opt.seed, kSafetyValMoverStream);
+      add_movers(d.train, d.maps, opt.moving_min, opt.moving_max, train_movers, draw,
+                 d.name.c_str(), "train");
+      add_movers(d.val, d.maps, opt.moving_min, opt.moving_max, val_movers, draw, d.name.c_str(),
+                 "val");
+      break;
+    }
   }
   return d;
 }

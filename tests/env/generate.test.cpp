@@ -442,23 +442,26 @@ TEST_CASE("a generated dataset survives save, load and validation unchanged") {
 }
 
 TEST_CASE("the shipped datasets regenerate to the same bytes from their recorded command") {
-  const std::string file = GENERATE(as<std::string>{}, "safety", "safety700", "polamp12");
+  const std::string file =
+      GENERATE(as<std::string>{}, "safety", "safety700", "polamp12", "safety-dynamic");
   const std::string path = std::string(NAVENV_SOURCE_DIR) + "/datasets/" + file + ".json";
   INFO(path);
   const std::string shipped = read_file(path);
   const Dataset d = load_dataset(path);
-  CHECK(d.name == (file == "polamp12" ? "polamp12" : "safety"));  // the layout's name
+  // The layout's name.
+  CHECK(d.name == (file == "polamp12" ? "polamp12" : file == "safety-dynamic" ? file : "safety"));
   if (file == "safety") {
     CHECK(d.train.size() == 70);
     CHECK(d.val.size() == 35);
-  } else if (file == "safety700") {
+  } else if (file == "safety700" || file == "safety-dynamic") {
     CHECK(d.train.size() == 700);
     CHECK(d.val.size() == 35);
   } else {
     CHECK(d.train.size() == 1200);
     CHECK(d.val.size() == 240);
   }
-  // The provenance is "navenv-dataset generate --layout L --seed S --train N --val M [--bounds]".
+  // The provenance is "navenv-dataset generate --layout L --seed S --train N --val M" then
+  // [--bounds] [--moving-min A --moving-max B].
   std::istringstream words(d.provenance);
   std::string program, command, layout_flag, layout, seed_flag, train_flag, val_flag, rest;
   std::uint64_t seed = 0;
@@ -472,14 +475,22 @@ TEST_CASE("the shipped datasets regenerate to the same bytes from their recorded
   REQUIRE(seed_flag == "--seed");
   REQUIRE(train_flag == "--train");
   REQUIRE(val_flag == "--val");
-  words >> rest;
   GenerateOptions opt;
   opt.layout = parse_layout(layout);
   opt.seed = seed;
   opt.train = n_train;
   opt.val = n_val;
-  opt.bounds = rest == "--bounds";
-  CHECK(opt.bounds == (d.provenance.find("--bounds") != std::string::npos));
+  while (words >> rest) {
+    if (rest == "--bounds") {
+      opt.bounds = true;
+    } else if (rest == "--moving-min") {
+      REQUIRE(words >> opt.moving_min);
+    } else if (rest == "--moving-max") {
+      REQUIRE(words >> opt.moving_max);
+    } else {
+      FAIL("unexpected provenance word " << rest);
+    }
+  }
   CHECK(generate_command(opt) == d.provenance);
   CHECK(dataset_to_string(generate_dataset(opt)) == shipped);
 
@@ -512,4 +523,188 @@ TEST_CASE("bad generator options are refused") {
   CHECK_THROWS_WITH(parse_layout("maze"), Catch::Contains("unknown layout 'maze'"));
   CHECK(parse_layout("safety") == Layout::safety);
   CHECK(parse_layout("polamp12") == Layout::polamp12);
+  CHECK(parse_layout("safety-dynamic") == Layout::safety_dynamic);
+}
+
+// ---- Moving obstacles of the dynamic layouts ----
+
+namespace {
+
+// Exact overlap of two rectangles by the separating-axis theorem, written out here (the
+// generator uses the Box2D test): overlapping when no axis of either separates them by more
+// than `margin` (a touching pair counts as overlapping, as Box2D's skin does).
+bool rects_overlap(const Rect& a, const Rect& b, double margin = 1e-6) {
+  const auto corners = [](const Rect& r) {
+    const double c = std::cos(r.theta), s = std::sin(r.theta);
+    std::array<std::array<double, 2>, 4> p{};
+    const double sx[4] = {1, 1, -1, -1}, sy[4] = {1, -1, -1, 1};
+    for (int i = 0; i < 4; ++i) {
+      p[i][0] = r.cx + sx[i] * r.half_length * c - sy[i] * r.half_width * s;
+      p[i][1] = r.cy + sx[i] * r.half_length * s + sy[i] * r.half_width * c;
+    }
+    return p;
+  };
+  const auto pa = corners(a), pb = corners(b);
+  for (const Rect* r : {&a, &b}) {
+    for (const double ang : {r->theta, r->theta + kPi / 2}) {
+      const double ux = std::cos(ang), uy = std::sin(ang);
+      double amin = 1e300, amax = -1e300, bmin = 1e300, bmax = -1e300;
+      for (int i = 0; i < 4; ++i) {
+        const double qa = pa[i][0] * ux + pa[i][1] * uy, qb = pb[i][0] * ux + pb[i][1] * uy;
+        amin = std::min(amin, qa);
+        amax = std::max(amax, qa);
+        bmin = std::min(bmin, qb);
+        bmax = std::max(bmax, qb);
+      }
+      if (amax < bmin - margin || bmax < amin - margin) return false;
+    }
+  }
+  return true;
+}
+
+// The car rectangle of a rear-axle state, from the vehicle's numbers.
+Rect car_rect(const CarState& s, const VehicleConfig& vc = {}) {
+  const double off = 0.5 * vc.length - vc.rear_overhang;
+  return Rect{s.x + off * std::cos(s.theta), s.y + off * std::sin(s.theta), s.theta,
+              0.5 * vc.length, 0.5 * vc.width};
+}
+
+// Checks the generator's mover rules on every task of `tasks` independently of mover_fits.
+void require_mover_rules(const Dataset& d, const std::vector<Task>& tasks, int lo, int hi) {
+  const VehicleConfig vc;
+  for (std::size_t i = 0; i < tasks.size(); ++i) {
+    const Task& t = tasks[i];
+    INFO("task " << i);
+    REQUIRE(static_cast<int>(t.moving.size()) >= lo);
+    REQUIRE(static_cast<int>(t.moving.size()) <= hi);
+    const Map& map = d.maps[static_cast<std::size_t>(t.map)];
+    std::vector<std::vector<MoverState>> paths;
+    for (const MovingObstacle& m : t.moving) {
+      CHECK(m.half_length == 2.0);
+      CHECK(m.half_width == 0.9);
+      CHECK(m.v >= 0.5);
+      CHECK(m.v <= 1.5);
+      paths.push_back(mover_trajectory(m, 250, vc.dt));
+    }
+    const Rect start = car_rect(t.start), goal = car_rect(t.goal);
+    for (std::size_t j = 0; j < t.moving.size(); ++j) {
+      INFO("mover " << j);
+      for (int k = 0; k <= 250; ++k) {
+        const Rect r = mover_rect(t.moving[j], paths[j][static_cast<std::size_t>(k)]);
+        for (const Rect& o : map.obstacles) REQUIRE_FALSE(rects_overlap(r, o));
+        if (map.bounds) {
+          const double ex = std::abs(r.half_length * std::cos(r.theta)) +
+                            std::abs(r.half_width * std::sin(r.theta));
+          const double ey = std::abs(r.half_length * std::sin(r.theta)) +
+                            std::abs(r.half_width * std::cos(r.theta));
+          REQUIRE(r.cx - ex >= map.bounds->xmin);
+          REQUIRE(r.cx + ex <= map.bounds->xmax);
+          REQUIRE(r.cy - ey >= map.bounds->ymin);
+          REQUIRE(r.cy + ey <= map.bounds->ymax);
+        }
+        REQUIRE_FALSE(rects_overlap(r, goal));
+        if (k > 30) continue;
+        REQUIRE_FALSE(rects_overlap(r, start));
+        for (std::size_t o = 0; o < j; ++o)
+          REQUIRE_FALSE(
+              rects_overlap(r, mover_rect(t.moving[o], paths[o][static_cast<std::size_t>(k)])));
+      }
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("safety-dynamic: safety's tasks, 1..3 movers each, all rules hold") {
+  GenerateOptions opt;
+  opt.layout = Layout::safety_dynamic;
+  opt.seed = 2023;
+  opt.train = 140;
+  opt.val = 35;
+  const Dataset d = generate_dataset(opt);
+  GenerateOptions st = opt;
+  st.layout = Layout::safety;
+  const Dataset s = generate_dataset(st);
+  CHECK(d.name == "safety-dynamic");
+  REQUIRE(d.maps.size() == 1);
+  require_same_obstacles(d.maps[0], s.maps[0]);
+  for (Split sp : {Split::train, Split::val}) {
+    const auto& a = d.tasks(sp);
+    const auto& b = s.tasks(sp);
+    REQUIRE(a.size() == b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      CHECK(a[i].start.x == b[i].start.x);
+      CHECK(a[i].start.y == b[i].start.y);
+      CHECK(a[i].start.theta == b[i].start.theta);
+      CHECK(a[i].goal.x == b[i].goal.x);
+      CHECK(a[i].goal.y == b[i].goal.y);
+      CHECK(a[i].goal.theta == b[i].goal.theta);
+    }
+    require_mover_rules(d, a, 1, 3);
+  }
+  // Every count and every kind occurs (kinds told apart by their motion and lane).
+  std::set<std::size_t> counts;
+  int cross = 0, oncoming = 0, outer = 0;
+  for (const Task& t : d.train) {
+    counts.insert(t.moving.size());
+    for (const MovingObstacle& m : t.moving) {
+      if (m.motion == Motion::shuttle) {
+        ++cross;
+        CHECK((m.x == 16.6 || m.x == 19.4));
+      } else if (m.y == 18.9) {
+        ++oncoming;
+        CHECK(m.path.back().x == -12);
+      } else {
+        ++outer;
+        CHECK((m.y == 1.0 || m.y == 33.0));
+      }
+    }
+  }
+  CHECK(counts == std::set<std::size_t>{1, 2, 3});
+  CHECK(cross > 0);
+  CHECK(oncoming > 0);
+  CHECK(outer > 0);
+  // Written as format version 2, and read back unchanged.
+  const std::string text = dataset_to_string(d);
+  CHECK(nlohmann::json::parse(text).at("format_version") == 2);
+  CHECK(dataset_to_string(dataset_from_json(nlohmann::json::parse(text), "generated")) == text);
+}
+
+TEST_CASE("dynamic layouts: deterministic, the count options give the counts asked") {
+  GenerateOptions opt;
+  opt.layout = Layout::safety_dynamic;
+  opt.seed = 7;
+  opt.train = 35;
+  opt.val = 14;
+  const std::string a = dataset_to_string(generate_dataset(opt));
+  CHECK(dataset_to_string(generate_dataset(opt)) == a);
+  GenerateOptions other = opt;
+  other.seed = 8;
+  CHECK(dataset_to_string(generate_dataset(other)) != a);
+  const int n = GENERATE(0, 1, 2, 4);
+  opt.moving_min = opt.moving_max = n;
+  const Dataset d = generate_dataset(opt);
+  for (Split sp : {Split::train, Split::val})
+    for (const Task& t : d.tasks(sp)) CHECK(static_cast<int>(t.moving.size()) == n);
+  CHECK(d.provenance.find("--moving-min " + std::to_string(n) + " --moving-max " +
+                          std::to_string(n)) != std::string::npos);
+}
+
+TEST_CASE("bad moving-obstacle counts are refused, naming the flag") {
+  GenerateOptions opt;
+  opt.layout = Layout::safety_dynamic;
+  opt.moving_min = -1;
+  CHECK_THROWS_WITH(generate_dataset(opt), Catch::Contains("--moving-min"));
+  opt.moving_min = 3;
+  opt.moving_max = 2;
+  CHECK_THROWS_WITH(generate_dataset(opt), Catch::Contains("--moving-max"));
+  opt.moving_min = 1;
+  opt.moving_max = kMaxMovingPerTask + 1;
+  CHECK_THROWS_WITH(generate_dataset(opt), Catch::Contains("--moving-max"));
+  opt.moving_min = kMaxMovingPerTask + 1;
+  CHECK_THROWS_WITH(generate_dataset(opt), Catch::Contains("--moving-min"));
+  GenerateOptions st;
+  st.moving_max = 2;
+  CHECK_THROWS_WITH(generate_dataset(st), Catch::Contains("dynamic layouts only"));
+  CHECK_THROWS_AS(generate_dataset(st), std::invalid_argument);
 }

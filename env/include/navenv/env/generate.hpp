@@ -1,6 +1,7 @@
 #pragma once
 /// @file generate.hpp
-/// The dataset generator: the `safety` and `polamp12` layouts of spec section 10, with tasks
+/// The dataset generator: the `safety` and `polamp12` layouts of spec section 10, and their
+/// `-dynamic` variants with moving obstacles (docs/datasets.md, "Moving obstacles"), with tasks
 /// drawn by navenv::Rng (same options, same bytes on every platform).
 
 #include <cstdint>
@@ -12,9 +13,10 @@
 
 namespace navenv {
 
-/// The built-in layouts.
-enum class Layout { safety, polamp12 };
-/// "safety" or "polamp12".
+/// The built-in layouts. A `_dynamic` layout has the tasks of its static one (same seed, same
+/// start and goal draws) plus moving obstacles drawn from streams of its own.
+enum class Layout { safety, polamp12, safety_dynamic };
+/// "safety", "polamp12", "safety-dynamic".
 const char* layout_name(Layout l);
 /// Parses a layout name; throws std::invalid_argument naming the bad value and the choices.
 Layout parse_layout(const std::string& s);
@@ -26,7 +28,28 @@ struct GenerateOptions {
   int train = 70;       ///< training tasks, spread evenly over goal types (safety) or maps
   int val = 35;         ///< validation tasks, spread the same way
   bool bounds = false;  ///< polamp12 only: give every map the bounds (0, 0, 40, 40)
+  /// Dynamic layouts only: moving obstacles per task, uniform in [moving_min, moving_max],
+  /// 0 <= moving_min <= moving_max <= kMaxMovingPerTask.
+  int moving_min = 1, moving_max = 3;
 };
+
+/// Whether `l` is a layout with moving obstacles.
+bool is_dynamic(Layout l);
+
+/// Moving obstacles of the dynamic layouts: a 4.0 x 1.8 m car at a speed in [0.5, 1.5] m/s.
+inline constexpr double kMoverHalfLength = 2.0, kMoverHalfWidth = 0.9;  ///< [m]
+inline constexpr double kMoverSpeedMin = 0.5, kMoverSpeedMax = 1.5;     ///< [m/s]
+/// The generator's checks of a mover run over its states after steps 0..kMoverCheckSteps (25 s
+/// at dt 0.1): never on a static obstacle or outside the bounds, never on the goal car; and
+/// over steps 0..kMoverStartSteps (3 s): off the start car and off the task's other movers.
+inline constexpr int kMoverCheckSteps = 250;
+inline constexpr int kMoverStartSteps = 30;
+
+/// Whether mover `m` may join task `t` of `map` next to `others` (movers already in it), by the
+/// rules of kMoverCheckSteps and kMoverStartSteps, with exact rectangle overlap (the Box2D test
+/// of car_collides / car_overlaps) and `vehicle` for the start and goal cars.
+bool mover_fits(const VehicleConfig& vehicle, const Map& map, const Task& t,
+                const MovingObstacle& m, const std::vector<MovingObstacle>& others);
 
 /// The obstacle map of the `safety` layout: four 14 x 10 rectangles, no bounds.
 Map safety_map();
@@ -61,7 +84,8 @@ std::string generate_command(const GenerateOptions& opt);
 /// (safety's face along a 6 m corridor). Train and val tasks come from separate RNG streams of
 /// `seed`, so changing one count does not change the other split. Throws std::invalid_argument on
 /// train < 1 (a dataset needs training tasks), val < 0, train or val over kMaxTasksPerSplit, or
-/// bounds with the safety layout.
+/// bounds with the safety layout, and moving_min / moving_max outside their range or set (to
+/// other than the defaults) for a static layout, naming the flag.
 Dataset generate_dataset(GenerateOptions opt);
 
 }  // namespace navenv
