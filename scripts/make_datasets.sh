@@ -17,7 +17,11 @@ fi
 # safety's tasks (the same seed: the same starts and goals as safety700) plus 1..3 moving obstacles each.
 "$tool" generate --layout safety-dynamic --seed 2023 --train 700 --val 35 --moving-min 1 --moving-max 3 \
   -o datasets/safety-dynamic.json
+# polamp12's tasks (the same seed: the same starts and goals as polamp12.json) plus 1..3 moving obstacles each.
+"$tool" generate --layout polamp12-dynamic --seed 2023 --train 1200 --val 240 --moving-min 1 --moving-max 3 \
+  -o datasets/polamp12-dynamic.json
 "$tool" validate datasets/safety.json
 "$tool" validate datasets/safety700.json
 "$tool" validate datasets/polamp12.json
 "$tool" validate datasets/safety-dynamic.json
+"$tool" validate datasets/polamp12-dynamic.json

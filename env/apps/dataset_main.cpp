@@ -111,17 +111,20 @@ int main(int argc, char** argv) {
   auto* gen = app.add_subcommand("generate", "Generate a dataset from a built-in layout");
   gen->add_option("--layout", layout, "Layout")
       ->required()
-      ->check(CLI::IsMember({"safety", "polamp12", "safety-dynamic"}));
+      ->check(CLI::IsMember({"safety", "polamp12", "safety-dynamic", "polamp12-dynamic"}));
   gen->add_option("--seed", seed, "RNG seed (same seed, same bytes)")
       ->required()
       ->check(navenv::cli::unsigned_integer());
   gen->add_option("--train", train,
-                  "Training tasks (default: 70 safety and safety-dynamic, 1200 polamp12)")
+                  "Training tasks (default: 70 safety and safety-dynamic, 1200 polamp12 and "
+                  "polamp12-dynamic)")
       ->check(navenv::cli::integer(1, kMaxTasks));
   gen->add_option("--val", val,
-                  "Validation tasks (default: 35 safety and safety-dynamic, 240 polamp12)")
+                  "Validation tasks (default: 35 safety and safety-dynamic, 240 polamp12 and "
+                  "polamp12-dynamic)")
       ->check(navenv::cli::integer(0, kMaxTasks));
-  gen->add_flag("--bounds", bounds, "polamp12: give every map the bounds (0, 0, 40, 40)");
+  gen->add_flag("--bounds", bounds,
+                "polamp12 and polamp12-dynamic: give every map the bounds (0, 0, 40, 40)");
   gen->add_option("--moving-min", moving_min,
                   "Dynamic layouts: fewest moving obstacles per task (default 1)");
   gen->add_option("--moving-max", moving_max,

@@ -30,6 +30,8 @@ constexpr std::uint64_t kValRedrawStream = 3;
 // leave alone), with their redraws in the same stream.
 constexpr std::uint64_t kSafetyTrainMoverStream = 4;
 constexpr std::uint64_t kSafetyValMoverStream = 5;
+constexpr std::uint64_t kPolampTrainMoverStream = 6;
+constexpr std::uint64_t kPolampValMoverStream = 7;
 
 // Draws of one moving obstacle before the generator gives up on it.
 constexpr int kMaxMoverAttempts = 10000;
@@ -183,7 +185,66 @@ MovingObstacle draw_safety_mover(Rng& rng) {
                            " draws");
 }
 
-// Adds uniform [lo, hi] movers from `draw` to every task, each redrawn until mover_fits.
+// The moving obstacles of polamp12-dynamic (docs/datasets.md copies this table). Size and speed
+// as safety-dynamic's; the kind is uniform over the two; a draw is redrawn whole until it passes
+// mover_fits (and, for a shuttle, its far end is clear too).
+//
+//   kind      | motion    | path
+//   ----------+-----------+-------------------------------------------------------------------
+//   road      | shuttle   | from (x, y) uniform in [2, 38]^2 along one of the four axis
+//             |           | directions (the maps' corridors run along the axes) for a length
+//             |           | uniform in [8, 20] m, and back
+//   crossing  | waypoints | across the start-goal line (rear axles) at a point a fraction
+//             |           | uniform in [0.25, 0.75] of the way: from a side (left or right,
+//             |           | p 1/2) at a distance uniform in [3, 7] m to the other side at a
+//             |           | distance uniform in [3, 7] m, where it stops; after the
+//             |           | reference's getDynamicObstacles, which puts one obstacle 2..5 m
+//             |           | left of the line heading back across it
+constexpr double kRoadMin = 8, kRoadMax = 20;  // [m]
+constexpr double kCrossFracMin = 0.25, kCrossFracMax = 0.75;
+constexpr double kCrossSideMin = 3, kCrossSideMax = 7;  // [m]
+
+std::optional<MovingObstacle> draw_polamp12_mover(Rng& rng, const Task& t, const Map& map) {
+  MovingObstacle m;
+  m.half_length = kMoverHalfLength;
+  m.half_width = kMoverHalfWidth;
+  const int kind = uniform_int_i(rng, 0, 1);
+  m.v = rng.uniform(kMoverSpeedMin, kMoverSpeedMax);
+  if (kind == 0) {
+    m.motion = Motion::shuttle;
+    m.x = rng.uniform(2, 38);
+    m.y = rng.uniform(2, 38);
+    const double dir = static_cast<double>(rng.below(4)) * kPi / 2;
+    const double len = rng.uniform(kRoadMin, kRoadMax);
+    // Exact unit vectors: cos and sin of multiples of pi / 2 rounded to 0 and +-1.
+    const double ux = std::round(std::cos(dir)), uy = std::round(std::sin(dir));
+    m.path = {Point2{m.x + len * ux, m.y + len * uy}};
+    // The far end must be clear as well (mover_fits sees only the first 25 s of the shuttle).
+    VehicleConfig body;
+    body.length = 2 * m.half_length;
+    body.width = 2 * m.half_width;
+    body.rear_overhang = m.half_length;
+    if (car_collides(body, map, CarState{m.path[0].x, m.path[0].y, dir, 0, 0})) return std::nullopt;
+    return m;
+  }
+  m.motion = Motion::waypoints;
+  const double f = rng.uniform(kCrossFracMin, kCrossFracMax);
+  const double cx = t.start.x + f * (t.goal.x - t.start.x);
+  const double cy = t.start.y + f * (t.goal.y - t.start.y);
+  const double len = std::hypot(t.goal.x - t.start.x, t.goal.y - t.start.y);
+  // The unit normal to the left of the line.
+  const double nx = -(t.goal.y - t.start.y) / len, ny = (t.goal.x - t.start.x) / len;
+  const double side = rng.below(2) == 0 ? 1.0 : -1.0;
+  const double a = rng.uniform(kCrossSideMin, kCrossSideMax);
+  const double b = rng.uniform(kCrossSideMin, kCrossSideMax);
+  m.x = cx + side * a * nx;
+  m.y = cy + side * a * ny;
+  m.path = {Point2{cx - side * b * nx, cy - side * b * ny}};
+  return m;
+}
+
+// Adds uniform [lo, hi] movers from `draw` (nullopt: a failed draw) to every task, each redrawn
+// until mover_fits.
 template <class Draw>
 void add_movers(std::vector<Task>& tasks, const std::vector<Map>& maps, int lo, int hi, Rng& rng,
                 Draw draw, const char* layout, const char* split) {
@@ -195,9 +256,9 @@ void add_movers(std::vector<Task>& tasks, const std::vector<Map>& maps, int lo, 
     for (int j = 0; j < n; ++j) {
       bool placed = false;
       for (int attempt = 0; attempt < kMaxMoverAttempts && !placed; ++attempt) {
-        MovingObstacle m = draw(rng, t);
-        if (mover_fits(vc, map, t, m, t.moving)) {
-          t.moving.push_back(std::move(m));
+        std::optional<MovingObstacle> m = draw(rng, t, map);
+        if (m && mover_fits(vc, map, t, *m, t.moving)) {
+          t.moving.push_back(std::move(*m));
           placed = true;
         }
       }
@@ -362,13 +423,14 @@ bool mover_fits(const VehicleConfig& vehicle, const Map& map, const Task& t,
   return true;
 }
 
-bool is_dynamic(Layout l) { return l == Layout::safety_dynamic; }
+bool is_dynamic(Layout l) { return l == Layout::safety_dynamic || l == Layout::polamp12_dynamic; }
 
 const char* layout_name(Layout l) {
   switch (l) {
     case Layout::safety: return "safety";
     case Layout::polamp12: return "polamp12";
     case Layout::safety_dynamic: return "safety-dynamic";
+    case Layout::polamp12_dynamic: return "polamp12-dynamic";
   }
   return "?";
 }
@@ -377,8 +439,9 @@ Layout parse_layout(const std::string& s) {
   if (s == "safety") return Layout::safety;
   if (s == "polamp12") return Layout::polamp12;
   if (s == "safety-dynamic") return Layout::safety_dynamic;
+  if (s == "polamp12-dynamic") return Layout::polamp12_dynamic;
   throw std::invalid_argument("unknown layout '" + s +
-                              "' (expected safety, polamp12 or safety-dynamic)");
+                              "' (expected safety, polamp12, safety-dynamic or polamp12-dynamic)");
 }
 
 Map safety_map() {
@@ -430,8 +493,9 @@ Dataset generate_dataset(GenerateOptions opt) {
     throw std::invalid_argument("generate: --train and --val must be at most " +
                                 std::to_string(kMaxTasksPerSplit) +
                                 " (the dataset limit of tasks per split)");
-  if (opt.bounds && opt.layout != Layout::polamp12)
-    throw std::invalid_argument("generate: --bounds applies to the polamp12 layout only");
+  if (opt.bounds && opt.layout != Layout::polamp12 && opt.layout != Layout::polamp12_dynamic)
+    throw std::invalid_argument(
+        "generate: --bounds applies to the polamp12 layout only (and polamp12-dynamic)");
   if (is_dynamic(opt.layout)) {
     if (opt.moving_min < 0 || opt.moving_min > kMaxMovingPerTask)
       throw std::invalid_argument("generate: --moving-min must be in [0, " +
@@ -454,7 +518,7 @@ Dataset generate_dataset(GenerateOptions opt) {
   // v3: a start must pass start_can_creep (v2 had starts 1 cm from a wall the car faced).
   // safety v2: the ranges are front-axle ranges, converted to the rear axle (spec v1.2; v1 put
   // the rear axle there, 2.5 m ahead of the reference's cars).
-  // safety-dynamic v1: safety v2's tasks plus movers.
+  // safety-dynamic and polamp12-dynamic v1: safety v2's and polamp12 v3's tasks plus movers.
   d.version = opt.layout == Layout::polamp12 ? 3 : opt.layout == Layout::safety ? 2 : 1;
   d.provenance = generate_command(opt);
   Rng train_rng(opt.seed, kTrainStream);
@@ -476,13 +540,27 @@ Dataset generate_dataset(GenerateOptions opt) {
       d.maps = {safety_map()};
       d.train = safety_tasks(d.maps[0], opt.train, train_rng, "train");
       d.val = safety_tasks(d.maps[0], opt.val, val_rng, "val");
-      const auto draw = [](Rng& rng, const Task&) { return draw_safety_mover(rng); };
+      const auto draw = [](Rng& rng, const Task&, const Map&) {
+        return std::optional<MovingObstacle>(draw_safety_mover(rng));
+      };
       Rng train_movers(opt.seed, kSafetyTrainMoverStream);
       Rng val_movers(opt.seed, kSafetyValMoverStream);
       add_movers(d.train, d.maps, opt.moving_min, opt.moving_max, train_movers, draw,
                  d.name.c_str(), "train");
       add_movers(d.val, d.maps, opt.moving_min, opt.moving_max, val_movers, draw, d.name.c_str(),
                  "val");
+      break;
+    }
+    case Layout::polamp12_dynamic: {
+      d.maps = polamp12_maps(opt.bounds);
+      d.train = polamp12_tasks(d.maps, opt.train, train_rng, train_redraw, "train");
+      d.val = polamp12_tasks(d.maps, opt.val, val_rng, val_redraw, "val");
+      Rng train_movers(opt.seed, kPolampTrainMoverStream);
+      Rng val_movers(opt.seed, kPolampValMoverStream);
+      add_movers(d.train, d.maps, opt.moving_min, opt.moving_max, train_movers, draw_polamp12_mover,
+                 d.name.c_str(), "train");
+      add_movers(d.val, d.maps, opt.moving_min, opt.moving_max, val_movers, draw_polamp12_mover,
+                 d.name.c_str(), "val");
       break;
     }
   }

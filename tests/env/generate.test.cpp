@@ -442,14 +442,14 @@ TEST_CASE("a generated dataset survives save, load and validation unchanged") {
 }
 
 TEST_CASE("the shipped datasets regenerate to the same bytes from their recorded command") {
-  const std::string file =
-      GENERATE(as<std::string>{}, "safety", "safety700", "polamp12", "safety-dynamic");
+  const std::string file = GENERATE(as<std::string>{}, "safety", "safety700", "polamp12",
+                                    "safety-dynamic", "polamp12-dynamic");
   const std::string path = std::string(NAVENV_SOURCE_DIR) + "/datasets/" + file + ".json";
   INFO(path);
   const std::string shipped = read_file(path);
   const Dataset d = load_dataset(path);
   // The layout's name.
-  CHECK(d.name == (file == "polamp12" ? "polamp12" : file == "safety-dynamic" ? file : "safety"));
+  CHECK(d.name == (file == "safety700" ? "safety" : file));
   if (file == "safety") {
     CHECK(d.train.size() == 70);
     CHECK(d.val.size() == 35);
@@ -524,6 +524,10 @@ TEST_CASE("bad generator options are refused") {
   CHECK(parse_layout("safety") == Layout::safety);
   CHECK(parse_layout("polamp12") == Layout::polamp12);
   CHECK(parse_layout("safety-dynamic") == Layout::safety_dynamic);
+  CHECK(parse_layout("polamp12-dynamic") == Layout::polamp12_dynamic);
+  CHECK_THROWS_WITH(generate_dataset(GenerateOptions{Layout::safety_dynamic, 1, 70, 35, true}),
+                    Catch::Contains("polamp12 layout only"));
+  CHECK_NOTHROW(generate_dataset(GenerateOptions{Layout::polamp12_dynamic, 1, 12, 0, true}));
 }
 
 // ---- Moving obstacles of the dynamic layouts ----
@@ -670,9 +674,70 @@ TEST_CASE("safety-dynamic: safety's tasks, 1..3 movers each, all rules hold") {
   CHECK(dataset_to_string(dataset_from_json(nlohmann::json::parse(text), "generated")) == text);
 }
 
+TEST_CASE("polamp12-dynamic: polamp12's tasks, 1..3 movers each, all rules hold") {
+  const bool bounds = GENERATE(false, true);
+  GenerateOptions opt;
+  opt.layout = Layout::polamp12_dynamic;
+  opt.seed = 2023;
+  opt.train = 240;
+  opt.val = 48;
+  opt.bounds = bounds;
+  const Dataset d = generate_dataset(opt);
+  GenerateOptions st = opt;
+  st.layout = Layout::polamp12;
+  const Dataset s = generate_dataset(st);
+  CHECK(d.name == "polamp12-dynamic");
+  REQUIRE(d.maps.size() == 12);
+  for (std::size_t m = 0; m < d.maps.size(); ++m) {
+    require_same_obstacles(d.maps[m], s.maps[m]);
+    CHECK(d.maps[m].bounds.has_value() == bounds);
+  }
+  for (Split sp : {Split::train, Split::val}) {
+    const auto& a = d.tasks(sp);
+    const auto& b = s.tasks(sp);
+    REQUIRE(a.size() == b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      CHECK(a[i].map == b[i].map);
+      CHECK(a[i].start.x == b[i].start.x);
+      CHECK(a[i].start.y == b[i].start.y);
+      CHECK(a[i].start.theta == b[i].start.theta);
+      CHECK(a[i].start.gamma == b[i].start.gamma);
+      CHECK(a[i].goal.x == b[i].goal.x);
+      CHECK(a[i].goal.y == b[i].goal.y);
+      CHECK(a[i].goal.theta == b[i].goal.theta);
+      CHECK(a[i].goal.v == b[i].goal.v);
+    }
+    require_mover_rules(d, a, 1, 3);
+  }
+  int shuttles = 0, crossings = 0;
+  for (const Task& t : d.train) {
+    for (const MovingObstacle& m : t.moving) {
+      if (m.motion == Motion::shuttle) {
+        ++shuttles;
+        // Along an axis, 8 to 20 m.
+        const double dx = m.path[0].x - m.x, dy = m.path[0].y - m.y;
+        CHECK((dx == 0 || dy == 0));
+        CHECK(std::hypot(dx, dy) >= 8 - 1e-9);
+        CHECK(std::hypot(dx, dy) <= 20 + 1e-9);
+      } else {
+        ++crossings;
+        REQUIRE(m.motion == Motion::waypoints);
+        REQUIRE(m.path.size() == 1);
+        // The two ends lie on either side of the start-goal line.
+        const double lx = t.goal.x - t.start.x, ly = t.goal.y - t.start.y;
+        const double s0 = lx * (m.y - t.start.y) - ly * (m.x - t.start.x);
+        const double s1 = lx * (m.path[0].y - t.start.y) - ly * (m.path[0].x - t.start.x);
+        CHECK(s0 * s1 < 0);
+      }
+    }
+  }
+  CHECK(shuttles > 0);
+  CHECK(crossings > 0);
+}
+
 TEST_CASE("dynamic layouts: deterministic, the count options give the counts asked") {
   GenerateOptions opt;
-  opt.layout = Layout::safety_dynamic;
+  opt.layout = GENERATE(Layout::safety_dynamic, Layout::polamp12_dynamic);
   opt.seed = 7;
   opt.train = 35;
   opt.val = 14;

@@ -15,8 +15,8 @@ namespace navenv {
 
 /// The built-in layouts. A `_dynamic` layout has the tasks of its static one (same seed, same
 /// start and goal draws) plus moving obstacles drawn from streams of its own.
-enum class Layout { safety, polamp12, safety_dynamic };
-/// "safety", "polamp12", "safety-dynamic".
+enum class Layout { safety, polamp12, safety_dynamic, polamp12_dynamic };
+/// "safety", "polamp12", "safety-dynamic", "polamp12-dynamic".
 const char* layout_name(Layout l);
 /// Parses a layout name; throws std::invalid_argument naming the bad value and the choices.
 Layout parse_layout(const std::string& s);
@@ -25,9 +25,10 @@ Layout parse_layout(const std::string& s);
 struct GenerateOptions {
   Layout layout = Layout::safety;
   std::uint64_t seed = 0;
-  int train = 70;       ///< training tasks, spread evenly over goal types (safety) or maps
-  int val = 35;         ///< validation tasks, spread the same way
-  bool bounds = false;  ///< polamp12 only: give every map the bounds (0, 0, 40, 40)
+  int train = 70;  ///< training tasks, spread evenly over goal types (safety) or maps
+  int val = 35;    ///< validation tasks, spread the same way
+  /// polamp12 and polamp12-dynamic only: give every map the bounds (0, 0, 40, 40)
+  bool bounds = false;
   /// Dynamic layouts only: moving obstacles per task, uniform in [moving_min, moving_max],
   /// 0 <= moving_min <= moving_max <= kMaxMovingPerTask.
   int moving_min = 1, moving_max = 3;
@@ -84,7 +85,7 @@ std::string generate_command(const GenerateOptions& opt);
 /// (safety's face along a 6 m corridor). Train and val tasks come from separate RNG streams of
 /// `seed`, so changing one count does not change the other split. Throws std::invalid_argument on
 /// train < 1 (a dataset needs training tasks), val < 0, train or val over kMaxTasksPerSplit, or
-/// bounds with the safety layout, and moving_min / moving_max outside their range or set (to
+/// bounds with a safety layout, and moving_min / moving_max outside their range or set (to
 /// other than the defaults) for a static layout, naming the flag.
 Dataset generate_dataset(GenerateOptions opt);
 
