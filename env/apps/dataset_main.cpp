@@ -4,6 +4,7 @@
 #include <exception>
 #include <iostream>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -44,13 +45,22 @@ int cmd_generate(const std::string& layout, std::uint64_t seed, std::optional<in
   return 0;
 }
 
-int cmd_import(const std::string& dir, const std::string& out, const std::string& name) {
-  const navenv::PolampImport imp = navenv::import_polamp(dir, name);
+int cmd_import(const std::string& dir, const std::string& out, const std::string& name,
+               bool dynamic, std::optional<double> mover_length,
+               std::optional<double> mover_width) {
+  if (!dynamic && (mover_length || mover_width))
+    throw std::invalid_argument("--mover-length and --mover-width apply with --dynamic only");
+  navenv::DynamicImportOptions dyn;
+  if (mover_length) dyn.half_length = 0.5 * *mover_length;
+  if (mover_width) dyn.half_width = 0.5 * *mover_width;
+  const navenv::PolampImport imp = dynamic ? navenv::import_polamp_dynamic(dir, name, {}, dyn)
+                                           : navenv::import_polamp(dir, name);
   const auto& r = imp.report;
   std::cout << "read " << r.maps << " maps, " << r.train_read << " train and " << r.val_read
             << " val task lines from " << dir << "\n";
   for (const auto& t : r.dropped) std::cout << "  " << navenv::describe_dropped(t) << "\n";
-  std::cout << r.dropped.size() << " task(s) dropped (start or goal in collision)\n";
+  std::cout << r.dropped.size() << " task(s) dropped (start or goal in collision"
+            << (dynamic ? ", or start on the moving obstacle" : "") << ")\n";
   navenv::save_dataset(imp.dataset, out);
   std::cout << "wrote " << out << ": ";
   print_summary(imp.dataset);
@@ -106,7 +116,8 @@ int main(int argc, char** argv) {
   std::string layout, out, dir, name, file;
   std::uint64_t seed = 0;
   std::optional<int> train, val, moving_min, moving_max;
-  bool bounds = false;
+  bool bounds = false, dynamic = false;
+  std::optional<double> mover_length, mover_width;
 
   auto* gen = app.add_subcommand("generate", "Generate a dataset from a built-in layout");
   gen->add_option("--layout", layout, "Layout")
@@ -136,7 +147,8 @@ int main(int argc, char** argv) {
 
   auto* imp = app.add_subcommand("import-polamp",
                                  "Import a POLAMP task folder (obstacle_map{i}.txt, "
-                                 "train_map{i}.txt, optional val_map{i}.txt)");
+                                 "train_map{i}.txt, optional val_map{i}.txt; with --dynamic "
+                                 "dyn_train_map{i}.txt, optional dyn_val_map{i}.txt)");
   imp->add_option("DIR", dir, "POLAMP folder")
       ->required()
       ->check(navenv::cli::non_empty_path())
@@ -145,6 +157,15 @@ int main(int argc, char** argv) {
       ->required()
       ->check(navenv::cli::non_empty_path());
   imp->add_option("--name", name, "Dataset name (default: the folder's name)");
+  imp->add_flag("--dynamic", dynamic,
+                "Read the dynamic task files dyn_{train,val}_map{i}.txt: each row a task with one "
+                "moving obstacle (constant speed and steering)");
+  imp->add_option("--mover-length", mover_length,
+                  "--dynamic: the moving obstacle's box length [m] (default 4.4)")
+      ->check(CLI::PositiveNumber);
+  imp->add_option("--mover-width", mover_width,
+                  "--dynamic: the moving obstacle's box width [m] (default 2.4)")
+      ->check(CLI::PositiveNumber);
 
   auto* validate =
       app.add_subcommand("validate", "Load and validate a dataset; prints OK with counts");
@@ -160,7 +181,7 @@ int main(int argc, char** argv) {
 
   try {
     if (*gen) return cmd_generate(layout, seed, train, val, bounds, moving_min, moving_max, out);
-    if (*imp) return cmd_import(dir, out, name);
+    if (*imp) return cmd_import(dir, out, name, dynamic, mover_length, mover_width);
     if (*validate) return cmd_validate(file);
     if (*info) return cmd_info(file);
   } catch (const std::exception& e) {

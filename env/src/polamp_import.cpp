@@ -1,6 +1,7 @@
 #include "navenv/env/polamp_import.hpp"
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -125,13 +126,17 @@ Map read_obstacles(const fs::path& file) {
   return m;
 }
 
-// The map index of "obstacle_map{i}.txt", "train_map{i}.txt" or "val_map{i}.txt", else -1.
-long polamp_file_index(std::string_view name) {
+// The map index of "obstacle_map{i}.txt", "train_map{i}.txt" or "val_map{i}.txt" (with
+// `dynamic`: "dyn_train_map{i}.txt" or "dyn_val_map{i}.txt" instead), else -1.
+long polamp_file_index(std::string_view name, bool dynamic) {
   constexpr std::string_view kSuffix = ".txt";
   if (name.size() <= kSuffix.size() || name.substr(name.size() - kSuffix.size()) != kSuffix)
     return -1;
   name.remove_suffix(kSuffix.size());
-  for (const std::string_view prefix : {"obstacle_map", "train_map", "val_map"}) {
+  static constexpr std::array<std::string_view, 3> kStatic{"obstacle_map", "train_map", "val_map"};
+  static constexpr std::array<std::string_view, 3> kDynamic{"obstacle_map", "dyn_train_map",
+                                                            "dyn_val_map"};
+  for (const std::string_view prefix : dynamic ? kDynamic : kStatic) {
     if (name.substr(0, prefix.size()) != prefix) continue;
     const std::string_view digits = name.substr(prefix.size());
     if (digits.empty() || digits.size() > 9 || (digits.size() > 1 && digits[0] == '0')) return -1;
@@ -161,7 +166,31 @@ void check_row(const Task& t, const VehicleConfig& vehicle, const fs::path& file
              format_number(vehicle.gamma_max));
 }
 
+// The importer of both formats: `dyn` null reads train_map{i}.txt rows of 10 numbers, else
+// dyn_train_map{i}.txt rows of 15 with one mover each.
+PolampImport import_folder(const std::string& dir_arg, const std::string& name,
+                           const VehicleConfig& vehicle, const DynamicImportOptions* dyn);
+
 }  // namespace
+
+MovingObstacle polamp_dynamic_mover(double x, double y, double theta, double v, double steer,
+                                    const VehicleConfig& vehicle,
+                                    const DynamicImportOptions& options) {
+  MovingObstacle m;
+  m.motion = Motion::constant;
+  // The reference envs that read these rows centre the box wheel_base / 2 ahead of (x, y)
+  // (shift_state, getCentredCoordinates).
+  const double ahead = 0.5 * vehicle.wheelbase;
+  m.x = x + ahead * std::cos(theta);
+  m.y = y + ahead * std::sin(theta);
+  m.theta = theta;
+  m.v = v;
+  m.steer = steer;
+  m.wheelbase = vehicle.wheelbase;
+  m.half_length = options.half_length;
+  m.half_width = options.half_width;
+  return m;
+}
 
 std::string describe_dropped(const DroppedTask& d) {
   const auto pose = [](const char* what, const CarState& c) {
@@ -172,8 +201,12 @@ std::string describe_dropped(const DroppedTask& d) {
   if (d.start_collides) where = pose("start", d.task.start);
   if (d.start_collides && d.goal_collides) where += " and ";
   if (d.goal_collides) where += pose("goal", d.task.goal);
+  std::string why = where.empty() ? "" : where + " in collision";
+  if (d.mover_overlaps_start)
+    why +=
+        (why.empty() ? "" : ", ") + pose("start", d.task.start) + " overlaps the moving obstacle";
   return d.file + ":" + std::to_string(d.line) + ": " + split_name(d.split) + " task dropped, " +
-         where + " in collision";
+         why;
 }
 
 CarState polamp_to_rear_axle(const CarState& front, const VehicleConfig& vehicle) {
@@ -183,19 +216,40 @@ CarState polamp_to_rear_axle(const CarState& front, const VehicleConfig& vehicle
   return rear;
 }
 
-PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
+PolampImport import_polamp(const std::string& dir, const std::string& name,
                            const VehicleConfig& vehicle) {
+  return import_folder(dir, name, vehicle, nullptr);
+}
+
+PolampImport import_polamp_dynamic(const std::string& dir, const std::string& name,
+                                   const VehicleConfig& vehicle,
+                                   const DynamicImportOptions& options) {
+  if (!(options.half_length > 0) || !(options.half_width > 0) ||
+      !(options.half_length <= kDatasetBound) || !(options.half_width <= kDatasetBound))
+    throw std::invalid_argument("import-polamp --dynamic: the mover's extents must be positive");
+  return import_folder(dir, name, vehicle, &options);
+}
+
+namespace {
+
+PolampImport import_folder(const std::string& dir_arg, const std::string& name,
+                           const VehicleConfig& vehicle, const DynamicImportOptions* dyn) {
   const fs::path dir(dir_arg);
+  const bool dynamic = dyn != nullptr;
+  const std::string task_prefix = dynamic ? "dyn_" : "";
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) fail(dir, 0, "not a directory");
 
   // Maps are numbered 0, 1, ...: find the highest index of any POLAMP file, then require all.
   long highest = -1;
   for (const auto& entry : fs::directory_iterator(dir)) {
-    const long index = polamp_file_index(entry.path().filename().string());
+    const long index = polamp_file_index(entry.path().filename().string(), dynamic);
     highest = std::max(highest, index);
   }
-  if (highest < 0) fail(dir, 0, "no POLAMP files (obstacle_map0.txt, train_map0.txt, ...)");
+  if (highest < 0)
+    fail(dir, 0,
+         dynamic ? "no POLAMP dynamic files (obstacle_map0.txt, dyn_train_map0.txt, ...)"
+                 : "no POLAMP files (obstacle_map0.txt, train_map0.txt, ...)");
 
   PolampImport out;
   Dataset& d = out.dataset;
@@ -215,7 +269,7 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
     int& read = split == Split::train ? rep.train_read : rep.val_read;
     for (long i = 0; i <= highest; ++i) {
       const std::string fname =
-          std::string(split_name(split)) + "_map" + std::to_string(i) + ".txt";
+          task_prefix + split_name(split) + "_map" + std::to_string(i) + ".txt";
       const fs::path file = dir / fname;
       if (!fs::exists(file)) {
         if (split == Split::train) fail(file, 0, "missing (every map needs its training tasks)");
@@ -223,9 +277,9 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
       }
       rep.files.push_back(fname);
       const Map& map = d.maps[static_cast<std::size_t>(i)];
-      for (const Row& r : read_table(file, 10)) {
+      for (const Row& r : read_table(file, dynamic ? 15 : 10)) {
         const auto& v = r.values;
-        Task read_task;  // the file's front-axle poses
+        Task read_task;  // the file's front-axle poses (and rear-axle obstacle)
         read_task.map = static_cast<int>(i);
         read_task.start = CarState{v[0], v[1], v[2], v[3], v[4]};
         read_task.goal = CarState{v[5], v[6], v[7], v[8], v[9]};
@@ -234,10 +288,29 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
         Task t = read_task;
         t.start = polamp_to_rear_axle(read_task.start, vehicle);
         t.goal = polamp_to_rear_axle(read_task.goal, vehicle);
+        bool mover_hit = false;
+        if (dynamic) {
+          if (!(std::abs(v[14]) < 1.5))
+            fail(file, r.line,
+                 "column 15: obstacle steering " + format_number(v[14]) +
+                     " outside (-1.5, 1.5) rad");
+          MovingObstacle as_read;
+          as_read.x = v[10];
+          as_read.y = v[11];
+          as_read.theta = v[12];
+          as_read.v = v[13];
+          as_read.steer = v[14];
+          read_task.moving = {as_read};
+          const MovingObstacle m =
+              polamp_dynamic_mover(v[10], v[11], v[12], v[13], v[14], vehicle, *dyn);
+          mover_hit = car_overlaps(vehicle, mover_rect(m, mover_start(m)), t.start);
+          t.moving = {m};
+        }
         const bool start_hit = car_collides(vehicle, map, t.start);
         const bool goal_hit = car_collides(vehicle, map, t.goal);
-        if (start_hit || goal_hit)
-          rep.dropped.push_back(DroppedTask{split, fname, r.line, read_task, start_hit, goal_hit});
+        if (start_hit || goal_hit || mover_hit)
+          rep.dropped.push_back(
+              DroppedTask{split, fname, r.line, read_task, start_hit, goal_hit, mover_hit});
         else
           tasks.push_back(t);
       }
@@ -247,17 +320,31 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
   if (d.train.empty())
     fail(dir, 0,
          "no training task left: " + std::to_string(rep.train_read) + " train task line(s) read, " +
-             std::to_string(rep.dropped.size()) +
-             " task(s) dropped (start or goal in collision); a dataset needs training tasks");
+             std::to_string(rep.dropped.size()) + " task(s) dropped (start or goal in collision" +
+             (dynamic ? ", or start on the moving obstacle" : "") +
+             "); a dataset needs training tasks");
   d.name = name.empty() ? fs::absolute(dir).lexically_normal().filename().string() : name;
   if (d.name.empty())
     d.name = fs::absolute(dir).lexically_normal().parent_path().filename().string();
   d.version = 1;
   std::ostringstream prov;
-  prov << "navenv-dataset import-polamp " << dir_arg << " --name " << d.name << " (" << rep.maps
-       << " maps; front-axle poses moved to the rear axle; " << rep.train_read << " train and "
-       << rep.val_read << " val task lines read; " << rep.dropped.size()
-       << " dropped, start or goal in collision";
+  prov << "navenv-dataset import-polamp " << dir_arg;
+  if (dynamic) {
+    prov << " --dynamic";
+    const DynamicImportOptions def;
+    if (dyn->half_length != def.half_length)
+      prov << " --mover-length " << format_number(2 * dyn->half_length);
+    if (dyn->half_width != def.half_width)
+      prov << " --mover-width " << format_number(2 * dyn->half_width);
+  }
+  prov << " --name " << d.name << " (" << rep.maps
+       << " maps; front-axle poses moved to the rear axle; ";
+  if (dynamic)
+    prov << "one constant mover per row, its (x, y) the rear axle, box centre wheelbase / 2 "
+            "ahead; ";
+  prov << rep.train_read << " train and " << rep.val_read << " val task lines read; "
+       << rep.dropped.size() << " dropped, start or goal in collision";
+  if (dynamic) prov << " or start on the mover";
   for (const DroppedTask& t : rep.dropped) prov << "; " << t.file << ":" << t.line;
   prov << ")";
   d.provenance = prov.str();
@@ -265,5 +352,7 @@ PolampImport import_polamp(const std::string& dir_arg, const std::string& name,
   dataset_from_json(nlohmann::json::parse(dataset_to_string(d)), dir_arg + " (imported)", vehicle);
   return out;
 }
+
+}  // namespace
 
 }  // namespace navenv

@@ -164,3 +164,51 @@ TEST_CASE("navenv-dataset refuses a negative seed and a directory given as a dat
   CHECK(dir.code == 1);
   CHECK_THAT(dir.out, Catch::Contains(tmp.path.string() + ": is a directory, not a dataset"));
 }
+
+TEST_CASE("navenv-dataset generates the dynamic layouts; bad mover counts exit 1") {
+  TempDir tmp("dataset-cli-dynamic");
+  REQUIRE(run("navenv-dataset generate --layout safety-dynamic --seed 2023 --train 700 --val 35 "
+              "-o " +
+              tmp / "d.json")
+              .code == 0);
+  CHECK(read_file(tmp / "d.json") == read_file(kSource + "/datasets/safety-dynamic.json"));
+  const Run two =
+      run("navenv-dataset generate --layout polamp12-dynamic --seed 1 --train 12 "
+          "--val 0 --moving-min 2 --moving-max 2 -o " +
+          tmp / "p.json");
+  REQUIRE(two.code == 0);
+  for (const auto& t : navenv::load_dataset(tmp / "p.json").train) CHECK(t.moving.size() == 2);
+  const Run bad =
+      run("navenv-dataset generate --layout safety-dynamic --seed 1 --moving-min 3 "
+          "--moving-max 2 -o " +
+          tmp / "y.json");
+  CHECK(bad.code == 1);
+  CHECK_THAT(bad.out, Catch::Contains("--moving-max"));
+  CHECK(run("navenv-dataset generate --layout safety --seed 1 --moving-max 2 -o " + tmp / "y.json")
+            .code == 1);
+  CHECK_FALSE(fs::exists(tmp / "y.json"));
+}
+
+TEST_CASE("navenv-dataset import-polamp --dynamic reads dyn_train_map{i}.txt") {
+  TempDir tmp("dataset-cli-dyn-import");
+  const fs::path dir = tmp.path / "dyn";
+  fs::create_directories(dir);
+  std::ofstream(dir / "obstacle_map0.txt") << "1\n60\t60\t0\t1\t1\t\n";
+  std::ofstream(dir / "dyn_train_map0.txt")
+      << "2\n10\t20\t0\t0\t0\t30\t20\t0\t0\t0\t8\t20\t0\t0.5\t0\t\n"
+         "10\t5\t0\t0\t0\t30\t5\t0\t0\t0\t20\t10\t-1.5707963267948966\t1\t0.1\t\n";
+  const Run r =
+      run("navenv-dataset import-polamp " + dir.string() + " --dynamic -o " + tmp / "d.json");
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("dyn_train_map0.txt:2: train task dropped, start (10, 20, 0) "
+                                    "overlaps the moving obstacle"));
+  const navenv::Dataset d = navenv::load_dataset(tmp / "d.json");
+  REQUIRE(d.train.size() == 1);
+  REQUIRE(d.train[0].moving.size() == 1);
+  CHECK(d.train[0].moving[0].half_length == 2.2);
+  // Without --dynamic the folder has no train_map0.txt.
+  CHECK(run("navenv-dataset import-polamp " + dir.string() + " -o " + tmp / "s.json").code == 1);
+  CHECK(
+      run("navenv-dataset import-polamp " + dir.string() + " --mover-width 2 -o " + tmp / "s.json")
+          .code == 1);
+}

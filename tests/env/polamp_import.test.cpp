@@ -451,3 +451,146 @@ TEST_CASE("a POLAMP file that is a FIFO is refused at once, not waited on") {
   CHECK(o.returned);
   CHECK(o.error == fifo.str() + ": is a FIFO, not a POLAMP file");
 }
+
+// ---- Dynamic task files: dyn_{train,val}_map{i}.txt, 15 columns, one obstacle per row ----
+
+namespace {
+
+// Row 1 of the reference's dyn_train_map0.txt (docs/notes/2026-12-dynamic-obstacles-in-the-
+// reference.md, section 3), a row whose start lies on its obstacle, and a plain row.
+const char* kDynRows =
+    "3\n"
+    "4.0\t33.0\t-1.3962634015954636\t0.0\t-0.08726646259971647\t4.0\t14.0\t-1.658062789394613\t"
+    "2.5\t0.0\t9.0\t18.75\t2.9670597283903604\t0.2777777777777778\t0.0\t\n"
+    "10\t20\t0\t0\t0\t30\t20\t0\t0\t0\t8\t20\t0\t0.5\t0\t\n"
+    "10\t5\t0\t0\t0\t30\t5\t0\t0\t0\t20\t10\t-1.5707963267948966\t1\t0.1\t\n";
+
+}  // namespace
+
+TEST_CASE("dynamic rows become tasks with one constant mover, figures checked by hand") {
+  TempDir tmp;
+  tmp.write("obstacle_map0.txt", "1\n60\t60\t0\t1\t1\t\n");
+  tmp.write("dyn_train_map0.txt", kDynRows);
+  tmp.write("dyn_val_map0.txt",
+            "1\n10\t5\t0\t0\t0\t30\t5\t0\t0\t0\t20\t0\t1.5707963267948966\t0.5\t0\t\n");
+  // Static task files in the same folder are not read by the dynamic import.
+  tmp.write("train_map0.txt", kTwoTasks);
+  const PolampImport imp = import_polamp_dynamic(tmp.path.string(), "dyn");
+  const Dataset& d = imp.dataset;
+  CHECK(imp.report.train_read == 3);
+  CHECK(imp.report.val_read == 1);
+  CHECK(imp.report.files ==
+        std::vector<std::string>{"obstacle_map0.txt", "dyn_train_map0.txt", "dyn_val_map0.txt"});
+  REQUIRE(d.train.size() == 2);
+  REQUIRE(d.val.size() == 1);
+
+  // Row 1 by hand: start front axle (4, 33) at -80 deg, goal (4, 14) at -95 deg, moved back by
+  // L = 2.5 m; the obstacle's rear axle (9, 18.75) at 170 deg, its box centre L / 2 = 1.25 m
+  // ahead: cos 170 = -0.98480775, sin 170 = 0.17364818.
+  const Task& t = d.train[0];
+  CHECK(t.start.x == Approx(3.56587955).margin(1e-7));
+  CHECK(t.start.y == Approx(35.46201938).margin(1e-7));
+  CHECK(t.start.gamma == -0.08726646259971647);
+  CHECK(t.goal.x == Approx(4.21788935).margin(1e-7));
+  CHECK(t.goal.y == Approx(16.49048675).margin(1e-7));
+  CHECK(t.goal.v == 2.5);
+  REQUIRE(t.moving.size() == 1);
+  const MovingObstacle& m = t.moving[0];
+  CHECK(m.motion == Motion::constant);
+  CHECK(m.x == Approx(7.76899031).margin(1e-7));
+  CHECK(m.y == Approx(18.96706023).margin(1e-7));
+  CHECK(m.theta == 2.9670597283903604);
+  CHECK(m.v == 0.2777777777777778);
+  CHECK(m.steer == 0.0);
+  CHECK(m.wheelbase == 2.5);
+  CHECK(m.half_length == 2.2);  // the 4.4 x 2.4 m box
+  CHECK(m.half_width == 1.2);
+  // Constant motion with steer 0: a straight line at v, 10 steps = 1 s.
+  const auto path = mover_trajectory(m, 10, 0.1);
+  CHECK(path.back().x == Approx(7.76899031 - 0.98480775 * 0.2777777778).margin(1e-7));
+  CHECK(path.back().y == Approx(18.96706023 + 0.17364818 * 0.2777777778).margin(1e-7));
+
+  // Row 3: heading -90 deg, the centre 1.25 m below (20, 10); steer kept.
+  const MovingObstacle& m3 = d.train[1].moving.at(0);
+  CHECK(m3.x == Approx(20).margin(1e-12));
+  CHECK(m3.y == Approx(8.75).margin(1e-12));
+  CHECK(m3.steer == 0.1);
+  CHECK(m3.v == 1);
+  CHECK(d.val[0].moving.at(0).y == Approx(1.25).margin(1e-12));
+
+  // Row 2's start (rear axle (7.5, 20)) lies on the obstacle's box centred at (9.25, 20).
+  REQUIRE(imp.report.dropped.size() == 1);
+  const DroppedTask& dr = imp.report.dropped[0];
+  CHECK(dr.file == "dyn_train_map0.txt");
+  CHECK(dr.line == 3);
+  CHECK(dr.mover_overlaps_start);
+  CHECK_FALSE(dr.start_collides);
+  CHECK_FALSE(dr.goal_collides);
+  CHECK(dr.task.moving.at(0).x == 8);  // as read
+  CHECK(describe_dropped(dr) ==
+        "dyn_train_map0.txt:3: train task dropped, start (10, 20, 0) overlaps the moving "
+        "obstacle");
+  CHECK(d.provenance.find("--dynamic") != std::string::npos);
+  CHECK(d.provenance.find("dyn_train_map0.txt:3") != std::string::npos);
+
+  SECTION("the box size is an option") {
+    DynamicImportOptions opt;
+    opt.half_length = 2.0;
+    opt.half_width = 0.9;
+    const PolampImport small = import_polamp_dynamic(tmp.path.string(), "dyn", {}, opt);
+    CHECK(small.dataset.train.at(0).moving.at(0).half_length == 2.0);
+    CHECK(small.dataset.train.at(0).moving.at(0).half_width == 0.9);
+    CHECK(small.dataset.provenance.find("--mover-length 4 --mover-width 1.8") != std::string::npos);
+    opt.half_width = 0;
+    CHECK_THROWS_AS(import_polamp_dynamic(tmp.path.string(), "dyn", {}, opt),
+                    std::invalid_argument);
+  }
+  SECTION("the static import of the same folder reads train_map0.txt only") {
+    const PolampImport st = import_polamp(tmp.path.string(), "st");
+    CHECK(st.report.files == std::vector<std::string>{"obstacle_map0.txt", "train_map0.txt"});
+    for (const Task& s : st.dataset.train) CHECK(s.moving.empty());
+  }
+}
+
+TEST_CASE("malformed dynamic files give errors naming the file and line") {
+  TempDir tmp;
+  const std::string dir = tmp.path.string();
+  const auto import_error = [&]() -> std::string {
+    try {
+      import_polamp_dynamic(dir);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    FAIL("import did not throw");
+    return "";
+  };
+  SECTION("no dynamic files") {
+    tmp.write("train_map0.txt", kTwoTasks);
+    CHECK_THAT(import_error(), Catch::Contains("no POLAMP dynamic files"));
+  }
+  SECTION("missing training file") {
+    tmp.write("obstacle_map0.txt", kObstacles);
+    tmp.write("dyn_val_map0.txt", kDynRows);
+    CHECK_THAT(import_error(), Catch::Contains("dyn_train_map0.txt: missing"));
+  }
+  SECTION("a static row of 10 columns") {
+    tmp.write("obstacle_map0.txt", "1\n60\t60\t0\t1\t1\t\n");
+    tmp.write("dyn_train_map0.txt", kTwoTasks);
+    CHECK_THAT(import_error(),
+               Catch::Contains("dyn_train_map0.txt: line 2: expected 15 tab-separated columns, "
+                               "got 10"));
+  }
+  SECTION("obstacle steering out of range") {
+    tmp.write("obstacle_map0.txt", "1\n60\t60\t0\t1\t1\t\n");
+    tmp.write("dyn_train_map0.txt",
+              "2\n10\t5\t0\t0\t0\t30\t5\t0\t0\t0\t20\t10\t0\t1\t0\t\n"
+              "10\t5\t0\t0\t0\t30\t5\t0\t0\t0\t20\t10\t0\t1\t1.6\t\n");
+    CHECK_THAT(import_error(),
+               Catch::Contains("dyn_train_map0.txt: line 3: column 15: obstacle steering 1.6"));
+  }
+  SECTION("every row dropped") {
+    tmp.write("obstacle_map0.txt", "1\n60\t60\t0\t1\t1\t\n");
+    tmp.write("dyn_train_map0.txt", "1\n10\t20\t0\t0\t0\t30\t20\t0\t0\t0\t8\t20\t0\t0.5\t0\t\n");
+    CHECK_THAT(import_error(), Catch::Contains("no training task left"));
+  }
+}
