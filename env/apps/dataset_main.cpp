@@ -76,10 +76,14 @@ int cmd_validate(const std::string& file) {
 
 int cmd_info(const std::string& file) {
   const navenv::Dataset d = navenv::load_dataset(file);
+  // The version save_dataset writes for it (as the file has it): 2 only with moving obstacles.
+  std::size_t movers = 0;
+  for (const auto& t : d.train) movers += t.moving.size();
+  for (const auto& t : d.val) movers += t.moving.size();
   std::cout << "file:           " << file << "\n"
             << "name:           " << d.name << "\n"
             << "version:        " << d.version << "\n"
-            << "format version: " << navenv::kDatasetFormatVersion << "\n"
+            << "format version: " << (movers > 0 ? navenv::kDatasetFormatVersion : 1) << "\n"
             << "hash:           " << navenv::dataset_hash(d) << "\n"
             << "maps:           " << d.maps.size() << "\n";
   std::vector<std::size_t> train_per_map(d.maps.size()), val_per_map(d.maps.size());
@@ -98,8 +102,9 @@ int cmd_info(const std::string& file) {
     std::cout << ", " << train_per_map[m] << " train / " << val_per_map[m] << " val tasks\n";
   }
   std::cout << "train tasks:    " << d.train.size() << "\n"
-            << "val tasks:      " << d.val.size() << "\n"
-            << "provenance:     " << d.provenance << "\n";
+            << "val tasks:      " << d.val.size() << "\n";
+  if (movers > 0) std::cout << "moving:         " << movers << " moving obstacles\n";
+  std::cout << "provenance:     " << d.provenance << "\n";
   return 0;
 }
 

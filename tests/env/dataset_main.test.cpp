@@ -172,6 +172,11 @@ TEST_CASE("navenv-dataset generates the dynamic layouts; bad mover counts exit 1
               tmp / "d.json")
               .code == 0);
   CHECK(read_file(tmp / "d.json") == read_file(kSource + "/datasets/safety-dynamic.json"));
+  // info gives each file's own format version.
+  CHECK_THAT(run("navenv-dataset info " + tmp / "d.json").out,
+             Catch::Contains("format version: 2") && Catch::Contains("moving obstacles"));
+  CHECK_THAT(run("navenv-dataset info " + kSource + "/datasets/safety.json").out,
+             Catch::Contains("format version: 1"));
   const Run two =
       run("navenv-dataset generate --layout polamp12-dynamic --seed 1 --train 12 "
           "--val 0 --moving-min 2 --moving-max 2 -o " +
