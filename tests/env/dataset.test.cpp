@@ -82,7 +82,9 @@ TEST_CASE("each kind of bad field gives its message") {
   }
   SECTION("wrong format version names both versions") {
     j["format_version"] = 7;
-    CHECK_THAT(load_error(j), Catch::Contains("format version 7") && Catch::Contains("version 1"));
+    CHECK_THAT(load_error(j),
+               Catch::Contains("format version 7") &&
+                   Catch::Contains("reads versions 1 to " + std::to_string(kDatasetFormatVersion)));
   }
   SECTION("goal pose in collision") {
     j["splits"]["val"][0]["goal"]["x"] = 28.0;
