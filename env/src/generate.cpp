@@ -140,8 +140,9 @@ std::vector<Task> safety_tasks(const Map& map, int n, Rng& rng, const char* spli
 //                   |           | x in [-5, 0], westbound [36,41]| westbound
 //
 // A draw that fails mover_fits is redrawn whole (kind included) from the same stream, so kinds
-// that would block a task's goal are rarer there: cross traffic never joins a goal in the
-// vertical corridor, an outer-road mover never drives the goal's road.
+// that would block a task's goal are rarer there (cross traffic for a goal in the vertical
+// corridor, an outer-road mover on the goal's road): only those too slow to reach the goal
+// within kMoverCheckSteps stay.
 MovingObstacle draw_safety_mover(Rng& rng) {
   MovingObstacle m;
   m.motion = Motion::waypoints;
