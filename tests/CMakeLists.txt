@@ -79,6 +79,12 @@ if(TARGET navenv-eval)
                    ${PROJECT_SOURCE_DIR})
   set_tests_properties(env.render_html PROPERTIES LABELS env TIMEOUT 300 SKIP_RETURN_CODE 77)
   navenv_label_slow(env.render_html)
+  # The same with a moving obstacle: the page moves it with the car (a dataset written by the test).
+  add_test(NAME env.render_html_moving
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/env/render_html_moving.test.sh
+                   $<TARGET_FILE_DIR:navenv-render> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(env.render_html_moving PROPERTIES LABELS env TIMEOUT 300 SKIP_RETURN_CODE 77)
+  navenv_label_slow(env.render_html_moving)
 endif()
 
 # The env benchmark end to end (a fixed tiny run: it proves the program works, it measures nothing).

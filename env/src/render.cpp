@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <limits>
+#include <span>
 #include <sstream>
 #include <stdexcept>
 
@@ -25,6 +26,11 @@ constexpr const char* kGoalColour = "#ff7f0e";
 constexpr const char* kObstacleFill = "#9e9e9e";
 constexpr const char* kObstacleStroke = "#424242";
 constexpr const char* kMarginColour = "#e53935";
+// Moving obstacles: colours of their own (none is in kPalette or the scene's).
+constexpr std::array<const char*, 3> kMoverPalette{"#b8860b", "#607d8b", "#827717"};
+// How far outside the static drawing (map, cars, trajectories) a mover may widen the extent [m]:
+// a mover that drives away is drawn until it leaves the picture, the picture stays the map's.
+constexpr double kMoverReach = 3.0;
 
 std::string num(double v) {
   char buf[32];
@@ -141,14 +147,15 @@ void car(std::ostream& o, const View& v, const VehicleConfig& vc, const CarState
     << "\" r=\"1.5\" fill=\"" << mark << "\" stroke=\"none\"/></g>\n";
 }
 
-// Lidar rays from the body centre of `s`, with real ranges from the scenario.
+// Lidar rays from the body centre of `s`, with real ranges from the scenario; the rays see the
+// moving obstacles' rectangles `moving` too.
 void lidar(std::ostream& o, const View& v, const Scenario& sc, int map, const CarState& s,
-           const char* colour, int index) {
+           const char* colour, int index, std::span<const Rect> moving) {
   const EnvConfig& cfg = sc.config();
   std::vector<float> ranges(static_cast<std::size_t>(cfg.lidar.n_rays));
   std::vector<int> scratch(static_cast<std::size_t>(std::max(1, sc.max_obstacles())));
   const BodyPose b = body_pose(cfg.vehicle, s);
-  const double min_clearance = sc.cast_lidar(map, b, ranges.data(), scratch.data());
+  const double min_clearance = sc.cast_lidar(map, b, ranges.data(), scratch.data(), moving);
   o << "<g id=\"lidar-" << index << "\" class=\"lidar\" data-min-clearance=\"" << num(min_clearance)
     << "\" stroke=\"" << colour << "\" stroke-opacity=\"0.45\" stroke-width=\"1\">\n";
   for (int k = 0; k < cfg.lidar.n_rays; ++k) {
@@ -233,6 +240,16 @@ struct Layout {
   int every = 1;
   Extent e;
   std::vector<std::string> labels;  // of the trajectories, in the legend
+  // The states of each moving obstacle of the task after steps 0..N (mover_trajectory): N is
+  // the longest trajectory's last step, or max_episode_steps without trajectories.
+  std::vector<std::vector<MoverState>> movers;
+  // The rectangles of the task's movers after step k.
+  std::vector<Rect> mover_rects(std::size_t k) const {
+    std::vector<Rect> r;
+    for (std::size_t i = 0; i < movers.size(); ++i)
+      r.push_back(mover_rect(tk.moving[i], movers[i][std::min(k, movers[i].size() - 1)]));
+    return r;
+  }
   View v;
   double title_h = 30, scale_h = 44, side = 12;
   double legend_w = 0, plot_w = 0, plot_h = 0, width = 0, height = 0;
@@ -280,6 +297,27 @@ Layout plan(const Scenario& sc, Split split, int task, const std::vector<Traject
   e.add(tk.goal.x + L.tol, tk.goal.y + L.tol);
   for (const Trajectory& t : trajectories)
     for (const CarState& s : t.states) add_car(s);
+  if (!tk.moving.empty()) {
+    std::size_t longest_run = 0;
+    for (const Trajectory& t : trajectories) longest_run = std::max(longest_run, t.states.size());
+    const int steps =
+        trajectories.empty() ? L.cfg.episode.max_episode_steps : static_cast<int>(longest_run) - 1;
+    for (const MovingObstacle& m : tk.moving) L.movers.push_back(mover_trajectory(m, steps, vc.dt));
+    // The movers widen the picture only up to kMoverReach around the rest of it: their corners
+    // are clamped into that box, so one that drives away does not shrink the map to a dot.
+    const Extent box = e;
+    const auto clamp_add = [&](double x, double y) {
+      e.add(std::clamp(x, box.xmin - kMoverReach, box.xmax + kMoverReach),
+            std::clamp(y, box.ymin - kMoverReach, box.ymax + kMoverReach));
+    };
+    for (std::size_t i = 0; i < L.movers.size(); ++i)
+      for (const MoverState& s : L.movers[i]) {
+        Extent corners;
+        corners.add_rect(s.x, s.y, s.theta, tk.moving[i].half_length, tk.moving[i].half_width);
+        clamp_add(corners.xmin, corners.ymin);
+        clamp_add(corners.xmax, corners.ymax);
+      }
+  }
   const double pad = 1.0;
   e.xmin -= pad, e.ymin -= pad, e.xmax += pad, e.ymax += pad;
 
@@ -301,7 +339,7 @@ Layout plan(const Scenario& sc, Split split, int task, const std::vector<Traject
   v.top = L.title_h;
   L.plot_w = (e.xmax - e.xmin) * scale, L.plot_h = (e.ymax - e.ymin) * scale;
   L.width = L.side + L.plot_w + L.side + L.legend_w;
-  L.n_legend = 5 + trajectories.size();
+  L.n_legend = 5 + trajectories.size() + (L.movers.empty() ? 0 : 1);
   L.height =
       L.title_h + std::max(L.plot_h, 24.0 * static_cast<double>(L.n_legend) + 20) + L.scale_h;
   return L;
@@ -401,6 +439,60 @@ void draw_trajectory(std::ostream& o, const Layout& L, const Trajectory& t, std:
   o << "\"/>\n</g>\n";
 }
 
+// The moving obstacles (none for a static task): each one's centre path over steps 0..N as a
+// dashed polyline in its own colour, its box at step 0 and at N (solid) and, faded, every
+// L.every steps like the cars along the trajectories. With `boxes` false only the paths (the
+// page moves a box of its own).
+void draw_movers(std::ostream& o, const Layout& L, bool boxes) {
+  if (L.movers.empty()) return;
+  const View& v = L.v;
+  o << "<g id=\"moving\">\n";
+  for (std::size_t i = 0; i < L.movers.size(); ++i) {
+    const MovingObstacle& m = L.tk.moving[i];
+    const std::vector<MoverState>& states = L.movers[i];
+    const char* colour = kMoverPalette[i % kMoverPalette.size()];
+    o << "<g id=\"mover-" << i << "\" class=\"mover\" data-index=\"" << i << "\" data-motion=\""
+      << motion_name(m.motion) << "\" data-steps=\"" << states.size() - 1 << "\">\n";
+    for (std::size_t k = 0; k < states.size() && boxes; ++k) {
+      const bool first = k == 0, last = k + 1 == states.size();
+      if (k % static_cast<std::size_t>(L.every) != 0 && !last) continue;
+      const MoverState& s = states[k];
+      const std::string cls = first ? "mover-box first" : last ? "mover-box last" : "mover-box";
+      rect(o, v, s.x, s.y, s.theta, m.half_length, m.half_width, 0,
+           "class=\"" + cls + "\" data-step=\"" + std::to_string(k) + "\" fill=\"" + colour +
+               "\" fill-opacity=\"" + (first || last ? "0.35" : "0.08") + "\" stroke=\"" + colour +
+               "\" stroke-opacity=\"" + (first || last ? "1" : "0.45") + "\" stroke-width=\"" +
+               (first || last ? "1.5" : "1") + "\"");
+    }
+    o << "<polyline class=\"mover-path\" fill=\"none\" stroke=\"" << colour
+      << "\" stroke-opacity=\"0.7\" stroke-width=\"1.5\" stroke-dasharray=\"6 3\" points=\"";
+    for (std::size_t k = 0; k < states.size(); ++k)
+      o << (k ? " " : "") << num(v.px(states[k].x)) << "," << num(v.py(states[k].y));
+    o << "\"/>\n</g>\n";
+  }
+  o << "</g>\n";
+}
+
+// The page's movers: a box per moving obstacle around the origin, forward along +x, opaque in
+// its colour; the script translates and rotates it, and marks the shown state on it (data-x,
+// data-y, data-theta in metres and radians).
+void draw_animated_movers(std::ostream& o, const Layout& L) {
+  if (L.movers.empty()) return;
+  const View& v = L.v;
+  o << "<g id=\"anim-movers\">\n";
+  for (std::size_t i = 0; i < L.movers.size(); ++i) {
+    const MovingObstacle& m = L.tk.moving[i];
+    const MoverState& s = L.movers[i].front();
+    o << "<rect id=\"anim-mover-" << i << "\" class=\"mover\" data-index=\"" << i << "\" x=\""
+      << num(-v.len(m.half_length)) << "\" y=\"" << num(-v.len(m.half_width)) << "\" width=\""
+      << num(v.len(2 * m.half_length)) << "\" height=\"" << num(v.len(2 * m.half_width))
+      << "\" transform=\"translate(" << num(v.px(s.x)) << " " << num(v.py(s.y)) << ") rotate("
+      << num(-s.theta * 180.0 / kPi) << ")\" fill=\"" << kMoverPalette[i % kMoverPalette.size()]
+      << "\" stroke=\"#212121\" stroke-width=\"1\"/>\n";
+  }
+  o << "</g>\n";
+}
+
 // The empty elements the page's script moves: the rays first, so the car is drawn over them.
 // The car in a colour of its own (not the path's), opaque, so that it can be told apart on a
 // screenshot.
@@ -413,6 +505,7 @@ void draw_animated_car(std::ostream& o, const Layout& L, bool lidar) {
     << (lidar ? "" : " display=\"none\"") << ">\n";
   for (int k = 0; k < L.cfg.lidar.n_rays; ++k) o << "<line class=\"ray\"/>\n";
   o << "</g>\n";
+  draw_animated_movers(o, L);
   // The car around the origin, forward along +x; the script translates and rotates it.
   o << "<g id=\"anim-car\"><rect x=\"" << num(-v.len(0.5 * vc.length)) << "\" y=\""
     << num(-v.len(0.5 * vc.width)) << "\" width=\"" << num(v.len(vc.length)) << "\" height=\""
@@ -429,16 +522,17 @@ void draw_animated_car(std::ostream& o, const Layout& L, bool lidar) {
     << "\" cy=\"0\" r=\"2\" fill=\"#212121\"/></g>\n";
 }
 
-// Lidar of each trajectory's last pose, or of the start when there is none.
+// Lidar of each trajectory's last pose, or of the start when there is none; the rays see the
+// movers where they are at that step.
 void draw_last_lidar(std::ostream& o, const Layout& L, const Scenario& sc,
                      const std::vector<Trajectory>& trajectories) {
   if (trajectories.empty()) {
-    lidar(o, L.v, sc, L.tk.map, L.tk.start, kStartColour, 0);
+    lidar(o, L.v, sc, L.tk.map, L.tk.start, kStartColour, 0, L.mover_rects(0));
     return;
   }
   for (std::size_t i = 0; i < trajectories.size(); ++i)
     lidar(o, L.v, sc, L.tk.map, trajectories[i].states.back(), kPalette[i % kPalette.size()],
-          static_cast<int>(i));
+          static_cast<int>(i), L.mover_rects(trajectories[i].states.size() - 1));
 }
 
 // The legend, right of the plot: the fixed entries, one per trajectory, and with `lidar` the
@@ -483,6 +577,10 @@ void draw_legend(std::ostream& o, const Layout& L, std::size_t n_trajectories, b
     entry(
         stroke(std::string("stroke=\"") + kPalette[i % kPalette.size()] + "\" stroke-width=\"3\""),
         L.labels[i]);
+  if (!L.movers.empty())
+    entry(box(std::string("fill=\"") + kMoverPalette[0] + "\" fill-opacity=\"0.35\" stroke=\"" +
+              kMoverPalette[0] + "\" stroke-dasharray=\"6 3\""),
+          "moving obstacle");
   if (lidar)
     entry(stroke(std::string("stroke=\"") + (n_trajectories == 0 ? kStartColour : kPalette[0]) +
                  "\" stroke-opacity=\"0.45\""),
@@ -509,17 +607,20 @@ void draw_scale_bar(std::ostream& o, const Layout& L) {
     << "\" stroke=\"none\" fill=\"#212121\">" << bar_text << "</text>\n</g>\n";
 }
 
-// The SVG inside render_task_html's page: the trajectory as its path only (no cars, no static
-// lidar), the plot's transform on the <svg> and the elements the script moves; *view gets the
-// transform.
+// The SVG inside render_task_html's page: the trajectory and the movers as their paths only
+// (no cars, no static lidar), the plot's transform on the <svg> and the elements the script
+// moves; *view gets the transform, *movers the movers' states at every step of the trajectory.
 std::string animated_svg(const Scenario& sc, Split split, int task, const Trajectory& trajectory,
-                         const RenderOptions& opt, View* view) {
+                         const RenderOptions& opt, View* view,
+                         std::vector<std::vector<MoverState>>* movers) {
   const std::vector<Trajectory> trajectories{trajectory};
   const Layout L = plan(sc, split, task, trajectories, opt);
   *view = L.v;
+  *movers = L.movers;
   std::ostringstream o;
   open_svg(o, L, true);
   draw_scene(o, L);
+  draw_movers(o, L, false);
   draw_trajectory(o, L, trajectory, 0, false);
   draw_animated_car(o, L, opt.lidar);
   o << "</g>\n";  // world
@@ -538,6 +639,7 @@ std::string render_task_svg(const Scenario& sc, Split split, int task,
   o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
   open_svg(o, L, false);
   draw_scene(o, L);
+  draw_movers(o, L, true);
   for (std::size_t i = 0; i < trajectories.size(); ++i)
     draw_trajectory(o, L, trajectories[i], i, true);
   if (opt.lidar) draw_last_lidar(o, L, sc, trajectories);
@@ -558,6 +660,7 @@ constexpr const char* kPlayerScript = R"JS(
   const F = JSON.parse(document.getElementById('frames').textContent);
   const n = F.x.length, rays = document.querySelectorAll('#anim-lidar line');
   const car = document.getElementById('anim-car'), slider = document.getElementById('step');
+  const M = F.movers || [], movers = document.querySelectorAll('#anim-movers .mover');
   const button = document.getElementById('play'), panel = document.getElementById('panel');
   const fmt = function (v, d) { return v === null ? '-' : v.toFixed(d); };
   slider.max = String(n - 1);
@@ -566,6 +669,12 @@ constexpr const char* kPlayerScript = R"JS(
   function show(i) {
     k = Math.max(0, Math.min(n - 1, i));
     car.setAttribute('transform', 'translate(' + F.x[k] + ' ' + F.y[k] + ') rotate(' + F.deg[k] + ')');
+    for (let j = 0; j < movers.length; ++j) {
+      const m = M[j];
+      movers[j].setAttribute('transform', 'translate(' + m.px[k] + ' ' + m.py[k] + ') rotate(' + m.deg[k] + ')');
+      movers[j].dataset.x = String(m.x[k]); movers[j].dataset.y = String(m.y[k]);
+      movers[j].dataset.theta = String(m.theta[k]); movers[j].dataset.step = String(k);
+    }
     const r = F.rays[k];
     for (let j = 0; j < rays.length; ++j) {
       rays[j].setAttribute('x1', F.x[k]); rays[j].setAttribute('y1', F.y[k]);
@@ -608,7 +717,8 @@ std::string render_task_html(const Scenario& sc, Split split, int task,
   if (!(anim.steps_per_second > 0) || !std::isfinite(anim.steps_per_second))
     throw std::invalid_argument("steps per second must be positive and finite");
   View v;
-  const std::string svg = animated_svg(sc, split, task, trajectory, opt, &v);
+  std::vector<std::vector<MoverState>> movers;
+  const std::string svg = animated_svg(sc, split, task, trajectory, opt, &v, &movers);
   const Task& tk = sc.dataset().tasks(split)[static_cast<std::size_t>(task)];
   const EnvConfig& cfg = sc.config();
   const int n_rays = cfg.lidar.n_rays;
@@ -621,13 +731,17 @@ std::string render_task_html(const Scenario& sc, Split split, int task,
   nlohmann::json xs = nlohmann::json::array(), ys = xs, deg = xs, rays = xs, vs = xs, cost = xs,
                  sum_cost = xs, clearance = xs;
   double summed = 0;
+  std::vector<Rect> rects(movers.size());
   for (std::size_t k = 0; k < trajectory.states.size(); ++k) {
     const CarState& s = trajectory.states[k];
     const BodyPose b = body_pose(cfg.vehicle, s);
     xs.push_back(px2(v.px(b.cx)));
     ys.push_back(px2(v.py(b.cy)));
     deg.push_back(px2(-b.theta * 180.0 / kPi));
-    const double min_clearance = sc.cast_lidar(tk.map, b, ranges.data(), scratch.data());
+    // Line k is the state after step k: the movers are where step k put them.
+    for (std::size_t i = 0; i < movers.size(); ++i)
+      rects[i] = mover_rect(tk.moving[i], movers[i][k]);
+    const double min_clearance = sc.cast_lidar(tk.map, b, ranges.data(), scratch.data(), rects);
     nlohmann::json ends = nlohmann::json::array();
     for (int j = 0; j < n_rays; ++j) {
       const double a = b.theta + 2.0 * kPi * j / n_rays, r = ranges[static_cast<std::size_t>(j)];
@@ -655,6 +769,31 @@ std::string render_task_html(const Scenario& sc, Split split, int task,
   f["cost"] = std::move(cost);
   f["sum_cost"] = std::move(sum_cost);
   f["clearance"] = std::move(clearance);
+  // Per mover and step: the box centre in pixels and the rotation (the SVG's), and the state in
+  // metres and radians (what the page marks on the element).
+  if (!movers.empty()) {
+    const auto round6 = [](double x) { return std::round(x * 1e6) / 1e6; };
+    nlohmann::json ms = nlohmann::json::array();
+    for (const std::vector<MoverState>& states : movers) {
+      nlohmann::json mpx = nlohmann::json::array(), mpy = mpx, mdeg = mpx, mx = mpx, my = mpx,
+                     mth = mpx;
+      for (const MoverState& st : states) {
+        mpx.push_back(px2(v.px(st.x)));
+        mpy.push_back(px2(v.py(st.y)));
+        mdeg.push_back(px2(-st.theta * 180.0 / kPi));
+        mx.push_back(round6(st.x));
+        my.push_back(round6(st.y));
+        mth.push_back(round6(st.theta));
+      }
+      ms.push_back({{"px", std::move(mpx)},
+                    {"py", std::move(mpy)},
+                    {"deg", std::move(mdeg)},
+                    {"x", std::move(mx)},
+                    {"y", std::move(my)},
+                    {"theta", std::move(mth)}});
+    }
+    f["movers"] = std::move(ms);
+  }
   // Inside <script>, "</" would end the element: JSON allows "<" escaped as \u003c.
   std::string data;
   for (const char c : f.dump()) data += c == '<' ? std::string("\\u003c") : std::string(1, c);

@@ -1,7 +1,10 @@
 // Tests of env/src/render.cpp: the SVG holds the expected elements with the right geometry.
 #include <catch2/catch.hpp>
 
+#include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -284,4 +287,148 @@ TEST_CASE(
   CHECK(bad == 0);
   CHECK(svg.find("\xed\xa0\x80") == std::string::npos);
   CHECK(svg.find("\xf4\x90\x80\x80") == std::string::npos);
+}
+
+namespace {
+
+// The first map of kScene with a task whose two movers are a shuttle 8.75 m ahead of the
+// start's body centre, crossing the car's line (y 10) at step 24, and a car driving away to
+// x -21 in 24 steps.
+const char* kDynamicScene = R"({
+  "format": "navenv-dataset", "format_version": 2, "name": "render-moving", "version": 1,
+  "maps": [
+    {"obstacles": [
+      {"cx": 22, "cy": 10, "theta": 0, "half_length": 2, "half_width": 3},
+      {"cx": 4, "cy": 16, "theta": 0.5, "half_length": 1.5, "half_width": 1}]}],
+  "splits": {
+    "train": [
+      {"map": 0, "start": {"x": 10, "y": 10, "theta": 0, "v": 0, "gamma": 0},
+       "goal": {"x": 15, "y": 2, "theta": -1.5707963267948966, "v": 0, "gamma": 0},
+       "moving": [
+         {"motion": "shuttle", "x": 19, "y": 7.6, "v": 1, "to": [19, 20],
+          "half_length": 0.5, "half_width": 0.5},
+         {"motion": "constant", "x": 3, "y": 19.5, "theta": 3.141592653589793, "v": 10,
+          "steer": 0, "wheelbase": 2.5, "half_length": 2, "half_width": 0.9}]}],
+    "val": []}
+})";
+
+Scenario make_dynamic_scenario() {
+  return Scenario(dataset_from_json(nlohmann::json::parse(kDynamicScene), "render-moving"),
+                  EnvConfig{});
+}
+
+// The points of the first polyline with class `cls` in `text`, as (x, y) pixels.
+std::vector<std::pair<double, double>> polyline(const std::string& text, const std::string& cls) {
+  const std::size_t at = text.find("<polyline class=\"" + cls + "\"");
+  REQUIRE(at != std::string::npos);
+  const std::size_t p = text.find("points=\"", at) + 8;
+  std::istringstream in(text.substr(p, text.find('"', p) - p));
+  std::vector<std::pair<double, double>> out;
+  for (std::string xy; in >> xy;) {
+    const std::size_t comma = xy.find(',');
+    out.emplace_back(std::stod(xy.substr(0, comma)), std::stod(xy.substr(comma + 1)));
+  }
+  return out;
+}
+
+double svg_width(const std::string& svg) {
+  const std::size_t p = svg.find("width=\"", svg.find("<svg")) + 7;
+  return std::stod(svg.substr(p, svg.find('"', p) - p));
+}
+
+}  // namespace
+
+TEST_CASE("moving obstacles: paths, boxes every few steps, legend, lidar sees them, extent kept") {
+  const Scenario sc = make_dynamic_scenario();
+  const Trajectory a = parse_trajectory_jsonl(straight_run(10, 25), "a.jsonl", "PPO");
+  RenderOptions opt;
+  opt.car_every = 10;
+  const std::string svg = render_task_svg(sc, Split::train, 0, {a}, opt);
+  CHECK(count(svg, "<g") == count(svg, "</g>"));
+
+  // The shuttle's centre path over steps 0..24 (the trajectory's last step), at 16 px/m, from
+  // (19, 7.6) up to (19, 10), against the car's path starting at (10, 10).
+  const std::string m0 = group(svg, "mover-0");
+  CHECK(m0.find("class=\"mover\" data-index=\"0\" data-motion=\"shuttle\" data-steps=\"24\"") !=
+        std::string::npos);
+  const auto path = polyline(m0, "mover-path");
+  const auto car_path = polyline(group(svg, "trajectory-0"), "path");
+  REQUIRE(path.size() == 25);
+  CHECK(path.front().first - car_path.front().first == Approx(9 * 16).margin(0.011));
+  CHECK(path.front().second - car_path.front().second == Approx(2.4 * 16).margin(0.011));
+  CHECK(path.back().first - car_path.front().first == Approx(9 * 16).margin(0.011));
+  CHECK(path.back().second - car_path.front().second == Approx(0).margin(0.011));
+  CHECK(m0.find("stroke-dasharray") != std::string::npos);
+  // Boxes at steps 0, 10, 20 and 24: the first and last solid.
+  CHECK(count(m0, "class=\"mover-box") == 4);
+  CHECK(count(m0, "class=\"mover-box first\" data-step=\"0\"") == 1);
+  CHECK(count(m0, "class=\"mover-box last\" data-step=\"24\"") == 1);
+  CHECK(count(m0, "stroke=\"#1f77b4\"") == 0);  // not in a trajectory's colour
+  CHECK(group(svg, "legend").find("moving obstacle") != std::string::npos);
+
+  // At step 24 the shuttle's box (x 18.5..19.5) covers y 10: ray 0 from the body centre 16.05
+  // stops at 18.5 instead of at the block's face at x 20.
+  CHECK(group(svg, "lidar-0").find("class=\"ray\" data-range=\"2.45\"") != std::string::npos);
+
+  // The second mover drives to x -21, far off the map: the picture widens by at most
+  // kMoverReach (3 m, 48 px) on its side.
+  const Scenario static_sc = make_scenario();
+  const std::string static_svg = render_task_svg(static_sc, Split::train, 0, {a}, opt);
+  CHECK(svg_width(svg) > svg_width(static_svg));
+  CHECK(svg_width(svg) <= svg_width(static_svg) + 3 * 16 + 0.01);
+  CHECK(polyline(group(svg, "mover-1"), "mover-path").back().first < 0);  // drawn off the plot
+
+  SECTION("without trajectory, the movers are drawn over max_episode_steps; rays at step 0") {
+    const std::string none = render_task_svg(sc, Split::train, 0, {});
+    CHECK(polyline(group(none, "mover-0"), "mover-path").size() ==
+          static_cast<std::size_t>(sc.config().episode.max_episode_steps) + 1);
+    // The shuttle at (19, 7.6) is below ray 0: it reaches the block face at x 20.
+    CHECK(group(none, "lidar-0").find("class=\"ray\" data-range=\"8.75\"") != std::string::npos);
+  }
+}
+
+TEST_CASE("a static task's SVG and page have no mover elements") {
+  const Scenario sc = make_scenario();
+  const Trajectory a = parse_trajectory_jsonl(straight_run(10, 5), "a.jsonl", "PPO");
+  const std::string svg = render_task_svg(sc, Split::train, 0, {a});
+  CHECK(svg.find("mover") == std::string::npos);
+  CHECK(svg.find("id=\"moving\"") == std::string::npos);
+  CHECK(svg.find("moving obstacle") == std::string::npos);
+  const std::string page = render_task_html(sc, Split::train, 0, a);
+  CHECK(page.find("id=\"anim-movers\"") == std::string::npos);
+  CHECK(page.find("\"movers\"") == std::string::npos);
+}
+
+TEST_CASE("the HTML animation moves the movers and casts each step's rays with them") {
+  const Scenario sc = make_dynamic_scenario();
+  const Trajectory t = parse_trajectory_jsonl(straight_run(10, 25), "run.jsonl", "PPO");
+  const std::string page = render_task_html(sc, Split::train, 0, t);
+  CHECK(page.find("<rect id=\"anim-mover-0\" class=\"mover\" data-index=\"0\"") !=
+        std::string::npos);
+  CHECK(page.find("<rect id=\"anim-mover-1\" class=\"mover\" data-index=\"1\"") !=
+        std::string::npos);
+  CHECK(page.find("class=\"mover-box") == std::string::npos);  // the page moves its own boxes
+  CHECK(count(page, "class=\"mover-path\"") == 2);
+
+  const std::size_t start = page.find("<script id=\"frames\" type=\"application/json\">");
+  REQUIRE(start != std::string::npos);
+  const std::size_t from = page.find('>', start) + 1;
+  const auto f = nlohmann::json::parse(page.substr(from, page.find("</script>", from) - from));
+  REQUIRE(f.at("movers").size() == 2);
+  const auto& m = f.at("movers").at(0);
+  REQUIRE(m.at("y").size() == 25);
+  const auto expected = mover_trajectory(sc.dataset().train[0].moving[0], 24, 0.1);
+  for (const int k : {0, 7, 24}) {
+    CHECK(m.at("x").at(k).get<double>() == Approx(expected[static_cast<std::size_t>(k)].x));
+    CHECK(m.at("y").at(k).get<double>() == Approx(expected[static_cast<std::size_t>(k)].y));
+  }
+  CHECK(m.at("y").at(24).get<double>() == Approx(10.0));
+  CHECK(m.at("py").at(0).get<double>() - m.at("py").at(24).get<double>() ==
+        Approx(2.4 * 16).margin(0.02));
+  CHECK(m.at("deg").at(0).get<double>() == Approx(-90));
+  // Step 24: ray 0 ends at the shuttle's face (2.45 m from the body centre); step 0: at the block.
+  CHECK(f.at("rays").at(24).at(0).get<double>() - f.at("x").at(24).get<double>() ==
+        Approx(2.45 * 16).margin(0.02));
+  CHECK(f.at("rays").at(0).at(0).get<double>() - f.at("x").at(0).get<double>() ==
+        Approx(8.75 * 16).margin(0.02));
 }

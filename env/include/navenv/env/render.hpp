@@ -41,6 +41,12 @@ struct RenderOptions {
 
 /// Renders task `task` of `split` of the scenario's dataset with the given trajectories (each in
 /// its own colour) as a standalone SVG document. Lidar ranges come from Scenario::cast_lidar.
+/// A task's moving obstacles (Task::moving) are drawn over steps 0..N (N: the longest
+/// trajectory's last step, or max_episode_steps without trajectories; mover_trajectory): the
+/// dashed path of each one's centre in a colour of its own, its box at steps 0 and N and, faded,
+/// every car_every steps (<g id="mover-i" class="mover" data-index="i">). The rays of a last pose
+/// see the movers where they are at that step. The extent grows for the movers by at most 3 m
+/// around the rest of the drawing. A task without movers draws as before.
 /// Throws std::out_of_range on a bad task index and std::invalid_argument on an empty
 /// trajectory.
 std::string render_task_svg(const Scenario& sc, Split split, int task,
@@ -53,13 +59,15 @@ struct AnimationOptions {
 
 /// A self-contained HTML page (no network, no external file) that plays `trajectory` on task
 /// `task`: the drawing of render_task_svg with the trajectory's path, and over it the car, its
-/// lidar rays (cast from the scenario at every step) and a panel with the step, speed, the
-/// step's cost and the summed cost. Play/pause, a step slider, arrow keys; `#step=N` in the URL
-/// opens the page paused at step N. The page marks its state on <body>: data-step (shown step),
-/// data-steps (last step), data-done="1" once playback reached the last step, data-error on a
-/// script error. The plot's transform is on the <svg> (data-xmin, data-ymax, data-scale,
-/// data-left, data-top: px = left + (x - xmin) scale, py = top + (ymax - y) scale).
-/// Throws as render_task_svg.
+/// lidar rays (cast from the scenario at every step, with the moving obstacles of that step) and a
+/// panel with the step, speed, the step's cost and the summed cost. Each moving obstacle is a box
+/// (<rect id="anim-mover-i" class="mover" data-index="i">) the page moves with the car; it marks
+/// the shown state on it: data-step, data-x, data-y (box centre, m), data-theta (rad). Play/pause,
+/// a step slider, arrow keys; `#step=N` in the URL opens the page paused at step N. The page marks
+/// its state on <body>: data-step (shown step), data-steps (last step), data-done="1" once playback
+/// reached the last step, data-error on a script error. The plot's transform is on the <svg>
+/// (data-xmin, data-ymax, data-scale, data-left, data-top: px = left + (x - xmin) scale, py = top +
+/// (ymax - y) scale). Throws as render_task_svg.
 std::string render_task_html(const Scenario& sc, Split split, int task,
                              const Trajectory& trajectory, const RenderOptions& opt = {},
                              const AnimationOptions& anim = {});
