@@ -97,8 +97,8 @@ TEST_CASE("shuttle: out and back along the segment, heading fixed, v signed") {
 TEST_CASE("motion names round-trip and a bad one is refused") {
   for (Motion m : {Motion::constant, Motion::waypoints, Motion::shuttle})
     CHECK(parse_motion(motion_name(m)) == m);
-  CHECK_THROWS_WITH(parse_motion("teleport"), Catch::Contains("teleport") &&
-                                                  Catch::Contains("shuttle"));
+  CHECK_THROWS_WITH(parse_motion("teleport"),
+                    Catch::Contains("teleport") && Catch::Contains("shuttle"));
 }
 
 namespace {
@@ -109,14 +109,13 @@ nlohmann::json head_on_scene(double x0, double car_v = 0.0, double mover_y = 0.0
   auto j = test::one_task_scene("[]", test::state_at_centre(0, 0, 0, car_v),
                                 test::state_at_centre(30, 30));
   j["format_version"] = 2;
-  j["splits"]["train"][0]["moving"] = nlohmann::json::array(
-      {{{"motion", "shuttle"},
-        {"x", x0},
-        {"y", mover_y},
-        {"v", 1.0},
-        {"to", {-10.0, mover_y}},
-        {"half_length", 1.0},
-        {"half_width", 0.5}}});
+  j["splits"]["train"][0]["moving"] = nlohmann::json::array({{{"motion", "shuttle"},
+                                                              {"x", x0},
+                                                              {"y", mover_y},
+                                                              {"v", 1.0},
+                                                              {"to", {-10.0, mover_y}},
+                                                              {"half_length", 1.0},
+                                                              {"half_width", 0.5}}});
   return j;
 }
 
@@ -125,7 +124,8 @@ struct Run {
   EnvState st;
   std::vector<float> obs;
   explicit Run(const nlohmann::json& j, EnvConfig cfg = {})
-      : sc(test::make_scenario(j, cfg)), st(make_env_state(*sc)),
+      : sc(test::make_scenario(j, cfg)),
+        st(make_env_state(*sc)),
         obs(static_cast<std::size_t>(sc->obs_dim())) {
     reset_env(*sc, st, Split::train, 0, obs.data());
   }
@@ -139,7 +139,7 @@ TEST_CASE("the env: a box driving at the car collides on the hand-computed step"
   // step: 0.05 m after step 20, -0.05 m after step 21.
   Run run(head_on_scene(4.95));
   CHECK_THAT(run.obs[0], WithinAbs(3.95, 1e-5));  // ray 0, straight ahead, sees the box
-  CHECK(run.obs[19] == 10.0f);                     // the ray behind sees nothing
+  CHECK(run.obs[19] == 10.0f);                    // the ray behind sees nothing
   StepResult r;
   for (int k = 1; k <= 20; ++k) {
     r = run.step();
@@ -240,9 +240,9 @@ TEST_CASE("moving obstacles in a dataset: format version 2, checked, and refused
   SECTION("a box on the start pose") {
     auto k = j;
     k["splits"]["train"][0]["moving"][0]["x"] = 1.0;
-    CHECK_THROWS_WITH(dataset_from_json(k, "f.json"),
-                      Catch::Contains("splits.train[0].moving[0]") &&
-                          Catch::Contains("overlaps the start"));
+    CHECK_THROWS_WITH(
+        dataset_from_json(k, "f.json"),
+        Catch::Contains("splits.train[0].moving[0]") && Catch::Contains("overlaps the start"));
   }
   SECTION("keys of another motion, bad sizes, repeated points") {
     auto k = j;
