@@ -134,7 +134,7 @@ std::vector<Task> safety_tasks(const Map& map, int n, Rng& rng, const char* spli
 //   ----------------+-----------+--------------------------------+-----------------------------
 //   cross traffic   | shuttle   | x = 16.6 or 19.4, y in [5, 9]  | same x, y in [25, 29]; the
 //                   |           | (vertical corridor lanes)      | two ends swapped with p 1/2
-//   oncoming        | waypoints | x in [26, 34], y = 18.9 (the   | (-12, 18.9): it leaves the map
+//   oncoming        | waypoints | x in [26, 34], y = 19.0 (the   | (-12, 19.0): it leaves the map
 //                   |           | horizontal corridor's far lane)| westwards and stops there
 //   outer road      | waypoints | y = 1.0 or 33.0; eastbound     | (45, y) eastbound, (-9, y)
 //                   |           | x in [-5, 0], westbound [36,41]| westbound
@@ -162,9 +162,11 @@ MovingObstacle draw_safety_mover(Rng& rng) {
       break;
     }
     case 1:  // oncoming
+      // The far lane: 0.1 m from the block, and 0.1 m from a car that holds the start's lane
+      // (y 17): it passes, but inside the safety margin unless the car keeps to its right.
       m.x = rng.uniform(26, 34);
-      m.y = 18.9;
-      m.path = {Point2{-12, 18.9}};
+      m.y = 19.0;
+      m.path = {Point2{-12, 19.0}};
       break;
     default: {  // outer road
       const double y = rng.below(2) == 0 ? 1.0 : 33.0;

@@ -655,7 +655,7 @@ TEST_CASE("safety-dynamic: safety's tasks, 1..3 movers each, all rules hold") {
       if (m.motion == Motion::shuttle) {
         ++cross;
         CHECK((m.x == 16.6 || m.x == 19.4));
-      } else if (m.y == 18.9) {
+      } else if (m.y == 19.0) {
         ++oncoming;
         CHECK(m.path.back().x == -12);
       } else {
