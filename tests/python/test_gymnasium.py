@@ -165,9 +165,11 @@ def _check_env_warnings(env):
             and (env.spec is not None or "not having a spec" not in str(x.message))]
 
 
-@pytest.mark.parametrize("env_id", ["navenv/Safety-v0", "navenv/POLAMP12-v0"])
+@pytest.mark.parametrize("env_id", ["navenv/Safety-v0", "navenv/POLAMP12-v0", "navenv/SafetyDynamic-v0"])
 def test_check_env_passes_with_no_warning(env_id):
     env = gym.make(env_id)
+    if env_id == "navenv/SafetyDynamic-v0":  # and with the moving obstacles in the observation
+        assert _check_env_warnings(gym.make(env_id, config={"episode": {"observe_moving": 3}}).unwrapped) == []
     assert isinstance(env.unwrapped, navenv.Env)
     assert _check_env_warnings(env.unwrapped) == []
     assert _check_env_warnings(navenv.Env(SAFETY, split="val", config={"episode": {"frame_stack": 4}})) == []
