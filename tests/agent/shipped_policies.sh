@@ -36,6 +36,8 @@ expected=(
   "lppo-polamp12 polamp12 91.25 4.58 1.603 5.59"
   "ppo-safety-polamp safety 100.00 0.00 1.709 59.92"
   "lppo-safety-polamp safety 100.00 0.00 1.848 22.54"
+  "ppo-safety-dynamic safety-dynamic 85.71 14.29 0.626 12.09"
+  "lppo-safety-dynamic safety-dynamic 68.57 17.14 0.590 5.87"
 )
 if [ -n "$shared" ]; then
   datasets=$(mktemp -d)

@@ -17,12 +17,14 @@ import navenv.agent  # noqa: E402
 
 POLICIES = os.path.join(SOURCE_DIR, "agent", "policies")
 POLAMP12 = os.path.join(SOURCE_DIR, "datasets", "polamp12.json")
+SAFETY_DYNAMIC = os.path.join(SOURCE_DIR, "datasets", "safety-dynamic.json")
 
 
 @pytest.mark.parametrize("policy, dataset", [("ppo-safety", SAFETY), ("lppo-safety", SAFETY),
                                              ("ppo-safety-torch", SAFETY), ("ppo-polamp12", POLAMP12),
                                              ("lppo-polamp12", POLAMP12), ("ppo-safety-polamp", SAFETY),
-                                             ("lppo-safety-polamp", SAFETY)])
+                                             ("lppo-safety-polamp", SAFETY), ("ppo-safety-dynamic", SAFETY_DYNAMIC),
+                                             ("lppo-safety-dynamic", SAFETY_DYNAMIC)])
 def test_evaluate_gives_navenv_eval_numbers(policy, dataset):
     path = os.path.join(POLICIES, policy + ".json")
     cpp = json.loads(subprocess.run([os.path.join(BIN_DIR, "navenv-eval"), "--policy", path, "--dataset", dataset,
@@ -30,9 +32,11 @@ def test_evaluate_gives_navenv_eval_numbers(policy, dataset):
     p = navenv.agent.read_policy(path)
     ours = navenv.evaluate(p.act_mean, dataset, "val", config=p.meta.get("env_config"), num_envs=48)
     # Under the reference's beam collision test navenv-eval adds the exact contacts (contact_rate, a
-    # per-task "contact"), which no step field carries to Python: the rest must agree.
+    # per-task "contact"), and with moving obstacles where the collisions came from and the distance
+    # kept from them, which no step field carries to Python: the rest must agree.
     for t in cpp["per_task"]:
-        t.pop("contact", None)
+        for k in ("contact", "moving_collision", "min_moving_distance"):
+            t.pop(k, None)
     for k in ("tasks", "success_rate", "collision_rate", "timeout_rate", "mmc", "mean_episode_cost", "mean_return",
               "per_map", "per_task"):
         assert ours[k] == cpp[k], k
