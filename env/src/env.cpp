@@ -99,7 +99,9 @@ Reading observe(const Scenario& sc, EnvState& st, const CarState& goal, float* o
   double clearance = 0;
   const auto body = sc.body_k();
   if (c.lidar.model == LidarModel::box2d) {
-    clearance = sc.cast_lidar(st.map, pose, frame, st.scratch.data(), moving_rects(st));
+    clearance = st.n_moving > 0
+                    ? sc.cast_lidar(st.map, pose, frame, st.scratch.data(), moving_rects(st))
+                    : sc.cast_lidar(st.map, pose, frame, st.scratch.data());
     if (c.episode.min_distance == MinDistance::min_range)
       r.min_range = *std::min_element(frame, frame + n);
   } else {
@@ -265,7 +267,7 @@ StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
   const BodyPose body = body_pose(cfg.vehicle, st.car);
   Reading seen;
   if (cfg.episode.collision_test == CollisionTest::exact) {
-    r.moving_collision = sc.collides_moving(body, moving_rects(st));
+    r.moving_collision = st.n_moving > 0 && sc.collides_moving(body, moving_rects(st));
     r.collision = r.contact = r.moving_collision || sc.collides(st.map, body, st.scratch.data());
     seen = observe(sc, st, task.goal, obs);
   } else {  // the reference's test reads the beams' candidates; the exact one is kept apart
@@ -274,8 +276,13 @@ StepResult step_env(const Scenario& sc, EnvState& st, Split split, double a_raw,
     r.contact = sc.collides(st.map, body, st.scratch.data());
   }
   st.episode_contact = st.episode_contact || r.contact;
-  r.moving_distance = sc.moving_distance(body, moving_rects(st));
-  st.episode_min_moving_distance = std::min(st.episode_min_moving_distance, r.moving_distance);
+  // Static tasks skip the calls: their step stays as cheap as before moving obstacles.
+  if (st.n_moving > 0) {
+    r.moving_distance = sc.moving_distance(body, moving_rects(st));
+    st.episode_min_moving_distance = std::min(st.episode_min_moving_distance, r.moving_distance);
+  } else {
+    r.moving_distance = std::numeric_limits<double>::infinity();
+  }
   if (off_edge(cfg, st.car)) r.collision = seen.in_zone = true;
   r.min_clearance = seen.min_clearance;
   stack_frames(sc, st, obs);

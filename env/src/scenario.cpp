@@ -294,7 +294,8 @@ double Scenario::cast_lidar(int map, const BodyPose& pose, float* ranges, int* s
   // Obstacle-major: each obstacle is cast only on the rays of the angular sector it spans
   // from the origin (one ray of margin each side). The nearest hit per ray does not depend on
   // the order, so this equals casting every ray against every obstacle.
-  auto cast_obstacle = [&](const Obstacle& o) {
+  // Inlined: as a call it made the static step 3 % slower (navenv-env-bench, same-run ratio).
+  auto cast_obstacle = [&](const Obstacle& o) __attribute__((always_inline)) {
     int k_first = 0, count = n;
     const bool inside_box = pose.cx >= o.aabb.lowerBound.x && pose.cx <= o.aabb.upperBound.x &&
                             pose.cy >= o.aabb.lowerBound.y && pose.cy <= o.aabb.upperBound.y;

@@ -1,6 +1,6 @@
 """The datasets that ship with the package (navenv/data/NAME.json: safety, safety700, polamp12,
-the repository's datasets/ folder), found from any working directory; and the package's rule for
-every path it takes (nonempty_path)."""
+safety-dynamic, polamp12-dynamic, the repository's datasets/ folder), found from any working
+directory; and the package's rule for every path it takes (nonempty_path)."""
 import os
 
 DATA_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")

@@ -496,7 +496,7 @@ def test_single_env_without_gymnasium():
 
 
 def test_shipped_datasets_from_any_folder(tmp_path):
-    assert navenv.shipped_datasets() == ["polamp12", "safety", "safety700"]
+    assert navenv.shipped_datasets() == ["polamp12", "polamp12-dynamic", "safety", "safety-dynamic", "safety700"]
     code = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {PACKAGE_DIR!r})
