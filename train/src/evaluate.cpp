@@ -175,26 +175,23 @@ void write_figures(const EpisodeStats& s, nlohmann::ordered_json& j) {
   j["mean_return"] = s.mean_return();
 }
 
-}  // namespace
-
-double Evaluation::contact_rate() const {
+// Percent of the tasks whose `flag` (1 or 0) is set; nan unless every task's is known (>= 0).
+double percent_of_tasks(const std::vector<TaskResult>& tasks, int TaskResult::*flag) {
   long n = 0;
   for (const TaskResult& t : tasks) {
-    if (t.contact < 0) return std::nan("");
-    n += t.contact;
+    if (t.*flag < 0) return std::nan("");
+    n += t.*flag;
   }
   return tasks.empty() ? std::nan("")
                        : 100.0 * static_cast<double>(n) / static_cast<double>(tasks.size());
 }
 
+}  // namespace
+
+double Evaluation::contact_rate() const { return percent_of_tasks(tasks, &TaskResult::contact); }
+
 double Evaluation::moving_collision_rate() const {
-  long n = 0;
-  for (const TaskResult& t : tasks) {
-    if (t.moving_collision < 0) return std::nan("");
-    n += t.moving_collision;
-  }
-  return tasks.empty() ? std::nan("")
-                       : 100.0 * static_cast<double>(n) / static_cast<double>(tasks.size());
+  return percent_of_tasks(tasks, &TaskResult::moving_collision);
 }
 
 double Evaluation::mean_min_moving_distance(int* count) const {
